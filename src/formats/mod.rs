@@ -1,0 +1,1 @@
+//! File formats written and read at the edges: QGroundControl .plan, QGC WPL 110, GeoJSON, SVG, reports.

@@ -1,0 +1,14 @@
+//! sortie plans cooperative missions for fleets of fixed-wing UAVs and flies them onto
+//! autopilots.
+//!
+//! The pipeline, as the modules show it:
+//! [`scenario`] (TOML in) → [`plan`] (pure planning) → [`flight`] (missions as flown) →
+//! [`formats`] (files out) and [`link`] (MAVLink over UDP).
+
+pub mod flight;
+pub mod formats;
+pub mod geo;
+pub mod link;
+pub mod plan;
+pub mod scenario;
+pub mod units;

@@ -1,0 +1,1 @@
+//! The MAVLink mission protocol over UDP: upload, download, clear and verify, one task per vehicle.

@@ -1,0 +1,97 @@
+//! The plan: the one hand-over between planning and everything after it.
+//!
+//! A [`Plan`] is pure data. It serialises to `plan.json`, and every later step (mission items,
+//! files, validation, upload) can start from a saved one, so it carries the scenario it was
+//! planned for.
+//!
+//! Timing: a sortie flies its `path_km` at its airframe's cruise speed from `takeoff_h`, unless
+//! it carries `times_h` (one time per point of `path_km`, for loiters or waits).
+
+use crate::scenario::{Role, Scenario};
+use crate::units::{Hours, Km, LatLon, Point2};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Written into `plan.json` so that readers can refuse a plan they do not understand.
+pub const PLAN_SCHEMA: &str = "sortie-plan/1";
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    pub schema: String,
+    pub seed: u64,
+    pub scenario: Scenario,
+    /// The paper's "target groups": clusters of target subgroups (scenario groups).
+    pub clusters: Vec<Cluster>,
+    pub sorties: Vec<Sortie>,
+    pub totals: Totals,
+    /// Readings taken and constraints that bound the plan, in words, for the report.
+    #[serde(default)]
+    pub notes: Vec<String>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Cluster {
+    pub name: String,
+    /// Scenario group names, in the order the cluster's route visits them.
+    pub subgroups: Vec<String>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sortie {
+    pub id: String,
+    pub airframe_type: String,
+    /// The physical airframe; the same id on two sorties means it flies twice.
+    pub airframe_id: String,
+    pub base: String,
+    pub role: Role,
+    /// The sensor carried (reconnaissance sorties), e.g. "S-1".
+    pub sensor: Option<String>,
+    pub takeoff_h: Hours,
+    pub landing_h: Hours,
+    /// The flown polyline in the local plane, base to base.
+    pub path_km: Vec<Point2>,
+    /// `path_km` in WGS84.
+    pub path_latlon: Vec<LatLon>,
+    /// Time at each point of `path_km`, when the sortie does not fly it at constant speed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub times_h: Option<Vec<Hours>>,
+    pub observations: Vec<Observation>,
+    pub length_km: Km,
+    pub time_h: Hours,
+    /// Time inside any radar's detection radius (the paper's t1 for this sortie).
+    pub exposure_h: Hours,
+    /// Relays: which reconnaissance sortie this one covers, when.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub covers: Vec<Cover>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Observation {
+    pub target: String,
+    pub sensor: String,
+    /// Where on the path the observation is made; it lies on `path_km`.
+    pub at_km: Point2,
+    /// Distance flown from take-off to `at_km`.
+    pub along_km: Km,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Cover {
+    pub sortie: String,
+    pub from_h: Hours,
+    pub to_h: Hours,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Totals {
+    pub distance_km: Km,
+    pub flight_time_h: Hours,
+    /// Time inside radar range, all sorties (t1).
+    pub exposure_h: Hours,
+    /// Time outside radar range, all sorties (t2).
+    pub outside_h: Hours,
+    /// When the last airframe lands.
+    pub makespan_h: Hours,
+    /// Distinct physical airframes flown, by airframe type.
+    pub airframes_used: BTreeMap<String, u32>,
+}

@@ -1,0 +1,176 @@
+//! The validated scenario: what the planner may rely on without checking again.
+//!
+//! Every position is already in the local plane ([`Point2`], km), every number finite and in
+//! range, every name unique and every reference resolved. Only [`super::load`] builds one from
+//! a file; tests and generators build them directly.
+
+use crate::units::{Hours, Km, KmPerHour, LatLon, Metres, Point2};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Scenario {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub origin: Origin,
+    pub airframes: Vec<AirframeType>,
+    pub sensors: Vec<Sensor>,
+    /// Every target must be observed once by each of these sensors.
+    pub required_sensors: Vec<String>,
+    pub bases: Vec<Base>,
+    pub groups: Vec<TargetGroup>,
+    pub options: Options,
+}
+
+/// The geodetic anchor of the local plane. `alt` is the ground's altitude above mean sea level
+/// there; it becomes the home altitude of missions and the height of the ENU plane.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Origin {
+    pub position: LatLon,
+    pub alt: Metres,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Role {
+    /// Carries a sensor and observes targets (the paper's FY-1).
+    Recon,
+    /// Keeps reconnaissance UAVs in communication range (the paper's FY-2).
+    Relay,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AirframeType {
+    pub name: String,
+    pub role: Role,
+    pub speed: KmPerHour,
+    /// Flight time available on one sortie.
+    pub endurance: Hours,
+    /// Cruise altitude above home (the base), as MAVLink's relative-altitude frame takes it.
+    pub altitude: Metres,
+    pub turn_radius: Metres,
+    /// Communication range to a reconnaissance UAV; relays only.
+    pub relay_range: Option<Km>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Side {
+    Left,
+    Right,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum SensorKind {
+    /// S-1: images a strip beside the track; a target is seen when it passes on `side`
+    /// within `swath` of the track.
+    SideLooking { side: Side, swath: Km },
+    /// S-2: photographs a target instantly from at most `range`.
+    Optical { range: Km },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sensor {
+    pub name: String,
+    #[serde(flatten)]
+    pub kind: SensorKind,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Base {
+    pub name: String,
+    pub position: Point2,
+    /// Airframes owned, by airframe type name. Types the base does not own are absent.
+    pub fleet: BTreeMap<String, u32>,
+}
+
+impl Base {
+    pub fn owns(&self, airframe_type: &str) -> u32 {
+        self.fleet.get(airframe_type).copied().unwrap_or(0)
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Radar {
+    pub position: Point2,
+    pub radius: Km,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Target {
+    pub name: String,
+    pub position: Point2,
+}
+
+/// The paper's "target subgroup": targets defended by one radar station.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TargetGroup {
+    pub name: String,
+    pub radar: Radar,
+    pub targets: Vec<Target>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum RelayCoverage {
+    /// A reconnaissance UAV needs a relay while it is inside any radar's detection radius.
+    #[default]
+    InRadar,
+    /// ... for its whole flight.
+    Always,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Options {
+    pub seed: u64,
+    /// Ground time between an airframe's landing and its next take-off.
+    pub turnaround: Hours,
+    /// Share of endurance kept in reserve by pre-takeoff checks (0.1 = 10 %).
+    pub reserve_fraction: f64,
+    pub relay_coverage: RelayCoverage,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            seed: 1,
+            turnaround: Hours(1.0),
+            reserve_fraction: 0.10,
+            relay_coverage: RelayCoverage::InRadar,
+        }
+    }
+}
+
+impl Scenario {
+    pub fn airframe(&self, name: &str) -> Option<&AirframeType> {
+        self.airframes.iter().find(|a| a.name == name)
+    }
+
+    pub fn sensor(&self, name: &str) -> Option<&Sensor> {
+        self.sensors.iter().find(|s| s.name == name)
+    }
+
+    pub fn base(&self, name: &str) -> Option<&Base> {
+        self.bases.iter().find(|b| b.name == name)
+    }
+
+    pub fn group(&self, name: &str) -> Option<&TargetGroup> {
+        self.groups.iter().find(|g| g.name == name)
+    }
+
+    pub fn target_count(&self) -> usize {
+        self.groups.iter().map(|g| g.targets.len()).sum()
+    }
+
+    /// Airframes of `airframe_type` owned by all bases together.
+    pub fn fleet_size(&self, airframe_type: &str) -> u32 {
+        self.bases.iter().map(|b| b.owns(airframe_type)).sum()
+    }
+
+    /// The local frame of this scenario's origin.
+    pub fn frame(&self) -> crate::geo::LocalFrame {
+        crate::geo::LocalFrame::new(self.origin.position, self.origin.alt)
+    }
+}
