@@ -35,6 +35,7 @@ impl Failure {
     }
 
     /// The input was fine but the work could not be done (exit 1).
+    #[allow(dead_code)] // the first subcommand to fail at work (plan, upload) uses it
     pub fn work(error: impl Into<anyhow::Error>) -> Self {
         Failure {
             code: 1,

@@ -139,7 +139,7 @@ pub fn parse(text: &str) -> Result<Vec<MISSION_ITEM_INT_DATA>, WplError> {
         let coord = |i: usize, what: &str, limit: f64| -> Result<i32, WplError> {
             let v = num(i, what)?;
             let scaled = if is_global(frame) {
-                if !(v.abs() <= limit) {
+                if v.is_nan() || v.abs() > limit {
                     return Err(err(format!("{what} {v} is outside ±{limit}°")));
                 }
                 (v * 1e7).round()
