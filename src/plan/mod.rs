@@ -1,6 +1,936 @@
-//! Planning: from a validated scenario to a [`Plan`]. Pure: no I/O, no clock, seeded randomness.
+//! Planning: from a validated scenario to a [`Plan`] — the paper's Algorithm 1 end to end.
+//! Pure: no I/O, no clock (the caller passes `stop` for a time limit), seeded randomness.
+//!
+//! The levels and the modules that own them:
+//! 1. [`cluster`] — single-linkage clustering of subgroups into target groups (Eq. 12).
+//!    K is chosen automatically as the fewest groups whose sorties fit the fleet, its bases
+//!    and its endurance, unless [`PlanOptions::clusters`] forces it.
+//! 2. [`routes`] / [`entry_exit`] — the global route of a group between its subgroups
+//!    (subgroups as points: the centroid of their targets) and each subgroup's entry and exit
+//!    (Algorithm 3).
+//! 3. [`allocate`] — sorties to bases and airframes (capacity Eq. 9, endurance Eq. 10,
+//!    turnaround).
+//! 4. [`routes`] — the local route inside each subgroup, entry to exit.
+//! 5. [`sensors`] — the flown polyline per sensor (S-1 imaging legs, S-2 disc touching).
+//! 6. [`exposure`] — time inside (t1) and outside (t2) radar range, exact per segment.
+//!
+//! Readings we take (stated where the paper is silent or self-contradictory):
+//! - The scenario is a local plane in km; flight distance is the Euclidean polyline length in
+//!   the plane, time is length over the airframe type's cruise speed.
+//! - A reconnaissance airframe carries one sensor per sortie; every target needs one
+//!   observation by each of the scenario's `required_sensors`. Each target group is flown by
+//!   one sortie per required sensor, each with the route that suits its sensor (the paper
+//!   flies S-1 and S-2 on one route; [`paper`] does that).
+//! - Level 2–4 routes are computed for each of the (up to [`MAX_BASES`]) bases nearest the
+//!   group, and level 3 chooses among them, so "the base nearest the group" (Algorithm 1,
+//!   step 3) becomes "the base that serves the objective with an airframe free".
+//! - Endurance is planned against `endurance × (1 − reserve_fraction)` (see [`allocate`]).
 
 pub mod aco;
+pub mod allocate;
+pub mod cluster;
+pub mod entry_exit;
+pub mod exposure;
 pub mod model;
+pub mod paper;
+pub mod routes;
+pub mod sensors;
 
+pub use allocate::Objective;
 pub use model::{Cluster, Cover, Observation, PLAN_SCHEMA, Plan, Sortie, Totals};
+
+use crate::scenario::{Role, Scenario, SensorKind};
+use crate::units::{Hours, Km, Point2};
+use allocate::{Job, JobOption};
+use rayon::prelude::*;
+use sensors::SensorRoute;
+use std::collections::{BTreeMap, HashMap};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use thiserror::Error;
+
+/// How many of the bases nearest a target group get their own routes to it.
+pub const MAX_BASES: usize = 4;
+
+/// Above this many subgroups, the search for K uses a short colony run per route and only the
+/// final K gets the full one.
+const QUICK_SEARCH_ABOVE: usize = 16;
+
+/// The exact (Held–Karp) reference tour is computed up to this many subgroups.
+const EXACT_TOUR_MAX: usize = 13;
+
+/// The single-tour reference through all targets is computed up to this many targets.
+const TARGET_TOUR_MAX: usize = 2500;
+
+#[derive(Clone, Debug)]
+pub struct PlanOptions {
+    /// Overrides the scenario's seed.
+    pub seed: Option<u64>,
+    /// Forces K, the number of target groups.
+    pub clusters: Option<usize>,
+    pub objective: Objective,
+    /// Reproduce the paper as written ([`paper`]).
+    pub paper: bool,
+    /// Route engine settings; its seed is derived from the plan's.
+    pub colony: aco::Params,
+}
+
+impl Default for PlanOptions {
+    fn default() -> Self {
+        PlanOptions {
+            seed: None,
+            clusters: None,
+            objective: Objective::FlightTime,
+            paper: false,
+            colony: aco::Params::default(),
+        }
+    }
+}
+
+/// What the planner is doing, for a progress bar.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Progress {
+    /// A new stage; `total` routes will be computed in it.
+    Stage { name: String, total: usize },
+    /// Routes computed so far in the current stage.
+    Routes { done: usize },
+}
+
+#[derive(Debug, Error, PartialEq)]
+pub enum PlanError {
+    #[error("the scenario has no targets")]
+    NoTargets,
+    #[error("no base owns a reconnaissance airframe")]
+    NoRecon,
+    #[error("required sensor {0:?} is not defined in the scenario")]
+    UnknownSensor(String),
+    #[error("--clusters {asked}: the scenario has {groups} subgroups, so K must be 1 to {groups}")]
+    BadClusterCount { asked: usize, groups: usize },
+    /// A sortie cannot be flown within endurance from any base (Eq. 10).
+    #[error("endurance (Eq. 10): {0}")]
+    Endurance(String),
+    #[error("reproduction mode: {0}")]
+    Paper(String),
+}
+
+/// Plan a scenario. `progress` hears about stages and routes; `stop` returning true makes
+/// the route engine finish with the best routes found so far.
+pub fn plan(
+    scenario: &Scenario,
+    opts: &PlanOptions,
+    progress: &(dyn Fn(Progress) + Sync),
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<Plan, PlanError> {
+    let ctx = Ctx::new(scenario, opts)?;
+    if opts.paper {
+        return paper::plan(&ctx, progress, stop);
+    }
+    let n = ctx.groups.len();
+    let points: Vec<Vec<Point2>> = ctx.targets.clone();
+    let dendrogram = cluster::Dendrogram::new(&points);
+    let mut cache = Cache::default();
+    let mut notes = Vec::new();
+
+    let chosen = if let Some(k) = opts.clusters {
+        if k == 0 || k > n {
+            return Err(PlanError::BadClusterCount { asked: k, groups: n });
+        }
+        let ev = ctx.evaluate(&dendrogram.cut(k), &ctx.params, &mut cache, progress, stop);
+        let ev = ev.map_err(|d| PlanError::Endurance(format!("with --clusters {k}: {d}")))?;
+        notes.push(format!("clusters: K = {k}, forced by --clusters"));
+        ev
+    } else {
+        let quick = n > QUICK_SEARCH_ABOVE;
+        let search_params = if quick {
+            aco::Params {
+                iterations: ctx.params.iterations.min(10),
+                ants: ctx.params.ants.min(10),
+                ..ctx.params.clone()
+            }
+        } else {
+            ctx.params.clone()
+        };
+        let mut rejected: Vec<(usize, String)> = Vec::new();
+        let mut feasible = |k: usize, cache: &mut Cache, params: &aco::Params| {
+            let r = ctx.evaluate(&dendrogram.cut(k), params, cache, progress, stop);
+            if let Err(d) = &r {
+                rejected.push((k, d.clone()));
+            }
+            r
+        };
+        // The fewest K that fits: linear for small scenarios, bisection (assuming that more
+        // groups never make a sortie longer) for large ones.
+        let mut found = None;
+        if !quick {
+            for k in 1..=n {
+                if let Ok(ev) = feasible(k, &mut cache, &search_params) {
+                    found = Some((k, ev));
+                    break;
+                }
+            }
+        } else {
+            let (mut lo, mut hi) = (1usize, n);
+            if feasible(n, &mut cache, &search_params).is_ok() {
+                while lo < hi {
+                    let mid = (lo + hi) / 2;
+                    if feasible(mid, &mut cache, &search_params).is_ok() {
+                        hi = mid;
+                    } else {
+                        lo = mid + 1;
+                    }
+                }
+                let mut full_cache = Cache::default();
+                for k in lo..=n {
+                    if let Ok(ev) = feasible(k, &mut full_cache, &ctx.params) {
+                        found = Some((k, ev));
+                        break;
+                    }
+                }
+            }
+        }
+        let Some((k, ev)) = found else {
+            let why = rejected
+                .iter()
+                .rev()
+                .find(|(k, _)| *k == n)
+                .map(|(_, d)| d.clone())
+                .unwrap_or_else(|| "no K fits".into());
+            return Err(PlanError::Endurance(format!(
+                "even with every subgroup its own target group (K = {n}): {why}"
+            )));
+        };
+        let mut line = format!(
+            "clusters: K = {k}, the fewest target groups whose sorties fit the fleet and endurance"
+        );
+        if let Some((rk, why)) = rejected.iter().rev().find(|(rk, _)| *rk < k) {
+            line.push_str(&format!("; K = {rk} does not: {why}"));
+        }
+        notes.push(line);
+        ev
+    };
+    Ok(ctx.assemble(chosen, notes, &dendrogram, progress, stop))
+}
+
+/// What every level needs to know about the scenario, computed once.
+pub(crate) struct Ctx<'a> {
+    pub sc: &'a Scenario,
+    pub seed: u64,
+    pub params: aco::Params,
+    pub objective: Objective,
+    /// Scenario group indices that have targets; planning indices refer to this list.
+    pub groups: Vec<usize>,
+    pub targets: Vec<Vec<Point2>>,
+    /// Representative points of the subgroups (centroids; radar points in paper mode).
+    pub reps: Vec<Point2>,
+    /// (base, airframe type) pairs with at least one reconnaissance airframe.
+    pub recon: Vec<(usize, usize)>,
+    /// Required sensors (scenario indices).
+    pub sensors: Vec<usize>,
+    pub leg: Km,
+}
+
+/// One way to fly a target group from one base: the order, and one route per sensor.
+#[derive(Clone, Debug)]
+pub(crate) struct Candidate {
+    pub base: usize,
+    pub order: routes::TargetOrder,
+    pub routes: Vec<SensorRoute>,
+    pub lengths: Vec<f64>,
+    pub inside: Vec<f64>,
+}
+
+/// A plan for one K before it becomes a [`Plan`].
+pub(crate) struct Evaluation {
+    pub clusters: Vec<Vec<usize>>,
+    pub candidates: Vec<Vec<Candidate>>,
+    /// Per job (cluster × sensor): the job, its candidate per option, and its assignment.
+    pub jobs: Vec<(usize, usize, Job, Vec<usize>)>,
+    pub assignments: Vec<allocate::Assignment>,
+}
+
+#[derive(Default)]
+struct Cache {
+    candidates: HashMap<Vec<usize>, Vec<Candidate>>,
+    local: Mutex<HashMap<(usize, usize, usize), Vec<usize>>>,
+}
+
+impl<'a> Ctx<'a> {
+    pub(crate) fn new(sc: &'a Scenario, opts: &PlanOptions) -> Result<Self, PlanError> {
+        let seed = opts.seed.unwrap_or(sc.options.seed);
+        let groups: Vec<usize> = (0..sc.groups.len())
+            .filter(|&g| !sc.groups[g].targets.is_empty())
+            .collect();
+        if groups.is_empty() {
+            return Err(PlanError::NoTargets);
+        }
+        let targets: Vec<Vec<Point2>> = groups
+            .iter()
+            .map(|&g| sc.groups[g].targets.iter().map(|t| t.position).collect())
+            .collect();
+        let reps = if opts.paper {
+            groups.iter().map(|&g| sc.groups[g].radar.position).collect()
+        } else {
+            targets
+                .iter()
+                .map(|ts| {
+                    let n = ts.len() as f64;
+                    Point2::new(
+                        ts.iter().map(|p| p.x).sum::<f64>() / n,
+                        ts.iter().map(|p| p.y).sum::<f64>() / n,
+                    )
+                })
+                .collect()
+        };
+        let mut recon = Vec::new();
+        for (b, base) in sc.bases.iter().enumerate() {
+            for (t, a) in sc.airframes.iter().enumerate() {
+                if a.role == Role::Recon && base.owns(&a.name) > 0 {
+                    recon.push((b, t));
+                }
+            }
+        }
+        if recon.is_empty() && !opts.paper {
+            return Err(PlanError::NoRecon);
+        }
+        let sensors = sc
+            .required_sensors
+            .iter()
+            .map(|name| {
+                sc.sensors
+                    .iter()
+                    .position(|s| &s.name == name)
+                    .ok_or_else(|| PlanError::UnknownSensor(name.clone()))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let turn = sc
+            .airframes
+            .iter()
+            .filter(|a| a.role == Role::Recon)
+            .map(|a| a.turn_radius)
+            .fold(crate::units::Metres(0.0), |m, r| if r.0 > m.0 { r } else { m });
+        Ok(Ctx {
+            sc,
+            seed,
+            params: aco::Params {
+                seed,
+                ..opts.colony.clone()
+            },
+            objective: opts.objective,
+            groups,
+            targets,
+            reps,
+            recon,
+            sensors,
+            leg: sensors::imaging_leg_length(turn),
+        })
+    }
+
+    pub(crate) fn usable(&self, airframe_type: usize) -> Hours {
+        let a = &self.sc.airframes[airframe_type];
+        a.endurance * (1.0 - self.sc.options.reserve_fraction)
+    }
+
+    /// The bases (scenario indices) nearest a cluster that own reconnaissance airframes.
+    fn candidate_bases(&self, members: &[usize]) -> Vec<usize> {
+        let mut bases: Vec<usize> = self.recon.iter().map(|r| r.0).collect();
+        bases.dedup();
+        let dist = |b: usize| {
+            let p = self.sc.bases[b].position;
+            members
+                .iter()
+                .map(|&g| p.distance(self.reps[g]).0)
+                .fold(f64::INFINITY, f64::min)
+        };
+        bases.sort_by(|&a, &b| dist(a).total_cmp(&dist(b)).then(a.cmp(&b)));
+        bases.truncate(MAX_BASES);
+        bases
+    }
+
+    /// The sensor routes of one target order from `base`.
+    pub(crate) fn sensor_routes(&self, base: Point2, order: &routes::TargetOrder) -> Vec<SensorRoute> {
+        let targets: Vec<&crate::scenario::Target> = order
+            .targets
+            .iter()
+            .map(|&(g, t)| &self.sc.groups[self.groups[g]].targets[t])
+            .collect();
+        self.sensors
+            .iter()
+            .map(|&s| {
+                let sensor = &self.sc.sensors[s];
+                match &sensor.kind {
+                    SensorKind::Optical { range } => {
+                        sensors::optical_route(base, &targets, *range, &sensor.name)
+                    }
+                    SensorKind::SideLooking { side, swath } => sensors::side_looking_route(
+                        base,
+                        &targets,
+                        *side,
+                        *swath,
+                        self.leg,
+                        &sensor.name,
+                    ),
+                }
+            })
+            .collect()
+    }
+
+    fn local_solver<'c>(
+        &'c self,
+        params: &'c aco::Params,
+        cache: &'c Mutex<HashMap<(usize, usize, usize), Vec<usize>>>,
+        stop: &'c (dyn Fn() -> bool + Sync),
+    ) -> impl Fn(usize, usize, usize) -> Vec<usize> + Sync + 'c {
+        move |g, entry, exit| {
+            if let Ok(c) = cache.lock()
+                && let Some(o) = c.get(&(g, entry, exit))
+            {
+                return o.clone();
+            }
+            // The seed depends only on the call, so the cache cannot make runs differ.
+            let p = aco::Params {
+                seed: routes::mix_seed(params.seed, &[g as u64, entry as u64, exit as u64]),
+                ..params.clone()
+            };
+            let o = routes::local_order(&self.targets[g], entry, exit, &p, stop);
+            if let Ok(mut c) = cache.lock() {
+                c.insert((g, entry, exit), o.clone());
+            }
+            o
+        }
+    }
+
+    fn candidates(
+        &self,
+        members: &[usize],
+        params: &aco::Params,
+        local: &(dyn Fn(usize, usize, usize) -> Vec<usize> + Sync),
+        stop: &(dyn Fn() -> bool + Sync),
+    ) -> Vec<Candidate> {
+        let reps: Vec<Point2> = members.iter().map(|&g| self.reps[g]).collect();
+        let targets: Vec<Vec<Point2>> = members.iter().map(|&g| self.targets[g].clone()).collect();
+        let radars: Vec<crate::scenario::Radar> =
+            self.sc.groups.iter().map(|g| g.radar.clone()).collect();
+        self.candidate_bases(members)
+            .into_iter()
+            .map(|b| {
+                let base = self.sc.bases[b].position;
+                let p = aco::Params {
+                    seed: routes::mix_seed(params.seed, &[b as u64, members[0] as u64]),
+                    ..params.clone()
+                };
+                let local_m = |i: usize, e: usize, x: usize| local(members[i], e, x);
+                let mut order = routes::target_order(base, &reps, &targets, &p, stop, &local_m);
+                // Back to planning indices.
+                order.subgroups = order.subgroups.iter().map(|&i| members[i]).collect();
+                order.targets = order.targets.iter().map(|&(i, t)| (members[i], t)).collect();
+                let routes = self.sensor_routes(base, &order);
+                let lengths = routes.iter().map(|r| exposure::path_length(&r.path).0).collect();
+                let inside = routes
+                    .iter()
+                    .map(|r| exposure::inside_length(&r.path, &radars).0)
+                    .collect();
+                Candidate {
+                    base: b,
+                    order,
+                    routes,
+                    lengths,
+                    inside,
+                }
+            })
+            .collect()
+    }
+
+    /// Plan one clustering. Err: the worst endurance shortfall, in words.
+    fn evaluate(
+        &self,
+        clusters: &[Vec<usize>],
+        params: &aco::Params,
+        cache: &mut Cache,
+        progress: &(dyn Fn(Progress) + Sync),
+        stop: &(dyn Fn() -> bool + Sync),
+    ) -> Result<Evaluation, String> {
+        let todo: Vec<&Vec<usize>> = clusters
+            .iter()
+            .filter(|c| !cache.candidates.contains_key(*c))
+            .collect();
+        progress(Progress::Stage {
+            name: format!("K = {}", clusters.len()),
+            total: todo.len(),
+        });
+        let done = AtomicUsize::new(0);
+        let local = self.local_solver(params, &cache.local, stop);
+        let fresh: Vec<(Vec<usize>, Vec<Candidate>)> = todo
+            .par_iter()
+            .map(|c| {
+                let cands = self.candidates(c, params, &local, stop);
+                let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                progress(Progress::Routes { done: d });
+                ((*c).clone(), cands)
+            })
+            .collect();
+        cache.candidates.extend(fresh);
+        let candidates: Vec<Vec<Candidate>> = clusters
+            .iter()
+            .map(|c| cache.candidates.get(c).cloned().unwrap_or_default())
+            .collect();
+
+        let mut jobs = Vec::new();
+        let mut worst: Option<(f64, String)> = None;
+        for (ci, cands) in candidates.iter().enumerate() {
+            for si in 0..self.sensors.len() {
+                let mut options = Vec::new();
+                let mut which = Vec::new();
+                let mut shortfall: Option<(f64, String)> = None;
+                for (k, c) in cands.iter().enumerate() {
+                    for &(b, t) in self.recon.iter().filter(|r| r.0 == c.base) {
+                        let a = &self.sc.airframes[t];
+                        let time = Km(c.lengths[si]) / a.speed;
+                        let usable = self.usable(t);
+                        if time.0 <= usable.0 {
+                            options.push(JobOption {
+                                base: b,
+                                airframe_type: t,
+                                time,
+                                exposure: Km(c.inside[si]) / a.speed,
+                            });
+                            which.push(k);
+                        } else if shortfall.as_ref().is_none_or(|s| time.0 - usable.0 < s.0) {
+                            shortfall = Some((
+                                time.0 - usable.0,
+                                format!(
+                                    "target group {} ({}) needs a {} sortie of {:.1} km = {:.2} h from {} at {} km/h; \
+                                     {} may fly {:.2} h ({} h less the {:.0} % reserve): over by {:.2} h",
+                                    cluster::cluster_name(ci),
+                                    c.order
+                                        .subgroups
+                                        .iter()
+                                        .map(|&g| self.sc.groups[self.groups[g]].name.as_str())
+                                        .collect::<Vec<_>>()
+                                        .join(", "),
+                                    self.sc.sensors[self.sensors[si]].name,
+                                    c.lengths[si],
+                                    time.0,
+                                    self.sc.bases[b].name,
+                                    a.speed.0,
+                                    a.name,
+                                    usable.0,
+                                    a.endurance.0,
+                                    self.sc.options.reserve_fraction * 100.0,
+                                    time.0 - usable.0
+                                ),
+                            ));
+                        }
+                    }
+                }
+                if options.is_empty() {
+                    if let Some(s) = shortfall
+                        && worst.as_ref().is_none_or(|w| s.0 > w.0)
+                    {
+                        worst = Some(s);
+                    }
+                }
+                jobs.push((ci, si, Job { options }, which));
+            }
+        }
+        if let Some((_, why)) = worst {
+            return Err(why);
+        }
+        let owned = |b: usize, t: usize| self.sc.bases[b].owns(&self.sc.airframes[t].name);
+        let job_list: Vec<Job> = jobs.iter().map(|j| j.2.clone()).collect();
+        let assignments = allocate::allocate(
+            &job_list,
+            &owned,
+            self.sc.options.turnaround,
+            self.objective,
+        )
+        .into_iter()
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(|| "a sortie found no airframe".to_string())?;
+        Ok(Evaluation {
+            clusters: clusters.to_vec(),
+            candidates,
+            jobs,
+            assignments,
+        })
+    }
+
+    /// The sortie record for a path flown by one airframe.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn sortie(
+        &self,
+        base: usize,
+        airframe_type: usize,
+        airframe_no: u32,
+        flight: u32,
+        sensor: &str,
+        route: &SensorRoute,
+        takeoff: Hours,
+        frame: &crate::geo::LocalFrame,
+    ) -> Sortie {
+        let a = &self.sc.airframes[airframe_type];
+        let radars: Vec<crate::scenario::Radar> =
+            self.sc.groups.iter().map(|g| g.radar.clone()).collect();
+        let airframe_id = format!("{}-{}-{}", self.sc.bases[base].name, a.name, airframe_no);
+        let mut id = format!("{}-{}", airframe_id, sensor.replace('-', ""));
+        if flight > 1 {
+            id.push_str(&format!("-f{flight}"));
+        }
+        let length = exposure::path_length(&route.path);
+        let time = length / a.speed;
+        let inside = exposure::inside_length(&route.path, &radars);
+        Sortie {
+            id,
+            airframe_type: a.name.clone(),
+            airframe_id,
+            base: self.sc.bases[base].name.clone(),
+            role: Role::Recon,
+            sensor: Some(sensor.to_string()),
+            takeoff_h: takeoff,
+            landing_h: takeoff + time,
+            path_latlon: route.path.iter().map(|p| frame.to_latlon(*p)).collect(),
+            path_km: route.path.clone(),
+            times_h: None,
+            observations: route.observations.clone(),
+            length_km: length,
+            time_h: time,
+            exposure_h: inside / a.speed,
+            covers: vec![],
+        }
+    }
+
+    /// Turn an evaluation into the Plan, with its notes on what binds.
+    fn assemble(
+        &self,
+        ev: Evaluation,
+        mut notes: Vec<String>,
+        dendrogram: &cluster::Dendrogram,
+        progress: &(dyn Fn(Progress) + Sync),
+        stop: &(dyn Fn() -> bool + Sync),
+    ) -> Plan {
+        let frame = self.sc.frame();
+        let mut sorties = Vec::new();
+        let mut clusters = Vec::new();
+        let mut external: BTreeMap<String, f64> = BTreeMap::new();
+        for (ci, members) in ev.clusters.iter().enumerate() {
+            let mut order_names = None;
+            for (ji, (jc, si, job, which)) in ev.jobs.iter().enumerate() {
+                if *jc != ci {
+                    continue;
+                }
+                let a = &ev.assignments[ji];
+                let o = &job.options[a.option];
+                let cand = &ev.candidates[ci][which[a.option]];
+                let sensor = &self.sc.sensors[self.sensors[*si]].name;
+                *external.entry(sensor.clone()).or_default() += cand.order.external_km;
+                if order_names.is_none() {
+                    order_names = Some(
+                        cand.order
+                            .subgroups
+                            .iter()
+                            .map(|&g| self.sc.groups[self.groups[g]].name.clone())
+                            .collect::<Vec<_>>(),
+                    );
+                }
+                sorties.push(self.sortie(
+                    o.base,
+                    o.airframe_type,
+                    a.airframe,
+                    a.flight,
+                    sensor,
+                    &cand.routes[*si],
+                    a.takeoff,
+                    &frame,
+                ));
+            }
+            clusters.push(Cluster {
+                name: cluster::cluster_name(ci),
+                subgroups: order_names.unwrap_or_else(|| {
+                    members
+                        .iter()
+                        .map(|&g| self.sc.groups[self.groups[g]].name.clone())
+                        .collect()
+                }),
+            });
+        }
+        if let Some(d) = dendrogram.split_distance(ev.clusters.len()) {
+            notes.push(format!(
+                "clusters: single linkage (Eq. 12) on the shortest target-to-target distance between \
+                 subgroups; the last split cut a link of {d:.1} km"
+            ));
+        }
+        sorties.sort_by(|a, b| a.takeoff_h.0.total_cmp(&b.takeoff_h.0).then(a.id.cmp(&b.id)));
+        notes.extend(self.binding_notes(&sorties));
+        notes.extend(self.bounds(&sorties, &external, progress, stop));
+        finish(self, sorties, clusters, notes)
+    }
+
+    /// What bound the plan: endurance, capacity, reuse, sensor geometry.
+    pub(crate) fn binding_notes(&self, sorties: &[Sortie]) -> Vec<String> {
+        let mut notes = Vec::new();
+        // Endurance: the longest sortie per type against its usable endurance.
+        for (t, a) in self.sc.airframes.iter().enumerate() {
+            if let Some(s) = sorties
+                .iter()
+                .filter(|s| s.airframe_type == a.name)
+                .max_by(|x, y| x.time_h.0.total_cmp(&y.time_h.0))
+            {
+                notes.push(format!(
+                    "endurance (Eq. 10): longest {} sortie {} flies {:.2} h of {:.2} h usable ({} h less the {:.0} % reserve), margin {:.2} h",
+                    a.name,
+                    s.id,
+                    s.time_h.0,
+                    self.usable(t).0,
+                    a.endurance.0,
+                    self.sc.options.reserve_fraction * 100.0,
+                    self.usable(t).0 - s.time_h.0
+                ));
+            }
+        }
+        // Capacity: peak airframes in the air per base and type.
+        for b in &self.sc.bases {
+            for a in &self.sc.airframes {
+                let mine: Vec<&Sortie> = sorties
+                    .iter()
+                    .filter(|s| s.base == b.name && s.airframe_type == a.name)
+                    .collect();
+                if mine.is_empty() {
+                    continue;
+                }
+                let (peak, at) = peak_in_air(&mine);
+                let owned = b.owns(&a.name);
+                let mut line = format!(
+                    "capacity (Eq. 9): {} owns {} {}: at most {} in the air at once (at {:.2} h)",
+                    b.name, owned, a.name, peak, at
+                );
+                if peak as u32 >= owned {
+                    line.push_str(" — all of them; this binds");
+                }
+                if peak as u32 > owned {
+                    line.push_str(&format!(" — OVER CAPACITY by {}", peak as u32 - owned));
+                }
+                notes.push(line);
+                let mut by_airframe: BTreeMap<&str, Vec<&Sortie>> = BTreeMap::new();
+                for s in &mine {
+                    by_airframe.entry(&s.airframe_id).or_default().push(s);
+                }
+                for (id, ss) in by_airframe {
+                    if ss.len() > 1 {
+                        let spans: Vec<String> = ss
+                            .iter()
+                            .map(|s| format!("{:.2}–{:.2} h", s.takeoff_h.0, s.landing_h.0))
+                            .collect();
+                        notes.push(format!(
+                            "reuse: {} flies {} sorties ({}), {:.2} h turnaround between",
+                            id,
+                            ss.len(),
+                            spans.join(", "),
+                            self.sc.options.turnaround.0
+                        ));
+                    }
+                }
+            }
+        }
+        // Sensors.
+        for &s in &self.sensors {
+            let sensor = &self.sc.sensors[s];
+            match &sensor.kind {
+                SensorKind::SideLooking { side, swath } => notes.push(format!(
+                    "sensor {}: every target imaged abeam on the {} at {:.2} km (the centre of the {:.2} km swath) \
+                     from the middle of its own {:.2} km straight imaging leg",
+                    sensor.name,
+                    match side {
+                        crate::scenario::Side::Right => "right",
+                        crate::scenario::Side::Left => "left",
+                    },
+                    swath.0 / 2.0,
+                    swath.0,
+                    self.leg.0
+                )),
+                SensorKind::Optical { range } => {
+                    let obs: Vec<(&Sortie, &Observation)> = sorties
+                        .iter()
+                        .flat_map(|so| so.observations.iter().map(move |o| (so, o)))
+                        .filter(|(_, o)| o.sensor == sensor.name)
+                        .collect();
+                    let far = obs
+                        .iter()
+                        .map(|(_, o)| {
+                            self.target_position(&o.target)
+                                .map_or(0.0, |p| p.distance(o.at_km).0)
+                        })
+                        .fold(0.0, f64::max);
+                    let vertices: usize = sorties
+                        .iter()
+                        .filter(|so| so.sensor.as_deref() == Some(&sensor.name))
+                        .map(|so| so.path_km.len().saturating_sub(2))
+                        .sum();
+                    notes.push(format!(
+                        "sensor {}: {} targets photographed within {:.2} km (first sight at up to {:.2} km); \
+                         the routes touch the discs with {} turn points, so {} targets are seen from a leg \
+                         flown for another",
+                        sensor.name,
+                        obs.len(),
+                        range.0,
+                        far,
+                        vertices,
+                        obs.len().saturating_sub(vertices)
+                    ));
+                }
+            }
+        }
+        notes
+    }
+
+    fn target_position(&self, name: &str) -> Option<Point2> {
+        self.sc
+            .groups
+            .iter()
+            .flat_map(|g| &g.targets)
+            .find(|t| t.name == name)
+            .map(|t| t.position)
+    }
+
+    /// Reference tours the plan is measured against, and the gaps.
+    pub(crate) fn bounds(
+        &self,
+        sorties: &[Sortie],
+        external: &BTreeMap<String, f64>,
+        progress: &(dyn Fn(Progress) + Sync),
+        stop: &(dyn Fn() -> bool + Sync),
+    ) -> Vec<String> {
+        let mut notes = Vec::new();
+        let mut bases: Vec<usize> = self.recon.iter().map(|r| r.0).collect();
+        bases.dedup();
+        if bases.is_empty() {
+            bases = (0..self.sc.bases.len()).collect();
+        }
+        progress(Progress::Stage {
+            name: "reference tours".into(),
+            total: bases.len(),
+        });
+        // Through the subgroup points: exact when small.
+        let mut best_ext: Option<(f64, usize, bool)> = None;
+        for &b in &bases {
+            let base = self.sc.bases[b].position;
+            let (len, exact) = match routes::exact_tour(base, &self.reps, EXACT_TOUR_MAX) {
+                Some(l) => (l, true),
+                None => {
+                    let order = routes::global_order(base, &self.reps, &self.params, stop);
+                    (routes::tour_length(base, order.iter().map(|&g| self.reps[g])), false)
+                }
+            };
+            if best_ext.is_none_or(|e| len < e.0) {
+                best_ext = Some((len, b, exact));
+            }
+        }
+        let speed = self
+            .recon
+            .first()
+            .map(|r| (self.sc.airframes[r.1].speed, self.usable(r.1)));
+        if let Some((len, b, exact)) = best_ext {
+            for (sensor, plan_ext) in external {
+                notes.push(format!(
+                    "bound: the plan's tours through the subgroup points total {:.2} km for {}; one tour from {} \
+                     through all {} of them is {:.2} km ({}){}: gap {:+.1} %",
+                    plan_ext,
+                    sensor,
+                    self.sc.bases[b].name,
+                    self.reps.len(),
+                    len,
+                    if exact { "exact, Held–Karp" } else { "route engine, not proven optimal" },
+                    speed.map_or(String::new(), |(v, u)| {
+                        let h = Km(len) / v;
+                        format!(
+                            ", {:.2} h{}",
+                            h.0,
+                            if h.0 <= u.0 { " — would fit one sortie" } else { "" }
+                        )
+                    }),
+                    (plan_ext / len - 1.0) * 100.0
+                ));
+            }
+        }
+        // Through all targets, one tour from the best base: a yardstick per sensor.
+        let all: Vec<Point2> = self.targets.iter().flatten().copied().collect();
+        if all.len() <= TARGET_TOUR_MAX {
+            let mut best: Option<(f64, usize)> = None;
+            for &b in &bases {
+                let base = self.sc.bases[b].position;
+                let order = routes::global_order(base, &all, &self.params, stop);
+                let len = routes::tour_length(base, order.iter().map(|&i| all[i]));
+                if best.is_none_or(|x| len < x.0) {
+                    best = Some((len, b));
+                }
+                progress(Progress::Routes { done: 1 });
+            }
+            if let Some((len, b)) = best {
+                for &s in &self.sensors {
+                    let name = &self.sc.sensors[s].name;
+                    let plan_len: f64 = sorties
+                        .iter()
+                        .filter(|so| so.sensor.as_deref() == Some(name))
+                        .map(|so| so.length_km.0)
+                        .sum();
+                    notes.push(format!(
+                        "bound: {} sorties fly {:.2} km in all; one tour from {} over all {} targets is {:.2} km \
+                         (route engine): gap {:+.1} %",
+                        name,
+                        plan_len,
+                        self.sc.bases[b].name,
+                        all.len(),
+                        len,
+                        (plan_len / len - 1.0) * 100.0
+                    ));
+                }
+            }
+        }
+        notes
+    }
+}
+
+/// The largest number of sorties in the air at once, and when.
+fn peak_in_air(sorties: &[&Sortie]) -> (usize, f64) {
+    let mut events: Vec<(f64, i32)> = Vec::new();
+    for s in sorties {
+        events.push((s.takeoff_h.0, 1));
+        events.push((s.landing_h.0, -1));
+    }
+    // Landings before take-offs at the same instant: an airframe that lands frees its slot.
+    events.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let (mut cur, mut peak, mut at) = (0i32, 0i32, 0.0);
+    for (t, d) in events {
+        cur += d;
+        if cur > peak {
+            peak = cur;
+            at = t;
+        }
+    }
+    (peak.max(0) as usize, at)
+}
+
+/// Totals and the Plan value.
+pub(crate) fn finish(ctx: &Ctx, sorties: Vec<Sortie>, clusters: Vec<Cluster>, notes: Vec<String>) -> Plan {
+    let mut used: BTreeMap<String, std::collections::BTreeSet<String>> = BTreeMap::new();
+    for s in &sorties {
+        used.entry(s.airframe_type.clone())
+            .or_default()
+            .insert(s.airframe_id.clone());
+    }
+    let totals = Totals {
+        distance_km: sorties.iter().map(|s| s.length_km).sum(),
+        flight_time_h: sorties.iter().map(|s| s.time_h).sum(),
+        exposure_h: sorties.iter().map(|s| s.exposure_h).sum(),
+        outside_h: sorties.iter().map(|s| s.time_h - s.exposure_h).sum(),
+        makespan_h: Hours(sorties.iter().map(|s| s.landing_h.0).fold(0.0, f64::max)),
+        airframes_used: used.into_iter().map(|(k, v)| (k, v.len() as u32)).collect(),
+    };
+    Plan {
+        schema: PLAN_SCHEMA.to_string(),
+        seed: ctx.seed,
+        scenario: ctx.sc.clone(),
+        clusters,
+        sorties,
+        totals,
+        notes,
+    }
+}
