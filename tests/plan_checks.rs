@@ -1,0 +1,178 @@
+//! The planner's promises on the paper scenario, recomputed from the flown polylines.
+
+mod common;
+
+use sortie::plan::{Objective, PlanError, PlanOptions, plan};
+use sortie::scenario::Target;
+use sortie::units::Point2;
+
+fn quiet(_: sortie::plan::Progress) {}
+
+fn run(opts: &PlanOptions) -> sortie::plan::Plan {
+    plan(&common::paper(), opts, &quiet, &|| false).expect("the paper scenario plans")
+}
+
+#[test]
+fn default_plan_meets_every_constraint() {
+    let p = run(&PlanOptions::default());
+    let bad = common::violations(&p, true);
+    assert!(bad.is_empty(), "{bad:#?}");
+    // Every target appears in exactly one observation per sensor.
+    for sensor in ["S-1", "S-2"] {
+        let mut seen: Vec<&str> = p
+            .sorties
+            .iter()
+            .flat_map(|s| &s.observations)
+            .filter(|o| o.sensor == sensor)
+            .map(|o| o.target.as_str())
+            .collect();
+        seen.sort();
+        assert_eq!(seen.len(), 68, "{sensor}");
+        seen.dedup();
+        assert_eq!(seen.len(), 68, "{sensor}");
+    }
+    // Totals add up.
+    let d: f64 = p.sorties.iter().map(|s| s.length_km.0).sum();
+    assert!((d - p.totals.distance_km.0).abs() < 1e-6);
+    let landing = p.sorties.iter().map(|s| s.landing_h.0).fold(0.0, f64::max);
+    assert!((landing - p.totals.makespan_h.0).abs() < 1e-9);
+    assert_eq!(p.totals.airframes_used.get("FY-1").copied().unwrap_or(0) as usize, {
+        let mut ids: Vec<&str> = p.sorties.iter().map(|s| s.airframe_id.as_str()).collect();
+        ids.sort();
+        ids.dedup();
+        ids.len()
+    });
+    // The lat/lon path is the local path in WGS84.
+    let frame = p.scenario.frame();
+    for s in &p.sorties {
+        assert_eq!(s.path_km.len(), s.path_latlon.len());
+        for (xy, ll) in s.path_km.iter().zip(&s.path_latlon) {
+            assert!(frame.to_local(*ll).distance(*xy).0 < 1e-6);
+        }
+    }
+}
+
+#[test]
+fn s1_legs_are_straight_segments_with_the_target_abeam_on_the_right() {
+    let p = run(&PlanOptions::default());
+    let sc = &p.scenario;
+    for s in p.sorties.iter().filter(|s| s.sensor.as_deref() == Some("S-1")) {
+        for o in &s.observations {
+            let t = sc
+                .groups
+                .iter()
+                .flat_map(|g| &g.targets)
+                .find(|t| t.name == o.target)
+                .expect("target");
+            // The segment holding the observation: at least 1 km long, target at 1 km right.
+            let w = s
+                .path_km
+                .windows(2)
+                .find(|w| common::seg_dist(w[0], w[1], o.at_km) < 1e-9)
+                .expect("on path");
+            assert!(w[0].distance(w[1]).0 >= 1.0 - 1e-9);
+            assert!((o.at_km.distance(t.position).0 - 1.0).abs() < 1e-6);
+            assert!(common::imaged_on_right(w, t.position, 2.0));
+        }
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_plan() {
+    let a = serde_json::to_string(&run(&PlanOptions::default())).expect("json");
+    let b = serde_json::to_string(&run(&PlanOptions::default())).expect("json");
+    assert_eq!(a, b);
+}
+
+#[test]
+fn forced_clusters_and_objectives_still_meet_every_constraint() {
+    for (k, objective) in [
+        (Some(3), Objective::FlightTime),
+        (Some(10), Objective::FlightTime),
+        (None, Objective::Makespan),
+        (None, Objective::Exposure),
+    ] {
+        let p = run(&PlanOptions {
+            clusters: k,
+            objective,
+            ..PlanOptions::default()
+        });
+        let bad = common::violations(&p, true);
+        assert!(bad.is_empty(), "{k:?} {objective:?}: {bad:#?}");
+        if let Some(k) = k {
+            assert_eq!(p.clusters.len(), k);
+            assert_eq!(p.sorties.len(), 2 * k);
+        }
+    }
+}
+
+#[test]
+fn makespan_objective_lands_no_later_than_the_flight_time_objective() {
+    let t = run(&PlanOptions {
+        clusters: Some(4),
+        ..PlanOptions::default()
+    });
+    let m = run(&PlanOptions {
+        clusters: Some(4),
+        objective: Objective::Makespan,
+        ..PlanOptions::default()
+    });
+    assert!(m.totals.makespan_h.0 <= t.totals.makespan_h.0 + 1e-9);
+    assert!(t.totals.flight_time_h.0 <= m.totals.flight_time_h.0 + 1e-9);
+}
+
+#[test]
+fn an_unreachable_target_is_refused_with_the_shortfall() {
+    let mut sc = common::paper();
+    sc.groups[0].targets.push(Target {
+        name: "FAR".into(),
+        position: Point2::new(264.0, 1700.0),
+    });
+    let err = plan(&sc, &PlanOptions::default(), &quiet, &|| false).expect_err("infeasible");
+    let PlanError::Endurance(msg) = &err else {
+        panic!("{err:?}")
+    };
+    assert!(msg.contains("over by"), "{msg}");
+    assert!(err.to_string().starts_with("endurance (Eq. 10)"), "{err}");
+}
+
+#[test]
+fn auto_k_is_the_fewest_that_fit_and_fewer_are_refused() {
+    // With the paper's 10 h, one group of all ten subgroups fits (two sorties in all); with a
+    // 5 h airframe it does not, and K grows until every sortie fits.
+    let one = run(&PlanOptions::default());
+    assert_eq!(one.clusters.len(), 1);
+    let mut sc = common::paper();
+    sc.airframes[0].endurance = sortie::units::Hours(5.0);
+    let auto = plan(&sc, &PlanOptions::default(), &quiet, &|| false).expect("plans");
+    let k = auto.clusters.len();
+    assert!(k > 1);
+    assert!(common::violations(&auto, true).is_empty());
+    let fewer = plan(
+        &sc,
+        &PlanOptions {
+            clusters: Some(k - 1),
+            ..PlanOptions::default()
+        },
+        &quiet,
+        &|| false,
+    );
+    match fewer {
+        Err(PlanError::Endurance(msg)) => {
+            assert!(msg.contains(&format!("--clusters {}", k - 1)) && msg.contains("over by"), "{msg}")
+        }
+        other => panic!("{:?}", other.map(|p| p.totals)),
+    }
+}
+
+#[test]
+fn a_scenario_without_reconnaissance_airframes_is_refused() {
+    let mut sc = common::paper();
+    for b in &mut sc.bases {
+        b.fleet.remove("FY-1");
+    }
+    assert_eq!(
+        plan(&sc, &PlanOptions::default(), &quiet, &|| false).map(|_| ()),
+        Err(PlanError::NoRecon)
+    );
+}
