@@ -1,9 +1,12 @@
 //! `sortie check SCENARIO`: load and validate a scenario, print a summary.
 
 use super::{Failure, Outcome};
+use serde::Serialize;
+use sortie::scenario::{self, Scenario};
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-/// Validate a scenario file and summarise it.
+/// Validate a scenario file and summarise it (bases, fleet, groups, targets, extent).
 #[derive(clap::Args)]
 pub struct Args {
     /// The scenario (TOML).
@@ -13,10 +16,93 @@ pub struct Args {
     json: bool,
 }
 
+#[derive(Serialize)]
+struct Summary {
+    name: String,
+    bases: usize,
+    /// Airframes owned by all bases, by airframe type.
+    fleet: BTreeMap<String, u32>,
+    groups: usize,
+    targets: usize,
+    sensors: Vec<String>,
+    required_sensors: Vec<String>,
+    /// Bounding box of bases, radars and targets in the local plane, km.
+    extent_km: Extent,
+}
+
+#[derive(Serialize)]
+struct Extent {
+    min_x: f64,
+    min_y: f64,
+    max_x: f64,
+    max_y: f64,
+    width: f64,
+    height: f64,
+}
+
+fn summarise(s: &Scenario) -> Summary {
+    let points = s
+        .bases
+        .iter()
+        .map(|b| b.position)
+        .chain(s.groups.iter().map(|g| g.radar.position))
+        .chain(
+            s.groups
+                .iter()
+                .flat_map(|g| g.targets.iter().map(|t| t.position)),
+        );
+    let (mut min_x, mut min_y, mut max_x, mut max_y) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+    for p in points {
+        (min_x, min_y) = (min_x.min(p.x), min_y.min(p.y));
+        (max_x, max_y) = (max_x.max(p.x), max_y.max(p.y));
+    }
+    Summary {
+        name: s.name.clone(),
+        bases: s.bases.len(),
+        fleet: s
+            .airframes
+            .iter()
+            .map(|a| (a.name.clone(), s.fleet_size(&a.name)))
+            .collect(),
+        groups: s.groups.len(),
+        targets: s.target_count(),
+        sensors: s.sensors.iter().map(|x| x.name.clone()).collect(),
+        required_sensors: s.required_sensors.clone(),
+        extent_km: Extent {
+            min_x,
+            min_y,
+            max_x,
+            max_y,
+            width: max_x - min_x,
+            height: max_y - min_y,
+        },
+    }
+}
+
 pub fn run(args: Args) -> Outcome {
-    let _ = args.json;
-    Err(Failure::input(anyhow::anyhow!(
-        "{}: scenario loading is not written yet",
-        args.scenario.display()
-    )))
+    let scenario = scenario::load(&args.scenario).map_err(Failure::input)?;
+    let s = summarise(&scenario);
+    if args.json {
+        let text = serde_json::to_string_pretty(&s).map_err(Failure::work)?;
+        println!("{text}");
+        return Ok(());
+    }
+    let fleet: Vec<String> = s.fleet.iter().map(|(t, n)| format!("{n} × {t}")).collect();
+    let e = &s.extent_km;
+    println!("{}: ok", args.scenario.display());
+    println!("  scenario  {}", s.name);
+    println!("  bases     {}", s.bases);
+    println!("  fleet     {}", fleet.join(", "));
+    println!("  groups    {}", s.groups);
+    println!("  targets   {}", s.targets);
+    println!(
+        "  sensors   {} (every target observed by {})",
+        s.sensors.join(", "),
+        s.required_sensors.join(" and ")
+    );
+    println!(
+        "  extent    {:.1} × {:.1} km (x {:.1}..{:.1}, y {:.1}..{:.1})",
+        e.width, e.height, e.min_x, e.max_x, e.min_y, e.max_y
+    );
+    Ok(())
 }

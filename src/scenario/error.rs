@@ -1,0 +1,68 @@
+//! What can be wrong with a scenario file, said so that a person can fix it.
+
+use std::fmt;
+use std::path::PathBuf;
+use thiserror::Error;
+
+/// One thing wrong with a scenario: where (line/column when known), which item, which field.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Problem {
+    pub line: Option<usize>,
+    pub column: Option<usize>,
+    /// The item, e.g. `airframes[1] "FY-2"` or `groups[0] "A01" targets[3] "A0104"`.
+    pub item: String,
+    /// The key within the item, when the problem is one field's.
+    pub field: Option<String>,
+    pub message: String,
+}
+
+impl fmt::Display for Problem {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(line) = self.line {
+            write!(f, "{line}:{}: ", self.column.unwrap_or(1))?;
+        }
+        write!(f, "{}", self.item)?;
+        if let Some(field) = &self.field {
+            write!(f, ": {field}")?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+#[derive(Debug, Error)]
+pub enum ScenarioError {
+    #[error("cannot read scenario {}", path.display())]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}", render_invalid(path, problems))]
+    Invalid {
+        path: PathBuf,
+        problems: Vec<Problem>,
+    },
+}
+
+impl ScenarioError {
+    /// The problems found, empty for a read error.
+    pub fn problems(&self) -> &[Problem] {
+        match self {
+            ScenarioError::Read { .. } => &[],
+            ScenarioError::Invalid { problems, .. } => problems,
+        }
+    }
+}
+
+fn render_invalid(path: &std::path::Path, problems: &[Problem]) -> String {
+    let n = problems.len();
+    let mut s = format!(
+        "scenario {} has {n} problem{}:",
+        path.display(),
+        if n == 1 { "" } else { "s" }
+    );
+    for p in problems {
+        s.push_str(&format!("\n  {}:{p}", path.display()));
+    }
+    s
+}

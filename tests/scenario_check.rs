@@ -1,0 +1,406 @@
+//! `sortie check`: the bundled scenario passes, and every kind of bad input a person writes by
+//! hand gets exit code 2 and a message that names the file, the item, the field and the line.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+const SMALL: &str = r#"
+name = "small"
+
+[origin]
+lat_deg = -35.363262
+lon_deg = 149.165237
+alt_m = 584.0
+
+[[airframes]]
+name = "FY-1"
+role = "recon"
+speed_kmh = 200.0
+endurance_h = 10.0
+altitude_m = 1500.0
+turn_radius_m = 70.0
+
+[[airframes]]
+name = "FY-2"
+role = "relay"
+speed_kmh = 300.0
+endurance_h = 8.0
+altitude_m = 5000.0
+turn_radius_m = 70.0
+relay_range_km = 50.0
+
+[[sensors]]
+name = "S-1"
+kind = "side-looking"
+side = "right"
+swath_km = 2.0
+
+[[sensors]]
+name = "S-2"
+kind = "optical"
+range_km = 7.5
+
+[requirements]
+observe_with = ["S-1", "S-2"]
+
+[[bases]]
+name = "P01"
+x_km = 10.0
+y_km = 0.0
+fleet = { FY-1 = 2, FY-2 = 1 }
+
+[[bases]]
+name = "P02"
+lat_deg = -35.0
+lon_deg = 149.5
+fleet = { FY-1 = 1 }
+
+[[groups]]
+name = "A01"
+radar = { x_km = 100.0, y_km = 200.0, radius_km = 70.0 }
+targets = [
+  { name = "T1", x_km = 101.0, y_km = 203.0 },
+  { name = "T2", lat_deg = -33.5, lon_deg = 150.2 },
+]
+
+[[groups]]
+name = "A02"
+radar = { x_km = 50.0, y_km = 250.0, radius_km = 70.0 }
+targets = [ { name = "T3", x_km = 52.0, y_km = 249.0 } ]
+"#;
+
+fn sortie() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_sortie"))
+}
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+struct Checked {
+    code: i32,
+    stdout: String,
+    stderr: String,
+}
+
+fn run(args: &[&str]) -> Checked {
+    let Output {
+        status,
+        stdout,
+        stderr,
+    } = sortie().args(args).current_dir(repo()).output().unwrap();
+    Checked {
+        code: status.code().expect("sortie was killed by a signal"),
+        stdout: String::from_utf8_lossy(&stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&stderr).into_owned(),
+    }
+}
+
+/// Check `text` (written to a file named `name`) and expect it refused.
+fn refused(text: &str) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, text).unwrap();
+    let out = run(&["check", path.to_str().unwrap()]);
+    assert_eq!(
+        out.code, 2,
+        "expected exit 2, got {}; stderr: {}",
+        out.code, out.stderr
+    );
+    assert!(
+        out.stdout.is_empty(),
+        "a refused scenario printed a summary: {}",
+        out.stdout
+    );
+    assert!(!out.stderr.contains("panicked"), "{}", out.stderr);
+    assert!(
+        out.stderr.contains("bad.toml"),
+        "the error does not name the file: {}",
+        out.stderr
+    );
+    out.stderr
+}
+
+fn edit(from: &str, to: &str) -> String {
+    assert!(SMALL.contains(from), "test edit `{from}` does not apply");
+    SMALL.replacen(from, to, 1)
+}
+
+/// The line (1-based) of the first occurrence of `needle` in `text`.
+fn line_of(text: &str, needle: &str) -> usize {
+    text[..text.find(needle).unwrap()].matches('\n').count() + 1
+}
+
+fn has(stderr: &str, parts: &[&str]) {
+    for p in parts {
+        assert!(stderr.contains(p), "expected `{p}` in:\n{stderr}");
+    }
+}
+
+#[test]
+fn paper_scenario_summary() {
+    let out = run(&["check", "missions/paper.toml"]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    has(
+        &out.stdout,
+        &[
+            "bases     7",
+            "groups    10",
+            "targets   68",
+            "8 × FY-1, 7 × FY-2",
+        ],
+    );
+    let json = run(&["check", "missions/paper.toml", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&json.stdout).unwrap();
+    assert_eq!(v["bases"], 7);
+    assert_eq!(v["groups"], 10);
+    assert_eq!(v["targets"], 68);
+    assert_eq!(v["fleet"]["FY-1"], 8);
+    assert_eq!(v["fleet"]["FY-2"], 7);
+    // Extent: bases from x = 256 to 392 km, targets up to y ≈ 726 km, radar A07 at x = 10 km.
+    assert!(v["extent_km"]["max_x"].as_f64().unwrap() == 392.0);
+    assert!(v["extent_km"]["min_x"].as_f64().unwrap() < 10.0);
+}
+
+#[test]
+fn small_scenario_is_valid_and_lat_lon_positions_land_in_the_plane() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("small.toml");
+    std::fs::write(&path, SMALL).unwrap();
+    let s = sortie::scenario::load(&path).unwrap();
+    assert_eq!(s.bases[1].name, "P02");
+    // -35.0, 149.5 is about 30.6 km east and 40.3 km north of the origin (pymap3d: 30562.5 m,
+    // 40253.5 m; see tests/geo_reference.rs).
+    let p = s.bases[1].position;
+    assert!(
+        (p.x - 30.5625).abs() < 1e-3 && (p.y - 40.2535).abs() < 1e-3,
+        "{p:?}"
+    );
+    assert_eq!(s.target_count(), 3);
+    assert_eq!(s.required_sensors, ["S-1", "S-2"]);
+}
+
+#[test]
+fn missing_file() {
+    let out = run(&["check", "missions/does-not-exist.toml"]);
+    assert_eq!(out.code, 2);
+    has(
+        &out.stderr,
+        &["missions/does-not-exist.toml", "No such file"],
+    );
+}
+
+#[test]
+fn toml_syntax_error_has_line_and_column() {
+    let text = edit("[[sensors]]\nname = \"S-1\"", "[[sensors]\nname = \"S-1\"");
+    let line = line_of(&text, "[[sensors]\n");
+    let err = refused(&text);
+    has(&err, &[&format!("bad.toml:{line}:"), "TOML syntax"]);
+}
+
+#[test]
+fn unknown_key_suggests_the_right_one() {
+    let text = edit("speed_kmh = 200.0", "spede_kmh = 200.0");
+    let err = refused(&text);
+    let line = line_of(&text, "spede_kmh");
+    has(
+        &err,
+        &[
+            &format!("bad.toml:{line}:"),
+            "airframes[0] \"FY-1\"",
+            "spede_kmh",
+            "did you mean `speed_kmh`",
+        ],
+    );
+    let err = refused(&edit(
+        "name = \"small\"",
+        "name = \"small\"\ncolour = \"red\"",
+    ));
+    has(&err, &["top level", "colour", "unknown key"]);
+}
+
+#[test]
+fn missing_required_field() {
+    let err = refused(&edit("endurance_h = 8.0\n", ""));
+    has(&err, &["airframes[1] \"FY-2\"", "endurance_h", "required"]);
+}
+
+#[test]
+fn wrong_type() {
+    let text = edit("swath_km = 2.0", "swath_km = \"wide\"");
+    let err = refused(&text);
+    has(
+        &err,
+        &[
+            &format!(":{}:", line_of(&text, "swath_km")),
+            "sensors[0] \"S-1\"",
+            "swath_km",
+            "expected a number",
+        ],
+    );
+}
+
+#[test]
+fn negative_or_zero_speed_endurance_radius_range() {
+    for (from, to, item, field) in [
+        (
+            "speed_kmh = 200.0",
+            "speed_kmh = -200.0",
+            "airframes[0] \"FY-1\"",
+            "speed_kmh",
+        ),
+        (
+            "endurance_h = 10.0",
+            "endurance_h = 0",
+            "airframes[0] \"FY-1\"",
+            "endurance_h",
+        ),
+        (
+            "turn_radius_m = 70.0\n\n[[airframes]]",
+            "turn_radius_m = -70.0\n\n[[airframes]]",
+            "airframes[0] \"FY-1\"",
+            "turn_radius_m",
+        ),
+        (
+            "relay_range_km = 50.0",
+            "relay_range_km = 0.0",
+            "airframes[1] \"FY-2\"",
+            "relay_range_km",
+        ),
+        (
+            "range_km = 7.5",
+            "range_km = -7.5",
+            "sensors[1] \"S-2\"",
+            "range_km",
+        ),
+        (
+            "radius_km = 70.0 }\ntargets = [\n",
+            "radius_km = 0 }\ntargets = [\n",
+            "groups[0] \"A01\" radar",
+            "radius_km",
+        ),
+    ] {
+        let err = refused(&edit(from, to));
+        has(&err, &[item, field, "must be greater than 0"]);
+    }
+}
+
+#[test]
+fn nan_and_infinite_numbers() {
+    let err = refused(&edit("speed_kmh = 300.0", "speed_kmh = nan"));
+    has(&err, &["airframes[1] \"FY-2\"", "speed_kmh", "finite"]);
+    let err = refused(&edit("x_km = 101.0", "x_km = inf"));
+    has(&err, &["targets[0] \"T1\"", "x_km", "finite"]);
+}
+
+#[test]
+fn duplicate_names() {
+    let err = refused(&edit("name = \"P02\"", "name = \"P01\""));
+    has(&err, &["bases[1] \"P01\"", "duplicate base name \"P01\""]);
+    let err = refused(&edit("name = \"A02\"", "name = \"A01\""));
+    has(&err, &["duplicate group name \"A01\""]);
+    let err = refused(&edit("name = \"T3\"", "name = \"T1\""));
+    has(
+        &err,
+        &[
+            "groups[1] \"A02\" targets[0] \"T1\"",
+            "duplicate target name \"T1\"",
+        ],
+    );
+    let err = refused(&edit("name = \"FY-2\"", "name = \"FY-1\""));
+    has(&err, &["duplicate airframe type name \"FY-1\""]);
+}
+
+#[test]
+fn base_owning_an_undefined_airframe_type() {
+    let text = edit("fleet = { FY-1 = 1 }", "fleet = { FY-1 = 1, FY-9 = 2 }");
+    let err = refused(&text);
+    has(
+        &err,
+        &[
+            &format!(":{}:", line_of(&text, "FY-9")),
+            "bases[1] \"P02\"",
+            "fleet.FY-9",
+            "not defined",
+            "FY-1, FY-2",
+        ],
+    );
+}
+
+#[test]
+fn group_without_targets() {
+    let err = refused(&edit(
+        "targets = [ { name = \"T3\", x_km = 52.0, y_km = 249.0 } ]",
+        "targets = []",
+    ));
+    has(&err, &["groups[1] \"A02\"", "targets", "no targets"]);
+    let err = refused(&edit(
+        "targets = [ { name = \"T3\", x_km = 52.0, y_km = 249.0 } ]",
+        "",
+    ));
+    has(&err, &["groups[1] \"A02\"", "no targets"]);
+}
+
+#[test]
+fn required_sensor_not_defined() {
+    let err = refused(&edit(
+        "observe_with = [\"S-1\", \"S-2\"]",
+        "observe_with = [\"S-1\", \"S-3\"]",
+    ));
+    has(
+        &err,
+        &[
+            "requirements",
+            "observe_with",
+            "\"S-3\" is not defined",
+            "S-1, S-2",
+        ],
+    );
+}
+
+#[test]
+fn lat_lon_out_of_range() {
+    let err = refused(&edit("lat_deg = -35.0", "lat_deg = -95.0"));
+    has(&err, &["bases[1] \"P02\"", "lat_deg", "-90..90"]);
+    let err = refused(&edit("lon_deg = 150.2", "lon_deg = 190.2"));
+    has(&err, &["targets[1] \"T2\"", "lon_deg", "-180..180"]);
+    let err = refused(&edit("lat_deg = -35.363262", "lat_deg = 135.363262"));
+    has(&err, &["origin", "lat_deg"]);
+}
+
+#[test]
+fn all_problems_in_one_pass() {
+    let text = SMALL
+        .replacen("speed_kmh = 200.0", "speed_kmh = 0", 1)
+        .replacen("range_km = 7.5", "range_km = \"far\"", 1)
+        .replacen("name = \"P02\"", "name = \"P01\"", 1)
+        .replacen("lon_deg = 150.2", "lon_deg = 250.2", 1);
+    let err = refused(&text);
+    has(
+        &err,
+        &[
+            "4 problems",
+            "speed_kmh",
+            "range_km",
+            "duplicate base",
+            "lon_deg",
+        ],
+    );
+    // In file order, each on its own line.
+    let lines: Vec<&str> = err.lines().skip(1).collect();
+    assert_eq!(lines.len(), 4, "{err}");
+    let numbers: Vec<usize> = lines
+        .iter()
+        .map(|l| l.split(':').nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert!(numbers.windows(2).all(|w| w[0] <= w[1]), "{err}");
+}
+
+#[test]
+fn mixed_position_frames_are_refused() {
+    let err = refused(&edit(
+        "x_km = 52.0, y_km = 249.0",
+        "x_km = 52.0, lat_deg = -33.0",
+    ));
+    has(&err, &["targets[0] \"T3\"", "either x_km and y_km"]);
+}
