@@ -4,3 +4,5 @@ pub mod aco;
 pub mod model;
 
 pub use model::{Cluster, Cover, Observation, PLAN_SCHEMA, Plan, Sortie, Totals};
+pub mod relay;
+pub mod timeline;

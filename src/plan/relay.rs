@@ -1,0 +1,635 @@
+//! Communication relays (paper Section 4.3, Table 6): the fewest relay airframes (FY-2) that
+//! keep every reconnaissance UAV within relay range while it works, then the least relay flight
+//! time.
+//!
+//! Readings taken:
+//! - A reconnaissance sortie *works* while it is inside any radar's detection radius
+//!   (`relay_coverage = "in-radar"`, the default) or, with `"always"`, while it is in the air.
+//!   It needs a relay within `relay_range` at every instant of its work, from the first instant
+//!   to the last (between two radar crossings the relay keeps it company: cheaper than leaving).
+//! - Relays fly at most at their cruise speed (the paper wrongly uses the FY-1's 200 km/h for
+//!   them). While they shadow a slower reconnaissance UAV they advance at its pace; an airframe
+//!   does that by orbiting as it goes, which the straight legs of `path_km` do not draw.
+//! - Every relay sortie takes off from and lands at the same base, owned airframes only, no
+//!   more in the air at once than the base owns, a turnaround on the ground between sorties, and
+//!   flight time within endurance × (1 − reserve_fraction), so the pre-takeoff check's reserve is
+//!   kept.
+//! - One relay may serve several reconnaissance UAVs at once (it flies where all of them are in
+//!   range) and hand over from one to the next; a relay whose endurance runs out is relieved by
+//!   a fresh one at the point where it leaves.
+//!
+//! Method. Time is sampled every `step_h` (10 s). Each reconnaissance sortie's work window is a
+//! *job*. Jobs are grouped greedily, in order of start, into *duties*: a duty is a set of jobs
+//! one relay position can serve, and its track is built sample by sample — the relay heads for
+//! the centroid of the UAVs it serves (and, ramping in over `lookahead_h`, of the ones about to
+//! start), projected onto the intersection of their range discs (Dykstra's alternating
+//! projections), at no more than its speed; a job joins the first duty whose track stays
+//! feasible. Each duty is then cut into relay sorties by endurance, each sortie flown by a free
+//! airframe of the base that lets it serve longest, reusing airframes that have already flown
+//! before taking fresh ones. Ranges are planned `margin_km` short of the real range, which keeps
+//! the coverage true between samples (in 10 s the two aircraft move under 1.4 km together).
+//!
+//! The lower bound: at any instant, working UAVs pairwise more than twice the relay range apart
+//! need distinct relays; the largest such set over all samples bounds the number of relays in
+//! the air at once, and so the airframes.
+
+use super::model::{Cover, Sortie};
+use super::timeline::{Disc, Timeline};
+use crate::scenario::{AirframeType, RelayCoverage, Role, Scenario};
+use crate::units::{Hours, Km, Point2};
+use thiserror::Error;
+
+#[derive(Clone, Debug)]
+pub struct RelayOptions {
+    pub step_h: f64,
+    pub margin_km: f64,
+    pub lookahead_h: f64,
+}
+
+impl Default for RelayOptions {
+    fn default() -> Self {
+        RelayOptions {
+            step_h: 10.0 / 3600.0,
+            margin_km: 0.5,
+            lookahead_h: 1.0,
+        }
+    }
+}
+
+#[derive(Debug, Error, PartialEq)]
+pub enum RelayError {
+    #[error("{0} reconnaissance sorties need a relay, but no airframe type has role = \"relay\"")]
+    NoRelayType(usize),
+    #[error("no base owns a {0} airframe")]
+    NoRelayAirframes(String),
+    #[error("reconnaissance sortie {sortie} cannot be kept in relay range from {at_h:.2} h: {why}")]
+    Uncoverable {
+        sortie: String,
+        at_h: f64,
+        why: String,
+    },
+}
+
+/// The relays planned for a set of reconnaissance sorties.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RelayPlan {
+    /// Relay sorties (role relay), with `times_h` and `covers`.
+    pub sorties: Vec<Sortie>,
+    /// Distinct relay airframes flown.
+    pub airframes: u32,
+    /// No plan can fly fewer relays at once than this.
+    pub lower_bound: u32,
+    pub bound_reason: String,
+    pub notes: Vec<String>,
+}
+
+struct Job {
+    recon: usize,
+    start: usize,
+    end: usize,
+}
+
+struct Problem<'a> {
+    opts: &'a RelayOptions,
+    t0: f64,
+    /// Position of each reconnaissance sortie at every sample.
+    pos: Vec<Vec<Point2>>,
+    jobs: Vec<Job>,
+    range: f64,
+    step_km: f64,
+}
+
+impl Problem<'_> {
+    fn time(&self, k: usize) -> f64 {
+        self.t0 + k as f64 * self.opts.step_h
+    }
+
+    /// The relay's track serving `jobs` (indices into `self.jobs`), from the first job's start to
+    /// the last job's end, or None when one relay cannot serve them all.
+    fn track(&self, jobs: &[usize]) -> Option<(usize, Vec<Point2>)> {
+        let k0 = jobs.iter().map(|&j| self.jobs[j].start).min()?;
+        let k1 = jobs.iter().map(|&j| self.jobs[j].end).max()?;
+        let r = self.range - self.opts.margin_km;
+        let look = (self.opts.lookahead_h / self.opts.step_h).max(1.0);
+        let mut out = Vec::with_capacity(k1 - k0 + 1);
+        let mut cur: Option<Point2> = None;
+        let mut discs = Vec::new();
+        for k in k0..=k1 {
+            discs.clear();
+            let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
+            let mut next_start: Option<(usize, Point2)> = None;
+            for &j in jobs {
+                let job = &self.jobs[j];
+                let p = &self.pos[job.recon];
+                if job.start <= k && k <= job.end {
+                    discs.push(p[k]);
+                    (sx, sy, sw) = (sx + p[k].x, sy + p[k].y, sw + 1.0);
+                } else if job.start > k {
+                    let ahead = (job.start - k) as f64;
+                    if ahead <= look {
+                        let w = 1.0 - ahead / look;
+                        let q = p[job.start];
+                        (sx, sy, sw) = (sx + w * q.x, sy + w * q.y, sw + w);
+                    }
+                    if next_start.is_none_or(|(s, _)| job.start < s) {
+                        next_start = Some((job.start, p[job.start]));
+                    }
+                }
+            }
+            let preferred = if sw > 0.0 {
+                Point2::new(sx / sw, sy / sw)
+            } else if let Some((s, q)) = next_start {
+                // Between jobs: head for the next one, arriving just in time.
+                let c = cur.unwrap_or(q);
+                let left = (s - k) as f64;
+                c.lerp(q, 1.0 / left.max(1.0))
+            } else {
+                cur.unwrap_or_default()
+            };
+            let target = project(preferred, &discs, r)?;
+            let next = match cur {
+                None => target,
+                Some(c) => {
+                    let d = c.distance(target).0;
+                    if d <= self.step_km {
+                        target
+                    } else {
+                        let moved = c.lerp(target, self.step_km / d);
+                        if discs.iter().any(|q| q.distance(moved).0 > r + 1e-9) {
+                            return None;
+                        }
+                        moved
+                    }
+                }
+            };
+            out.push(next);
+            cur = Some(next);
+        }
+        Some((k0, out))
+    }
+}
+
+/// The point of the intersection of discs (centres, common radius) nearest to `p`.
+fn project(p: Point2, centres: &[Point2], r: f64) -> Option<Point2> {
+    let inside = |x: Point2| centres.iter().all(|c| c.distance(x).0 <= r + 1e-9);
+    if inside(p) {
+        return Some(p);
+    }
+    let onto = |x: Point2, c: Point2| {
+        let d = c.distance(x).0;
+        if d <= r { x } else { c.lerp(x, r / d) }
+    };
+    if centres.len() == 1 {
+        return Some(onto(p, centres[0]));
+    }
+    // Dykstra's algorithm: alternating projections with corrections converge to the projection
+    // onto the intersection of convex sets.
+    let mut x = p;
+    let mut corr = vec![(0.0, 0.0); centres.len()];
+    for _ in 0..500 {
+        let before = x;
+        for (i, c) in centres.iter().enumerate() {
+            let y = Point2::new(x.x + corr[i].0, x.y + corr[i].1);
+            let z = onto(y, *c);
+            corr[i] = (y.x - z.x, y.y - z.y);
+            x = z;
+        }
+        if before.distance(x).0 < 1e-9 {
+            break;
+        }
+    }
+    centres
+        .iter()
+        .all(|c| c.distance(x).0 <= r + 1e-6)
+        .then_some(x)
+}
+
+/// A way to fly the next part of a duty: which airframe, when, until which sample. `key` orders
+/// them: reuse an airframe that has flown before, serve longest, transit least.
+struct Candidate {
+    key: (bool, std::cmp::Reverse<usize>, u64),
+    airframe: usize,
+    takeoff: f64,
+    landing: f64,
+    end: usize,
+}
+
+struct Airframe {
+    id: String,
+    base: usize,
+    busy: Vec<(f64, f64)>,
+}
+
+fn relay_type(scenario: &Scenario) -> Option<&AirframeType> {
+    // With several relay types, the one most airframes are of.
+    scenario
+        .airframes
+        .iter()
+        .filter(|a| a.role == Role::Relay)
+        .max_by_key(|a| scenario.fleet_size(&a.name))
+}
+
+/// Plan relays for `recon` (reconnaissance sorties with their timing). Pure.
+pub fn plan_relays(
+    scenario: &Scenario,
+    recon: &[Sortie],
+    opts: &RelayOptions,
+) -> Result<RelayPlan, RelayError> {
+    let timelines: Vec<Timeline> = recon
+        .iter()
+        .map(|s| {
+            let speed = scenario
+                .airframe(&s.airframe_type)
+                .map(|a| a.speed)
+                .unwrap_or_default();
+            Timeline::of(s, speed)
+        })
+        .collect();
+    let empty = RelayPlan {
+        sorties: vec![],
+        airframes: 0,
+        lower_bound: 0,
+        bound_reason: "no reconnaissance sortie works inside radar range".into(),
+        notes: vec![],
+    };
+    if timelines.is_empty() {
+        return Ok(empty);
+    }
+    let t0 = timelines
+        .iter()
+        .map(Timeline::start)
+        .fold(f64::INFINITY, f64::min);
+    let t1 = timelines
+        .iter()
+        .map(Timeline::end)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let samples = ((t1 - t0) / opts.step_h).ceil() as usize + 1;
+    let radars: Vec<Disc> = scenario
+        .groups
+        .iter()
+        .map(|g| Disc {
+            centre: g.radar.position,
+            radius: g.radar.radius.0,
+        })
+        .collect();
+    let mut pos = Vec::with_capacity(recon.len());
+    let mut jobs = Vec::new();
+    for (i, tl) in timelines.iter().enumerate() {
+        let mut p = Vec::with_capacity(samples);
+        let (mut first, mut last) = (None, None);
+        for k in 0..samples {
+            let t = t0 + k as f64 * opts.step_h;
+            let here = tl.position(t);
+            p.push(here);
+            let works = tl.flying(t)
+                && match scenario.options.relay_coverage {
+                    RelayCoverage::Always => true,
+                    RelayCoverage::InRadar => {
+                        radars.iter().any(|d| d.centre.distance(here).0 <= d.radius)
+                    }
+                };
+            if works {
+                first.get_or_insert(k);
+                last = Some(k);
+            }
+        }
+        pos.push(p);
+        if let (Some(a), Some(b)) = (first, last) {
+            // One sample of slack each side: the need begins up to a sample before it is seen.
+            let fly0 = ((tl.start() - t0) / opts.step_h).ceil() as usize;
+            let fly1 = (((tl.end() - t0) / opts.step_h).floor() as usize).min(samples - 1);
+            jobs.push(Job {
+                recon: i,
+                start: a.saturating_sub(1).max(fly0),
+                end: (b + 1).min(fly1),
+            });
+        }
+    }
+    if jobs.is_empty() {
+        return Ok(empty);
+    }
+    let ty = relay_type(scenario).ok_or(RelayError::NoRelayType(jobs.len()))?;
+    let range = ty.relay_range.map(|r| r.0).unwrap_or(0.0);
+    let problem = Problem {
+        opts,
+        t0,
+        pos,
+        jobs,
+        range,
+        step_km: ty.speed.0 * opts.step_h,
+    };
+    let (lower_bound, bound_reason) = lower_bound(&problem, recon);
+
+    // Duties: jobs that one relay can serve together, in order of start.
+    let mut order: Vec<usize> = (0..problem.jobs.len()).collect();
+    order.sort_by_key(|&j| (problem.jobs[j].start, j));
+    let mut duties: Vec<Vec<usize>> = Vec::new();
+    for j in order {
+        let joined = duties.iter_mut().find(|d| {
+            let mut with = d.to_vec();
+            with.push(j);
+            problem.track(&with).is_some()
+        });
+        match joined {
+            Some(d) => d.push(j),
+            None => {
+                if problem.track(&[j]).is_none() {
+                    return Err(RelayError::Uncoverable {
+                        sortie: recon[problem.jobs[j].recon].id.clone(),
+                        at_h: problem.time(problem.jobs[j].start),
+                        why: "a relay cannot keep up with it".into(),
+                    });
+                }
+                duties.push(vec![j]);
+            }
+        }
+    }
+
+    // Airframes of the relay type, by base.
+    let mut fleet: Vec<Airframe> = Vec::new();
+    for (b, base) in scenario.bases.iter().enumerate() {
+        for n in 1..=base.owns(&ty.name) {
+            fleet.push(Airframe {
+                id: format!("{}-{}-{n}", base.name, ty.name),
+                base: b,
+                busy: vec![],
+            });
+        }
+    }
+    if fleet.is_empty() {
+        return Err(RelayError::NoRelayAirframes(ty.name.clone()));
+    }
+    let budget = ty.endurance.0 * (1.0 - scenario.options.reserve_fraction);
+    let turnaround = scenario.options.turnaround.0;
+    let speed = ty.speed.0;
+
+    struct Leg {
+        airframe: usize,
+        duty: usize,
+        takeoff: f64,
+        landing: f64,
+        k0: usize,
+        k1: usize,
+    }
+    let mut legs: Vec<Leg> = Vec::new();
+    let mut tracks = Vec::new();
+    for (di, duty) in duties.iter().enumerate() {
+        let (k0, track) = problem
+            .track(duty)
+            .expect("duty tracks were checked when built");
+        let kend = k0 + track.len() - 1;
+        let mut a = k0;
+        loop {
+            let ta = problem.time(a);
+            let mut best: Option<Candidate> = None;
+            for (fi, af) in fleet.iter().enumerate() {
+                let home = scenario.bases[af.base].position;
+                let takeoff = ta - home.distance(track[a - k0]).0 / speed;
+                let mut end = None;
+                for b in a + 1..=kend {
+                    let landing = problem.time(b) + home.distance(track[b - k0]).0 / speed;
+                    if landing - takeoff <= budget {
+                        end = Some((b, landing));
+                    }
+                }
+                let Some((b, landing)) = end else { continue };
+                let free = af
+                    .busy
+                    .iter()
+                    .all(|&(s, e)| landing + turnaround <= s || e <= takeoff);
+                if !free {
+                    continue;
+                }
+                let transit = ((ta - takeoff) * 1e6) as u64;
+                let key = (af.busy.is_empty(), std::cmp::Reverse(b), transit);
+                if best.as_ref().is_none_or(|c| key < c.key) {
+                    best = Some(Candidate {
+                        key,
+                        airframe: fi,
+                        takeoff,
+                        landing,
+                        end: b,
+                    });
+                }
+            }
+            let Some(Candidate {
+                airframe: fi,
+                takeoff,
+                landing,
+                end: b,
+                ..
+            }) = best
+            else {
+                let active = duty
+                    .iter()
+                    .find(|&&j| problem.jobs[j].start <= a && a <= problem.jobs[j].end)
+                    .unwrap_or(&duty[0]);
+                return Err(RelayError::Uncoverable {
+                    sortie: recon[problem.jobs[*active].recon].id.clone(),
+                    at_h: ta,
+                    why: format!(
+                        "no {} is free at a base it can fly from and back to within {:.2} h ({} owned in all)",
+                        ty.name,
+                        budget,
+                        fleet.len()
+                    ),
+                });
+            };
+            fleet[fi].busy.push((takeoff, landing + turnaround));
+            legs.push(Leg {
+                airframe: fi,
+                duty: di,
+                takeoff,
+                landing,
+                k0: a,
+                k1: b,
+            });
+            if b >= kend {
+                break;
+            }
+            a = b;
+        }
+        tracks.push((k0, track));
+    }
+
+    // Sorties, numbered per airframe in time order.
+    legs.sort_by(|x, y| x.takeoff.total_cmp(&y.takeoff));
+    let frame = scenario.frame();
+    let mut flown = vec![0u32; fleet.len()];
+    let mut sorties = Vec::new();
+    for leg in &legs {
+        let af = &fleet[leg.airframe];
+        flown[leg.airframe] += 1;
+        let base = &scenario.bases[af.base];
+        let (k0, track) = &tracks[leg.duty];
+        let mut path = vec![base.position];
+        let mut times = vec![Hours(leg.takeoff)];
+        let served: Vec<(f64, Point2)> = (leg.k0..=leg.k1)
+            .map(|k| (problem.time(k), track[k - k0]))
+            .collect();
+        for (t, p) in simplify(&served, 0.02) {
+            path.push(p);
+            times.push(Hours(t));
+        }
+        path.push(base.position);
+        times.push(Hours(leg.landing));
+        let tl = Timeline {
+            points: path.clone(),
+            times: times.iter().map(|t| t.0).collect(),
+        };
+        let length: f64 = path.windows(2).map(|w| w[0].distance(w[1]).0).sum();
+        let covers = duties[leg.duty]
+            .iter()
+            .filter_map(|&j| {
+                let job = &problem.jobs[j];
+                let (s, e) = (job.start.max(leg.k0), job.end.min(leg.k1));
+                (s < e).then(|| Cover {
+                    sortie: recon[job.recon].id.clone(),
+                    from_h: Hours(problem.time(s)),
+                    to_h: Hours(problem.time(e)),
+                })
+            })
+            .collect();
+        sorties.push(Sortie {
+            id: format!("{}-R{}", af.id, flown[leg.airframe]),
+            airframe_type: ty.name.clone(),
+            airframe_id: af.id.clone(),
+            base: base.name.clone(),
+            role: Role::Relay,
+            sensor: None,
+            takeoff_h: Hours(leg.takeoff),
+            landing_h: Hours(leg.landing),
+            path_latlon: path.iter().map(|p| frame.to_latlon(*p)).collect(),
+            path_km: path,
+            times_h: Some(times),
+            observations: vec![],
+            length_km: Km(length),
+            time_h: Hours(leg.landing - leg.takeoff),
+            exposure_h: Hours(tl.time_inside(&radars)),
+            covers,
+        });
+    }
+    let airframes = flown.iter().filter(|&&n| n > 0).count() as u32;
+    let mut notes = vec![format!(
+        "{} relay sortie(s) by {airframes} {} airframe(s) serve {} duty/duties; lower bound {lower_bound}: {bound_reason}",
+        sorties.len(),
+        ty.name,
+        duties.len()
+    )];
+    if airframes > lower_bound {
+        notes.push(format!(
+            "{} airframes against a bound of {lower_bound}: the bound counts relays needed at one instant; reliefs when endurance runs out, transits from the bases and turnaround add airframes",
+            airframes
+        ));
+    }
+    Ok(RelayPlan {
+        sorties,
+        airframes,
+        lower_bound,
+        bound_reason,
+        notes,
+    })
+}
+
+/// Drop samples that lie, in space and time, within `tol_km` of the straight motion between
+/// the samples kept either side (Douglas–Peucker on the timed track).
+fn simplify(track: &[(f64, Point2)], tol_km: f64) -> Vec<(f64, Point2)> {
+    if track.len() <= 2 {
+        return track.to_vec();
+    }
+    let mut keep = vec![false; track.len()];
+    keep[0] = true;
+    keep[track.len() - 1] = true;
+    let mut stack = vec![(0, track.len() - 1)];
+    while let Some((i, j)) = stack.pop() {
+        let (ti, pi) = track[i];
+        let (tj, pj) = track[j];
+        let mut worst = (0.0, 0);
+        for (k, &(tk, pk)) in track.iter().enumerate().take(j).skip(i + 1) {
+            let f = if tj > ti { (tk - ti) / (tj - ti) } else { 0.0 };
+            let d = pi.lerp(pj, f).distance(pk).0;
+            if d > worst.0 {
+                worst = (d, k);
+            }
+        }
+        if worst.0 > tol_km {
+            keep[worst.1] = true;
+            stack.push((i, worst.1));
+            stack.push((worst.1, j));
+        }
+    }
+    track
+        .iter()
+        .zip(keep)
+        .filter(|(_, k)| *k)
+        .map(|(s, _)| *s)
+        .collect()
+}
+
+/// The largest set of UAVs working at one instant pairwise more than 2 × range apart.
+fn lower_bound(p: &Problem<'_>, recon: &[Sortie]) -> (u32, String) {
+    let mut best: (usize, usize, Vec<usize>) = (0, 0, vec![]);
+    let samples = p.pos.first().map_or(0, Vec::len);
+    for k in 0..samples {
+        let working: Vec<usize> = p
+            .jobs
+            .iter()
+            .filter(|j| j.start <= k && k <= j.end)
+            .map(|j| j.recon)
+            .collect();
+        if working.len() <= best.0 {
+            continue;
+        }
+        let far = |a: usize, b: usize| p.pos[a][k].distance(p.pos[b][k]).0 > 2.0 * p.range;
+        let clique = largest_far_set(&working, &far);
+        if clique.len() > best.0 {
+            best = (clique.len(), k, clique);
+        }
+    }
+    let (n, k, set) = best;
+    let ids: Vec<&str> = set.iter().map(|&i| recon[i].id.as_str()).collect();
+    let reason = match n {
+        0 => "no reconnaissance sortie needs a relay".to_owned(),
+        1 => format!("{} works at {:.2} h and needs a relay", ids[0], p.time(k)),
+        _ => format!(
+            "at {:.2} h, {} work pairwise more than {:.0} km (twice the relay range) apart, so each needs its own relay",
+            p.time(k),
+            ids.join(", "),
+            2.0 * p.range
+        ),
+    };
+    (n as u32, reason)
+}
+
+/// Exact for up to 16 candidates, greedy beyond (still a valid bound: any such set is one).
+fn largest_far_set(items: &[usize], far: &dyn Fn(usize, usize) -> bool) -> Vec<usize> {
+    if items.len() <= 16 {
+        let n = items.len();
+        let mut best = 0u32;
+        for mask in 1u32..(1 << n) {
+            if mask.count_ones() <= best.count_ones() {
+                continue;
+            }
+            let members: Vec<usize> = (0..n).filter(|i| mask & (1 << i) != 0).collect();
+            if members
+                .iter()
+                .enumerate()
+                .all(|(x, &a)| members[x + 1..].iter().all(|&b| far(items[a], items[b])))
+            {
+                best = mask;
+            }
+        }
+        (0..n)
+            .filter(|i| best & (1 << i) != 0)
+            .map(|i| items[i])
+            .collect()
+    } else {
+        let mut set: Vec<usize> = Vec::new();
+        for &a in items {
+            if set.iter().all(|&b| far(a, b)) {
+                set.push(a);
+            }
+        }
+        set
+    }
+}

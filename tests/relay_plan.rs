@@ -1,0 +1,326 @@
+//! Relays checked by simulation, with code independent of the planner's: every sortie's
+//! position is sampled every 10 s from its own path and timing, and at every sample each
+//! working reconnaissance UAV must have a relay within range.
+
+use sortie::plan::relay::{RelayError, RelayOptions, plan_relays};
+use sortie::plan::{Observation, Sortie};
+use sortie::scenario::*;
+use sortie::units::*;
+use std::collections::BTreeMap;
+
+const STEP_H: f64 = 10.0 / 3600.0;
+
+fn scenario(relays_at_base: u32) -> Scenario {
+    let mut fleet = BTreeMap::new();
+    fleet.insert("FY-1".to_owned(), 4);
+    if relays_at_base > 0 {
+        fleet.insert("FY-2".to_owned(), relays_at_base);
+    }
+    Scenario {
+        name: "relay-test".into(),
+        description: String::new(),
+        origin: Origin {
+            position: LatLon::new(-35.363262, 149.165237),
+            alt: Metres(584.0),
+        },
+        airframes: vec![
+            AirframeType {
+                name: "FY-1".into(),
+                role: Role::Recon,
+                speed: KmPerHour(200.0),
+                endurance: Hours(10.0),
+                altitude: Metres(1500.0),
+                turn_radius: Metres(70.0),
+                relay_range: None,
+            },
+            AirframeType {
+                name: "FY-2".into(),
+                role: Role::Relay,
+                speed: KmPerHour(300.0),
+                endurance: Hours(8.0),
+                altitude: Metres(5000.0),
+                turn_radius: Metres(70.0),
+                relay_range: Some(Km(50.0)),
+            },
+        ],
+        sensors: vec![],
+        required_sensors: vec![],
+        bases: vec![Base {
+            name: "B1".into(),
+            position: Point2::new(0.0, 0.0),
+            fleet,
+        }],
+        groups: vec![TargetGroup {
+            name: "G".into(),
+            radar: Radar {
+                position: Point2::new(0.0, 300.0),
+                radius: Km(70.0),
+            },
+            targets: vec![Target {
+                name: "T".into(),
+                position: Point2::new(0.0, 300.0),
+            }],
+        }],
+        options: Options::default(),
+    }
+}
+
+fn recon(id: &str, takeoff: f64, path: &[(f64, f64)]) -> Sortie {
+    let path_km: Vec<Point2> = path.iter().map(|&(x, y)| Point2::new(x, y)).collect();
+    let length: f64 = path_km.windows(2).map(|w| w[0].distance(w[1]).0).sum();
+    Sortie {
+        id: id.into(),
+        airframe_type: "FY-1".into(),
+        airframe_id: format!("{id}-airframe"),
+        base: "B1".into(),
+        role: Role::Recon,
+        sensor: Some("S-2".into()),
+        takeoff_h: Hours(takeoff),
+        landing_h: Hours(takeoff + length / 200.0),
+        path_km,
+        path_latlon: vec![],
+        times_h: None,
+        observations: Vec::<Observation>::new(),
+        length_km: Km(length),
+        time_h: Hours(length / 200.0),
+        exposure_h: Hours(0.0),
+        covers: vec![],
+    }
+}
+
+/// (time, position) of every path point, from the sortie's own timing rule.
+fn timed(s: &Sortie, speed: f64) -> Vec<(f64, Point2)> {
+    match &s.times_h {
+        Some(t) => t
+            .iter()
+            .map(|t| t.0)
+            .zip(s.path_km.iter().copied())
+            .collect(),
+        None => {
+            let mut t = s.takeoff_h.0;
+            let mut out = vec![(t, s.path_km[0])];
+            for w in s.path_km.windows(2) {
+                t += w[0].distance(w[1]).0 / speed;
+                out.push((t, w[1]));
+            }
+            out
+        }
+    }
+}
+
+fn at(track: &[(f64, Point2)], t: f64) -> Option<Point2> {
+    if t < track[0].0 || t > track[track.len() - 1].0 {
+        return None;
+    }
+    for w in track.windows(2) {
+        if t <= w[1].0 {
+            let f = if w[1].0 > w[0].0 {
+                (t - w[0].0) / (w[1].0 - w[0].0)
+            } else {
+                1.0
+            };
+            return Some(w[0].1.lerp(w[1].1, f));
+        }
+    }
+    Some(track[track.len() - 1].1)
+}
+
+/// Checks every relay property by simulation; returns the number of relay airframes.
+fn check(sc: &Scenario, recon: &[Sortie], relays: &[Sortie]) -> usize {
+    let relay_ty = sc.airframe("FY-2").unwrap();
+    let range = relay_ty.relay_range.unwrap().0;
+    let radar = &sc.groups[0].radar;
+    let rt: Vec<Vec<(f64, Point2)>> = relays.iter().map(|s| timed(s, 300.0)).collect();
+    for (s, track) in relays.iter().zip(&rt) {
+        assert_eq!(s.role, Role::Relay);
+        let home = sc.base(&s.base).unwrap().position;
+        assert_eq!(track[0].1, home, "{} does not take off from its base", s.id);
+        assert_eq!(
+            track[track.len() - 1].1,
+            home,
+            "{} does not land at its base",
+            s.id
+        );
+        let flight = track[track.len() - 1].0 - track[0].0;
+        assert!(
+            flight <= relay_ty.endurance.0 + 1e-9,
+            "{}: {flight} h > endurance",
+            s.id
+        );
+        assert!((s.time_h.0 - flight).abs() < 1e-9);
+        for w in track.windows(2) {
+            let dt = w[1].0 - w[0].0;
+            let d = w[0].1.distance(w[1].1).0;
+            assert!(dt >= 0.0, "{}: time runs backwards", s.id);
+            assert!(
+                d <= 300.0 * dt + 1e-6,
+                "{}: {d} km in {dt} h is faster than 300 km/h",
+                s.id
+            );
+        }
+    }
+    for r in recon {
+        let track = timed(r, 200.0);
+        let mut t = track[0].0;
+        while t <= track[track.len() - 1].0 {
+            let p = at(&track, t).unwrap();
+            if p.distance(radar.position).0 <= radar.radius.0 {
+                let nearest = rt
+                    .iter()
+                    .filter_map(|x| at(x, t))
+                    .map(|q| q.distance(p).0)
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    nearest <= range,
+                    "{} at {t:.4} h is {nearest:.2} km from the nearest relay",
+                    r.id
+                );
+            }
+            t += STEP_H;
+        }
+    }
+    // Capacity: at no instant more relays of a base in the air than it owns.
+    let t_end = rt.iter().map(|x| x[x.len() - 1].0).fold(0.0, f64::max);
+    let t_start = rt.iter().map(|x| x[0].0).fold(f64::INFINITY, f64::min);
+    let mut t = t_start;
+    while t <= t_end {
+        for base in &sc.bases {
+            let up = relays
+                .iter()
+                .zip(&rt)
+                .filter(|(s, x)| s.base == base.name && at(x, t).is_some())
+                .count();
+            assert!(
+                up as u32 <= base.owns("FY-2"),
+                "{} has {up} relays up at {t} h",
+                base.name
+            );
+        }
+        t += STEP_H;
+    }
+    let mut ids: Vec<&str> = relays.iter().map(|s| s.airframe_id.as_str()).collect();
+    ids.sort();
+    ids.dedup();
+    ids.len()
+}
+
+/// Out to the radar area and back along x = `x`.
+fn out_and_back(id: &str, takeoff: f64, x: f64) -> Sortie {
+    recon(
+        id,
+        takeoff,
+        &[(0.0, 0.0), (x, 300.0), (x, 360.0), (0.0, 0.0)],
+    )
+}
+
+#[test]
+fn one_uav_one_relay() {
+    let sc = scenario(2);
+    let r = vec![out_and_back("A", 1.0, 0.0)];
+    let plan = plan_relays(&sc, &r, &RelayOptions::default()).unwrap();
+    assert_eq!(check(&sc, &r, &plan.sorties), 1);
+    assert_eq!(plan.lower_bound, 1);
+    assert_eq!(plan.sorties[0].covers[0].sortie, "A");
+}
+
+#[test]
+fn two_uavs_80_km_apart_share_a_relay() {
+    let sc = scenario(2);
+    let r = vec![out_and_back("A", 1.0, -40.0), out_and_back("B", 1.0, 40.0)];
+    let plan = plan_relays(&sc, &r, &RelayOptions::default()).unwrap();
+    assert_eq!(plan.lower_bound, 1);
+    assert_eq!(check(&sc, &r, &plan.sorties), 1, "{:#?}", plan.notes);
+    let covered: Vec<&str> = plan.sorties[0]
+        .covers
+        .iter()
+        .map(|c| c.sortie.as_str())
+        .collect();
+    assert_eq!(covered, ["A", "B"]);
+}
+
+#[test]
+fn two_uavs_160_km_apart_need_two() {
+    let sc = scenario(2);
+    let r = vec![out_and_back("A", 1.0, -80.0), out_and_back("B", 1.0, 80.0)];
+    let plan = plan_relays(&sc, &r, &RelayOptions::default()).unwrap();
+    assert_eq!(plan.lower_bound, 2, "{}", plan.bound_reason);
+    assert!(plan.bound_reason.contains("A, B"), "{}", plan.bound_reason);
+    assert_eq!(check(&sc, &r, &plan.sorties), 2);
+}
+
+#[test]
+fn a_relay_hands_over_from_one_uav_to_the_next() {
+    let sc = scenario(2);
+    // A works 2.15–3.45 h; B reaches radar range at 3.55 h, 20 km from where A left it.
+    let r = vec![out_and_back("A", 1.0, 0.0), out_and_back("B", 2.4, 20.0)];
+    let plan = plan_relays(&sc, &r, &RelayOptions::default()).unwrap();
+    assert_eq!(check(&sc, &r, &plan.sorties), 1);
+    assert_eq!(
+        plan.sorties.len(),
+        1,
+        "{:#?}",
+        plan.sorties
+            .iter()
+            .map(|s| (&s.id, s.takeoff_h, s.landing_h, &s.covers))
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(plan.sorties[0].covers.len(), 2);
+}
+
+/// Works inside radar range for 6 h: a relay 1 h from base cannot stay (6 + 2 > 8 × 0.9 h).
+fn long_work() -> Vec<Sortie> {
+    let mut path = vec![(0.0, 0.0), (-50.0, 300.0)];
+    for i in 0..12 {
+        path.push(if i % 2 == 0 {
+            (50.0, 300.0)
+        } else {
+            (-50.0, 300.0)
+        });
+    }
+    path.push((0.0, 0.0));
+    vec![recon("LONG", 0.5, &path)]
+}
+
+#[test]
+fn a_tired_relay_is_relieved() {
+    let sc = scenario(2);
+    let r = long_work();
+    let plan = plan_relays(&sc, &r, &RelayOptions::default()).unwrap();
+    assert!(plan.sorties.len() >= 2, "{:#?}", plan.notes);
+    assert_eq!(check(&sc, &r, &plan.sorties), 2);
+    assert_eq!(plan.lower_bound, 1);
+    assert!(
+        plan.notes
+            .iter()
+            .any(|n| n.contains("against a bound of 1")),
+        "{:#?}",
+        plan.notes
+    );
+}
+
+#[test]
+fn too_few_relays_is_refused_naming_the_uav_and_the_time() {
+    let sc = scenario(1);
+    let err = plan_relays(&sc, &long_work(), &RelayOptions::default()).unwrap_err();
+    match err {
+        RelayError::Uncoverable { sortie, at_h, why } => {
+            assert_eq!(sortie, "LONG");
+            assert!(at_h > 2.0 && at_h < 8.0, "{at_h}");
+            assert!(why.contains("FY-2"), "{why}");
+        }
+        other => panic!("{other:?}"),
+    }
+    let mut no_relays = scenario(0);
+    no_relays.airframes.retain(|a| a.role == Role::Recon);
+    let err = plan_relays(&no_relays, &long_work(), &RelayOptions::default()).unwrap_err();
+    assert_eq!(err, RelayError::NoRelayType(1));
+}
+
+#[test]
+fn nothing_to_relay_outside_radar_range() {
+    let sc = scenario(1);
+    let r = vec![recon("SHORT", 0.0, &[(0.0, 0.0), (0.0, 100.0), (0.0, 0.0)])];
+    let plan = plan_relays(&sc, &r, &RelayOptions::default()).unwrap();
+    assert!(plan.sorties.is_empty());
+    assert_eq!(plan.lower_bound, 0);
+}
