@@ -2,7 +2,7 @@
 //! position is sampled every 10 s from its own path and timing, and at every sample each
 //! working reconnaissance UAV must have a relay within range.
 
-use sortie::plan::relay::{RelayError, RelayOptions, plan_relays};
+use sortie::plan::relay::{RelayError, RelayOptions, plan_relays, plan_relays_shifting};
 use sortie::plan::{Observation, Sortie};
 use sortie::scenario::*;
 use sortie::units::*;
@@ -323,4 +323,25 @@ fn nothing_to_relay_outside_radar_range() {
     let plan = plan_relays(&sc, &r, &RelayOptions::default()).unwrap();
     assert!(plan.sorties.is_empty());
     assert_eq!(plan.lower_bound, 0);
+}
+
+#[test]
+fn delaying_a_takeoff_lets_one_relay_serve_both() {
+    let sc = scenario(1);
+    let mut r = vec![out_and_back("A", 1.0, -80.0), out_and_back("B", 1.0, 80.0)];
+    assert!(
+        plan_relays(&sc, &r, &RelayOptions::default()).is_err(),
+        "one FY-2 cannot serve both at once"
+    );
+    let (plan, delays) = plan_relays_shifting(&sc, &mut r, &RelayOptions::default(), 4.0).unwrap();
+    // The two work only briefly, on their way home, at the same time; any delay that
+    // separates their windows lets one relay serve them in turn.
+    assert_eq!(delays.len(), 1, "{delays:?}");
+    assert!(delays[0].1 > 0.0, "{delays:?}");
+    assert_eq!(check(&sc, &r, &plan.sorties), 1);
+    assert!(
+        plan.notes.iter().any(|n| n.contains("later than planned")),
+        "{:#?}",
+        plan.notes
+    );
 }
