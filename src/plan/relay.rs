@@ -104,6 +104,23 @@ impl Problem<'_> {
         self.t0 + k as f64 * self.opts.step_h
     }
 
+    /// A quick necessary condition for one relay to serve `job` with `duty`: wherever their
+    /// windows overlap, the UAVs are within twice the range of each other (checked each
+    /// minute), so that the full track is only built for plausible pairs.
+    fn may_share(&self, duty: &[usize], job: usize) -> bool {
+        let b = &self.jobs[job];
+        let reach = 2.0 * (self.range - self.opts.margin_km);
+        let stride = ((1.0 / 60.0) / self.opts.step_h).max(1.0) as usize;
+        duty.iter().all(|&i| {
+            let a = &self.jobs[i];
+            let (s, e) = (a.start.max(b.start), a.end.min(b.end));
+            s > e
+                || (s..=e)
+                    .step_by(stride)
+                    .all(|k| self.pos[a.recon][k].distance(self.pos[b.recon][k]).0 <= reach)
+        })
+    }
+
     /// The relay's track serving `jobs` (indices into `self.jobs`), from the first job's start to
     /// the last job's end, or None when one relay cannot serve them all.
     fn track(&self, jobs: &[usize]) -> Option<(usize, Vec<Point2>)> {
@@ -326,6 +343,9 @@ pub fn plan_relays(
     let mut duties: Vec<Vec<usize>> = Vec::new();
     for j in order {
         let joined = duties.iter_mut().find(|d| {
+            if !problem.may_share(d, j) {
+                return false;
+            }
             let mut with = d.to_vec();
             with.push(j);
             problem.track(&with).is_some()
