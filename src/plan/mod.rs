@@ -33,8 +33,10 @@ pub mod entry_exit;
 pub mod exposure;
 pub mod model;
 pub mod paper;
+pub mod relay;
 pub mod routes;
 pub mod sensors;
+pub mod timeline;
 
 pub use allocate::Objective;
 pub use model::{Cluster, Cover, Observation, PLAN_SCHEMA, Plan, Sortie, Totals};
