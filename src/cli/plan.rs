@@ -1,0 +1,193 @@
+//! `sortie plan SCENARIO --out DIR`: plan a scenario and write `plan.json` and `report.md`.
+//!
+//! Planning happens entirely before anything is written; the files are then written into a
+//! fresh sibling directory and moved into DIR, so a failed plan (or a failed write) leaves DIR
+//! as it was.
+
+use super::{Failure, Outcome};
+use anyhow::Context;
+use sortie::plan::{self, Objective, PlanError, PlanOptions, Progress};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum ObjectiveArg {
+    /// Least total flight time (Eq. 11, t1 + t2), then least time in radar range.
+    Time,
+    /// Least time inside radar range (t1), then least flight time.
+    Exposure,
+    /// Least time until the last airframe lands.
+    Makespan,
+}
+
+/// Plan a mission: clusters, routes, bases and airframes, sensor geometry, exposure.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The scenario (TOML).
+    scenario: PathBuf,
+    /// Directory to write plan.json and report.md into (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Seed for the route engine (default: the scenario's).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Force the number of target groups K (default: the fewest whose sorties fit).
+    #[arg(long)]
+    clusters: Option<usize>,
+    /// What to minimise.
+    #[arg(long, value_enum, default_value_t = ObjectiveArg::Time)]
+    objective: ObjectiveArg,
+    /// Stop improving routes after this many seconds and use the best found.
+    #[arg(long, value_name = "SECONDS")]
+    time_limit: Option<f64>,
+    /// Reproduce the paper as written: Table 4's clusters, Table 5's bases, one route shared
+    /// by S-1 and S-2, capacity not enforced.
+    #[arg(long)]
+    paper: bool,
+    /// Print a JSON summary on stdout.
+    #[arg(long)]
+    json: bool,
+    /// No progress bar and no summary.
+    #[arg(long)]
+    quiet: bool,
+}
+
+pub fn run(args: Args) -> Outcome {
+    let scenario = sortie::scenario::load(&args.scenario).map_err(Failure::input)?;
+    let opts = PlanOptions {
+        seed: args.seed,
+        clusters: args.clusters,
+        objective: match args.objective {
+            ObjectiveArg::Time => Objective::FlightTime,
+            ObjectiveArg::Exposure => Objective::Exposure,
+            ObjectiveArg::Makespan => Objective::Makespan,
+        },
+        paper: args.paper,
+        ..PlanOptions::default()
+    };
+    let deadline = match args.time_limit {
+        Some(s) if s.is_finite() && s >= 0.0 => Some(Instant::now() + Duration::from_secs_f64(s)),
+        Some(s) => {
+            return Err(Failure::input(anyhow::anyhow!(
+                "--time-limit {s}: must be a non-negative number of seconds"
+            )));
+        }
+        None => None,
+    };
+    let stop = move || deadline.is_some_and(|d| Instant::now() >= d);
+    let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
+        let b = indicatif::ProgressBar::new(0);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{spinner} {msg:>16} [{bar:30}] {pos}/{len} routes {elapsed}",
+        ) {
+            b.set_style(style.progress_chars("=> "));
+        }
+        b
+    });
+    let progress = |p: Progress| {
+        if let Some(b) = &bar {
+            match p {
+                Progress::Stage { name, total } => {
+                    b.set_message(name);
+                    b.set_length(total as u64);
+                    b.set_position(0);
+                }
+                Progress::Routes { done } => b.set_position(done as u64),
+            }
+        }
+    };
+    let started = Instant::now();
+    let result = plan::plan(&scenario, &opts, &progress, &stop);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let plan = result.map_err(|e| {
+        let what = anyhow::anyhow!("{}: cannot plan: {e}", args.scenario.display());
+        match e {
+            PlanError::BadClusterCount { .. } | PlanError::UnknownSensor(_) | PlanError::Paper(_) => {
+                Failure::input(what)
+            }
+            PlanError::NoTargets | PlanError::NoRecon | PlanError::Endurance(_) => Failure::work(what),
+        }
+    })?;
+    let json = serde_json::to_vec_pretty(&plan)
+        .context("serialising the plan")
+        .map_err(Failure::work)?;
+    let report = sortie::formats::report::render(&plan);
+    write_all_or_nothing(
+        &args.out,
+        &[("plan.json", json), ("report.md", report.into_bytes())],
+    )
+    .map_err(Failure::work)?;
+    let elapsed = started.elapsed().as_secs_f64();
+    if args.json {
+        let summary = serde_json::json!({
+            "scenario": args.scenario.display().to_string(),
+            "out": args.out.display().to_string(),
+            "seed": plan.seed,
+            "clusters": plan.clusters.len(),
+            "sorties": plan.sorties.len(),
+            "totals": plan.totals,
+            "seconds": elapsed,
+        });
+        println!("{summary}");
+    } else if !args.quiet {
+        let t = &plan.totals;
+        println!(
+            "{}: {} target groups, {} sorties, {:.1} km, {:.2} h flown ({:.2} h in radar range), last landing {:.2} h",
+            args.scenario.display(),
+            plan.clusters.len(),
+            plan.sorties.len(),
+            t.distance_km.0,
+            t.flight_time_h.0,
+            t.exposure_h.0,
+            t.makespan_h.0
+        );
+        println!(
+            "wrote {} and {}",
+            args.out.join("plan.json").display(),
+            args.out.join("report.md").display()
+        );
+    }
+    Ok(())
+}
+
+/// Write `files` into `dir` so that either all of them land or none does: they are written
+/// into a fresh sibling directory first, then moved in.
+fn write_all_or_nothing(dir: &Path, files: &[(&str, Vec<u8>)]) -> anyhow::Result<()> {
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).with_context(|| format!("creating {}", parent.display()))?;
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let staging = parent.join(format!(".{name}.partial-{}", std::process::id()));
+    let result = (|| -> anyhow::Result<()> {
+        std::fs::create_dir(&staging).with_context(|| format!("creating {}", staging.display()))?;
+        for (f, bytes) in files {
+            let p = staging.join(f);
+            std::fs::write(&p, bytes).with_context(|| format!("writing {}", p.display()))?;
+        }
+        if !dir.exists() {
+            std::fs::rename(&staging, dir).with_context(|| format!("creating {}", dir.display()))?;
+        } else {
+            if !dir.is_dir() {
+                anyhow::bail!("{} exists and is not a directory", dir.display());
+            }
+            for (f, _) in files {
+                std::fs::rename(staging.join(f), dir.join(f))
+                    .with_context(|| format!("writing {}", dir.join(f).display()))?;
+            }
+            std::fs::remove_dir(&staging).ok();
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        std::fs::remove_dir_all(&staging).ok();
+    }
+    result
+}
