@@ -36,12 +36,15 @@ fn default_plan_meets_every_constraint() {
     assert!((d - p.totals.distance_km.0).abs() < 1e-6);
     let landing = p.sorties.iter().map(|s| s.landing_h.0).fold(0.0, f64::max);
     assert!((landing - p.totals.makespan_h.0).abs() < 1e-9);
-    assert_eq!(p.totals.airframes_used.get("FY-1").copied().unwrap_or(0) as usize, {
-        let mut ids: Vec<&str> = p.sorties.iter().map(|s| s.airframe_id.as_str()).collect();
-        ids.sort();
-        ids.dedup();
-        ids.len()
-    });
+    assert_eq!(
+        p.totals.airframes_used.get("FY-1").copied().unwrap_or(0) as usize,
+        {
+            let mut ids: Vec<&str> = p.sorties.iter().map(|s| s.airframe_id.as_str()).collect();
+            ids.sort();
+            ids.dedup();
+            ids.len()
+        }
+    );
     // The lat/lon path is the local path in WGS84.
     let frame = p.scenario.frame();
     for s in &p.sorties {
@@ -56,7 +59,11 @@ fn default_plan_meets_every_constraint() {
 fn s1_legs_are_straight_segments_with_the_target_abeam_on_the_right() {
     let p = run(&PlanOptions::default());
     let sc = &p.scenario;
-    for s in p.sorties.iter().filter(|s| s.sensor.as_deref() == Some("S-1")) {
+    for s in p
+        .sorties
+        .iter()
+        .filter(|s| s.sensor.as_deref() == Some("S-1"))
+    {
         for o in &s.observations {
             let t = sc
                 .groups
@@ -159,7 +166,10 @@ fn auto_k_is_the_fewest_that_fit_and_fewer_are_refused() {
     );
     match fewer {
         Err(PlanError::Endurance(msg)) => {
-            assert!(msg.contains(&format!("--clusters {}", k - 1)) && msg.contains("over by"), "{msg}")
+            assert!(
+                msg.contains(&format!("--clusters {}", k - 1)) && msg.contains("over by"),
+                "{msg}"
+            )
         }
         other => panic!("{:?}", other.map(|p| p.totals)),
     }

@@ -70,7 +70,9 @@ fn paper_mode_gives_the_papers_external_mileage() {
     assert_eq!(p01, 4);
     assert!(p.sorties.iter().all(|s| s.takeoff_h.0 == 0.0));
     assert!(
-        p.notes.iter().any(|n| n.contains("P01") && n.contains("OVER CAPACITY by 2")),
+        p.notes
+            .iter()
+            .any(|n| n.contains("P01") && n.contains("OVER CAPACITY by 2")),
         "{:#?}",
         p.notes
     );

@@ -105,10 +105,12 @@ pub fn run(args: Args) -> Outcome {
     let plan = result.map_err(|e| {
         let what = anyhow::anyhow!("{}: cannot plan: {e}", args.scenario.display());
         match e {
-            PlanError::BadClusterCount { .. } | PlanError::UnknownSensor(_) | PlanError::Paper(_) => {
-                Failure::input(what)
+            PlanError::BadClusterCount { .. }
+            | PlanError::UnknownSensor(_)
+            | PlanError::Paper(_) => Failure::input(what),
+            PlanError::NoTargets | PlanError::NoRecon | PlanError::Endurance(_) => {
+                Failure::work(what)
             }
-            PlanError::NoTargets | PlanError::NoRecon | PlanError::Endurance(_) => Failure::work(what),
         }
     })?;
     let json = serde_json::to_vec_pretty(&plan)
@@ -173,7 +175,8 @@ fn write_all_or_nothing(dir: &Path, files: &[(&str, Vec<u8>)]) -> anyhow::Result
             std::fs::write(&p, bytes).with_context(|| format!("writing {}", p.display()))?;
         }
         if !dir.exists() {
-            std::fs::rename(&staging, dir).with_context(|| format!("creating {}", dir.display()))?;
+            std::fs::rename(&staging, dir)
+                .with_context(|| format!("creating {}", dir.display()))?;
         } else {
             if !dir.is_dir() {
                 anyhow::bail!("{} exists and is not a directory", dir.display());

@@ -25,7 +25,10 @@ pub fn render(plan: &Plan) -> String {
     );
 
     let _ = writeln!(out, "## Table 4. Target groups\n");
-    let _ = writeln!(out, "| Target group | Target sub-group (in route order) | Targets |");
+    let _ = writeln!(
+        out,
+        "| Target group | Target sub-group (in route order) | Targets |"
+    );
     let _ = writeln!(out, "|---|---|---:|");
     for c in &plan.clusters {
         for (i, g) in c.subgroups.iter().enumerate() {
@@ -44,7 +47,11 @@ pub fn render(plan: &Plan) -> String {
     let group_of: HashMap<&str, &str> = sc
         .groups
         .iter()
-        .flat_map(|g| g.targets.iter().map(move |t| (t.name.as_str(), g.name.as_str())))
+        .flat_map(|g| {
+            g.targets
+                .iter()
+                .map(move |t| (t.name.as_str(), g.name.as_str()))
+        })
         .collect();
     for s in &plan.sorties {
         let _ = writeln!(
@@ -70,7 +77,11 @@ pub fn render(plan: &Plan) -> String {
     let _ = writeln!(out, "\n## Totals\n");
     let _ = writeln!(out, "| | |\n|---|---:|");
     let _ = writeln!(out, "| Distance flown | {:.2} km |", t.distance_km.0);
-    let _ = writeln!(out, "| Flight time (Eq. 11, t1 + t2) | {:.4} h |", t.flight_time_h.0);
+    let _ = writeln!(
+        out,
+        "| Flight time (Eq. 11, t1 + t2) | {:.4} h |",
+        t.flight_time_h.0
+    );
     let _ = writeln!(out, "| Inside radar range (t1) | {:.4} h |", t.exposure_h.0);
     let _ = writeln!(out, "| Outside radar range (t2) | {:.4} h |", t.outside_h.0);
     let _ = writeln!(out, "| Makespan (last landing) | {:.2} h |", t.makespan_h.0);

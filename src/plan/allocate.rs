@@ -67,9 +67,8 @@ pub fn allocate(
 ) -> Vec<Option<Assignment>> {
     // Airframe timelines: (base, type) → free-at time and flights so far per airframe.
     let mut free: std::collections::BTreeMap<(usize, usize), Vec<(f64, u32)>> = Default::default();
-    let timeline = |base: usize, ty: usize| -> Vec<(f64, u32)> {
-        vec![(0.0, 0); owned(base, ty) as usize]
-    };
+    let timeline =
+        |base: usize, ty: usize| -> Vec<(f64, u32)> { vec![(0.0, 0); owned(base, ty) as usize] };
     let key = |o: &JobOption| match objective {
         Objective::FlightTime | Objective::Makespan => (o.time.0, o.exposure.0),
         Objective::Exposure => (o.exposure.0, o.time.0),
@@ -82,7 +81,11 @@ pub fn allocate(
             .map(|o| o.time.0)
             .fold(f64::INFINITY, f64::min)
     };
-    order.sort_by(|&a, &b| longest(&jobs[b]).total_cmp(&longest(&jobs[a])).then(a.cmp(&b)));
+    order.sort_by(|&a, &b| {
+        longest(&jobs[b])
+            .total_cmp(&longest(&jobs[a]))
+            .then(a.cmp(&b))
+    });
     let mut out = vec![None; jobs.len()];
     for j in order {
         let mut best: Option<(f64, f64, f64, usize, usize)> = None; // (k1, k2, landing, option, airframe)
@@ -105,11 +108,9 @@ pub fn allocate(
             };
             let better = match &best {
                 None => true,
-                Some(b) => {
-                    (cand.0, cand.1, cand.2)
-                        .partial_cmp(&(b.0, b.1, b.2))
-                        .is_some_and(|c| c == std::cmp::Ordering::Less)
-                }
+                Some(b) => (cand.0, cand.1, cand.2)
+                    .partial_cmp(&(b.0, b.1, b.2))
+                    .is_some_and(|c| c == std::cmp::Ordering::Less),
             };
             if better {
                 best = Some(cand);
@@ -150,9 +151,15 @@ mod tests {
     fn never_more_in_the_air_than_owned() {
         // Base 0 owns one airframe; three jobs prefer it. Flight-time objective: they wait.
         let jobs = vec![
-            Job { options: vec![opt(0, 3.0), opt(1, 4.0)] },
-            Job { options: vec![opt(0, 2.0), opt(1, 3.0)] },
-            Job { options: vec![opt(0, 1.0), opt(1, 1.5)] },
+            Job {
+                options: vec![opt(0, 3.0), opt(1, 4.0)],
+            },
+            Job {
+                options: vec![opt(0, 2.0), opt(1, 3.0)],
+            },
+            Job {
+                options: vec![opt(0, 1.0), opt(1, 1.5)],
+            },
         ];
         let owned = |b: usize, _t: usize| if b == 0 { 1 } else { 2 };
         let a = allocate(&jobs, &owned, Hours(1.0), Objective::FlightTime);

@@ -11,7 +11,11 @@ use crate::units::Point2;
 
 /// For each subgroup in route order (`targets[i]` its target positions, `reps[i]` its
 /// representative point), the (entry, exit) target indices.
-pub fn entries_exits(base: Point2, targets: &[Vec<Point2>], reps: &[Point2]) -> Vec<(usize, usize)> {
+pub fn entries_exits(
+    base: Point2,
+    targets: &[Vec<Point2>],
+    reps: &[Point2],
+) -> Vec<(usize, usize)> {
     let mut out = Vec::with_capacity(targets.len());
     let mut from = base;
     for (i, ts) in targets.iter().enumerate() {
@@ -21,7 +25,11 @@ pub fn entries_exits(base: Point2, targets: &[Vec<Point2>], reps: &[Point2]) -> 
         }
         let entry = nearest(ts, from, None);
         let next = reps.get(i + 1).copied().unwrap_or(base);
-        let exit = if ts.len() == 1 { entry } else { nearest(ts, next, Some(entry)) };
+        let exit = if ts.len() == 1 {
+            entry
+        } else {
+            nearest(ts, next, Some(entry))
+        };
         out.push((entry, exit));
         from = ts[exit];
     }
@@ -42,7 +50,11 @@ mod tests {
     #[test]
     fn entry_faces_the_arrival_and_exit_the_next_subgroup() {
         let base = Point2::new(0.0, 0.0);
-        let g1 = vec![Point2::new(10.0, 0.0), Point2::new(12.0, 0.0), Point2::new(11.0, 3.0)];
+        let g1 = vec![
+            Point2::new(10.0, 0.0),
+            Point2::new(12.0, 0.0),
+            Point2::new(11.0, 3.0),
+        ];
         let g2 = vec![Point2::new(11.0, 20.0)];
         let reps = [Point2::new(11.0, 1.0), Point2::new(11.0, 20.0)];
         let ee = entries_exits(base, &[g1, g2], &reps);

@@ -135,7 +135,10 @@ pub fn plan(
 
     let chosen = if let Some(k) = opts.clusters {
         if k == 0 || k > n {
-            return Err(PlanError::BadClusterCount { asked: k, groups: n });
+            return Err(PlanError::BadClusterCount {
+                asked: k,
+                groups: n,
+            });
         }
         let ev = ctx.evaluate(&dendrogram.cut(k), &ctx.params, &mut cache, progress, stop);
         let ev = ev.map_err(|d| PlanError::Endurance(format!("with --clusters {k}: {d}")))?;
@@ -250,10 +253,13 @@ pub(crate) struct Evaluation {
     pub assignments: Vec<allocate::Assignment>,
 }
 
+/// Local routes by (subgroup, entry, exit).
+pub(crate) type LocalCache = Mutex<HashMap<(usize, usize, usize), Vec<usize>>>;
+
 #[derive(Default)]
 struct Cache {
     candidates: HashMap<Vec<usize>, Vec<Candidate>>,
-    local: Mutex<HashMap<(usize, usize, usize), Vec<usize>>>,
+    local: LocalCache,
 }
 
 impl<'a> Ctx<'a> {
@@ -270,7 +276,10 @@ impl<'a> Ctx<'a> {
             .map(|&g| sc.groups[g].targets.iter().map(|t| t.position).collect())
             .collect();
         let reps = if opts.paper {
-            groups.iter().map(|&g| sc.groups[g].radar.position).collect()
+            groups
+                .iter()
+                .map(|&g| sc.groups[g].radar.position)
+                .collect()
         } else {
             targets
                 .iter()
@@ -309,7 +318,10 @@ impl<'a> Ctx<'a> {
             .iter()
             .filter(|a| a.role == Role::Recon)
             .map(|a| a.turn_radius)
-            .fold(crate::units::Metres(0.0), |m, r| if r.0 > m.0 { r } else { m });
+            .fold(
+                crate::units::Metres(0.0),
+                |m, r| if r.0 > m.0 { r } else { m },
+            );
         Ok(Ctx {
             sc,
             seed,
@@ -349,7 +361,11 @@ impl<'a> Ctx<'a> {
     }
 
     /// The sensor routes of one target order from `base`.
-    pub(crate) fn sensor_routes(&self, base: Point2, order: &routes::TargetOrder) -> Vec<SensorRoute> {
+    pub(crate) fn sensor_routes(
+        &self,
+        base: Point2,
+        order: &routes::TargetOrder,
+    ) -> Vec<SensorRoute> {
         let targets: Vec<&crate::scenario::Target> = order
             .targets
             .iter()
@@ -379,7 +395,7 @@ impl<'a> Ctx<'a> {
     fn local_solver<'c>(
         &'c self,
         params: &'c aco::Params,
-        cache: &'c Mutex<HashMap<(usize, usize, usize), Vec<usize>>>,
+        cache: &'c LocalCache,
         stop: &'c (dyn Fn() -> bool + Sync),
     ) -> impl Fn(usize, usize, usize) -> Vec<usize> + Sync + 'c {
         move |g, entry, exit| {
@@ -424,9 +440,16 @@ impl<'a> Ctx<'a> {
                 let mut order = routes::target_order(base, &reps, &targets, &p, stop, &local_m);
                 // Back to planning indices.
                 order.subgroups = order.subgroups.iter().map(|&i| members[i]).collect();
-                order.targets = order.targets.iter().map(|&(i, t)| (members[i], t)).collect();
+                order.targets = order
+                    .targets
+                    .iter()
+                    .map(|&(i, t)| (members[i], t))
+                    .collect();
                 let routes = self.sensor_routes(base, &order);
-                let lengths = routes.iter().map(|r| exposure::path_length(&r.path).0).collect();
+                let lengths = routes
+                    .iter()
+                    .map(|r| exposure::path_length(&r.path).0)
+                    .collect();
                 let inside = routes
                     .iter()
                     .map(|r| exposure::inside_length(&r.path, &radars).0)
@@ -524,12 +547,11 @@ impl<'a> Ctx<'a> {
                         }
                     }
                 }
-                if options.is_empty() {
-                    if let Some(s) = shortfall
-                        && worst.as_ref().is_none_or(|w| s.0 > w.0)
-                    {
-                        worst = Some(s);
-                    }
+                if options.is_empty()
+                    && let Some(s) = shortfall
+                    && worst.as_ref().is_none_or(|w| s.0 > w.0)
+                {
+                    worst = Some(s);
                 }
                 jobs.push((ci, si, Job { options }, which));
             }
@@ -660,7 +682,12 @@ impl<'a> Ctx<'a> {
                  subgroups; the last split cut a link of {d:.1} km"
             ));
         }
-        sorties.sort_by(|a, b| a.takeoff_h.0.total_cmp(&b.takeoff_h.0).then(a.id.cmp(&b.id)));
+        sorties.sort_by(|a, b| {
+            a.takeoff_h
+                .0
+                .total_cmp(&b.takeoff_h.0)
+                .then(a.id.cmp(&b.id))
+        });
         notes.extend(self.binding_notes(&sorties));
         notes.extend(self.bounds(&sorties, &external, progress, stop));
         finish(self, sorties, clusters, notes)
@@ -704,11 +731,10 @@ impl<'a> Ctx<'a> {
                     "capacity (Eq. 9): {} owns {} {}: at most {} in the air at once (at {:.2} h)",
                     b.name, owned, a.name, peak, at
                 );
-                if peak as u32 >= owned {
-                    line.push_str(" — all of them; this binds");
-                }
                 if peak as u32 > owned {
                     line.push_str(&format!(" — OVER CAPACITY by {}", peak as u32 - owned));
+                } else if peak as u32 == owned {
+                    line.push_str(" — all of them: this binds");
                 }
                 notes.push(line);
                 let mut by_airframe: BTreeMap<&str, Vec<&Sortie>> = BTreeMap::new();
@@ -767,15 +793,15 @@ impl<'a> Ctx<'a> {
                         .map(|so| so.path_km.len().saturating_sub(2))
                         .sum();
                     notes.push(format!(
-                        "sensor {}: {} targets photographed within {:.2} km (first sight at up to {:.2} km); \
-                         the routes touch the discs with {} turn points, so {} targets are seen from a leg \
-                         flown for another",
+                        "sensor {}: {} targets photographed within {:.2} km (first sight at up to {:.2} km from the \
+                         target); the routes touch the discs rather than visit the centres, with {} turn points \
+                         for {} targets",
                         sensor.name,
                         obs.len(),
                         range.0,
                         far,
                         vertices,
-                        obs.len().saturating_sub(vertices)
+                        obs.len()
                     ));
                 }
             }
@@ -818,7 +844,10 @@ impl<'a> Ctx<'a> {
                 Some(l) => (l, true),
                 None => {
                     let order = routes::global_order(base, &self.reps, &self.params, stop);
-                    (routes::tour_length(base, order.iter().map(|&g| self.reps[g])), false)
+                    (
+                        routes::tour_length(base, order.iter().map(|&g| self.reps[g])),
+                        false,
+                    )
                 }
             };
             if best_ext.is_none_or(|e| len < e.0) {
@@ -911,7 +940,12 @@ fn peak_in_air(sorties: &[&Sortie]) -> (usize, f64) {
 }
 
 /// Totals and the Plan value.
-pub(crate) fn finish(ctx: &Ctx, sorties: Vec<Sortie>, clusters: Vec<Cluster>, notes: Vec<String>) -> Plan {
+pub(crate) fn finish(
+    ctx: &Ctx,
+    sorties: Vec<Sortie>,
+    clusters: Vec<Cluster>,
+    notes: Vec<String>,
+) -> Plan {
     let mut used: BTreeMap<String, std::collections::BTreeSet<String>> = BTreeMap::new();
     for s in &sorties {
         used.entry(s.airframe_type.clone())

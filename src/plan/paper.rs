@@ -54,7 +54,9 @@ pub(crate) fn plan(
         .iter()
         .position(|&s| matches!(sc.sensors[s].kind, SensorKind::SideLooking { .. }))
         .ok_or_else(|| {
-            PlanError::Paper("the shared route is the S-1 route; no side-looking sensor is required".into())
+            PlanError::Paper(
+                "the shared route is the S-1 route; no side-looking sensor is required".into(),
+            )
         })?;
     progress(Progress::Stage {
         name: "paper routes".into(),
@@ -73,12 +75,17 @@ pub(crate) fn plan(
     ];
     let mut external = BTreeMap::new();
     for (ci, (name, members, base_name)) in TABLE4.iter().enumerate() {
-        let members: Vec<usize> = members.iter().map(|m| find_group(m)).collect::<Result<_, _>>()?;
+        let members: Vec<usize> = members
+            .iter()
+            .map(|m| find_group(m))
+            .collect::<Result<_, _>>()?;
         let b = sc
             .bases
             .iter()
             .position(|x| x.name == *base_name)
-            .ok_or_else(|| PlanError::Paper(format!("the paper's Table 5 needs base {base_name}")))?;
+            .ok_or_else(|| {
+                PlanError::Paper(format!("the paper's Table 5 needs base {base_name}"))
+            })?;
         let base = sc.bases[b].position;
         let reps: Vec<_> = members.iter().map(|&g| ctx.reps[g]).collect();
         let targets: Vec<_> = members.iter().map(|&g| ctx.targets[g].clone()).collect();
@@ -89,11 +96,20 @@ pub(crate) fn plan(
         let local_m = |i: usize, e: usize, x: usize| local(members[i], e, x);
         let mut order = routes::target_order(base, &reps, &targets, &p, stop, &local_m);
         order.subgroups = order.subgroups.iter().map(|&i| members[i]).collect();
-        order.targets = order.targets.iter().map(|&(i, t)| (members[i], t)).collect();
+        order.targets = order
+            .targets
+            .iter()
+            .map(|&(i, t)| (members[i], t))
+            .collect();
         let shared = ctx.sensor_routes(base, &order)[side_looking].clone();
         progress(Progress::Routes { done: ci + 1 });
         let route_name: Vec<&str> = std::iter::once(*base_name)
-            .chain(order.subgroups.iter().map(|&g| sc.groups[ctx.groups[g]].name.as_str()))
+            .chain(
+                order
+                    .subgroups
+                    .iter()
+                    .map(|&g| sc.groups[ctx.groups[g]].name.as_str()),
+            )
             .chain(std::iter::once(*base_name))
             .collect();
         let length = exposure::path_length(&shared.path);
@@ -115,14 +131,14 @@ pub(crate) fn plan(
                     .iter()
                     .filter_map(|&(g, t)| {
                         let target = &sc.groups[ctx.groups[g]].targets[t];
-                        sensors::first_within(&shared.path, target.position, *range).map(|(at, along)| {
-                            super::Observation {
+                        sensors::first_within(&shared.path, target.position, *range).map(
+                            |(at, along)| super::Observation {
                                 target: target.name.clone(),
                                 sensor: sensor.name.clone(),
                                 at_km: at,
                                 along_km: along,
-                            }
-                        })
+                            },
+                        )
                     })
                     .collect(),
             };
@@ -132,7 +148,16 @@ pub(crate) fn plan(
             };
             let no = next_airframe.entry(b).or_insert(0);
             *no += 1;
-            sorties.push(ctx.sortie(b, recon_type, *no, 1, &sensor.name, &route, Hours(0.0), &frame));
+            sorties.push(ctx.sortie(
+                b,
+                recon_type,
+                *no,
+                1,
+                &sensor.name,
+                &route,
+                Hours(0.0),
+                &frame,
+            ));
             *external.entry(sensor.name.clone()).or_insert(0.0) += order.external_km;
         }
         clusters.push(Cluster {
@@ -165,7 +190,9 @@ pub(crate) fn plan(
         k3.join(", ")
     ));
     let usable = ctx.usable(recon_type);
-    if let Some(worst) = sorties.iter().max_by(|a, b| a.time_h.0.total_cmp(&b.time_h.0))
+    if let Some(worst) = sorties
+        .iter()
+        .max_by(|a, b| a.time_h.0.total_cmp(&b.time_h.0))
         && worst.time_h.0 > usable.0
     {
         notes.push(format!(

@@ -83,14 +83,22 @@ pub fn local_order(
         2 => vec![entry, exit],
         _ => {
             let costs = DenseCosts::euclidean(targets);
-            aco::solve(&costs, Shape::Path { start: entry, end: exit }, params, stop)
-                .map(|s| s.order)
-                .unwrap_or_else(|_| {
-                    let mut o = vec![entry];
-                    o.extend((0..targets.len()).filter(|&i| i != entry && i != exit));
-                    o.push(exit);
-                    o
-                })
+            aco::solve(
+                &costs,
+                Shape::Path {
+                    start: entry,
+                    end: exit,
+                },
+                params,
+                stop,
+            )
+            .map(|s| s.order)
+            .unwrap_or_else(|_| {
+                let mut o = vec![entry];
+                o.extend((0..targets.len()).filter(|&i| i != entry && i != exit));
+                o.push(exit);
+                o
+            })
         }
     }
 }
@@ -203,7 +211,11 @@ mod tests {
     #[test]
     fn held_karp_finds_the_square() {
         let base = Point2::new(0.0, 0.0);
-        let pts = [Point2::new(1.0, 1.0), Point2::new(0.0, 1.0), Point2::new(1.0, 0.0)];
+        let pts = [
+            Point2::new(1.0, 1.0),
+            Point2::new(0.0, 1.0),
+            Point2::new(1.0, 0.0),
+        ];
         assert!((exact_tour(base, &pts, 12).unwrap_or(0.0) - 4.0).abs() < 1e-12);
     }
 
@@ -213,9 +225,17 @@ mod tests {
         let targets = vec![
             vec![Point2::new(50.0, 0.0), Point2::new(52.0, 1.0)],
             vec![Point2::new(0.0, 50.0)],
-            vec![Point2::new(40.0, 40.0), Point2::new(41.0, 42.0), Point2::new(43.0, 39.0)],
+            vec![
+                Point2::new(40.0, 40.0),
+                Point2::new(41.0, 42.0),
+                Point2::new(43.0, 39.0),
+            ],
         ];
-        let reps = vec![Point2::new(51.0, 0.5), Point2::new(0.0, 50.0), Point2::new(41.0, 40.0)];
+        let reps = vec![
+            Point2::new(51.0, 0.5),
+            Point2::new(0.0, 50.0),
+            Point2::new(41.0, 40.0),
+        ];
         let p = Params::default();
         let local = |g: usize, e: usize, x: usize| local_order(&targets[g], e, x, &p, &|| false);
         let o = target_order(base, &reps, &targets, &p, &|| false, &local);

@@ -108,8 +108,16 @@ pub fn side_looking_route(
     // Initial directions: along previous target → next target.
     let mut dirs: Vec<Point2> = (0..n)
         .map(|i| {
-            let prev = if i == 0 { base } else { targets[i - 1].position };
-            let next = if i + 1 == n { base } else { targets[i + 1].position };
+            let prev = if i == 0 {
+                base
+            } else {
+                targets[i - 1].position
+            };
+            let next = if i + 1 == n {
+                base
+            } else {
+                targets[i + 1].position
+            };
             unit_or(sub(next, prev), sub(targets[i].position, prev))
         })
         .collect();
@@ -129,8 +137,16 @@ pub fn side_looking_route(
     };
     for _ in 0..SWEEPS {
         for i in 0..n {
-            let prev_end = if i == 0 { base } else { leg_of(i - 1, dirs[i - 1]).2 };
-            let next_start = if i + 1 == n { base } else { leg_of(i + 1, dirs[i + 1]).0 };
+            let prev_end = if i == 0 {
+                base
+            } else {
+                leg_of(i - 1, dirs[i - 1]).2
+            };
+            let next_start = if i + 1 == n {
+                base
+            } else {
+                leg_of(i + 1, dirs[i + 1]).0
+            };
             dirs[i] = unit_or(sub(next_start, prev_end), dirs[i]);
         }
     }
@@ -368,12 +384,20 @@ mod tests {
             target("c", 5.0, 40.0),
         ];
         let refs: Vec<&Target> = ts.iter().collect();
-        let r = side_looking_route(Point2::new(0.0, 0.0), &refs, Side::Right, Km(2.0), Km(1.0), "S-1");
+        let r = side_looking_route(
+            Point2::new(0.0, 0.0),
+            &refs,
+            Side::Right,
+            Km(2.0),
+            Km(1.0),
+            "S-1",
+        );
         assert_eq!(r.path.len(), 2 + 2 * ts.len());
         for (i, t) in ts.iter().enumerate() {
             let (s, e) = (r.path[1 + 2 * i], r.path[2 + 2 * i]);
             assert!((s.distance(e).0 - 1.0).abs() < 1e-9);
-            let (at, _) = side_looking_sight(&[s, e], t.position, Side::Right, Km(2.0)).expect("seen");
+            let (at, _) =
+                side_looking_sight(&[s, e], t.position, Side::Right, Km(2.0)).expect("seen");
             assert!((at.distance(t.position).0 - 1.0).abs() < 1e-9);
             assert!(side_looking_sight(&[s, e], t.position, Side::Left, Km(2.0)).is_none());
             assert!(r.observations[i].at_km.distance(at).0 < 1e-9);

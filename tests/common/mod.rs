@@ -1,112 +1,17 @@
-//! Test helpers: the paper's scenario built in code from its CSVs (tests/data/paper), and
-//! checks recomputed from a plan's polylines, independent of the planner's own code.
+//! Test helpers: the paper's scenario, and checks recomputed from a plan's polylines,
+//! independent of the planner's own code.
 #![allow(dead_code)]
 
 use sortie::plan::Plan;
-use sortie::scenario::{
-    AirframeType, Base, Options, Origin, Radar, Role, Scenario, Sensor, SensorKind, Side, Target,
-    TargetGroup,
-};
-use sortie::units::{Hours, Km, KmPerHour, LatLon, Metres, Point2};
+use sortie::scenario::Scenario;
+use sortie::units::Point2;
 use std::collections::BTreeMap;
 
-fn rows(name: &str) -> Vec<Vec<String>> {
-    let path = format!("{}/tests/data/paper/{name}", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    text.lines()
-        .skip(1)
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| l.split(',').map(|s| s.trim().to_string()).collect())
-        .collect()
-}
-
-fn num(s: &str) -> f64 {
-    s.parse().unwrap_or_else(|_| panic!("not a number: {s}"))
-}
-
-/// The paper's scenario: Table 1 bases and fleets, ten radar groups at 70 km, 68 targets.
+/// The paper's scenario (missions/paper.toml): Table 1 bases and fleets, ten radar groups at
+/// 70 km, 68 targets.
 pub fn paper() -> Scenario {
-    let bases = rows("bases.csv")
-        .into_iter()
-        .map(|r| {
-            let mut fleet = BTreeMap::new();
-            for (ty, n) in [("FY-1", &r[3]), ("FY-2", &r[4])] {
-                let n = num(n) as u32;
-                if n > 0 {
-                    fleet.insert(ty.to_string(), n);
-                }
-            }
-            Base {
-                name: r[0].clone(),
-                position: Point2::new(num(&r[1]), num(&r[2])),
-                fleet,
-            }
-        })
-        .collect();
-    let targets = rows("targets.csv");
-    let groups = rows("radars.csv")
-        .into_iter()
-        .map(|r| TargetGroup {
-            name: r[0].clone(),
-            radar: Radar {
-                position: Point2::new(num(&r[1]), num(&r[2])),
-                radius: Km(70.0),
-            },
-            targets: targets
-                .iter()
-                .filter(|t| t[0] == r[0])
-                .map(|t| Target {
-                    name: t[1].clone(),
-                    position: Point2::new(num(&t[2]), num(&t[3])),
-                })
-                .collect(),
-        })
-        .collect();
-    Scenario {
-        name: "paper".into(),
-        description: String::new(),
-        origin: Origin {
-            position: LatLon::new(-35.363262, 149.165237),
-            alt: Metres(584.0),
-        },
-        airframes: vec![
-            AirframeType {
-                name: "FY-1".into(),
-                role: Role::Recon,
-                speed: KmPerHour(200.0),
-                endurance: Hours(10.0),
-                altitude: Metres(1500.0),
-                turn_radius: Metres(70.0),
-                relay_range: None,
-            },
-            AirframeType {
-                name: "FY-2".into(),
-                role: Role::Relay,
-                speed: KmPerHour(300.0),
-                endurance: Hours(8.0),
-                altitude: Metres(5000.0),
-                turn_radius: Metres(70.0),
-                relay_range: Some(Km(50.0)),
-            },
-        ],
-        sensors: vec![
-            Sensor {
-                name: "S-1".into(),
-                kind: SensorKind::SideLooking {
-                    side: Side::Right,
-                    swath: Km(2.0),
-                },
-            },
-            Sensor {
-                name: "S-2".into(),
-                kind: SensorKind::Optical { range: Km(7.5) },
-            },
-        ],
-        required_sensors: vec!["S-1".into(), "S-2".into()],
-        bases,
-        groups,
-        options: Options::default(),
-    }
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("missions/paper.toml");
+    sortie::scenario::load(&path).unwrap_or_else(|e| panic!("{e}"))
 }
 
 pub fn seg_dist(a: Point2, b: Point2, p: Point2) -> f64 {
@@ -134,7 +39,10 @@ pub fn sampled_inside(path: &[Point2], radars: &[(Point2, f64)], step: f64) -> f
         let n = (l / step).ceil().max(1.0) as usize;
         for i in 0..n {
             let t = (i as f64 + 0.5) / n as f64;
-            let p = Point2::new(w[0].x + t * (w[1].x - w[0].x), w[0].y + t * (w[1].y - w[0].y));
+            let p = Point2::new(
+                w[0].x + t * (w[1].x - w[0].x),
+                w[0].y + t * (w[1].y - w[0].y),
+            );
             if radars
                 .iter()
                 .any(|(c, r)| ((p.x - c.x).powi(2) + (p.y - c.y).powi(2)).sqrt() <= *r)
@@ -174,7 +82,9 @@ pub fn violations(plan: &Plan, check_capacity: bool) -> Vec<String> {
         for t in &g.targets {
             let s2 = plan.sorties.iter().any(|s| {
                 s.sensor.as_deref() == Some("S-2")
-                    && s.path_km.windows(2).any(|w| seg_dist(w[0], w[1], t.position) <= 7.5)
+                    && s.path_km
+                        .windows(2)
+                        .any(|w| seg_dist(w[0], w[1], t.position) <= 7.5)
             });
             if !s2 {
                 bad.push(format!("{} not within 7.5 km of any S-2 sortie", t.name));
@@ -183,7 +93,10 @@ pub fn violations(plan: &Plan, check_capacity: bool) -> Vec<String> {
                 s.sensor.as_deref() == Some("S-1") && imaged_on_right(&s.path_km, t.position, 2.0)
             });
             if !s1 {
-                bad.push(format!("{} not on the right within 2 km of any S-1 sortie", t.name));
+                bad.push(format!(
+                    "{} not on the right within 2 km of any S-1 sortie",
+                    t.name
+                ));
             }
         }
     }
@@ -203,14 +116,24 @@ pub fn violations(plan: &Plan, check_capacity: bool) -> Vec<String> {
         }
         let inside = sampled_inside(&s.path_km, &radars, 0.02) / a.speed.0;
         if (inside - s.exposure_h.0).abs() > 0.001 {
-            bad.push(format!("{} exposure {} vs sampled {inside}", s.id, s.exposure_h.0));
+            bad.push(format!(
+                "{} exposure {} vs sampled {inside}",
+                s.id, s.exposure_h.0
+            ));
         }
         if s.time_h.0 > a.endurance.0 {
             bad.push(format!("{} flies {} h beyond endurance", s.id, s.time_h.0));
         }
         for o in &s.observations {
-            if !s.path_km.windows(2).any(|w| seg_dist(w[0], w[1], o.at_km) < 1e-6) {
-                bad.push(format!("{}: observation of {} is off the path", s.id, o.target));
+            if !s
+                .path_km
+                .windows(2)
+                .any(|w| seg_dist(w[0], w[1], o.at_km) < 1e-6)
+            {
+                bad.push(format!(
+                    "{}: observation of {} is off the path",
+                    s.id, o.target
+                ));
             }
         }
     }
@@ -231,7 +154,12 @@ pub fn violations(plan: &Plan, check_capacity: bool) -> Vec<String> {
                 for (_, d) in ev {
                     cur += d;
                     if cur > b.owns(&a.name) as i32 {
-                        bad.push(format!("{} has {cur} {} in the air, owns {}", b.name, a.name, b.owns(&a.name)));
+                        bad.push(format!(
+                            "{} has {cur} {} in the air, owns {}",
+                            b.name,
+                            a.name,
+                            b.owns(&a.name)
+                        ));
                         break;
                     }
                 }
@@ -240,13 +168,19 @@ pub fn violations(plan: &Plan, check_capacity: bool) -> Vec<String> {
         // One airframe flies one sortie at a time, with the turnaround between.
         let mut by_id: BTreeMap<&str, Vec<(f64, f64)>> = BTreeMap::new();
         for s in &plan.sorties {
-            by_id.entry(&s.airframe_id).or_default().push((s.takeoff_h.0, s.landing_h.0));
+            by_id
+                .entry(&s.airframe_id)
+                .or_default()
+                .push((s.takeoff_h.0, s.landing_h.0));
         }
         for (id, mut spans) in by_id {
             spans.sort_by(|x, y| x.0.total_cmp(&y.0));
             for w in spans.windows(2) {
                 if w[1].0 < w[0].1 + sc.options.turnaround.0 - 1e-9 {
-                    bad.push(format!("{id} takes off at {} before landing + turnaround ({})", w[1].0, w[0].1));
+                    bad.push(format!(
+                        "{id} takes off at {} before landing + turnaround ({})",
+                        w[1].0, w[0].1
+                    ));
                 }
             }
         }
