@@ -3,6 +3,7 @@
 
 mod check;
 mod plan;
+mod scenario;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -19,6 +20,7 @@ struct Cli {
 enum Command {
     Check(check::Args),
     Plan(plan::Args),
+    Scenario(scenario::Args),
 }
 
 /// A failure and the exit code it deserves.
@@ -53,6 +55,7 @@ pub fn main() -> ExitCode {
     let outcome = match cli.command {
         Command::Check(args) => check::run(args),
         Command::Plan(args) => plan::run(args),
+        Command::Scenario(args) => scenario::run(args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,

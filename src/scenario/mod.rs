@@ -3,6 +3,7 @@
 //! The file format is documented in `docs/scenario.md`.
 
 pub mod error;
+pub mod generate;
 mod load;
 pub mod model;
 mod raw;
