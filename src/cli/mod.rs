@@ -2,6 +2,7 @@
 //! (an infeasible plan, a failed upload), 2 bad input or usage.
 
 mod check;
+mod tsp;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -17,6 +18,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     Check(check::Args),
+    Tsp(tsp::Args),
 }
 
 /// A failure and the exit code it deserves.
@@ -49,6 +51,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let outcome = match cli.command {
         Command::Check(args) => check::run(args),
+        Command::Tsp(args) => tsp::run(args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,1 +1,2 @@
 //! File formats written and read at the edges: QGroundControl .plan, QGC WPL 110, GeoJSON, SVG, reports.
+pub mod tsplib;

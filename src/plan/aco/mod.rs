@@ -1,8 +1,36 @@
 //! The route engine every planning level uses: given costs between nodes, an order that visits
 //! each node once, as a closed tour or as a path with fixed ends.
 //!
-//! PLACEHOLDER: the interface is the one the planner codes against; the body is a
-//! nearest-neighbour tour improved by 2-opt until the fuzzy ant colony (issue 3) replaces it.
+//! The engine is the paper's fuzzy ant colony (Section 3.2, Algorithm 2, Eq. 13–15, Tables
+//! 2–3) with what the best ant colonies add: candidate lists, 2-opt + Or-opt local search with
+//! neighbour lists and don't-look bits, MAX–MIN pheromone bounds and a focused construction
+//! (ants rebuild only part of the best tour, after Skinderowicz's Focused ACO) so that the
+//! local search only has to repair a few edges per ant. The paper's own colony stays selectable
+//! through [`Variant`], [`Construction`] and [`Params::local_search`].
+//!
+//! Submodules, one job each: [`candidates`] (nearest-neighbour lists), [`fuzzy`] (the
+//! controller of Tables 2–3), [`pheromone`] (trails, evaporation, bounds), [`construct`]
+//! (one ant's walk, Eq. 13), [`local_search`] (2-opt + Or-opt), [`exact`] (tiny instances by
+//! dynamic programming), [`colony`] (the loop of Algorithm 2).
+//!
+//! Determinism: every ant draws from its own random stream seeded from `(seed, iteration,
+//! ant)`, ants are reduced in index order, so the result depends on the seed only — not on the
+//! thread count. A run cut short by a clock-driven `stop` is of course only as reproducible as
+//! the moment the clock fires.
+//!
+//! Costs: any non-negative costs. The local search reverses segments, which is only sound for
+//! symmetric costs, so it runs only when [`Costs::is_symmetric`] says so; on asymmetric costs
+//! the colony works alone (all lengths stay exact: every reported cost is recomputed from the
+//! order with the caller's own costs).
+
+mod candidates;
+mod colony;
+mod construct;
+mod exact;
+pub mod fuzzy;
+mod local_search;
+mod pheromone;
+mod rng;
 
 use thiserror::Error;
 
@@ -14,6 +42,17 @@ pub trait Costs: Sync {
     fn is_empty(&self) -> bool {
         self.len() == 0
     }
+    /// Whether `cost(i, j) == cost(j, i)` for all pairs; the local search needs it. The default
+    /// checks every pair (O(n²) calls, once per solve); implementations that know the answer
+    /// should say so.
+    fn is_symmetric(&self) -> bool {
+        let n = self.len();
+        (0..n).all(|i| (i + 1..n).all(|j| nearly_equal(self.cost(i, j), self.cost(j, i))))
+    }
+}
+
+fn nearly_equal(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0)
 }
 
 /// A dense cost matrix, row-major.
@@ -21,6 +60,7 @@ pub trait Costs: Sync {
 pub struct DenseCosts {
     n: usize,
     data: Vec<f64>,
+    symmetric: bool,
 }
 
 impl DenseCosts {
@@ -31,7 +71,9 @@ impl DenseCosts {
                 data.push(if i == j { 0.0 } else { f(i, j) });
             }
         }
-        DenseCosts { n, data }
+        let symmetric =
+            (0..n).all(|i| (i + 1..n).all(|j| nearly_equal(data[i * n + j], data[j * n + i])));
+        DenseCosts { n, data, symmetric }
     }
 
     pub fn euclidean(points: &[crate::units::Point2]) -> Self {
@@ -45,6 +87,9 @@ impl Costs for DenseCosts {
     }
     fn cost(&self, from: usize, to: usize) -> f64 {
         self.data[from * self.n + to]
+    }
+    fn is_symmetric(&self) -> bool {
+        self.symmetric
     }
 }
 
@@ -70,14 +115,67 @@ pub enum Variant {
     FuzzyMmas,
 }
 
+impl Variant {
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::PaperFuzzy => "paper-fuzzy",
+            Variant::Plain => "plain",
+            Variant::Mmas => "mmas",
+            Variant::FuzzyMmas => "fuzzy-mmas",
+        }
+    }
+
+    pub fn bounded(self) -> bool {
+        matches!(self, Variant::Mmas | Variant::FuzzyMmas)
+    }
+
+    pub fn fuzzy(self) -> bool {
+        matches!(self, Variant::PaperFuzzy | Variant::FuzzyMmas)
+    }
+}
+
+/// How an ant builds its tour.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Construction {
+    /// The paper's Eq. 13 over every node not in the tabu list.
+    Paper,
+    /// Eq. 13 restricted to the nearest-neighbour candidate list (nearest unvisited node when
+    /// every candidate is taken).
+    Candidates,
+    /// Each ant starts from the best tour so far and rebuilds it by Eq. 13 over candidates
+    /// until it has placed at least `new_edges` edges that tour lacks; after that it follows
+    /// the best tour wherever it can. The local search then only repairs around the change.
+    Focused { new_edges: usize },
+}
+
 #[derive(Clone, Debug)]
 pub struct Params {
     pub variant: Variant,
     pub ants: usize,
+    /// Iteration limit (Algorithm 2, Step 6). Also the scale of the fuzzy controller's
+    /// iteration input (Eq. 15), together with [`Budget::used`].
     pub iterations: usize,
+    /// 2-opt + Or-opt on every ant's tour (symmetric costs only).
     pub local_search: bool,
     pub seed: u64,
+    /// Worker threads for the ants; the result does not depend on it.
     pub threads: usize,
+    /// Relative importance of the trail (Eq. 13).
+    pub alpha: f64,
+    /// Relative importance of visibility η = 1/d (Eq. 13).
+    pub beta: f64,
+    /// Persistence of the trail (Eq. 14): `τ ← ρ τ + Δτ`.
+    pub rho: f64,
+    /// The fuzzy controller's top output K (Table 3); the deposits of the plain colony use Q = K.
+    pub fuzzy_k: f64,
+    /// Candidate list length (nearest neighbours per node).
+    pub candidates: usize,
+    pub construction: Construction,
+    /// MMAS: probability that a converged colony rebuilds the best tour (sets τ_min).
+    pub p_best: f64,
+    /// Stop when this many iterations in a row brought no better tour (the colony has
+    /// degenerated, Algorithm 2 Step 6). `None`: run to the iteration limit or `stop`.
+    pub stall_limit: Option<usize>,
 }
 
 impl Default for Params {
@@ -89,8 +187,42 @@ impl Default for Params {
             local_search: true,
             seed: 1,
             threads: 2,
+            alpha: 1.0,
+            beta: 2.0,
+            rho: 0.9,
+            fuzzy_k: 1.0,
+            candidates: 12,
+            construction: Construction::Focused { new_edges: 8 },
+            p_best: 0.1,
+            stall_limit: Some(100),
         }
     }
+}
+
+impl Params {
+    /// The paper's colony as published: fuzzy deposit, Eq. 13 over all nodes, no local search,
+    /// ρ = 0.5 (a common Ant System setting; the paper gives no value).
+    pub fn paper() -> Self {
+        Params {
+            variant: Variant::PaperFuzzy,
+            local_search: false,
+            rho: 0.5,
+            construction: Construction::Paper,
+            ..Params::default()
+        }
+    }
+}
+
+/// Why the search ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopReason {
+    /// The instance was small enough to solve exactly (or trivially).
+    Exact,
+    IterationLimit,
+    /// The caller's `stop` (e.g. a time limit) fired.
+    Stopped,
+    /// No better tour for `stall_limit` iterations.
+    Degenerated,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -100,6 +232,7 @@ pub struct Solution {
     /// Sum of the costs along the order (including the closing edge of a closed tour).
     pub cost: f64,
     pub iterations: usize,
+    pub reason: StopReason,
 }
 
 #[derive(Debug, Error, PartialEq)]
@@ -108,6 +241,10 @@ pub enum AcoError {
     BadEndpoint(usize, usize),
     #[error("a path from a node to itself needs exactly one node, got {0}")]
     DegeneratePath(usize),
+    #[error("cost from node {from} to node {to} is {cost}, not a finite non-negative number")]
+    BadCost { from: usize, to: usize, cost: f64 },
+    #[error("the colony needs at least one ant")]
+    NoAnts,
 }
 
 /// Cost of `order` under `shape`.
@@ -119,6 +256,25 @@ pub fn order_cost(costs: &dyn Costs, shape: Shape, order: &[usize]) -> f64 {
     c
 }
 
+/// The caller's clock, seen from inside the pure engine.
+pub trait Budget {
+    /// True when the search must end now with the best order so far.
+    fn stop(&self) -> bool;
+    /// The fraction of the budget used so far, if the caller knows it (a time limit does);
+    /// it feeds the fuzzy controller's iteration input.
+    fn used(&self) -> Option<f64> {
+        None
+    }
+}
+
+struct StopFn<'a>(&'a dyn Fn() -> bool);
+
+impl Budget for StopFn<'_> {
+    fn stop(&self) -> bool {
+        (self.0)()
+    }
+}
+
 /// Find a cheap order. `stop` is polled between iterations; returning true ends the search
 /// with the best order so far (the caller owns the clock, so this stays pure).
 pub fn solve(
@@ -127,7 +283,16 @@ pub fn solve(
     params: &Params,
     stop: &dyn Fn() -> bool,
 ) -> Result<Solution, AcoError> {
-    let _ = (params, stop);
+    solve_with_budget(costs, shape, params, &StopFn(stop))
+}
+
+/// [`solve`] with a budget that can also tell how much of itself is used.
+pub fn solve_with_budget(
+    costs: &dyn Costs,
+    shape: Shape,
+    params: &Params,
+    budget: &dyn Budget,
+) -> Result<Solution, AcoError> {
     let n = costs.len();
     if let Shape::Path { start, end } = shape {
         for e in [start, end] {
@@ -139,55 +304,41 @@ pub fn solve(
             return Err(AcoError::DegeneratePath(n));
         }
     }
-    if n == 0 {
+    if params.ants == 0 {
+        return Err(AcoError::NoAnts);
+    }
+    if n <= exact::MAX_NODES {
+        check_costs(costs)?;
+        let order = exact::solve(costs, shape);
+        let cost = order_cost(costs, shape, &order);
         return Ok(Solution {
-            order: vec![],
-            cost: 0.0,
+            order,
+            cost,
             iterations: 0,
+            reason: StopReason::Exact,
         });
     }
-    let (first, last) = match shape {
-        Shape::Closed => (0, None),
-        Shape::Path { start, end } => (start, if start == end { None } else { Some(end) }),
-    };
-    let mut order = vec![first];
-    let mut used = vec![false; n];
-    used[first] = true;
-    if let Some(l) = last {
-        used[l] = true;
-    }
-    while order.len() + usize::from(last.is_some()) < n {
-        let cur = order[order.len() - 1];
-        let next = (0..n)
-            .filter(|&j| !used[j])
-            .min_by(|&a, &b| costs.cost(cur, a).total_cmp(&costs.cost(cur, b)))
-            .expect("unvisited node remains");
-        used[next] = true;
-        order.push(next);
-    }
-    if let Some(l) = last {
-        order.push(l);
-    }
-    // 2-opt on the interior (symmetric costs assumed by the placeholder).
-    let fixed_end = usize::from(matches!(shape, Shape::Path { .. }));
-    let mut improved = true;
-    while improved {
-        improved = false;
-        for i in 1..order.len().saturating_sub(1 + fixed_end) {
-            for j in i + 1..order.len() - fixed_end {
-                let mut candidate = order.clone();
-                candidate[i..=j].reverse();
-                if order_cost(costs, shape, &candidate) + 1e-12 < order_cost(costs, shape, &order) {
-                    order = candidate;
-                    improved = true;
+    // A full check is O(n²); the candidate lists cost as much anyway.
+    check_costs(costs)?;
+    let mut sol = colony::run(costs, shape, params, budget);
+    sol.cost = order_cost(costs, shape, &sol.order);
+    Ok(sol)
+}
+
+fn check_costs(costs: &dyn Costs) -> Result<(), AcoError> {
+    let n = costs.len();
+    for from in 0..n {
+        for to in 0..n {
+            if from != to {
+                let cost = costs.cost(from, to);
+                if !(cost.is_finite() && cost >= 0.0) {
+                    return Err(AcoError::BadCost { from, to, cost });
                 }
             }
         }
     }
-    let cost = order_cost(costs, shape, &order);
-    Ok(Solution {
-        order,
-        cost,
-        iterations: 1,
-    })
+    Ok(())
 }
+
+#[cfg(test)]
+mod tests;
