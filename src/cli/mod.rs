@@ -1,6 +1,7 @@
 //! The command line: one file per subcommand. Exit codes: 0 success, 1 the work failed
 //! (an infeasible plan, a failed upload), 2 bad input or usage.
 
+mod bench;
 mod check;
 mod tsp;
 
@@ -19,6 +20,8 @@ struct Cli {
 enum Command {
     Check(check::Args),
     Tsp(tsp::Args),
+    /// Benchmarks that print tables.
+    Bench(bench::Args),
 }
 
 /// A failure and the exit code it deserves.
@@ -52,6 +55,7 @@ pub fn main() -> ExitCode {
     let outcome = match cli.command {
         Command::Check(args) => check::run(args),
         Command::Tsp(args) => tsp::run(args),
+        Command::Bench(args) => bench::run(args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,

@@ -116,6 +116,8 @@ impl EngineArgs {
 pub struct Deadline {
     start: Instant,
     limit: Option<Duration>,
+    /// When the last improvement came, in seconds from the start.
+    last_improvement: std::cell::Cell<f64>,
 }
 
 impl Deadline {
@@ -123,6 +125,7 @@ impl Deadline {
         Deadline {
             start: Instant::now(),
             limit: limit_seconds.map(Duration::from_secs_f64),
+            last_improvement: std::cell::Cell::new(0.0),
         }
     }
 
@@ -139,6 +142,9 @@ impl Budget for Deadline {
         self.limit
             .map(|l| self.start.elapsed().as_secs_f64() / l.as_secs_f64())
     }
+    fn improved(&self, _cost: f64) {
+        self.last_improvement.set(self.elapsed());
+    }
 }
 
 pub fn load(path: &Path) -> Result<tsplib::Instance, Failure> {
@@ -153,6 +159,8 @@ pub fn load(path: &Path) -> Result<tsplib::Instance, Failure> {
 pub struct Run {
     pub solution: aco::Solution,
     pub seconds: f64,
+    /// When the returned order was found.
+    pub seconds_to_best: f64,
 }
 
 /// Solve with a deadline measured from the call (parsing is not counted).
@@ -164,6 +172,7 @@ pub fn solve(inst: &tsplib::Instance, engine: &EngineArgs) -> Result<Run, Failur
     Ok(Run {
         solution,
         seconds: clock.elapsed(),
+        seconds_to_best: clock.last_improvement.get(),
     })
 }
 
@@ -178,6 +187,7 @@ pub fn run(args: Args) -> Outcome {
             "length": sol.cost,
             "tour": sol.order.iter().map(|&v| v + 1).collect::<Vec<_>>(),
             "seconds": run.seconds,
+            "seconds_to_best": run.seconds_to_best,
             "iterations": sol.iterations,
             "variant": Variant::from(args.engine.variant).name(),
             "seed": args.engine.seed,

@@ -115,6 +115,7 @@ pub fn run(costs: &dyn Costs, shape: Shape, params: &Params, budget: &dyn Budget
         ls.run(&mut best, &mut q);
     }
     let mut best_cost = closed_cost(costs, &best.order);
+    budget.improved(best_cost);
 
     let dense = params.construction == Construction::Paper;
     let k = cand.k();
@@ -243,6 +244,7 @@ pub fn run(costs: &dyn Costs, shape: Shape, params: &Params, budget: &dyn Budget
         if ib_cost < best_cost - eps {
             best.set(&ants[ib].order);
             best_cost = ib_cost;
+            budget.improved(best_cost);
             stall = 0;
             if params.variant.bounded() {
                 let (lo, hi) = bounds_for(best_cost);

@@ -265,6 +265,8 @@ pub trait Budget {
     fn used(&self) -> Option<f64> {
         None
     }
+    /// Called when the colony finds a better order (the CLI notes the time, for benchmarks).
+    fn improved(&self, _cost: f64) {}
 }
 
 struct StopFn<'a>(&'a dyn Fn() -> bool);
