@@ -67,7 +67,13 @@ fn read_optima(dir: &Path) -> Result<Vec<Entry>, Failure> {
         if line.trim().is_empty() {
             continue;
         }
-        let bad = || Failure::input(anyhow!("{}: line {}: expected name,n,optimal_length", path.display(), i + 1));
+        let bad = || {
+            Failure::input(anyhow!(
+                "{}: line {}: expected name,n,optimal_length",
+                path.display(),
+                i + 1
+            ))
+        };
         if f.len() != 3 {
             return Err(bad());
         }
@@ -204,7 +210,11 @@ pub fn run(args: Args) -> Outcome {
         let mut gaps = Vec::new();
         let mut max_gap: f64 = 0.0;
         for (e, r) in &rows {
-            let g: Vec<f64> = r.lengths.iter().map(|l| 100.0 * (l / e.optimum - 1.0)).collect();
+            let g: Vec<f64> = r
+                .lengths
+                .iter()
+                .map(|l| 100.0 * (l / e.optimum - 1.0))
+                .collect();
             let mg = g.iter().cloned().fold(0.0, f64::max);
             max_gap = max_gap.max(mg);
             gaps.push(mean(&g));

@@ -1,9 +1,9 @@
 //! `sortie tsp FILE.tsp`: solve a TSPLIB instance with the route engine, print the length.
 
 use super::{Failure, Outcome};
+use anyhow::Context;
 use sortie::formats::tsplib;
 use sortie::plan::aco::{self, Budget, Construction, Params, Shape, Variant};
-use anyhow::Context;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 

@@ -81,6 +81,8 @@ fn nint(x: f64) -> f64 {
 /// GEO coordinates are DDD.MM (degrees, minutes); TSPLIB's reference code truncates the
 /// degrees and reads the rest as minutes.
 fn geo_radians(x: f64) -> f64 {
+    // TSPLIB's truncated π, not f64's: the published optima use it.
+    #[allow(clippy::approx_constant)]
     const PI: f64 = 3.141592;
     let deg = x.trunc();
     let min = x - deg;
@@ -94,7 +96,11 @@ fn geo_distance(a: [f64; 3], b: [f64; 3]) -> f64 {
     let q1 = (lon_a - lon_b).cos();
     let q2 = (lat_a - lat_b).cos();
     let q3 = (lat_a + lat_b).cos();
-    (RRR * (0.5 * ((1.0 + q1) * q2 - (1.0 - q1) * q3)).clamp(-1.0, 1.0).acos() + 1.0).trunc()
+    (RRR * (0.5 * ((1.0 + q1) * q2 - (1.0 - q1) * q3))
+        .clamp(-1.0, 1.0)
+        .acos()
+        + 1.0)
+        .trunc()
 }
 
 impl Instance {
@@ -196,9 +202,10 @@ pub fn parse(text: &str) -> Result<Instance, TsplibError> {
                 dimension = Some(d);
             }
             "EDGE_WEIGHT_TYPE" => {
-                kind = Some(EdgeWeightType::parse(value).ok_or_else(|| {
-                    at(ln, format!("EDGE_WEIGHT_TYPE {value} is not supported"))
-                })?)
+                kind =
+                    Some(EdgeWeightType::parse(value).ok_or_else(|| {
+                        at(ln, format!("EDGE_WEIGHT_TYPE {value} is not supported"))
+                    })?)
             }
             "EDGE_WEIGHT_FORMAT" => {
                 format = Some(match value {
@@ -209,7 +216,10 @@ pub fn parse(text: &str) -> Result<Instance, TsplibError> {
                     "LOWER_DIAG_ROW" => MatrixFormat::LowerDiagRow,
                     "FUNCTION" => continue,
                     _ => {
-                        return Err(at(ln, format!("EDGE_WEIGHT_FORMAT {value} is not supported")));
+                        return Err(at(
+                            ln,
+                            format!("EDGE_WEIGHT_FORMAT {value} is not supported"),
+                        ));
                     }
                 })
             }
@@ -225,7 +235,10 @@ pub fn parse(text: &str) -> Result<Instance, TsplibError> {
                     if f.len() != want {
                         return Err(at(
                             ln,
-                            format!("expected {want} fields (id and coordinates), found {}", f.len()),
+                            format!(
+                                "expected {want} fields (id and coordinates), found {}",
+                                f.len()
+                            ),
                         ));
                     }
                     let id: usize = f[0]
@@ -239,14 +252,19 @@ pub fn parse(text: &str) -> Result<Instance, TsplibError> {
                     }
                     let x = number(ln, f[1], "coordinate")?;
                     let y = number(ln, f[2], "coordinate")?;
-                    let z = if three { number(ln, f[3], "coordinate")? } else { 0.0 };
+                    let z = if three {
+                        number(ln, f[3], "coordinate")?
+                    } else {
+                        0.0
+                    };
                     seen[id - 1] = Some([x, y, z]);
                 }
                 coords = Some(seen);
             }
             "EDGE_WEIGHT_SECTION" => {
                 let d = dimension.ok_or_else(|| at(ln, "EDGE_WEIGHT_SECTION before DIMENSION"))?;
-                let f = format.ok_or_else(|| at(ln, "EDGE_WEIGHT_SECTION without EDGE_WEIGHT_FORMAT"))?;
+                let f = format
+                    .ok_or_else(|| at(ln, "EDGE_WEIGHT_SECTION without EDGE_WEIGHT_FORMAT"))?;
                 let count = match f {
                     MatrixFormat::Full => d * d,
                     MatrixFormat::UpperRow | MatrixFormat::LowerRow => d * (d - 1) / 2,
@@ -259,7 +277,10 @@ pub fn parse(text: &str) -> Result<Instance, TsplibError> {
                     last = l;
                     for t in row.split_whitespace() {
                         if values.len() == count {
-                            return Err(at(l, format!("more than the {count} edge weights expected")));
+                            return Err(at(
+                                l,
+                                format!("more than the {count} edge weights expected"),
+                            ));
                         }
                         let v = number(l, t, "edge weight")?;
                         if v < 0.0 {
@@ -286,7 +307,8 @@ pub fn parse(text: &str) -> Result<Instance, TsplibError> {
         matrix: None,
     };
     if kind == EdgeWeightType::Explicit {
-        inst.matrix = Some(weights.ok_or_else(|| TsplibError::Missing("no EDGE_WEIGHT_SECTION".into()))?);
+        inst.matrix =
+            Some(weights.ok_or_else(|| TsplibError::Missing("no EDGE_WEIGHT_SECTION".into()))?);
     } else {
         let c = coords.ok_or_else(|| TsplibError::Missing("no NODE_COORD_SECTION".into()))?;
         inst.coords = c.into_iter().map(|p| p.unwrap_or([0.0; 3])).collect();
@@ -313,7 +335,10 @@ fn next_data_line<'a>(
         }
         return Ok((ln, l));
     }
-    Err(at(after, format!("the file ends where {what} was expected")))
+    Err(at(
+        after,
+        format!("the file ends where {what} was expected"),
+    ))
 }
 
 /// The explicit weights as a full symmetric matrix.
@@ -335,10 +360,18 @@ fn expand(d: usize, f: MatrixFormat, v: &[f64], line: usize) -> Result<Vec<f64>,
                 }
             }
         }
-        MatrixFormat::UpperRow => (0..d).for_each(|i| (i + 1..d).for_each(|j| put(i, j, it.next().unwrap_or(0.0)))),
-        MatrixFormat::UpperDiagRow => (0..d).for_each(|i| (i..d).for_each(|j| put(i, j, it.next().unwrap_or(0.0)))),
-        MatrixFormat::LowerRow => (0..d).for_each(|i| (0..i).for_each(|j| put(i, j, it.next().unwrap_or(0.0)))),
-        MatrixFormat::LowerDiagRow => (0..d).for_each(|i| (0..=i).for_each(|j| put(i, j, it.next().unwrap_or(0.0)))),
+        MatrixFormat::UpperRow => {
+            (0..d).for_each(|i| (i + 1..d).for_each(|j| put(i, j, it.next().unwrap_or(0.0))))
+        }
+        MatrixFormat::UpperDiagRow => {
+            (0..d).for_each(|i| (i..d).for_each(|j| put(i, j, it.next().unwrap_or(0.0))))
+        }
+        MatrixFormat::LowerRow => {
+            (0..d).for_each(|i| (0..i).for_each(|j| put(i, j, it.next().unwrap_or(0.0))))
+        }
+        MatrixFormat::LowerDiagRow => {
+            (0..d).for_each(|i| (0..=i).for_each(|j| put(i, j, it.next().unwrap_or(0.0))))
+        }
     }
     if f == MatrixFormat::Full {
         for i in 0..d {
@@ -346,7 +379,11 @@ fn expand(d: usize, f: MatrixFormat, v: &[f64], line: usize) -> Result<Vec<f64>,
                 if v[i * d + j] != v[j * d + i] {
                     return Err(at(
                         line,
-                        format!("FULL_MATRIX is not symmetric at nodes {} and {}", i + 1, j + 1),
+                        format!(
+                            "FULL_MATRIX is not symmetric at nodes {} and {}",
+                            i + 1,
+                            j + 1
+                        ),
                     ));
                 }
             }
@@ -404,7 +441,10 @@ mod tests {
     fn explicit_lower_diag_row() {
         let text = "NAME: m\nTYPE: TSP\nDIMENSION: 3\nEDGE_WEIGHT_TYPE: EXPLICIT\nEDGE_WEIGHT_FORMAT: LOWER_DIAG_ROW\nEDGE_WEIGHT_SECTION\n0\n5 0\n7 9 0\nEOF\n";
         let i = parse(text).expect("parses");
-        assert_eq!((i.distance(0, 1), i.distance(2, 0), i.distance(1, 2)), (5.0, 7.0, 9.0));
+        assert_eq!(
+            (i.distance(0, 1), i.distance(2, 0), i.distance(1, 2)),
+            (5.0, 7.0, 9.0)
+        );
         assert_eq!(i.tour_length(&[0, 1, 2]), 21.0);
     }
 
@@ -416,14 +456,22 @@ mod tests {
             "line 7: coordinate \"x\" is not a number"
         );
         let short = "NAME : t\nDIMENSION : 3\nEDGE_WEIGHT_TYPE : EUC_2D\nNODE_COORD_SECTION\n1 0 0\n2 1 1\n";
-        assert!(parse(short).unwrap_err().to_string().starts_with("line 6: the file ends"));
+        assert!(
+            parse(short)
+                .unwrap_err()
+                .to_string()
+                .starts_with("line 6: the file ends")
+        );
         let kind = "NAME : t\nDIMENSION : 3\nEDGE_WEIGHT_TYPE : SPHERE\n";
         assert_eq!(
             parse(kind).unwrap_err().to_string(),
             "line 3: EDGE_WEIGHT_TYPE SPHERE is not supported"
         );
         let dup = "DIMENSION : 2\nEDGE_WEIGHT_TYPE : EUC_2D\nNODE_COORD_SECTION\n1 0 0\n1 1 1\n";
-        assert_eq!(parse(dup).unwrap_err().to_string(), "line 5: node 1 appears twice");
+        assert_eq!(
+            parse(dup).unwrap_err().to_string(),
+            "line 5: node 1 appears twice"
+        );
         assert_eq!(
             parse("DIMENSION : 2\n").unwrap_err().to_string(),
             "no EDGE_WEIGHT_TYPE"

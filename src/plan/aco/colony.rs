@@ -5,7 +5,9 @@ use super::candidates::Candidates;
 use super::construct::{self, Scratch, Shared};
 use super::local_search::{LocalSearch, Queue, Tour};
 use super::pheromone::Pheromone;
-use super::{Budget, Construction, Costs, Params, Shape, Solution, StopReason, Variant, fuzzy, rng};
+use super::{
+    Budget, Construction, Costs, Params, Shape, Solution, StopReason, Variant, fuzzy, rng,
+};
 use rayon::prelude::*;
 
 /// Per-thread state: scratch for the walk and the local search.
@@ -101,7 +103,10 @@ pub fn run(costs: &dyn Costs, shape: Shape, params: &Params, budget: &dyn Budget
     let fixed = ends.map(|(s, e)| (e, s));
     let cand = Candidates::build(costs, params.candidates.max(5));
     // The scale of a typical short edge, for rounding guards.
-    let short: f64 = (0..n).map(|i| costs.cost(i, cand.of(i)[0] as usize)).sum::<f64>() / n as f64;
+    let short: f64 = (0..n)
+        .map(|i| costs.cost(i, cand.of(i)[0] as usize))
+        .sum::<f64>()
+        / n as f64;
     let eps = 1e-9 * short.max(1e-12);
     let ls = (params.local_search && symmetric).then(|| LocalSearch::new(costs, &cand, fixed, eps));
 
@@ -173,7 +178,11 @@ pub fn run(costs: &dyn Costs, shape: Shape, params: &Params, budget: &dyn Budget
             for i in 0..n {
                 for s in 0..k {
                     let t = pher.at(i, s);
-                    let t = if params.alpha == 1.0 { t } else { t.powf(params.alpha) };
+                    let t = if params.alpha == 1.0 {
+                        t
+                    } else {
+                        t.powf(params.alpha)
+                    };
                     choice[i * k + s] = t * eta_beta[i * k + s];
                 }
             }
@@ -281,14 +290,14 @@ pub fn run(costs: &dyn Costs, shape: Shape, params: &Params, budget: &dyn Budget
             Variant::Mmas => {
                 // Iteration-best mostly; the best so far every fifth iteration keeps the
                 // search near it (Stützle & Hoos's schedule with local search).
-                if iteration % 5 == 0 {
+                if iteration.is_multiple_of(5) {
                     lay(&best.order, 1.0 / best_cost);
                 } else {
                     lay(&ants[ib].order, 1.0 / ib_cost);
                 }
             }
         }
-        if params.variant.bounded() && stall > 0 && stall % 50 == 0 {
+        if params.variant.bounded() && stall > 0 && stall.is_multiple_of(50) {
             // MMAS restart: the trails have converged without progress.
             reset(&mut pher, best_cost);
         }

@@ -126,7 +126,10 @@ fn by_candidates(sh: &Shared, rng: &mut ChaCha8Rng, sc: &mut Scratch, cur: u32) 
     if total > 0.0 && total.is_finite() {
         return list[roulette(rng, &sc.weights, total)];
     }
-    if let Some(s) = list.iter().position(|&j| sc.visited[j as usize] != sc.stamp) {
+    if let Some(s) = list
+        .iter()
+        .position(|&j| sc.visited[j as usize] != sc.stamp)
+    {
         // Free candidates whose weights underflowed: take the nearest of them.
         return list[s];
     }
@@ -158,11 +161,7 @@ fn over_all(sh: &Shared, rng: &mut ChaCha8Rng, sc: &mut Scratch, cur: u32) -> u3
             0.0
         } else {
             let t = sh.pher.at(i, j);
-            let t = if sh.alpha == 1.0 {
-                t
-            } else {
-                t.powf(sh.alpha)
-            };
+            let t = if sh.alpha == 1.0 { t } else { t.powf(sh.alpha) };
             t * eb[i * n + j]
         };
         total += w;

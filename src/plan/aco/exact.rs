@@ -30,9 +30,7 @@ pub fn solve(costs: &dyn Costs, shape: Shape) -> Vec<usize> {
 fn best_path(costs: &dyn Costs, first: usize, last: Option<usize>) -> Vec<usize> {
     let n = costs.len();
     // The free nodes: all but `first` (and `last`, which closes the path).
-    let free: Vec<usize> = (0..n)
-        .filter(|&v| v != first && Some(v) != last)
-        .collect();
+    let free: Vec<usize> = (0..n).filter(|&v| v != first && Some(v) != last).collect();
     let m = free.len();
     if m == 0 {
         return last.into_iter().collect();

@@ -47,7 +47,11 @@ fn assert_valid(c: &DenseCosts, shape: Shape, sol: &Solution) {
         }
     }
     let l = length(c, shape, &sol.order);
-    assert!((l - sol.cost).abs() < 1e-9 * l.max(1.0), "{l} vs {}", sol.cost);
+    assert!(
+        (l - sol.cost).abs() < 1e-9 * l.max(1.0),
+        "{l} vs {}",
+        sol.cost
+    );
 }
 
 /// Brute force over all orders (n ≤ 8).
@@ -105,7 +109,13 @@ fn tiny_instances() {
     let s = solve(&empty, Shape::Closed, &Params::default(), &never).unwrap();
     assert!(s.order.is_empty() && s.cost == 0.0);
     let one = DenseCosts::from_fn(1, |_, _| 0.0);
-    let s = solve(&one, Shape::Path { start: 0, end: 0 }, &Params::default(), &never).unwrap();
+    let s = solve(
+        &one,
+        Shape::Path { start: 0, end: 0 },
+        &Params::default(),
+        &never,
+    )
+    .unwrap();
     assert_eq!(s.order, vec![0]);
     let p = random_points(3, 9);
     let c = euclid(&p);
@@ -114,7 +124,13 @@ fn tiny_instances() {
         assert_valid(&c, shape, &s);
     }
     let two = euclid(&random_points(2, 1));
-    let s = solve(&two, Shape::Path { start: 1, end: 0 }, &Params::default(), &never).unwrap();
+    let s = solve(
+        &two,
+        Shape::Path { start: 1, end: 0 },
+        &Params::default(),
+        &never,
+    )
+    .unwrap();
     assert_eq!(s.order, vec![1, 0]);
 }
 
@@ -135,8 +151,14 @@ fn bad_input_is_an_error_not_a_panic() {
         solve(&nan, Shape::Closed, &p, &never),
         Err(AcoError::BadCost { from: 3, to: 7, .. })
     ));
-    let none = Params { ants: 0, ..Params::default() };
-    assert_eq!(solve(&c, Shape::Closed, &none, &never), Err(AcoError::NoAnts));
+    let none = Params {
+        ants: 0,
+        ..Params::default()
+    };
+    assert_eq!(
+        solve(&c, Shape::Closed, &none, &never),
+        Err(AcoError::NoAnts)
+    );
 }
 
 #[test]
@@ -150,7 +172,11 @@ fn colony_finds_the_exact_optimum_on_small_random_instances() {
             assert_valid(&c, shape, &colony);
             let exact = exact::solve(&c, shape);
             let best = length(&c, shape, &exact);
-            assert!((colony.cost - best).abs() < 1e-9, "seed {seed}: {} vs {best}", colony.cost);
+            assert!(
+                (colony.cost - best).abs() < 1e-9,
+                "seed {seed}: {} vs {best}",
+                colony.cost
+            );
         }
     }
 }
@@ -159,7 +185,12 @@ fn colony_finds_the_exact_optimum_on_small_random_instances() {
 fn every_variant_and_construction_gives_valid_orders() {
     let c = euclid(&random_points(60, 7));
     let shapes = [Shape::Closed, Shape::Path { start: 10, end: 41 }];
-    for variant in [Variant::PaperFuzzy, Variant::Plain, Variant::Mmas, Variant::FuzzyMmas] {
+    for variant in [
+        Variant::PaperFuzzy,
+        Variant::Plain,
+        Variant::Mmas,
+        Variant::FuzzyMmas,
+    ] {
         for construction in [
             Construction::Paper,
             Construction::Candidates,
@@ -201,7 +232,12 @@ fn local_search_beats_the_bare_colony() {
         &never,
     )
     .unwrap();
-    assert!(with.cost < without.cost, "{} vs {}", with.cost, without.cost);
+    assert!(
+        with.cost < without.cost,
+        "{} vs {}",
+        with.cost,
+        without.cost
+    );
 }
 
 #[test]
@@ -225,7 +261,11 @@ fn colony_alone_solves_small_asymmetric_instances() {
         assert_ne!(s.reason, StopReason::Exact);
         assert_valid(&c, shape, &s);
         let best = length(&c, shape, &exact::solve(&c, shape));
-        assert!(s.cost <= best * 1.02 + 1e-9, "seed {seed}: {} vs {best}", s.cost);
+        assert!(
+            s.cost <= best * 1.02 + 1e-9,
+            "seed {seed}: {} vs {best}",
+            s.cost
+        );
     }
 }
 
@@ -249,7 +289,13 @@ fn same_seed_same_tour_whatever_the_thread_count() {
 #[test]
 fn stop_ends_the_search_with_a_valid_order() {
     let c = euclid(&random_points(50, 2));
-    let s = solve(&c, Shape::Path { start: 1, end: 2 }, &Params::default(), &|| true).unwrap();
+    let s = solve(
+        &c,
+        Shape::Path { start: 1, end: 2 },
+        &Params::default(),
+        &|| true,
+    )
+    .unwrap();
     assert_eq!((s.reason, s.iterations), (StopReason::Stopped, 0));
     assert_valid(&c, Shape::Path { start: 1, end: 2 }, &s);
 }

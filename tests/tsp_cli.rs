@@ -1,0 +1,61 @@
+//! `sortie tsp` as a user runs it: JSON out, clear errors with line numbers and exit code 2.
+
+use std::process::Command;
+
+fn sortie() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_sortie"))
+}
+
+#[test]
+fn json_reports_a_tour_with_one_based_ids() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/eil51.tsp");
+    let out = sortie()
+        .args(["tsp", file, "--json", "--seed", "3", "--iterations", "50"])
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(v["name"], "eil51");
+    assert_eq!(v["n"], 51);
+    let mut tour: Vec<u64> = v["tour"]
+        .as_array()
+        .expect("tour")
+        .iter()
+        .map(|x| x.as_u64().expect("id"))
+        .collect();
+    let length = v["length"].as_f64().expect("length");
+    assert!((426.0..=426.0 * 1.01).contains(&length), "{length}");
+    assert!(v["iterations"].as_u64().expect("iterations") <= 50);
+    assert!(v["seconds"].as_f64().expect("seconds") >= 0.0);
+    tour.sort_unstable();
+    assert_eq!(tour, (1..=51).collect::<Vec<_>>());
+}
+
+#[test]
+fn malformed_file_names_the_line_and_exits_2() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("bad.tsp");
+    std::fs::write(
+        &path,
+        "NAME : bad\nTYPE : TSP\nDIMENSION : 3\nEDGE_WEIGHT_TYPE : EUC_2D\nNODE_COORD_SECTION\n1 0 0\n2 1 1\n3 2 oops\nEOF\n",
+    )
+    .expect("write");
+    let out = sortie().arg("tsp").arg(&path).output().expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.tsp") && err.contains("line 8"), "{err}");
+    assert!(out.stdout.is_empty());
+}
+
+#[test]
+fn missing_file_exits_2() {
+    let out = sortie()
+        .args(["tsp", "/nonexistent/x.tsp"])
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+}
