@@ -194,7 +194,7 @@ impl Default for Params {
             candidates: 12,
             construction: Construction::Focused { new_edges: 8 },
             p_best: 0.1,
-            stall_limit: Some(100),
+            stall_limit: Some(50),
         }
     }
 }
