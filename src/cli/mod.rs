@@ -1,9 +1,11 @@
 //! The command line: one file per subcommand. Exit codes: 0 success, 1 the work failed
 //! (an infeasible plan, a failed upload), 2 bad input or usage.
 
+mod bench;
 mod check;
 mod plan;
 mod scenario;
+mod tsp;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -21,6 +23,9 @@ enum Command {
     Check(check::Args),
     Plan(plan::Args),
     Scenario(scenario::Args),
+    Tsp(tsp::Args),
+    /// Benchmarks that print tables.
+    Bench(bench::Args),
 }
 
 /// A failure and the exit code it deserves.
@@ -56,6 +61,8 @@ pub fn main() -> ExitCode {
         Command::Check(args) => check::run(args),
         Command::Plan(args) => plan::run(args),
         Command::Scenario(args) => scenario::run(args),
+        Command::Tsp(args) => tsp::run(args),
+        Command::Bench(args) => bench::run(args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,

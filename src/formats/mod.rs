@@ -1,3 +1,4 @@
 //! File formats written and read at the edges: QGroundControl .plan, QGC WPL 110, GeoJSON, SVG, reports.
 pub mod report;
+pub mod tsplib;
 pub mod wpl;
