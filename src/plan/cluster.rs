@@ -108,6 +108,50 @@ impl Dendrogram {
         clusters
     }
 
+    /// Split a connected set of subgroups (a cluster of some cut, or of earlier splits) at its
+    /// longest internal MST link: two clusters, each sorted. `None` for a single subgroup.
+    pub fn split(&self, members: &[usize]) -> Option<(Vec<usize>, Vec<usize>)> {
+        let inside: Vec<bool> = {
+            let mut v = vec![false; self.n];
+            for &m in members {
+                v[m] = true;
+            }
+            v
+        };
+        let internal: Vec<&(usize, usize, f64)> =
+            self.edges.iter().filter(|e| inside[e.0] && inside[e.1]).collect();
+        let (&&cut, rest) = internal.split_first()?;
+        let mut parent: Vec<usize> = (0..self.n).collect();
+        fn find(p: &mut [usize], mut x: usize) -> usize {
+            while p[x] != x {
+                p[x] = p[p[x]];
+                x = p[x];
+            }
+            x
+        }
+        for e in rest {
+            let (ra, rb) = (find(&mut parent, e.0), find(&mut parent, e.1));
+            if ra != rb {
+                parent[ra.max(rb)] = ra.min(rb);
+            }
+        }
+        let side = find(&mut parent, cut.0);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for &m in members {
+            if find(&mut parent, m) == side {
+                a.push(m);
+            } else {
+                b.push(m);
+            }
+        }
+        a.sort();
+        b.sort();
+        if a.first() > b.first() {
+            std::mem::swap(&mut a, &mut b);
+        }
+        Some((a, b))
+    }
+
     /// The linkage distance cut to go from k − 1 to k clusters, for the report.
     pub fn split_distance(&self, k: usize) -> Option<f64> {
         if k < 2 {
@@ -159,6 +203,16 @@ mod tests {
         let d = Dendrogram::new(&sets);
         // 0–1 are 1 km apart (9 to 10), 0–2 are 5 km: the centres would say otherwise.
         assert_eq!(d.cut(2), vec![vec![0, 1], vec![2]]);
+    }
+
+    #[test]
+    fn split_cuts_a_cluster_at_its_longest_link() {
+        let pts = [0.0, 1.0, 11.0, 12.0, 42.0, 43.0];
+        let sets: Vec<Vec<Point2>> = pts.iter().map(|&x| vec![Point2::new(x, 0.0)]).collect();
+        let d = Dendrogram::new(&sets);
+        assert_eq!(d.split(&[0, 1, 2, 3]), Some((vec![0, 1], vec![2, 3])));
+        assert_eq!(d.split(&[4, 5]), Some((vec![4], vec![5])));
+        assert_eq!(d.split(&[4]), None);
     }
 
     #[test]

@@ -62,7 +62,7 @@ const QUICK_SEARCH_ABOVE: usize = 16;
 const EXACT_TOUR_MAX: usize = 13;
 
 /// The single-tour reference through all targets is computed up to this many targets.
-const TARGET_TOUR_MAX: usize = 2500;
+const TARGET_TOUR_MAX: usize = 1000;
 
 #[derive(Clone, Debug)]
 pub struct PlanOptions {
@@ -135,13 +135,10 @@ pub fn plan(
 
     let chosen = if let Some(k) = opts.clusters {
         if k == 0 || k > n {
-            return Err(PlanError::BadClusterCount {
-                asked: k,
-                groups: n,
-            });
+            return Err(PlanError::BadClusterCount { asked: k, groups: n });
         }
         let ev = ctx.evaluate(&dendrogram.cut(k), &ctx.params, &mut cache, progress, stop);
-        let ev = ev.map_err(|d| PlanError::Endurance(format!("with --clusters {k}: {d}")))?;
+        let ev = ev.map_err(|d| PlanError::Endurance(format!("with --clusters {k}: {}", d.why)))?;
         notes.push(format!("clusters: K = {k}, forced by --clusters"));
         ev
     } else {
@@ -155,65 +152,104 @@ pub fn plan(
         } else {
             ctx.params.clone()
         };
-        let mut rejected: Vec<(usize, String)> = Vec::new();
-        let mut feasible = |k: usize, cache: &mut Cache, params: &aco::Params| {
-            let r = ctx.evaluate(&dendrogram.cut(k), params, cache, progress, stop);
-            if let Err(d) = &r {
-                rejected.push((k, d.clone()));
-            }
-            r
-        };
-        // The fewest K that fits: linear for small scenarios, bisection (assuming that more
-        // groups never make a sortie longer) for large ones.
-        let mut found = None;
+        // (a) Eq. 12 as written: the fewest K whose K-cut fits (small scenarios only: it
+        // plans every K up to the answer).
+        let mut global: Option<(Evaluation, String)> = None;
+        let mut last_rejected: Option<(usize, String)> = None;
         if !quick {
             for k in 1..=n {
-                if let Ok(ev) = feasible(k, &mut cache, &search_params) {
-                    found = Some((k, ev));
-                    break;
-                }
-            }
-        } else {
-            let (mut lo, mut hi) = (1usize, n);
-            if feasible(n, &mut cache, &search_params).is_ok() {
-                while lo < hi {
-                    let mid = (lo + hi) / 2;
-                    if feasible(mid, &mut cache, &search_params).is_ok() {
-                        hi = mid;
-                    } else {
-                        lo = mid + 1;
-                    }
-                }
-                let mut full_cache = Cache::default();
-                for k in lo..=n {
-                    if let Ok(ev) = feasible(k, &mut full_cache, &ctx.params) {
-                        found = Some((k, ev));
+                match ctx.evaluate(&dendrogram.cut(k), &ctx.params, &mut cache, progress, stop) {
+                    Ok(ev) => {
+                        let mut line = format!(
+                            "clusters: K = {k}, the fewest single-linkage target groups (Eq. 12, cut at K) whose \
+                             sorties fit the fleet and endurance"
+                        );
+                        if let Some((rk, why)) = &last_rejected {
+                            line.push_str(&format!("; K = {rk} does not: {why}"));
+                        }
+                        global = Some((ev, line));
                         break;
                     }
+                    Err(inf) => last_rejected = Some((k, inf.why)),
                 }
             }
         }
-        let Some((k, ev)) = found else {
-            let why = rejected
-                .iter()
-                .rev()
-                .find(|(k, _)| *k == n)
-                .map(|(_, d)| d.clone())
-                .unwrap_or_else(|| "no K fits".into());
-            return Err(PlanError::Endurance(format!(
-                "even with every subgroup its own target group (K = {n}): {why}"
-            )));
+        // (b) Divisive single linkage: split only the groups that do not fit, each at its
+        // longest internal link. Single linkage chains (one giant group and many singletons
+        // at any global cut), so this reaches a fitting plan with far fewer groups.
+        let mut clusters = dendrogram.cut(1);
+        let mut params = &search_params;
+        let mut full_cache = Cache::default();
+        let mut first_refusal: Option<String> = None;
+        let divisive = loop {
+            let c = if std::ptr::eq(params, &ctx.params) { &mut full_cache } else { &mut cache };
+            match ctx.evaluate(&clusters, params, c, progress, stop) {
+                Ok(ev) if quick && !std::ptr::eq(params, &ctx.params) => {
+                    // Confirm with the full colony; continue splitting if it disagrees.
+                    let _ = ev;
+                    params = &ctx.params;
+                }
+                Ok(ev) => break Ok(ev),
+                Err(inf) => {
+                    if first_refusal.is_none() && clusters.len() > 1 {
+                        first_refusal = Some(inf.why.clone());
+                    }
+                    let mut next = Vec::new();
+                    let mut split = false;
+                    for (i, c) in clusters.iter().enumerate() {
+                        match inf.failing.contains(&i).then(|| dendrogram.split(c)).flatten() {
+                            Some((a, b)) => {
+                                next.push(a);
+                                next.push(b);
+                                split = true;
+                            }
+                            None => next.push(c.clone()),
+                        }
+                    }
+                    if !split {
+                        break Err(inf);
+                    }
+                    next.sort();
+                    clusters = next;
+                }
+            }
         };
-        let mut line = format!(
-            "clusters: K = {k}, the fewest target groups whose sorties fit the fleet and endurance"
-        );
-        if let Some((rk, why)) = rejected.iter().rev().find(|(rk, _)| *rk < k) {
-            line.push_str(&format!("; K = {rk} does not: {why}"));
+        match (global, divisive) {
+            (Some((g, line)), Ok(d)) if g.clusters.len() <= d.clusters.len() => {
+                notes.push(line);
+                g
+            }
+            (g, Ok(d)) => {
+                notes.push(format!(
+                    "clusters: K = {}, by divisive single linkage (Eq. 12): starting from one group, each group \
+                     whose sorties do not fit is split at its longest link{}{}",
+                    d.clusters.len(),
+                    match &g {
+                        Some((g, _)) => format!(
+                            "; the fewest fitting global cut needs K = {}",
+                            g.clusters.len()
+                        ),
+                        None => String::new(),
+                    },
+                    first_refusal
+                        .as_ref()
+                        .map_or(String::new(), |w| format!("; first refusal: {w}"))
+                ));
+                d
+            }
+            (Some((g, line)), Err(_)) => {
+                notes.push(line);
+                g
+            }
+            (None, Err(inf)) => {
+                return Err(PlanError::Endurance(format!(
+                    "even with every subgroup its own target group (K = {n}): {}",
+                    inf.why
+                )));
+            }
         }
-        notes.push(line);
-        ev
     };
-    Ok(ctx.assemble(chosen, notes, &dendrogram, progress, stop))
+    Ok(ctx.assemble(chosen, notes, progress, stop))
 }
 
 /// What every level needs to know about the scenario, computed once.
@@ -251,6 +287,15 @@ pub(crate) struct Evaluation {
     /// Per job (cluster × sensor): the job, its candidate per option, and its assignment.
     pub jobs: Vec<(usize, usize, Job, Vec<usize>)>,
     pub assignments: Vec<allocate::Assignment>,
+}
+
+/// Why a clustering cannot be flown.
+#[derive(Clone, Debug)]
+pub(crate) struct Infeasible {
+    /// Clusters with a sortie that fits no base's airframes.
+    pub failing: Vec<usize>,
+    /// The worst shortfall, in words.
+    pub why: String,
 }
 
 /// Local routes by (subgroup, entry, exit).
@@ -325,8 +370,10 @@ impl<'a> Ctx<'a> {
         Ok(Ctx {
             sc,
             seed,
+            // One thread per route: the planner runs routes of different groups in parallel.
             params: aco::Params {
                 seed,
+                threads: 1,
                 ..opts.colony.clone()
             },
             objective: opts.objective,
@@ -465,7 +512,7 @@ impl<'a> Ctx<'a> {
             .collect()
     }
 
-    /// Plan one clustering. Err: the worst endurance shortfall, in words.
+    /// Plan one clustering. Err: which clusters cannot be flown, and the worst shortfall.
     fn evaluate(
         &self,
         clusters: &[Vec<usize>],
@@ -473,7 +520,7 @@ impl<'a> Ctx<'a> {
         cache: &mut Cache,
         progress: &(dyn Fn(Progress) + Sync),
         stop: &(dyn Fn() -> bool + Sync),
-    ) -> Result<Evaluation, String> {
+    ) -> Result<Evaluation, Infeasible> {
         let todo: Vec<&Vec<usize>> = clusters
             .iter()
             .filter(|c| !cache.candidates.contains_key(*c))
@@ -501,6 +548,7 @@ impl<'a> Ctx<'a> {
 
         let mut jobs = Vec::new();
         let mut worst: Option<(f64, String)> = None;
+        let mut failing = Vec::new();
         for (ci, cands) in candidates.iter().enumerate() {
             for si in 0..self.sensors.len() {
                 let mut options = Vec::new();
@@ -547,17 +595,23 @@ impl<'a> Ctx<'a> {
                         }
                     }
                 }
-                if options.is_empty()
-                    && let Some(s) = shortfall
-                    && worst.as_ref().is_none_or(|w| s.0 > w.0)
-                {
-                    worst = Some(s);
+                if options.is_empty() {
+                    failing.push(ci);
+                    if let Some(s) = shortfall
+                        && worst.as_ref().is_none_or(|w| s.0 > w.0)
+                    {
+                        worst = Some(s);
+                    }
                 }
                 jobs.push((ci, si, Job { options }, which));
             }
         }
-        if let Some((_, why)) = worst {
-            return Err(why);
+        if !failing.is_empty() {
+            failing.dedup();
+            return Err(Infeasible {
+                failing,
+                why: worst.map_or_else(|| "no base can fly it".to_string(), |w| w.1),
+            });
         }
         let owned = |b: usize, t: usize| self.sc.bases[b].owns(&self.sc.airframes[t].name);
         let job_list: Vec<Job> = jobs.iter().map(|j| j.2.clone()).collect();
@@ -569,7 +623,10 @@ impl<'a> Ctx<'a> {
         )
         .into_iter()
         .collect::<Option<Vec<_>>>()
-        .ok_or_else(|| "a sortie found no airframe".to_string())?;
+        .ok_or_else(|| Infeasible {
+            failing: vec![],
+            why: "a sortie found no airframe".to_string(),
+        })?;
         Ok(Evaluation {
             clusters: clusters.to_vec(),
             candidates,
@@ -627,7 +684,6 @@ impl<'a> Ctx<'a> {
         &self,
         ev: Evaluation,
         mut notes: Vec<String>,
-        dendrogram: &cluster::Dendrogram,
         progress: &(dyn Fn(Progress) + Sync),
         stop: &(dyn Fn() -> bool + Sync),
     ) -> Plan {
@@ -676,12 +732,10 @@ impl<'a> Ctx<'a> {
                 }),
             });
         }
-        if let Some(d) = dendrogram.split_distance(ev.clusters.len()) {
-            notes.push(format!(
-                "clusters: single linkage (Eq. 12) on the shortest target-to-target distance between \
-                 subgroups; the last split cut a link of {d:.1} km"
-            ));
-        }
+        notes.push(
+            "clusters: single linkage (Eq. 12) between subgroups on the shortest target-to-target distance"
+                .to_string(),
+        );
         sorties.sort_by(|a, b| {
             a.takeoff_h
                 .0

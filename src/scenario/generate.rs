@@ -1,10 +1,11 @@
 //! Synthetic scenarios of any size, for benchmarks and scale tests (`sortie scenario generate`).
 //!
-//! The layout imitates the paper's battlefield at scale: target groups on a jittered grid
-//! 40 km apart, each defended by a 70 km radar at its centre, with its targets inside 12 km of
-//! the radar and at least 2 km apart (as in the paper's data); bases spread over the same area
-//! on their own jittered grid, so that every group is within reach of some base whatever the
-//! size; reconnaissance airframes dealt round-robin to the bases, one relay per base. Airframes
+//! The layout imitates the paper's battlefield at scale, as a front: target groups on a
+//! jittered grid 40 km apart, at most six rows deep, starting 100 km north of the bases, each
+//! defended by a 70 km radar at its centre, with its targets inside 12 km of the radar and at
+//! least 2 km apart (as in the paper's data); bases spread evenly along the southern side,
+//! outside radar range, so that every group is within reach of some base whatever the size;
+//! reconnaissance airframes dealt round-robin to the bases, one relay per base. Airframes
 //! and sensors are the paper's (FY-1, FY-2, S-1, S-2). Seeded: the same parameters give the same
 //! scenario.
 
@@ -21,6 +22,8 @@ use std::fmt::Write;
 const GROUP_SPACING_KM: f64 = 40.0;
 const GROUP_RADIUS_KM: f64 = 12.0;
 const MIN_TARGET_GAP_KM: f64 = 2.0;
+const MAX_ROWS: usize = 6;
+const FRONT_KM: f64 = 100.0;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct GenerateParams {
@@ -91,10 +94,9 @@ pub fn generate(p: &GenerateParams) -> Result<Scenario, GenerateError> {
         });
     }
     let mut rng = ChaCha8Rng::seed_from_u64(p.seed);
-    let cols = (p.groups as f64).sqrt().ceil() as usize;
-    let rows = p.groups.div_ceil(cols);
+    let rows = ((p.groups as f64).sqrt().ceil() as usize).clamp(1, MAX_ROWS);
+    let cols = p.groups.div_ceil(rows);
     let width = cols as f64 * GROUP_SPACING_KM;
-    let height = rows as f64 * GROUP_SPACING_KM;
     let gw = digits(p.groups);
     let tw = digits(per_group_max);
     let mut groups = Vec::with_capacity(p.groups);
@@ -103,7 +105,7 @@ pub fn generate(p: &GenerateParams) -> Result<Scenario, GenerateError> {
         let jitter = GROUP_SPACING_KM * 0.2;
         let centre = Point2::new(
             (c as f64 + 0.5) * GROUP_SPACING_KM + rng.random_range(-jitter..jitter),
-            (r as f64 + 0.5) * GROUP_SPACING_KM + rng.random_range(-jitter..jitter),
+            FRONT_KM + (r as f64 + 0.5) * GROUP_SPACING_KM + rng.random_range(-jitter..jitter),
         );
         let n = p.targets / p.groups + usize::from(g < p.targets % p.groups);
         let name = format!("A{:0gw$}", g + 1);
@@ -136,13 +138,10 @@ pub fn generate(p: &GenerateParams) -> Result<Scenario, GenerateError> {
             },
         });
     }
-    let bcols = (p.bases as f64).sqrt().ceil() as usize;
-    let brows = p.bases.div_ceil(bcols);
     let bw = digits(p.bases).max(2);
     let bases = (0..p.bases)
         .map(|b| {
-            let (c, r) = (b % bcols, b / bcols);
-            let (cw, ch) = (width / bcols as f64, height / brows as f64);
+            let cw = width / p.bases as f64;
             let mut fleet = BTreeMap::new();
             let recon = p.airframes / p.bases + usize::from(b < p.airframes % p.bases);
             if recon > 0 {
@@ -152,8 +151,8 @@ pub fn generate(p: &GenerateParams) -> Result<Scenario, GenerateError> {
             Base {
                 name: format!("P{:0bw$}", b + 1),
                 position: round(Point2::new(
-                    (c as f64 + 0.5 + rng.random_range(-0.2..0.2)) * cw,
-                    (r as f64 + 0.5 + rng.random_range(-0.2..0.2)) * ch,
+                    (b as f64 + 0.5 + rng.random_range(-0.2..0.2)) * cw,
+                    rng.random_range(-10.0..10.0),
                 )),
                 fleet,
             }
