@@ -110,10 +110,10 @@ fn main() {
             .unwrap_or_default();
         let line = text.lines().find(|l| l.starts_with("OK") || l.starts_with("ERR"));
         match line.map(|l| l.split('\t').collect::<Vec<_>>()) {
-            Some(f) if f[0] == "OK" && f.len() == 13 => {
-                let total: f64 = f[9].parse::<f64>().unwrap_or(0.0)
-                    + f[10].parse::<f64>().unwrap_or(0.0)
-                    + f[11].parse::<f64>().unwrap_or(0.0);
+            Some(f) if f[0] == "OK" && f.len() == 12 => {
+                let total: f64 = f[8].parse::<f64>().unwrap_or(0.0)
+                    + f[9].parse::<f64>().unwrap_or(0.0)
+                    + f[10].parse::<f64>().unwrap_or(0.0);
                 println!(
                     "| {case} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {total:.3} | {} |",
                     f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], f[9], f[10], f[11]

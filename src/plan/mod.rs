@@ -61,6 +61,12 @@ const QUICK_SEARCH_ABOVE: usize = 16;
 /// The exact (Held–Karp) reference tour is computed up to this many subgroups.
 const EXACT_TOUR_MAX: usize = 13;
 
+/// Reference tours start from this many bases nearest the middle of the targets.
+const REFERENCE_BASES: usize = 3;
+
+/// The single-tour reference through the subgroup points is computed up to this many.
+const SUBGROUP_TOUR_MAX: usize = 2000;
+
 /// The single-tour reference through all targets is computed up to this many targets.
 const TARGET_TOUR_MAX: usize = 1000;
 
@@ -475,7 +481,12 @@ impl<'a> Ctx<'a> {
         let targets: Vec<Vec<Point2>> = members.iter().map(|&g| self.targets[g].clone()).collect();
         let radars: Vec<crate::scenario::Radar> =
             self.sc.groups.iter().map(|g| g.radar.clone()).collect();
-        self.candidate_bases(members)
+        let mut bases = self.candidate_bases(members);
+        if params.iterations < self.params.iterations {
+            // The quick search for K only asks whether a group fits: its nearest base will do.
+            bases.truncate(1);
+        }
+        bases
             .into_iter()
             .map(|b| {
                 let base = self.sc.bases[b].position;
@@ -608,6 +619,10 @@ impl<'a> Ctx<'a> {
         }
         if !failing.is_empty() {
             failing.dedup();
+            // A group that does not fit is split and never asked about again.
+            for &ci in &failing {
+                cache.candidates.remove(&clusters[ci]);
+            }
             return Err(Infeasible {
                 failing,
                 why: worst.map_or_else(|| "no base can fly it".to_string(), |w| w.1),
@@ -886,13 +901,24 @@ impl<'a> Ctx<'a> {
         if bases.is_empty() {
             bases = (0..self.sc.bases.len()).collect();
         }
+        // One tour through everything: the bases nearest the middle of the targets.
+        let n = self.reps.len().max(1) as f64;
+        let mid = Point2::new(
+            self.reps.iter().map(|p| p.x).sum::<f64>() / n,
+            self.reps.iter().map(|p| p.y).sum::<f64>() / n,
+        );
+        bases.sort_by(|&a, &b| {
+            let d = |i: usize| self.sc.bases[i].position.distance(mid).0;
+            d(a).total_cmp(&d(b)).then(a.cmp(&b))
+        });
+        bases.truncate(REFERENCE_BASES);
         progress(Progress::Stage {
             name: "reference tours".into(),
             total: bases.len(),
         });
         // Through the subgroup points: exact when small.
         let mut best_ext: Option<(f64, usize, bool)> = None;
-        for &b in &bases {
+        for &b in bases.iter().filter(|_| self.reps.len() <= SUBGROUP_TOUR_MAX) {
             let base = self.sc.bases[b].position;
             let (len, exact) = match routes::exact_tour(base, &self.reps, EXACT_TOUR_MAX) {
                 Some(l) => (l, true),

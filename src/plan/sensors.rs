@@ -70,8 +70,17 @@ pub fn optical_route(base: Point2, targets: &[&Target], range: Km, sensor: &str)
     }
     loop {
         let path = assemble(base, &pts, &kept);
+        // Where each target's neighbourhood is on the path: after the kept points before it.
+        let mut hint = vec![0usize; n];
+        let mut k = 0;
+        for t in 0..n {
+            hint[t] = k;
+            if kept[t] {
+                k += 1;
+            }
+        }
         let missing: Vec<usize> = (0..n)
-            .filter(|&t| !kept[t] && !path_within(&path, targets[t].position, aim))
+            .filter(|&t| !kept[t] && !path_within(&path, targets[t].position, aim, hint[t]))
             .collect();
         if missing.is_empty() {
             let observations = targets
@@ -208,10 +217,17 @@ pub fn first_within(path: &[Point2], target: Point2, range: Km) -> Option<(Point
     {
         return Some((p, Km(0.0)));
     }
+    let r = range.0;
     for w in path.windows(2) {
         let (a, b) = (w[0], w[1]);
         let len = a.distance(b).0;
-        if let Some((t0, _)) = crate::plan::exposure::segment_in_disc(a, b, target, range) {
+        // Bounding-box rejection first: most segments are far from most targets.
+        if target.x >= a.x.min(b.x) - r
+            && target.x <= a.x.max(b.x) + r
+            && target.y >= a.y.min(b.y) - r
+            && target.y <= a.y.max(b.y) + r
+            && let Some((t0, _)) = crate::plan::exposure::segment_in_disc(a, b, target, range)
+        {
             return Some((a.lerp(b, t0), Km(along + t0 * len)));
         }
         along += len;
@@ -219,9 +235,40 @@ pub fn first_within(path: &[Point2], target: Point2, range: Km) -> Option<(Point
     None
 }
 
-fn path_within(path: &[Point2], target: Point2, range: Km) -> bool {
-    path.windows(2)
-        .any(|w| segment_distance(w[0], w[1], target) <= range.0)
+/// Does some segment of `path` pass within `range` of `target`? Searched outward from
+/// segment `hint`, where the answer usually is.
+fn path_within(path: &[Point2], target: Point2, range: Km, hint: usize) -> bool {
+    let m = path.len().saturating_sub(1);
+    let r = range.0;
+    let near = |k: usize| {
+        let (a, b) = (path[k], path[k + 1]);
+        target.x >= a.x.min(b.x) - r
+            && target.x <= a.x.max(b.x) + r
+            && target.y >= a.y.min(b.y) - r
+            && target.y <= a.y.max(b.y) + r
+            && segment_distance(a, b, target) <= r
+    };
+    if m == 0 {
+        return false;
+    }
+    let hint = hint.min(m - 1);
+    for d in 0..m {
+        let up = hint + d;
+        let down = hint.checked_sub(d);
+        if up >= m && down.is_none() {
+            break;
+        }
+        if up < m && near(up) {
+            return true;
+        }
+        if d > 0
+            && let Some(k) = down
+            && near(k)
+        {
+            return true;
+        }
+    }
+    false
 }
 
 fn assemble(base: Point2, pts: &[Point2], kept: &[bool]) -> Vec<Point2> {
