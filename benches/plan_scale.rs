@@ -95,12 +95,17 @@ fn main() {
         .filter(|a| !a.starts_with("--"))
         .collect();
     let cases: Vec<String> = if args.is_empty() {
-        ["paper", "100", "1000", "10000"].iter().map(|s| s.to_string()).collect()
+        ["paper", "100", "1000", "10000"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
     } else {
         args
     };
     let me = std::env::current_exe().unwrap_or_default();
-    println!("| case | targets | groups | bases | FY-1 | target groups | sorties | km | input s | plan s | files s | total s | peak MiB |");
+    println!(
+        "| case | targets | groups | bases | FY-1 | target groups | sorties | km | input s | plan s | files s | total s | peak MiB |"
+    );
     println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for case in &cases {
         let out = Command::new(&me).env("SORTIE_BENCH_CASE", case).output();
@@ -108,7 +113,9 @@ fn main() {
             .as_ref()
             .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
             .unwrap_or_default();
-        let line = text.lines().find(|l| l.starts_with("OK") || l.starts_with("ERR"));
+        let line = text
+            .lines()
+            .find(|l| l.starts_with("OK") || l.starts_with("ERR"));
         match line.map(|l| l.split('\t').collect::<Vec<_>>()) {
             Some(f) if f[0] == "OK" && f.len() == 12 => {
                 let total: f64 = f[8].parse::<f64>().unwrap_or(0.0)

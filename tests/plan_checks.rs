@@ -186,3 +186,22 @@ fn a_scenario_without_reconnaissance_airframes_is_refused() {
         Err(PlanError::NoRecon)
     );
 }
+
+#[test]
+fn a_time_limit_that_has_already_run_out_still_gives_a_valid_plan() {
+    // The route engine returns its first orders at once; every constraint must still hold.
+    let p = plan(&common::paper(), &PlanOptions::default(), &quiet, &|| true).expect("plans");
+    let bad = common::violations(&p, true);
+    assert!(bad.is_empty(), "{bad:#?}");
+}
+
+#[test]
+fn a_generated_scenario_plans_within_every_constraint() {
+    use sortie::scenario::generate::{GenerateParams, generate};
+    let sc = generate(&GenerateParams::for_targets(120, 4)).expect("generates");
+    let p = plan(&sc, &PlanOptions::default(), &quiet, &|| false).expect("plans");
+    let bad = common::violations(&p, true);
+    assert!(bad.is_empty(), "{bad:#?}");
+    let observed: usize = p.sorties.iter().map(|s| s.observations.len()).sum();
+    assert_eq!(observed, 2 * 120);
+}

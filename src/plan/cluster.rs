@@ -118,8 +118,11 @@ impl Dendrogram {
             }
             v
         };
-        let internal: Vec<&(usize, usize, f64)> =
-            self.edges.iter().filter(|e| inside[e.0] && inside[e.1]).collect();
+        let internal: Vec<&(usize, usize, f64)> = self
+            .edges
+            .iter()
+            .filter(|e| inside[e.0] && inside[e.1])
+            .collect();
         let (&&cut, rest) = internal.split_first()?;
         let mut parent: Vec<usize> = (0..self.n).collect();
         fn find(p: &mut [usize], mut x: usize) -> usize {

@@ -141,7 +141,10 @@ pub fn plan(
 
     let chosen = if let Some(k) = opts.clusters {
         if k == 0 || k > n {
-            return Err(PlanError::BadClusterCount { asked: k, groups: n });
+            return Err(PlanError::BadClusterCount {
+                asked: k,
+                groups: n,
+            });
         }
         let ev = ctx.evaluate(&dendrogram.cut(k), &ctx.params, &mut cache, progress, stop);
         let ev = ev.map_err(|d| PlanError::Endurance(format!("with --clusters {k}: {}", d.why)))?;
@@ -188,7 +191,11 @@ pub fn plan(
         let mut full_cache = Cache::default();
         let mut first_refusal: Option<String> = None;
         let divisive = loop {
-            let c = if std::ptr::eq(params, &ctx.params) { &mut full_cache } else { &mut cache };
+            let c = if std::ptr::eq(params, &ctx.params) {
+                &mut full_cache
+            } else {
+                &mut cache
+            };
             match ctx.evaluate(&clusters, params, c, progress, stop) {
                 Ok(ev) if quick && !std::ptr::eq(params, &ctx.params) => {
                     // Confirm with the full colony; continue splitting if it disagrees.
@@ -203,7 +210,12 @@ pub fn plan(
                     let mut next = Vec::new();
                     let mut split = false;
                     for (i, c) in clusters.iter().enumerate() {
-                        match inf.failing.contains(&i).then(|| dendrogram.split(c)).flatten() {
+                        match inf
+                            .failing
+                            .contains(&i)
+                            .then(|| dendrogram.split(c))
+                            .flatten()
+                        {
                             Some((a, b)) => {
                                 next.push(a);
                                 next.push(b);
@@ -918,7 +930,10 @@ impl<'a> Ctx<'a> {
         });
         // Through the subgroup points: exact when small.
         let mut best_ext: Option<(f64, usize, bool)> = None;
-        for &b in bases.iter().filter(|_| self.reps.len() <= SUBGROUP_TOUR_MAX) {
+        for &b in bases
+            .iter()
+            .filter(|_| self.reps.len() <= SUBGROUP_TOUR_MAX)
+        {
             let base = self.sc.bases[b].position;
             let (len, exact) = match routes::exact_tour(base, &self.reps, EXACT_TOUR_MAX) {
                 Some(l) => (l, true),

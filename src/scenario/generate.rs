@@ -85,7 +85,8 @@ pub fn generate(p: &GenerateParams) -> Result<Scenario, GenerateError> {
     }
     let per_group_max = p.targets.div_ceil(p.groups);
     // Packing bound: discs of radius gap/2 inside a disc of radius R + gap/2, at ~0.8 density.
-    let cap = 0.8 * ((GROUP_RADIUS_KM + MIN_TARGET_GAP_KM / 2.0) / (MIN_TARGET_GAP_KM / 2.0)).powi(2);
+    let cap =
+        0.8 * ((GROUP_RADIUS_KM + MIN_TARGET_GAP_KM / 2.0) / (MIN_TARGET_GAP_KM / 2.0)).powi(2);
     if per_group_max as f64 > cap * 0.6 {
         return Err(GenerateError::Crowded {
             per_group: per_group_max,
@@ -369,11 +370,18 @@ mod tests {
     fn impossible_sizes_are_refused() {
         let p = GenerateParams::for_targets(10, 1);
         assert!(matches!(
-            generate(&GenerateParams { groups: 20, ..p.clone() }),
+            generate(&GenerateParams {
+                groups: 20,
+                ..p.clone()
+            }),
             Err(GenerateError::TooFewTargets { .. })
         ));
         assert!(matches!(
-            generate(&GenerateParams { groups: 1, targets: 500, ..p }),
+            generate(&GenerateParams {
+                groups: 1,
+                targets: 500,
+                ..p
+            }),
             Err(GenerateError::Crowded { .. })
         ));
     }
