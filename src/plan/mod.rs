@@ -189,7 +189,7 @@ pub fn plan(
         let mut clusters = dendrogram.cut(1);
         let mut params = &search_params;
         let mut full_cache = Cache::default();
-        let mut first_refusal: Option<String> = None;
+        let mut last_refusal: Option<String> = None;
         let divisive = loop {
             let c = if std::ptr::eq(params, &ctx.params) {
                 &mut full_cache
@@ -204,9 +204,7 @@ pub fn plan(
                 }
                 Ok(ev) => break Ok(ev),
                 Err(inf) => {
-                    if first_refusal.is_none() && clusters.len() > 1 {
-                        first_refusal = Some(inf.why.clone());
-                    }
+                    last_refusal = Some(inf.why.clone());
                     let mut next = Vec::new();
                     let mut split = false;
                     for (i, c) in clusters.iter().enumerate() {
@@ -249,9 +247,9 @@ pub fn plan(
                         ),
                         None => String::new(),
                     },
-                    first_refusal
+                    last_refusal
                         .as_ref()
-                        .map_or(String::new(), |w| format!("; first refusal: {w}"))
+                        .map_or(String::new(), |w| format!("; the last split was because {w}"))
                 ));
                 d
             }
@@ -594,15 +592,10 @@ impl<'a> Ctx<'a> {
                             shortfall = Some((
                                 time.0 - usable.0,
                                 format!(
-                                    "target group {} ({}) needs a {} sortie of {:.1} km = {:.2} h from {} at {} km/h; \
+                                    "target group {} ({}): its {} sortie is {:.1} km = {:.2} h from {} at {} km/h; \
                                      {} may fly {:.2} h ({} h less the {:.0} % reserve): over by {:.2} h",
                                     cluster::cluster_name(ci),
-                                    c.order
-                                        .subgroups
-                                        .iter()
-                                        .map(|&g| self.sc.groups[self.groups[g]].name.as_str())
-                                        .collect::<Vec<_>>()
-                                        .join(", "),
+                                    self.group_list(&c.order.subgroups),
                                     self.sc.sensors[self.sensors[si]].name,
                                     c.lengths[si],
                                     time.0,
@@ -822,20 +815,29 @@ impl<'a> Ctx<'a> {
                 for s in &mine {
                     by_airframe.entry(&s.airframe_id).or_default().push(s);
                 }
-                for (id, ss) in by_airframe {
-                    if ss.len() > 1 {
-                        let spans: Vec<String> = ss
+                let again: Vec<String> = by_airframe
+                    .iter()
+                    .filter(|(_, ss)| ss.len() > 1)
+                    .map(|(id, ss)| {
+                        let first_landing = ss.iter().map(|s| s.landing_h.0).fold(f64::INFINITY, f64::min);
+                        let second = ss
                             .iter()
-                            .map(|s| format!("{:.2}–{:.2} h", s.takeoff_h.0, s.landing_h.0))
-                            .collect();
-                        notes.push(format!(
-                            "reuse: {} flies {} sorties ({}), {:.2} h turnaround between",
-                            id,
-                            ss.len(),
-                            spans.join(", "),
-                            self.sc.options.turnaround.0
-                        ));
-                    }
+                            .map(|s| s.takeoff_h.0)
+                            .filter(|&t| t > first_landing)
+                            .fold(f64::INFINITY, f64::min);
+                        format!(
+                            "{id} flies {} sorties (lands {first_landing:.2} h, off again {second:.2} h)",
+                            ss.len()
+                        )
+                    })
+                    .collect();
+                if !again.is_empty() {
+                    notes.push(format!(
+                        "reuse at {} ({:.2} h turnaround): {}",
+                        b.name,
+                        self.sc.options.turnaround.0,
+                        again.join("; ")
+                    ));
                 }
             }
         }
@@ -888,6 +890,20 @@ impl<'a> Ctx<'a> {
             }
         }
         notes
+    }
+
+    /// Subgroup names for a message: the first few, and how many in all.
+    fn group_list(&self, subgroups: &[usize]) -> String {
+        let names: Vec<&str> = subgroups
+            .iter()
+            .take(6)
+            .map(|&g| self.sc.groups[self.groups[g]].name.as_str())
+            .collect();
+        if subgroups.len() > names.len() {
+            format!("{}, … {} subgroups", names.join(", "), subgroups.len())
+        } else {
+            names.join(", ")
+        }
     }
 
     fn target_position(&self, name: &str) -> Option<Point2> {
@@ -957,7 +973,7 @@ impl<'a> Ctx<'a> {
             for (sensor, plan_ext) in external {
                 notes.push(format!(
                     "bound: the plan's tours through the subgroup points total {:.2} km for {}; one tour from {} \
-                     through all {} of them is {:.2} km ({}){}: gap {:+.1} %",
+                     through all {} of them, endurance aside, is {:.2} km ({}){}: gap {:+.1} %",
                     plan_ext,
                     sensor,
                     self.sc.bases[b].name,
@@ -980,14 +996,14 @@ impl<'a> Ctx<'a> {
         let all: Vec<Point2> = self.targets.iter().flatten().copied().collect();
         if all.len() <= TARGET_TOUR_MAX {
             let mut best: Option<(f64, usize)> = None;
-            for &b in &bases {
+            for (done, &b) in bases.iter().enumerate() {
                 let base = self.sc.bases[b].position;
                 let order = routes::global_order(base, &all, &self.params, stop);
                 let len = routes::tour_length(base, order.iter().map(|&i| all[i]));
                 if best.is_none_or(|x| len < x.0) {
                     best = Some((len, b));
                 }
-                progress(Progress::Routes { done: 1 });
+                progress(Progress::Routes { done: done + 1 });
             }
             if let Some((len, b)) = best {
                 for &s in &self.sensors {
@@ -998,8 +1014,8 @@ impl<'a> Ctx<'a> {
                         .map(|so| so.length_km.0)
                         .sum();
                     notes.push(format!(
-                        "bound: {} sorties fly {:.2} km in all; one tour from {} over all {} targets is {:.2} km \
-                         (route engine): gap {:+.1} %",
+                        "bound: {} sorties fly {:.2} km in all; one tour from {} over all {} targets, endurance \
+                         aside, is {:.2} km (route engine): gap {:+.1} %",
                         name,
                         plan_len,
                         self.sc.bases[b].name,
