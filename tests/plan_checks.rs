@@ -205,3 +205,75 @@ fn a_generated_scenario_plans_within_every_constraint() {
     let observed: usize = p.sorties.iter().map(|s| s.observations.len()).sum();
     assert_eq!(observed, 2 * 120);
 }
+
+#[test]
+fn exposure_objective_exposes_no_more_than_the_time_objective() {
+    for k in [Some(3), Some(5)] {
+        let t = run(&PlanOptions {
+            clusters: k,
+            ..PlanOptions::default()
+        });
+        let e = run(&PlanOptions {
+            clusters: k,
+            objective: Objective::Exposure,
+            ..PlanOptions::default()
+        });
+        assert!(
+            e.totals.exposure_h.0 <= t.totals.exposure_h.0 + 1e-9,
+            "{k:?}"
+        );
+        assert!(
+            t.totals.flight_time_h.0 <= e.totals.flight_time_h.0 + 1e-9,
+            "{k:?}"
+        );
+    }
+}
+
+#[test]
+fn s2_routes_touch_discs_and_beat_flying_over_the_targets() {
+    let p = run(&PlanOptions {
+        clusters: Some(3),
+        ..PlanOptions::default()
+    });
+    let sc = &p.scenario;
+    for s in p
+        .sorties
+        .iter()
+        .filter(|s| s.sensor.as_deref() == Some("S-2"))
+    {
+        let base = sc.base(&s.base).expect("base").position;
+        let mut obs: Vec<_> = s.observations.iter().collect();
+        obs.sort_by(|a, b| a.along_km.0.total_cmp(&b.along_km.0));
+        let mut over = vec![base];
+        for o in &obs {
+            let t = sc
+                .groups
+                .iter()
+                .flat_map(|g| &g.targets)
+                .find(|t| t.name == o.target)
+                .expect("target");
+            over.push(t.position);
+            // The observation is made at the edge of the sensor's reach, not overhead.
+            assert!(o.at_km.distance(t.position).0 <= 7.5 + 1e-9);
+        }
+        over.push(base);
+        let over_km = common::length(&over);
+        // Reaching the first disc and leaving the last alone save almost 2 × 7.5 km.
+        assert!(
+            s.length_km.0 < over_km - 10.0,
+            "{}: {} km touching discs vs {over_km} km over the targets",
+            s.id,
+            s.length_km.0
+        );
+        // Fewer turn points than targets: discs crossed on the way need none.
+        assert!(s.path_km.len() - 2 < obs.len(), "{}", s.id);
+    }
+}
+
+#[test]
+fn the_report_says_where_the_paper_breaks_capacity() {
+    let p = run(&PlanOptions::default());
+    let report = sortie::formats::report::render(&p);
+    assert!(report.contains("breaks its own Eq. 9"), "{report}");
+    assert!(report.contains("| Target group |") && report.contains("| Airframe |"));
+}

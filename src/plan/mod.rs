@@ -764,6 +764,7 @@ impl<'a> Ctx<'a> {
         });
         notes.extend(self.binding_notes(&sorties));
         notes.extend(self.bounds(&sorties, &external, progress, stop));
+        notes.extend(paper::comparison(self, &sorties));
         finish(self, sorties, clusters, notes)
     }
 

@@ -204,3 +204,33 @@ pub(crate) fn plan(
     notes.extend(ctx.bounds(&sorties, &external, progress, stop));
     Ok(super::finish(ctx, sorties, clusters, notes))
 }
+
+/// On the paper's own scenario, how this plan compares with the paper's Table 5, and where
+/// Table 5 breaks its own constraints. Empty for other scenarios.
+pub(crate) fn comparison(ctx: &Ctx, sorties: &[Sortie]) -> Vec<String> {
+    let sc = ctx.sc;
+    let is_paper = TABLE4.iter().all(|(_, groups, base)| {
+        groups.iter().all(|g| sc.group(g).is_some()) && sc.base(base).is_some()
+    });
+    if !is_paper {
+        return vec![];
+    }
+    let recon = sc
+        .airframes
+        .iter()
+        .find(|a| a.role == crate::scenario::Role::Recon)
+        .map(|a| a.name.clone())
+        .unwrap_or_default();
+    let owned = |b: &str| sc.base(b).map_or(0, |b| b.owns(&recon));
+    let km: f64 = sorties.iter().map(|s| s.length_km.0).sum();
+    let h: f64 = sorties.iter().map(|s| s.time_h.0).sum();
+    vec![format!(
+        "the paper's Table 5 flies 6 {recon} sorties, 5764.26 km, 28.82 h, all at once: 4 from P01, which owns {}, and 2 \
+         from P06, which owns {} — it breaks its own Eq. 9. This plan keeps every base within what it owns and flies \
+         {} sorties, {km:.2} km, {h:.2} h ({:+.1} % distance)",
+        owned("P01"),
+        owned("P06"),
+        sorties.len(),
+        (km / 5764.26 - 1.0) * 100.0
+    )]
+}
