@@ -165,7 +165,11 @@ pub fn side_looking_route(
     for (i, t) in targets.iter().enumerate() {
         let (s, mid, e) = leg_of(i, dirs[i]);
         along += path[path.len() - 1].distance(s).0;
-        path.push(s);
+        // A leg that starts where the last one ended continues the polyline: no zero-length
+        // segment for the autopilot to turn on.
+        if path[path.len() - 1].distance(s).0 > 1e-9 {
+            path.push(s);
+        }
         observations.push(Observation {
             target: t.name.clone(),
             sensor: sensor.to_string(),

@@ -106,6 +106,9 @@ pub fn violations(plan: &Plan, check_capacity: bool) -> Vec<String> {
         if s.path_km.first() != Some(&base) || s.path_km.last() != Some(&base) {
             bad.push(format!("{} does not start and end at {}", s.id, s.base));
         }
+        if s.path_km.windows(2).any(|w| length(w) < 1e-9) {
+            bad.push(format!("{} has a zero-length segment", s.id));
+        }
         let l = length(&s.path_km);
         if (l - s.length_km.0).abs() > 1e-6 {
             bad.push(format!("{} length {} vs polyline {l}", s.id, s.length_km.0));
