@@ -178,6 +178,7 @@ pub fn run(args: Args) -> Outcome {
                     variant: cfg.variant,
                     construction: cfg.construction,
                     no_local_search: !cfg.local_search,
+                    candidates: None,
                     threads: a.threads,
                 };
                 let r = tsp::solve(&inst, &engine)?;

@@ -68,6 +68,9 @@ pub struct EngineArgs {
     /// Ants only: no 2-opt / Or-opt.
     #[arg(long)]
     pub no_local_search: bool,
+    /// Candidate list length (nearest neighbours per city).
+    #[arg(long)]
+    pub candidates: Option<usize>,
     /// Worker threads (the result does not depend on it).
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
@@ -101,6 +104,9 @@ impl EngineArgs {
         }
         if let Some(i) = self.iterations {
             p.iterations = i;
+        }
+        if let Some(k) = self.candidates {
+            p.candidates = k;
         }
         if let Some(a) = self.ants {
             if a == 0 {

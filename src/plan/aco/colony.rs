@@ -93,6 +93,9 @@ fn to_shape(order: &[u32], shape: Shape) -> Vec<usize> {
     }
 }
 
+/// Iterations without progress after which MMAS trails are reset to τ_max.
+const STAGNATION: usize = 50;
+
 pub fn run(costs: &dyn Costs, shape: Shape, params: &Params, budget: &dyn Budget) -> Solution {
     let n = costs.len();
     let symmetric = costs.is_symmetric();
@@ -156,7 +159,9 @@ pub fn run(costs: &dyn Costs, shape: Shape, params: &Params, budget: &dyn Budget
     };
     reset(&mut pher, best_cost);
 
-    let pool = if params.threads > 1 {
+    // Threads pay off only when an iteration has real work; small solves stay on this one.
+    let parallel = params.threads > 1 && n * params.ants >= 2000;
+    let pool = if parallel {
         rayon::ThreadPoolBuilder::new()
             .num_threads(params.threads)
             .build()
@@ -229,7 +234,7 @@ pub fn run(costs: &dyn Costs, shape: Shape, params: &Params, budget: &dyn Budget
             }
         };
         let ants: Vec<Ant> = match &pool {
-            Some(pool) if n * params.ants >= 2000 => pool.install(|| {
+            Some(pool) => pool.install(|| {
                 (0..params.ants)
                     .into_par_iter()
                     .map_init(|| Worker::new(n), one_ant)
@@ -297,7 +302,7 @@ pub fn run(costs: &dyn Costs, shape: Shape, params: &Params, budget: &dyn Budget
                 }
             }
         }
-        if params.variant.bounded() && stall > 0 && stall.is_multiple_of(50) {
+        if params.variant.bounded() && stall > 0 && stall.is_multiple_of(STAGNATION) {
             // MMAS restart: the trails have converged without progress.
             reset(&mut pher, best_cost);
         }

@@ -69,15 +69,25 @@ pub fn build(sh: &Shared, rng: &mut ChaCha8Rng, sc: &mut Scratch, out: &mut Vec<
     let free = n - usize::from(sh.ends.is_some());
     let mut new_edges = 0usize;
     let mut cur = start;
+    // Follow the source tour in the direction that leaves a path's start away from its end
+    // (the array may hold the tour either way round).
+    let forward = match (sh.source, sh.ends) {
+        (Some((src, _)), Some((_, e))) => src.succ(start) != e,
+        _ => true,
+    };
     while out.len() < free {
         let next = match sh.source {
             Some((src, want)) => {
-                let s = src.succ(cur);
+                let (s, p) = if forward {
+                    (src.succ(cur), src.pred(cur))
+                } else {
+                    (src.pred(cur), src.succ(cur))
+                };
                 if new_edges >= want && sc.visited[s as usize] != stamp {
                     s
                 } else {
                     let v = by_candidates(sh, rng, sc, cur);
-                    if v != s && !(sh.symmetric && v == src.pred(cur)) {
+                    if v != s && !(sh.symmetric && v == p) {
                         new_edges += 1;
                     }
                     v

@@ -103,15 +103,21 @@ pub enum Shape {
     Path { start: usize, end: usize },
 }
 
+/// The pheromone rule. Trails start at τ0 = m / L (L: the first tour's length) for the
+/// unbounded variants and at τ_max for the bounded ones.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Variant {
-    /// The paper's colony: fuzzy-controlled deposit, no pheromone bounds.
+    /// The paper's colony: fuzzy-controlled deposit, no pheromone bounds. Every ant k deposits
+    /// q_k / L_k on its edges, q_k the controller's output in [K/5, K] (see [`fuzzy`]).
     PaperFuzzy,
-    /// Ant System without the fuzzy controller.
+    /// Ant System without the fuzzy controller: every ant deposits K / L_k.
     Plain,
-    /// MAX–MIN Ant System.
+    /// MAX–MIN Ant System: only the iteration's best ant deposits 1 / L (the best so far
+    /// every fifth iteration); trails stay within [τ_min, τ_max], τ_max = 1 / ((1 − ρ) L_best),
+    /// τ_min from `p_best`; trails are reset to τ_max after 50 iterations without progress.
     Mmas,
-    /// MAX–MIN bounds with the fuzzy deposit on top.
+    /// MAX–MIN bounds and restarts with the fuzzy deposit on top: every ant deposits
+    /// q_k / L_k as in [`Variant::PaperFuzzy`], clamped to [τ_min, τ_max].
     FuzzyMmas,
 }
 
@@ -173,8 +179,9 @@ pub struct Params {
     pub construction: Construction,
     /// MMAS: probability that a converged colony rebuilds the best tour (sets τ_min).
     pub p_best: f64,
-    /// Stop when this many iterations in a row brought no better tour (the colony has
-    /// degenerated, Algorithm 2 Step 6). `None`: run to the iteration limit or `stop`.
+    /// Stop when this many iterations in a row brought no better tour: the colony keeps
+    /// returning the same solution, i.e. it has degenerated (Algorithm 2, Step 6). `None`: run
+    /// to the iteration limit or `stop`.
     pub stall_limit: Option<usize>,
 }
 
