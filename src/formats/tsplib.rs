@@ -228,8 +228,11 @@ pub fn parse(text: &str) -> Result<Instance, TsplibError> {
                 let d = dimension.ok_or_else(|| at(ln, "NODE_COORD_SECTION before DIMENSION"))?;
                 let three = kind == Some(EdgeWeightType::Euc3d);
                 let mut seen = vec![None; d];
+                let mut last = ln;
                 for _ in 0..d {
-                    let (ln, row) = next_data_line(&mut lines, ln, "a node of NODE_COORD_SECTION")?;
+                    let (ln, row) =
+                        next_data_line(&mut lines, last, "a node of NODE_COORD_SECTION")?;
+                    last = ln;
                     let f: Vec<&str> = row.split_whitespace().collect();
                     let want = if three { 4 } else { 3 };
                     if f.len() != want {
