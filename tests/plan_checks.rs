@@ -152,7 +152,13 @@ fn auto_k_is_the_fewest_that_fit_and_fewer_are_refused() {
     let mut sc = common::paper();
     sc.airframes[0].endurance = sortie::units::Hours(5.0);
     let auto = plan(&sc, &PlanOptions::default(), &quiet, &|| false).expect("plans");
-    let k = auto.clusters.len();
+    // Each sensor may get its own groups ("S-1 A", …); S-1 routes are the longer ones.
+    let s1 = auto
+        .clusters
+        .iter()
+        .filter(|c| c.name.starts_with("S-1 "))
+        .count();
+    let k = if s1 > 0 { s1 } else { auto.clusters.len() };
     assert!(k > 1);
     assert!(common::violations(&auto, true).is_empty());
     let fewer = plan(

@@ -4,7 +4,13 @@
 //! The levels and the modules that own them:
 //! 1. [`cluster`] — single-linkage clustering of subgroups into target groups (Eq. 12).
 //!    K is chosen automatically as the fewest groups whose sorties fit the fleet, its bases
-//!    and its endurance, unless [`PlanOptions::clusters`] forces it.
+//!    and its endurance, unless [`PlanOptions::clusters`] forces it. Chosen automatically,
+//!    each sensor gets its own grouping (an S-2 route over the same targets is shorter than an
+//!    S-1 route, so it often fits in fewer groups); the clusters are then named by sensor
+//!    ("S-1 A", "S-2 A", …), and all sorties share the fleet in one allocation. The fewest K
+//!    is searched two ways and the smaller taken: the K-cut of Eq. 12 as written (K = 1, 2, …;
+//!    small scenarios only) and divisive single linkage (split only the groups that do not fit,
+//!    each at its longest link), which avoids single linkage's chaining.
 //! 2. [`routes`] / [`entry_exit`] — the global route of a group between its subgroups
 //!    (subgroups as points: the centroid of their targets) and each subgroup's entry and exit
 //!    (Algorithm 3).
@@ -133,9 +139,52 @@ pub fn plan(
     if opts.paper {
         return paper::plan(&ctx, progress, stop);
     }
+    let dendrogram = cluster::Dendrogram::new(&ctx.targets);
+    let (ev, notes) = if opts.clusters.is_none() && ctx.sensors.len() > 1 {
+        // Each sensor gets the grouping that suits it: S-2 routes are shorter than S-1 routes
+        // over the same targets, so they often fit in fewer, larger groups.
+        let mut per = Vec::new();
+        for &s in &ctx.sensors {
+            let sub = Ctx {
+                sensors: vec![s],
+                ..ctx.clone()
+            };
+            per.push(choose(&sub, opts, &dendrogram, progress, stop)?);
+        }
+        if per.iter().all(|(e, _)| e.clusters == per[0].0.clusters) {
+            let clusters = per[0].0.clusters.clone();
+            let ev = ctx
+                .evaluate(
+                    &clusters,
+                    &ctx.params,
+                    &mut Cache::default(),
+                    progress,
+                    stop,
+                )
+                .map_err(|inf| PlanError::Endurance(inf.why))?;
+            let mut notes = per.swap_remove(0).1;
+            notes.push("clusters: the same target groups suit every sensor".to_string());
+            (ev, notes)
+        } else {
+            ctx.merge(per)
+                .map_err(|inf| PlanError::Endurance(inf.why))?
+        }
+    } else {
+        choose(&ctx, opts, &dendrogram, progress, stop)?
+    };
+    Ok(ctx.assemble(ev, notes, progress, stop))
+}
+
+/// Level 1: the clustering (forced or the fewest groups that fit) and its evaluation, with
+/// the notes on how K was chosen.
+fn choose(
+    ctx: &Ctx,
+    opts: &PlanOptions,
+    dendrogram: &cluster::Dendrogram,
+    progress: &(dyn Fn(Progress) + Sync),
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<(Evaluation, Vec<String>), PlanError> {
     let n = ctx.groups.len();
-    let points: Vec<Vec<Point2>> = ctx.targets.clone();
-    let dendrogram = cluster::Dendrogram::new(&points);
     let mut cache = Cache::default();
     let mut notes = Vec::new();
 
@@ -265,10 +314,11 @@ pub fn plan(
             }
         }
     };
-    Ok(ctx.assemble(chosen, notes, progress, stop))
+    Ok((chosen, notes))
 }
 
 /// What every level needs to know about the scenario, computed once.
+#[derive(Clone)]
 pub(crate) struct Ctx<'a> {
     pub sc: &'a Scenario,
     pub seed: u64,
@@ -300,9 +350,24 @@ pub(crate) struct Candidate {
 pub(crate) struct Evaluation {
     pub clusters: Vec<Vec<usize>>,
     pub candidates: Vec<Vec<Candidate>>,
-    /// Per job (cluster × sensor): the job, its candidate per option, and its assignment.
-    pub jobs: Vec<(usize, usize, Job, Vec<usize>)>,
+    /// Display names of the clusters ("A", "B", …).
+    pub names: Vec<String>,
+    /// One job per cluster and sensor; `assignments[i]` places `jobs[i]`.
+    pub jobs: Vec<JobRef>,
     pub assignments: Vec<allocate::Assignment>,
+}
+
+/// A sortie to place: which cluster, which sensor, its options and where they come from.
+#[derive(Clone, Debug)]
+pub(crate) struct JobRef {
+    pub cluster: usize,
+    /// Scenario sensor index.
+    pub sensor: usize,
+    /// Index of the sensor's route in the candidates' `routes`.
+    pub route: usize,
+    pub job: Job,
+    /// The candidate (of the cluster's) behind each option.
+    pub which: Vec<usize>,
 }
 
 /// Why a clustering cannot be flown.
@@ -619,7 +684,13 @@ impl<'a> Ctx<'a> {
                         worst = Some(s);
                     }
                 }
-                jobs.push((ci, si, Job { options }, which));
+                jobs.push(JobRef {
+                    cluster: ci,
+                    sensor: self.sensors[si],
+                    route: si,
+                    job: Job { options },
+                    which,
+                });
             }
         }
         if !failing.is_empty() {
@@ -633,9 +704,55 @@ impl<'a> Ctx<'a> {
                 why: worst.map_or_else(|| "no base can fly it".to_string(), |w| w.1),
             });
         }
+        let assignments = self.allocate(&jobs)?;
+        Ok(Evaluation {
+            clusters: clusters.to_vec(),
+            candidates,
+            names: (0..clusters.len()).map(cluster::cluster_name).collect(),
+            jobs,
+            assignments,
+        })
+    }
+
+    /// One evaluation per sensor (each with its own clusters) into one plan: the clusters are
+    /// named by sensor, and all sorties share the fleet in one allocation.
+    fn merge(
+        &self,
+        per: Vec<(Evaluation, Vec<String>)>,
+    ) -> Result<(Evaluation, Vec<String>), Infeasible> {
+        let mut out = Evaluation {
+            clusters: vec![],
+            candidates: vec![],
+            names: vec![],
+            jobs: vec![],
+            assignments: vec![],
+        };
+        let mut notes = Vec::new();
+        for (ev, ev_notes) in per {
+            let offset = out.clusters.len();
+            let sensor = ev
+                .jobs
+                .first()
+                .map_or(String::new(), |j| self.sc.sensors[j.sensor].name.clone());
+            out.names
+                .extend(ev.names.iter().map(|n| format!("{sensor} {n}")));
+            out.clusters.extend(ev.clusters);
+            out.candidates.extend(ev.candidates);
+            out.jobs.extend(ev.jobs.into_iter().map(|j| JobRef {
+                cluster: j.cluster + offset,
+                ..j
+            }));
+            notes.extend(ev_notes.into_iter().map(|n| format!("{sensor} {n}")));
+        }
+        out.assignments = self.allocate(&out.jobs)?;
+        Ok((out, notes))
+    }
+
+    /// Level 3 on a list of jobs.
+    fn allocate(&self, jobs: &[JobRef]) -> Result<Vec<allocate::Assignment>, Infeasible> {
         let owned = |b: usize, t: usize| self.sc.bases[b].owns(&self.sc.airframes[t].name);
-        let job_list: Vec<Job> = jobs.iter().map(|j| j.2.clone()).collect();
-        let assignments = allocate::allocate(
+        let job_list: Vec<Job> = jobs.iter().map(|j| j.job.clone()).collect();
+        allocate::allocate(
             &job_list,
             &owned,
             self.sc.options.turnaround,
@@ -646,12 +763,6 @@ impl<'a> Ctx<'a> {
         .ok_or_else(|| Infeasible {
             failing: vec![],
             why: "a sortie found no airframe".to_string(),
-        })?;
-        Ok(Evaluation {
-            clusters: clusters.to_vec(),
-            candidates,
-            jobs,
-            assignments,
         })
     }
 
@@ -713,14 +824,14 @@ impl<'a> Ctx<'a> {
         let mut external: BTreeMap<String, f64> = BTreeMap::new();
         for (ci, members) in ev.clusters.iter().enumerate() {
             let mut order_names = None;
-            for (ji, (jc, si, job, which)) in ev.jobs.iter().enumerate() {
-                if *jc != ci {
+            for (ji, j) in ev.jobs.iter().enumerate() {
+                if j.cluster != ci {
                     continue;
                 }
                 let a = &ev.assignments[ji];
-                let o = &job.options[a.option];
-                let cand = &ev.candidates[ci][which[a.option]];
-                let sensor = &self.sc.sensors[self.sensors[*si]].name;
+                let o = &j.job.options[a.option];
+                let cand = &ev.candidates[ci][j.which[a.option]];
+                let sensor = &self.sc.sensors[j.sensor].name;
                 *external.entry(sensor.clone()).or_default() += cand.order.external_km;
                 if order_names.is_none() {
                     order_names = Some(
@@ -737,13 +848,13 @@ impl<'a> Ctx<'a> {
                     a.airframe,
                     a.flight,
                     sensor,
-                    &cand.routes[*si],
+                    &cand.routes[j.route],
                     a.takeoff,
                     &frame,
                 ));
             }
             clusters.push(Cluster {
-                name: cluster::cluster_name(ci),
+                name: ev.names[ci].clone(),
                 subgroups: order_names.unwrap_or_else(|| {
                     members
                         .iter()
