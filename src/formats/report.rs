@@ -41,9 +41,12 @@ pub fn render(plan: &Plan) -> String {
     let _ = writeln!(out, "\n## Table 5. Sorties\n");
     let _ = writeln!(
         out,
-        "| Airframe | Take-off base | Role | Sensor | Flight path | Mileage (km) | Flight time (h) | Take-off (h) | Landing (h) | In radar range t1 (h) | Observations |"
+        "| Airframe | Take-off base | Role | Sensor | Flight path | Mileage (km) | Flight time (h) | Take-off (h) | Landing (h) | In radar range t1 (h) | Outside t2 (h) | Observations |"
     );
-    let _ = writeln!(out, "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(
+        out,
+        "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|"
+    );
     let group_of: HashMap<&str, &str> = sc
         .groups
         .iter()
@@ -56,7 +59,7 @@ pub fn render(plan: &Plan) -> String {
     for s in &plan.sorties {
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {:.2} | {:.4} | {:.2} | {:.2} | {:.4} | {} |",
+            "| {} | {} | {} | {} | {} | {:.2} | {:.4} | {:.2} | {:.2} | {:.4} | {:.4} | {} |",
             s.airframe_id,
             s.base,
             match s.role {
@@ -70,6 +73,7 @@ pub fn render(plan: &Plan) -> String {
             s.takeoff_h.0,
             s.landing_h.0,
             s.exposure_h.0,
+            s.time_h.0 - s.exposure_h.0,
             s.observations.len()
         );
     }

@@ -31,6 +31,10 @@
 //!   group, and level 3 chooses among them, so "the base nearest the group" (Algorithm 1,
 //!   step 3) becomes "the base that serves the objective with an airframe free".
 //! - Endurance is planned against `endurance × (1 − reserve_fraction)` (see [`allocate`]).
+//! - The objective (least flight time, least exposure, least makespan) acts where the plan has
+//!   a choice between whole sorties — which base and airframe fly each, and when. Routes are
+//!   always the shortest the engine finds: inside radar range, a shorter route is also a less
+//!   exposed one, since the targets themselves lie inside the discs.
 
 pub mod aco;
 pub mod allocate;
@@ -114,7 +118,7 @@ pub enum Progress {
 pub enum PlanError {
     #[error("the scenario has no targets")]
     NoTargets,
-    #[error("no base owns a reconnaissance airframe")]
+    #[error("capacity (Eq. 9): no base owns a reconnaissance airframe")]
     NoRecon,
     #[error("required sensor {0:?} is not defined in the scenario")]
     UnknownSensor(String),
