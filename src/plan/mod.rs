@@ -33,8 +33,8 @@
 //! - Endurance is planned against `endurance × (1 − reserve_fraction)` (see [`allocate`]).
 //! - The objective (least flight time, least exposure, least makespan) acts where the plan has
 //!   a choice between whole sorties — which base and airframe fly each, and when. Routes are
-//!   always the shortest the engine finds: inside radar range, a shorter route is also a less
-//!   exposed one, since the targets themselves lie inside the discs.
+//!   the shortest the engine finds under every objective; the exposure objective does not
+//!   bend routes around radar discs (the targets lie inside them anyway).
 
 pub mod aco;
 pub mod allocate;
