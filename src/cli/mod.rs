@@ -2,6 +2,8 @@
 //! (an infeasible plan, a failed upload), 2 bad input or usage.
 
 mod check;
+mod export;
+mod validate;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -17,6 +19,10 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     Check(check::Args),
+    /// Rebuild the flight files (.plan, .waypoints, GeoJSON, SVG) of a saved plan.
+    Export(export::Args),
+    /// Check missions against endurance and turn radius before takeoff.
+    Validate(validate::Args),
 }
 
 /// A failure and the exit code it deserves.
@@ -35,7 +41,6 @@ impl Failure {
     }
 
     /// The input was fine but the work could not be done (exit 1).
-    #[allow(dead_code)] // the first subcommand to fail at work (plan, upload) uses it
     pub fn work(error: impl Into<anyhow::Error>) -> Self {
         Failure {
             code: 1,
@@ -50,6 +55,8 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let outcome = match cli.command {
         Command::Check(args) => check::run(args),
+        Command::Export(args) => export::run(args),
+        Command::Validate(args) => validate::run(args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,

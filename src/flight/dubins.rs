@@ -158,11 +158,12 @@ fn from_to_distance(a: Pose, b: Pose) -> f64 {
 }
 
 /// The largest angle (radians) an arc of radius `r` may span under one chord whose sagitta
-/// (greatest distance from the arc) is `sagitta`: r(1 − cos(φ/2)) = sagitta. Capped at a
-/// quarter turn so that a coarse tolerance still gives an autopilot several points per turn.
+/// (greatest distance from the arc) is `sagitta`: r(1 − cos(φ/2)) = sagitta. Capped at an
+/// eighth of a turn, so that a coarse tolerance still gives an autopilot eight points per full
+/// turn and a chord's turn exceeds (chord / r) by at most 2.6 % ((φ/2) / sin(φ/2)).
 pub fn max_chord_angle(sagitta: f64, r: f64) -> f64 {
     let c = 1.0 - (sagitta / r).min(1.0);
-    (2.0 * c.acos()).clamp(1e-3, std::f64::consts::FRAC_PI_2)
+    (2.0 * c.acos()).clamp(1e-3, std::f64::consts::FRAC_PI_4)
 }
 
 #[cfg(test)]

@@ -1,0 +1,72 @@
+//! `sortie export PLAN.json --out DIR`: rebuild every flight file of a saved plan.
+
+use super::{Failure, Outcome};
+use anyhow::anyhow;
+use sortie::flight::FlightOptions;
+use sortie::formats::{self, FormatsError};
+use sortie::units::Metres;
+use std::path::PathBuf;
+
+/// How missions are shaped (shared by `plan`, `export` and `validate`).
+#[derive(clap::Args, Clone, Debug)]
+pub struct FlightArgs {
+    /// Greatest distance (m) between the polyline given to the autopilot and the Dubins curve.
+    #[arg(long, value_name = "METRES", default_value_t = 5.0)]
+    pub arc_tolerance: f64,
+    /// Sampled headings per waypoint in the heading search (16 or more).
+    #[arg(long, value_name = "N", default_value_t = 32)]
+    pub headings: usize,
+    /// Climb and descent angle (degrees): the take-off climb-out and the climb counted
+    /// against endurance.
+    #[arg(long, value_name = "DEGREES", default_value_t = 8.0)]
+    pub climb_angle: f64,
+}
+
+impl FlightArgs {
+    pub fn options(&self) -> FlightOptions {
+        FlightOptions {
+            arc_tolerance: Metres(self.arc_tolerance),
+            headings: self.headings,
+            climb_angle_deg: self.climb_angle,
+            ..FlightOptions::default()
+        }
+    }
+}
+
+/// Rebuild the .plan, .waypoints, plan.geojson and map.svg files of a saved plan.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The plan (plan.json written by `sortie plan`).
+    plan: PathBuf,
+    /// Directory to write into (created if missing).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    #[command(flatten)]
+    flight: FlightArgs,
+}
+
+/// Map a formats error to its exit code: refusals are the work failing (1), the rest input (2).
+pub fn failure(e: FormatsError) -> Failure {
+    match e {
+        FormatsError::Refused(_) => Failure::work(e),
+        FormatsError::Io { .. } => Failure::work(e),
+        _ => Failure::input(e),
+    }
+}
+
+pub fn run(args: Args) -> Outcome {
+    let plan = formats::read_plan(&args.plan).map_err(Failure::input)?;
+    let (written, report) = formats::write_flight_files(&plan, &args.flight.options(), &args.out)
+        .map_err(|e| match e {
+            FormatsError::Refused(r) => Failure::work(anyhow!(
+                "{}: missions fail the pre-takeoff checks; nothing was written to {}:\n{}",
+                args.plan.display(),
+                args.out.display(),
+                r.table(false)
+            )),
+            e => failure(e),
+        })?;
+    print!("{}", report.table(true));
+    println!("wrote {} files to {}", written.len(), args.out.display());
+    Ok(())
+}

@@ -1,0 +1,174 @@
+//! Flight files of a plan: fly, check, then write every file or none.
+//!
+//! [`write_flight_files`] is the one way flight files reach a directory: it flies every sortie,
+//! runs the pre-takeoff checks and writes nothing unless every mission passes; then it writes
+//! each file under a temporary name and renames them into place only once all are written, so
+//! a failure leaves no half-written set behind.
+
+use super::{geojson, qgc_plan, svg, wpl};
+use crate::flight::endurance::{self, Report};
+use crate::flight::{self, FlightError, FlightOptions, FlownSortie};
+use crate::plan::{PLAN_SCHEMA, Plan};
+use std::fs;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum FormatsError {
+    #[error(transparent)]
+    Flight(#[from] FlightError),
+    #[error("missions fail the pre-takeoff checks; nothing was written:\n{}", .0.table(false))]
+    Refused(Box<Report>),
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("sortie ids `{a}` and `{b}` give the same file name `{file}`")]
+    NameClash { a: String, b: String, file: String },
+    #[error("{}: {message}", path.display())]
+    Parse { path: PathBuf, message: String },
+}
+
+/// Read a `plan.json`, refusing one of another schema before reading any further.
+pub fn read_plan(path: &Path) -> Result<Plan, FormatsError> {
+    let parse = |message: String| FormatsError::Parse {
+        path: path.to_path_buf(),
+        message,
+    };
+    let text = fs::read_to_string(path).map_err(|source| FormatsError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| parse(format!("not JSON: {e}")))?;
+    match value.get("schema").and_then(|s| s.as_str()) {
+        Some(PLAN_SCHEMA) => {}
+        Some(other) => {
+            return Err(parse(format!(
+                "schema `{other}` is not `{PLAN_SCHEMA}`, the plan format this sortie reads"
+            )));
+        }
+        None => {
+            return Err(parse(format!(
+                "no `schema` field: not a sortie plan (expected `{PLAN_SCHEMA}`)"
+            )));
+        }
+    }
+    serde_json::from_value(value).map_err(|e| parse(format!("not a valid plan: {e}")))
+}
+
+/// A sortie id as a file name: characters outside `[A-Za-z0-9._-]` become `_`.
+pub fn file_stem(sortie_id: &str) -> String {
+    let s: String = sortie_id
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if s.is_empty() || s.starts_with('.') {
+        format!("_{s}")
+    } else {
+        s
+    }
+}
+
+/// Fly the plan and check every mission; `Err(Refused)` when any fails.
+pub fn fly_and_check(
+    plan: &Plan,
+    opts: &FlightOptions,
+) -> Result<(Vec<FlownSortie>, Report), FormatsError> {
+    let flown = flight::fly_plan(plan, opts)?;
+    let missions: Vec<_> = flown
+        .iter()
+        .map(|f| (f.sortie_id.clone(), f.items.clone()))
+        .collect();
+    let report = endurance::check_plan(plan, &missions, opts);
+    if !report.passes() {
+        return Err(FormatsError::Refused(Box::new(report)));
+    }
+    Ok((flown, report))
+}
+
+/// The files of a flown plan, as (file name, contents).
+pub fn render(plan: &Plan, flown: &[FlownSortie]) -> Result<Vec<(String, String)>, FormatsError> {
+    let mut files = Vec::new();
+    let mut seen: std::collections::BTreeMap<String, String> = Default::default();
+    for f in flown {
+        let stem = file_stem(&f.sortie_id);
+        if let Some(a) = seen.insert(stem.clone(), f.sortie_id.clone()) {
+            return Err(FormatsError::NameClash {
+                a,
+                b: f.sortie_id.clone(),
+                file: stem,
+            });
+        }
+        let speed = plan
+            .scenario
+            .airframe(&f.airframe_type)
+            .map_or(0.0, |a| a.speed.to_metres_per_second());
+        files.push((format!("{stem}.plan"), qgc_plan::write(&f.items, speed)));
+        files.push((format!("{stem}.waypoints"), wpl::write(&f.items)));
+    }
+    files.push(("plan.geojson".into(), geojson::write(plan, flown)));
+    files.push(("map.svg".into(), svg::write(plan, flown)));
+    let mut json = serde_json::to_string_pretty(plan).map_err(|e| FormatsError::Io {
+        path: "plan.json".into(),
+        source: e.into(),
+    })?;
+    json.push('\n');
+    files.push(("plan.json".into(), json));
+    Ok(files)
+}
+
+/// Write `files` into `dir` all or nothing (temporary names, then renames).
+pub fn write_all(dir: &Path, files: &[(String, String)]) -> Result<Vec<PathBuf>, FormatsError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| FormatsError::Io { path, source }
+    };
+    fs::create_dir_all(dir).map_err(io(dir))?;
+    let mut temps = Vec::new();
+    let cleanup = |temps: &[PathBuf]| {
+        for t in temps {
+            let _ = fs::remove_file(t);
+        }
+    };
+    for (name, text) in files {
+        let tmp = dir.join(format!(".{name}.sortie-tmp"));
+        if let Err(e) = fs::write(&tmp, text) {
+            cleanup(&temps);
+            let _ = fs::remove_file(&tmp);
+            return Err(io(&tmp)(e));
+        }
+        temps.push(tmp);
+    }
+    let mut out = Vec::new();
+    for ((name, _), tmp) in files.iter().zip(&temps) {
+        let dest = dir.join(name);
+        if let Err(e) = fs::rename(tmp, &dest) {
+            cleanup(&temps);
+            return Err(io(&dest)(e));
+        }
+        out.push(dest);
+    }
+    Ok(out)
+}
+
+/// Fly, check and write every flight file of `plan` into `dir`: per sortie `<id>.plan` and
+/// `<id>.waypoints`, then `plan.geojson`, `map.svg` and `plan.json` (so that `sortie validate
+/// DIR` can check the directory on its own). Nothing is written when a mission fails its
+/// checks ([`FormatsError::Refused`] carries the report).
+pub fn write_flight_files(
+    plan: &Plan,
+    opts: &FlightOptions,
+    dir: &Path,
+) -> Result<(Vec<PathBuf>, Report), FormatsError> {
+    let (flown, report) = fly_and_check(plan, opts)?;
+    let files = render(plan, &flown)?;
+    Ok((write_all(dir, &files)?, report))
+}
