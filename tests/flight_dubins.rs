@@ -12,7 +12,10 @@ use std::f64::consts::{PI, TAU};
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
     fn range(&mut self, a: f64, b: f64) -> f64 {
@@ -100,8 +103,16 @@ fn lengths_agree_with_an_independent_computation_to_a_micrometre() {
     for _ in 0..2000 {
         // Mostly tight (CCC paths appear when the poses are within 4r), some far.
         let spread = if rng.next() < 0.5 { 300.0 } else { 5000.0 };
-        let a = Pose::new(rng.range(-spread, spread), rng.range(-spread, spread), rng.range(0.0, TAU));
-        let b = Pose::new(rng.range(-spread, spread), rng.range(-spread, spread), rng.range(0.0, TAU));
+        let a = Pose::new(
+            rng.range(-spread, spread),
+            rng.range(-spread, spread),
+            rng.range(0.0, TAU),
+        );
+        let b = Pose::new(
+            rng.range(-spread, spread),
+            rng.range(-spread, spread),
+            rng.range(0.0, TAU),
+        );
         let d = Dubins::shortest(a, b, r);
         let reference = reference_length(a, b, r);
         assert!(
@@ -140,8 +151,11 @@ fn flown_polyline_stays_within_the_tolerance_of_the_curve() {
         };
         for s in &plan.sorties {
             let f = fly_sortie(&plan.scenario, s, &opts).unwrap();
-            let poly: Vec<[f64; 2]> =
-                f.points.iter().map(|p| [p.local.x * 1000.0, p.local.y * 1000.0]).collect();
+            let poly: Vec<[f64; 2]> = f
+                .points
+                .iter()
+                .map(|p| [p.local.x * 1000.0, p.local.y * 1000.0])
+                .collect();
             // The curve: base → climb-out straight, then the Dubins legs, sampled every 0.25 m.
             let mut curve = vec![poly[0]];
             let p0 = f.route.poses[0];
@@ -155,12 +169,26 @@ fn flown_polyline_stays_within_the_tolerance_of_the_curve() {
             }
             let curve_segs: Vec<_> = curve.windows(2).collect();
             for c in &curve {
-                let d = poly.windows(2).map(|w| seg_dist(*c, w[0], w[1])).fold(f64::INFINITY, f64::min);
-                assert!(d <= tol + 1e-6, "{} tol {tol}: curve point {c:?} is {d} m off the polyline", s.id);
+                let d = poly
+                    .windows(2)
+                    .map(|w| seg_dist(*c, w[0], w[1]))
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    d <= tol + 1e-6,
+                    "{} tol {tol}: curve point {c:?} is {d} m off the polyline",
+                    s.id
+                );
             }
             for p in &poly {
-                let d = curve_segs.iter().map(|w| seg_dist(*p, w[0], w[1])).fold(f64::INFINITY, f64::min);
-                assert!(d <= tol + 1e-6, "{} tol {tol}: polyline point {p:?} is {d} m off the curve", s.id);
+                let d = curve_segs
+                    .iter()
+                    .map(|w| seg_dist(*p, w[0], w[1]))
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    d <= tol + 1e-6,
+                    "{} tol {tol}: polyline point {p:?} is {d} m off the curve",
+                    s.id
+                );
             }
             // Long straights get no extra points: no two consecutive chords longer than the
             // longest chord an arc may have, unless collinear.
@@ -169,12 +197,20 @@ fn flown_polyline_stays_within_the_tolerance_of_the_curve() {
                 let (a, b) = (seg_len(w[0], w[1]), seg_len(w[1], w[2]));
                 if a > chord + 1.0 && b > chord + 1.0 {
                     // Both legs straight: the middle point must be a plan point, not an arc point.
-                    assert!(f.points.iter().any(|p| [p.local.x * 1000.0, p.local.y * 1000.0] == w[1]
-                        && p.kind != sortie::flight::PointKind::Arc));
+                    assert!(
+                        f.points
+                            .iter()
+                            .any(|p| [p.local.x * 1000.0, p.local.y * 1000.0] == w[1]
+                                && p.kind != sortie::flight::PointKind::Arc)
+                    );
                 }
             }
             let flown: f64 = poly.windows(2).map(|w| seg_len(w[0], w[1])).sum();
-            assert!(flown >= f.straight_length.0 * 1000.0 - 1e-6, "{}: flown {flown} < straight", s.id);
+            assert!(
+                flown >= f.straight_length.0 * 1000.0 - 1e-6,
+                "{}: flown {flown} < straight",
+                s.id
+            );
             assert!(f.dubins_length.0 * 1000.0 >= flown - 1e-6);
         }
     }
@@ -192,15 +228,28 @@ fn heading_dp_nears_the_euclidean_bound_on_tight_layouts() {
     for _ in 0..10 {
         // Eight points in a 2 km square, visited in a nearest-neighbour order so the layout
         // looks like a planner's tour.
-        let mut pts: Vec<[f64; 2]> = (0..8).map(|_| [rng.range(0.0, 2000.0), rng.range(0.0, 2000.0)]).collect();
+        let mut pts: Vec<[f64; 2]> = (0..8)
+            .map(|_| [rng.range(0.0, 2000.0), rng.range(0.0, 2000.0)])
+            .collect();
         let mut tour = vec![pts.remove(0)];
         while !pts.is_empty() {
             let last = tour[tour.len() - 1];
-            let (i, _) = pts.iter().enumerate().min_by(|a, b| seg_len(last, *a.1).total_cmp(&seg_len(last, *b.1))).unwrap();
+            let (i, _) = pts
+                .iter()
+                .enumerate()
+                .min_by(|a, b| seg_len(last, *a.1).total_cmp(&seg_len(last, *b.1)))
+                .unwrap();
             tour.push(pts.remove(i));
         }
         tour.push(tour[0]);
-        let wps: Vec<Waypoint> = tour.iter().map(|p| Waypoint { x: p[0], y: p[1], fixed_heading: None }).collect();
+        let wps: Vec<Waypoint> = tour
+            .iter()
+            .map(|p| Waypoint {
+                x: p[0],
+                y: p[1],
+                fixed_heading: None,
+            })
+            .collect();
         let euclid: f64 = tour.windows(2).map(|w| seg_len(w[0], w[1])).sum();
         let dp = plan_route(&wps, r, 32, 0.0).length();
         // Naive: head for the next point at every point.
@@ -208,7 +257,11 @@ fn heading_dp_nears_the_euclidean_bound_on_tight_layouts() {
             .map(|i| {
                 let h = |j: usize| {
                     let k = (j + 1).min(tour.len() - 1);
-                    let (a, b) = if k == j { (tour[j - 1], tour[j]) } else { (tour[j], tour[k]) };
+                    let (a, b) = if k == j {
+                        (tour[j - 1], tour[j])
+                    } else {
+                        (tour[j], tour[k])
+                    };
                     (b[1] - a[1]).atan2(b[0] - a[0])
                 };
                 Dubins::shortest(
@@ -224,8 +277,19 @@ fn heading_dp_nears_the_euclidean_bound_on_tight_layouts() {
         naive_total += naive;
         euclid_total += euclid;
     }
-    let (dp_gap, naive_gap) = (dp_total / euclid_total - 1.0, naive_total / euclid_total - 1.0);
-    println!("tight 2 km layouts, r = 70 m: DP +{:.1} %, naive headings +{:.1} % over Euclidean", dp_gap * 100.0, naive_gap * 100.0);
-    assert!(dp_gap < 0.03, "DP is {:.1} % over the Euclidean bound", dp_gap * 100.0);
+    let (dp_gap, naive_gap) = (
+        dp_total / euclid_total - 1.0,
+        naive_total / euclid_total - 1.0,
+    );
+    println!(
+        "tight 2 km layouts, r = 70 m: DP +{:.1} %, naive headings +{:.1} % over Euclidean",
+        dp_gap * 100.0,
+        naive_gap * 100.0
+    );
+    assert!(
+        dp_gap < 0.03,
+        "DP is {:.1} % over the Euclidean bound",
+        dp_gap * 100.0
+    );
     assert!(naive_gap > dp_gap);
 }

@@ -24,7 +24,10 @@ fn python() -> PathBuf {
         if !script.exists() {
             return Ok(());
         }
-        let out = Command::new("bash").arg(&script).output().map_err(|e| e.to_string())?;
+        let out = Command::new("bash")
+            .arg(&script)
+            .output()
+            .map_err(|e| e.to_string())?;
         if out.status.success() {
             Ok(())
         } else {
@@ -65,11 +68,20 @@ fn pymavlink_reads_every_waypoints_file_as_written() {
         .env("MAVLINK20", "1")
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let seen: Value = serde_json::from_slice(&out.stdout).unwrap();
     for (f, file) in flown.iter().zip(&files) {
         let got = &seen[file.to_string_lossy().as_ref()];
-        assert_eq!(got["count"].as_u64(), Some(f.items.len() as u64), "{}", file.display());
+        assert_eq!(
+            got["count"].as_u64(),
+            Some(f.items.len() as u64),
+            "{}",
+            file.display()
+        );
         let items = got["items"].as_array().unwrap();
         assert_eq!(items.len(), f.items.len());
         for (it, g) in f.items.iter().zip(items) {
@@ -78,8 +90,18 @@ fn pymavlink_reads_every_waypoints_file_as_written() {
             assert_eq!(g["frame"].as_u64(), it.frame.to_u64());
             let (x, y) = (g["x"].as_f64().unwrap(), g["y"].as_f64().unwrap());
             if wpl::is_global(it.frame) {
-                assert!((x - it.x as f64 / 1e7).abs() < 1e-7 / 2.0, "seq {}: lat {x} vs {}", it.seq, it.x);
-                assert!((y - it.y as f64 / 1e7).abs() < 1e-7 / 2.0, "seq {}: lon {y} vs {}", it.seq, it.y);
+                assert!(
+                    (x - it.x as f64 / 1e7).abs() < 1e-7 / 2.0,
+                    "seq {}: lat {x} vs {}",
+                    it.seq,
+                    it.x
+                );
+                assert!(
+                    (y - it.y as f64 / 1e7).abs() < 1e-7 / 2.0,
+                    "seq {}: lon {y} vs {}",
+                    it.seq,
+                    it.y
+                );
             } else {
                 assert_eq!((x, y), (it.x as f64, it.y as f64));
             }
@@ -106,16 +128,26 @@ fn check_qgc_plan(v: &Value, items: &[MISSION_ITEM_INT_DATA]) {
     assert_eq!(m["version"], 2);
     assert_eq!(m["firmwareType"], 3);
     assert_eq!(m["vehicleType"], 1);
-    assert!(m["cruiseSpeed"].is_i64(), "integer speeds for Mission Planner");
+    assert!(
+        m["cruiseSpeed"].is_i64(),
+        "integer speeds for Mission Planner"
+    );
     assert_eq!(v["geoFence"]["version"], 2);
     assert_eq!(v["rallyPoints"]["version"], 2);
     let home = m["plannedHomePosition"].as_array().unwrap();
     assert_eq!(home.len(), 3);
     assert!((home[0].as_f64().unwrap() - items[0].x as f64 / 1e7).abs() < 1e-12);
     assert!((home[1].as_f64().unwrap() - items[0].y as f64 / 1e7).abs() < 1e-12);
-    assert!((home[2].as_f64().unwrap() - items[0].z as f64).abs() < 1e-3, "AMSL");
+    assert!(
+        (home[2].as_f64().unwrap() - items[0].z as f64).abs() < 1e-3,
+        "AMSL"
+    );
     let simple = m["items"].as_array().unwrap();
-    assert_eq!(simple.len(), items.len() - 1, "home is plannedHomePosition, not an item");
+    assert_eq!(
+        simple.len(),
+        items.len() - 1,
+        "home is plannedHomePosition, not an item"
+    );
     for (i, (s, it)) in simple.iter().zip(&items[1..]).enumerate() {
         assert_eq!(s["type"], "SimpleItem");
         assert_eq!(s["command"].as_u64(), it.command.to_u64());
@@ -144,7 +176,8 @@ fn plan_files_have_what_qgroundcontrol_requires() {
     let dir = tempfile::tempdir().unwrap();
     let plan = written_plan(dir.path());
     for f in fly_plan(&plan, &FlightOptions::default()).unwrap() {
-        let text = std::fs::read_to_string(dir.path().join(format!("{}.plan", f.sortie_id))).unwrap();
+        let text =
+            std::fs::read_to_string(dir.path().join(format!("{}.plan", f.sortie_id))).unwrap();
         check_qgc_plan(&serde_json::from_str(&text).unwrap(), &f.items);
     }
 }
@@ -154,10 +187,17 @@ fn geojson_holds_bases_targets_radars_and_paths_as_flown() {
     let dir = tempfile::tempdir().unwrap();
     let plan = written_plan(dir.path());
     let flown = fly_plan(&plan, &FlightOptions::default()).unwrap();
-    let v: Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("plan.geojson")).unwrap()).unwrap();
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("plan.geojson")).unwrap())
+            .unwrap();
     assert_eq!(v["type"], "FeatureCollection");
     let feats = v["features"].as_array().unwrap();
-    let kind = |k: &str| feats.iter().filter(|f| f["properties"]["kind"] == k).collect::<Vec<_>>();
+    let kind = |k: &str| {
+        feats
+            .iter()
+            .filter(|f| f["properties"]["kind"] == k)
+            .collect::<Vec<_>>()
+    };
     assert_eq!(kind("base").len(), 1);
     assert_eq!(kind("target").len(), 2);
     assert_eq!(kind("radar").len(), 1);
@@ -171,12 +211,17 @@ fn geojson_holds_bases_targets_radars_and_paths_as_flown() {
         assert!((c[1][1].as_f64().unwrap() - f.points[1].latlon.lat_deg).abs() < 1e-12);
     }
     // The radar ring is closed and its points lie at the radius from the centre.
-    let ring = kind("radar")[0]["geometry"]["coordinates"][0].as_array().unwrap();
+    let ring = kind("radar")[0]["geometry"]["coordinates"][0]
+        .as_array()
+        .unwrap();
     assert_eq!(ring.first(), ring.last());
     let frame = plan.scenario.frame();
     for p in ring {
         let ll = sortie::units::LatLon::new(p[1].as_f64().unwrap(), p[0].as_f64().unwrap());
-        let d = frame.to_local(ll).distance(plan.scenario.groups[0].radar.position).0;
+        let d = frame
+            .to_local(ll)
+            .distance(plan.scenario.groups[0].radar.position)
+            .0;
         assert!((d - 2.0).abs() < 1e-6, "{d}");
     }
     let svg = std::fs::read_to_string(dir.path().join("map.svg")).unwrap();
@@ -185,7 +230,10 @@ fn geojson_holds_bases_targets_radars_and_paths_as_flown() {
 }
 
 fn sortie_cmd(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_sortie")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_sortie"))
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 #[test]
@@ -195,26 +243,62 @@ fn export_then_validate_and_refusals_end_to_end() {
     let plan_path = dir.path().join("saved.json");
     std::fs::write(&plan_path, serde_json::to_string(&plan).unwrap()).unwrap();
     let out = dir.path().join("out");
-    let o = sortie_cmd(&["export", plan_path.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = sortie_cmd(&[
+        "export",
+        plan_path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for f in ["FY1-01.plan", "FY1-01.waypoints", "FY1-02.plan", "FY1-02.waypoints", "plan.geojson", "map.svg", "plan.json"] {
+    for f in [
+        "FY1-01.plan",
+        "FY1-01.waypoints",
+        "FY1-02.plan",
+        "FY1-02.waypoints",
+        "plan.geojson",
+        "map.svg",
+        "plan.json",
+    ] {
         assert!(out.join(f).exists(), "{f}");
     }
-    assert!(std::fs::read_dir(&out).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().contains("tmp")));
+    assert!(
+        std::fs::read_dir(&out).unwrap().all(|e| !e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .contains("tmp"))
+    );
 
     let o = sortie_cmd(&["validate", out.to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let o = sortie_cmd(&["validate", out.join("FY1-02.waypoints").to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 
     // The airframe's endurance cut in plan.json: validate fails with the figures.
     let mut short = plan.clone();
     short.scenario.airframes[0].endurance = sortie::units::Hours(0.05);
-    std::fs::write(out.join("plan.json"), serde_json::to_string(&short).unwrap()).unwrap();
+    std::fs::write(
+        out.join("plan.json"),
+        serde_json::to_string(&short).unwrap(),
+    )
+    .unwrap();
     let o = sortie_cmd(&["validate", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("FY1-01") && err.contains("needs") && err.contains("0.045"), "{err}");
+    assert!(
+        err.contains("FY1-01") && err.contains("needs") && err.contains("0.045"),
+        "{err}"
+    );
 
     // A kink edited into a waypoints file: validate names the item.
     std::fs::write(out.join("plan.json"), serde_json::to_string(&plan).unwrap()).unwrap();
@@ -230,7 +314,12 @@ fn export_then_validate_and_refusals_end_to_end() {
     // export refuses a plan whose missions fail, and writes nothing.
     std::fs::write(&plan_path, serde_json::to_string(&short).unwrap()).unwrap();
     let fresh = dir.path().join("fresh");
-    let o = sortie_cmd(&["export", plan_path.to_str().unwrap(), "--out", fresh.to_str().unwrap()]);
+    let o = sortie_cmd(&[
+        "export",
+        plan_path.to_str().unwrap(),
+        "--out",
+        fresh.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(!fresh.exists() || std::fs::read_dir(&fresh).unwrap().next().is_none());
 
@@ -238,7 +327,12 @@ fn export_then_validate_and_refusals_end_to_end() {
     let mut v: Value = serde_json::to_value(&plan).unwrap();
     v["schema"] = "sortie-plan/99".into();
     std::fs::write(&plan_path, v.to_string()).unwrap();
-    let o = sortie_cmd(&["export", plan_path.to_str().unwrap(), "--out", fresh.to_str().unwrap()]);
+    let o = sortie_cmd(&[
+        "export",
+        plan_path.to_str().unwrap(),
+        "--out",
+        fresh.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("sortie-plan/99"));
     // A missing waypoints file is bad input too, named.
@@ -246,4 +340,13 @@ fn export_then_validate_and_refusals_end_to_end() {
     let o = sortie_cmd(&["validate", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("FY1-02.waypoints"));
+}
+
+/// Writes the test plan's files to $SORTIE_LOOK_DIR for a person to look at (skipped unset).
+#[test]
+fn write_files_for_a_look() {
+    let Ok(dir) = std::env::var("SORTIE_LOOK_DIR") else {
+        return;
+    };
+    written_plan(Path::new(&dir));
 }

@@ -28,7 +28,10 @@ fn items_follow_the_ardupilot_convention() {
         assert_eq!((it[1].param1, it[1].z), (15.0, 300.0));
         assert_eq!(it[2].command, MavCmd::MAV_CMD_DO_CHANGE_SPEED);
         assert!((it[2].param2 - 200.0 / 3.6).abs() < 1e-4);
-        assert_eq!(it.last().unwrap().command, MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH);
+        assert_eq!(
+            it.last().unwrap().command,
+            MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH
+        );
         for (i, x) in it.iter().enumerate() {
             assert_eq!(x.seq as usize, i);
             if x.command == MavCmd::MAV_CMD_NAV_WAYPOINT && i > 0 {
@@ -56,19 +59,44 @@ fn every_observation_point_is_flown_and_triggers_the_camera_there() {
     for (s, f) in plan.sorties.iter().zip(fly_plan(&plan, &opts()).unwrap()) {
         for (o, obs) in s.observations.iter().enumerate() {
             let ll = frame.to_latlon(obs.at_km);
-            let (x, y) = ((ll.lat_deg * 1e7).round() as i32, (ll.lon_deg * 1e7).round() as i32);
+            let (x, y) = (
+                (ll.lat_deg * 1e7).round() as i32,
+                (ll.lon_deg * 1e7).round() as i32,
+            );
             let at = f
                 .items
                 .iter()
-                .position(|i| i.command == MavCmd::MAV_CMD_NAV_WAYPOINT && (i.x - x).abs() <= 1 && (i.y - y).abs() <= 1)
+                .position(|i| {
+                    i.command == MavCmd::MAV_CMD_NAV_WAYPOINT
+                        && (i.x - x).abs() <= 1
+                        && (i.y - y).abs() <= 1
+                })
                 .unwrap_or_else(|| panic!("{}: no waypoint at observation {o}", s.id));
             let next = &f.items[at + 1];
-            assert_eq!(next.command, MavCmd::MAV_CMD_DO_DIGICAM_CONTROL, "{}: obs {o}", s.id);
+            assert_eq!(
+                next.command,
+                MavCmd::MAV_CMD_DO_DIGICAM_CONTROL,
+                "{}: obs {o}",
+                s.id
+            );
             assert_eq!(next.x, 1, "shoot");
-            assert!(f.points.iter().any(|p| matches!(&p.kind, PointKind::Observation(v) if v.contains(&o))));
+            assert!(
+                f.points
+                    .iter()
+                    .any(|p| matches!(&p.kind, PointKind::Observation(v) if v.contains(&o)))
+            );
         }
-        let triggers = f.items.iter().filter(|i| i.command == MavCmd::MAV_CMD_DO_DIGICAM_CONTROL).count();
-        assert_eq!(triggers, s.observations.len(), "{}: one trigger per observation point", s.id);
+        let triggers = f
+            .items
+            .iter()
+            .filter(|i| i.command == MavCmd::MAV_CMD_DO_DIGICAM_CONTROL)
+            .count();
+        assert_eq!(
+            triggers,
+            s.observations.len(),
+            "{}: one trigger per observation point",
+            s.id
+        );
     }
 }
 
@@ -83,14 +111,20 @@ fn side_looking_imaging_legs_are_flown_straight() {
     assert!(ib > ia);
     for p in &f.points[ia..=ib] {
         // Every flown point of the leg is on the segment, to a millimetre.
-        let t = ((p.local.x - a.x) * (b.x - a.x) + (p.local.y - a.y) * (b.y - a.y)) / a.distance(b).0.powi(2);
+        let t = ((p.local.x - a.x) * (b.x - a.x) + (p.local.y - a.y) * (b.y - a.y))
+            / a.distance(b).0.powi(2);
         let off = p.local.distance(a.lerp(b, t.clamp(0.0, 1.0))).0 * 1e6;
         assert!(off < 1.0, "{:?} is {off} mm off the imaging leg", p.local);
         assert!(p.kind != PointKind::Arc, "no arc points on an imaging leg");
     }
     // The chosen heading at the leg's ends is the leg's own direction.
     let dir = (b.y - a.y).atan2(b.x - a.x);
-    let near = |h: f64| (h - dir).rem_euclid(std::f64::consts::TAU).min((dir - h).rem_euclid(std::f64::consts::TAU)) < 1e-9;
+    let near = |h: f64| {
+        (h - dir)
+            .rem_euclid(std::f64::consts::TAU)
+            .min((dir - h).rem_euclid(std::f64::consts::TAU))
+            < 1e-9
+    };
     assert!(f.route.poses.iter().filter(|q| near(q.heading)).count() >= 2);
 }
 
@@ -99,25 +133,48 @@ fn side_looking_imaging_legs_are_flown_straight() {
 fn no_item_demands_a_turn_tighter_than_the_radius() {
     let plan = common::plan();
     for tol in [1.0, 5.0, 15.0] {
-        let o = FlightOptions { arc_tolerance: sortie::units::Metres(tol), ..opts() };
+        let o = FlightOptions {
+            arc_tolerance: sortie::units::Metres(tol),
+            ..opts()
+        };
         for f in fly_plan(&plan, &o).unwrap() {
-            let p: Vec<[f64; 2]> = f.points.iter().map(|p| [p.local.x * 1000.0, p.local.y * 1000.0]).collect();
+            let p: Vec<[f64; 2]> = f
+                .points
+                .iter()
+                .map(|p| [p.local.x * 1000.0, p.local.y * 1000.0])
+                .collect();
             let mut worst: f64 = 0.0;
             for w in p.windows(3) {
-                let (u, v) = ([w[1][0] - w[0][0], w[1][1] - w[0][1]], [w[2][0] - w[1][0], w[2][1] - w[1][1]]);
+                let (u, v) = (
+                    [w[1][0] - w[0][0], w[1][1] - w[0][1]],
+                    [w[2][0] - w[1][0], w[2][1] - w[1][1]],
+                );
                 let (l1, l2) = (u[0].hypot(u[1]), v[0].hypot(v[1]));
-                let turn = (u[0] * v[1] - u[1] * v[0]).atan2(u[0] * v[0] + u[1] * v[1]).abs();
+                let turn = (u[0] * v[1] - u[1] * v[0])
+                    .atan2(u[0] * v[0] + u[1] * v[1])
+                    .abs();
                 // The bound: (mean of the two legs) / radius, with the chord allowance.
                 let bound = (l1 + l2) / 2.0 / 70.0;
                 worst = worst.max(turn / bound);
-                assert!(turn <= allowed_turn(l1, l2, 70.0), "{} tol {tol}: {turn} rad with legs {l1}, {l2}", f.sortie_id);
+                assert!(
+                    turn <= allowed_turn(l1, l2, 70.0),
+                    "{} tol {tol}: {turn} rad with legs {l1}, {l2}",
+                    f.sortie_id
+                );
             }
             // Chords of an arc turn (φ/2)/sin(φ/2) times (chord / R); 3 % more where chords meet
             // straights or chords of another length.
             let phi = sortie::flight::dubins::max_chord_angle(tol * 0.8, 70.0);
             let allowance = (phi / 2.0) / (phi / 2.0).sin() * 1.03;
-            assert!(worst < allowance, "{} tol {tol}: turn/(mean leg/R) reaches {worst} > {allowance}", f.sortie_id);
-            println!("{} tol {tol} m: worst turn / (mean leg / R) = {worst:.4} (allowed {allowance:.4})", f.sortie_id);
+            assert!(
+                worst < allowance,
+                "{} tol {tol}: turn/(mean leg/R) reaches {worst} > {allowance}",
+                f.sortie_id
+            );
+            println!(
+                "{} tol {tol} m: worst turn / (mean leg / R) = {worst:.4} (allowed {allowance:.4})",
+                f.sortie_id
+            );
             // And the check on the items (WGS84) agrees: nothing too tight.
             let af = plan.scenario.airframe("FY-1").unwrap();
             let c = check_mission(&f.sortie_id, &f.airframe_id, af, &f.items, 0.1, &o);
@@ -132,12 +189,19 @@ fn a_sharp_corner_is_reported_at_its_item() {
     let f = fly_sortie(&plan.scenario, &plan.sorties[0], &opts()).unwrap();
     let mut items = f.items.clone();
     // Replace one arc waypoint by a point 40 m off to the side: a kink no 70 m turn can fly.
-    let k = items.iter().position(|i| i.seq > 5 && i.command == MavCmd::MAV_CMD_NAV_WAYPOINT).unwrap();
+    let k = items
+        .iter()
+        .position(|i| i.seq > 5 && i.command == MavCmd::MAV_CMD_NAV_WAYPOINT)
+        .unwrap();
     items[k].x += 4000; // 4000e-7° latitude ≈ 44 m north
     let af = plan.scenario.airframe("FY-1").unwrap();
     let c = check_mission(&f.sortie_id, &f.airframe_id, af, &items, 0.1, &opts());
     assert!(!c.passes());
-    assert!(c.tight_turns.iter().any(|t| t.seq == k as u16), "{:?}", c.tight_turns);
+    assert!(
+        c.tight_turns.iter().any(|t| t.seq == k as u16),
+        "{:?}",
+        c.tight_turns
+    );
     assert!(c.tight_turns.iter().all(|t| t.implied_radius.0 < 70.0));
 }
 
@@ -145,15 +209,26 @@ fn a_sharp_corner_is_reported_at_its_item() {
 fn a_mission_beyond_its_endurance_is_refused_with_the_figures() {
     let mut plan = common::plan();
     let flown = fly_plan(&plan, &opts()).unwrap();
-    let missions: Vec<_> = flown.iter().map(|f| (f.sortie_id.clone(), f.items.clone())).collect();
+    let missions: Vec<_> = flown
+        .iter()
+        .map(|f| (f.sortie_id.clone(), f.items.clone()))
+        .collect();
     let ok = check_plan(&plan, &missions, &opts());
     assert!(ok.passes(), "{}", ok.table(true));
     let m = &ok.missions[0];
     // Required time from an independent sum: the polyline on the plane is within 0.1 % of the
     // WGS84 chords this close to the origin; climb and descent 2 × 300 m / sin 8°.
-    let poly: f64 = flown[0].points.windows(2).map(|w| w[0].local.distance(w[1].local).0).sum();
+    let poly: f64 = flown[0]
+        .points
+        .windows(2)
+        .map(|w| w[0].local.distance(w[1].local).0)
+        .sum();
     let expect = (poly + 2.0 * 0.3 / 8f64.to_radians().sin()) / 200.0;
-    assert!((m.required.0 - expect).abs() / expect < 1e-3, "{} vs {expect}", m.required.0);
+    assert!(
+        (m.required.0 - expect).abs() / expect < 1e-3,
+        "{} vs {expect}",
+        m.required.0
+    );
 
     // An airframe with 0.05 h endurance cannot fly a ~10 km sortie.
     plan.scenario.airframes[0].endurance = Hours(0.05);
@@ -163,7 +238,12 @@ fn a_mission_beyond_its_endurance_is_refused_with_the_figures() {
     assert!((m.available.0 - 0.045).abs() < 1e-12, "10 % reserve");
     assert!(m.required > m.available);
     let table = bad.table(false);
-    assert!(table.contains("FY1-01") && table.contains(&format!("{:.3}", m.required.0)) && table.contains("0.045"), "{table}");
+    assert!(
+        table.contains("FY1-01")
+            && table.contains(&format!("{:.3}", m.required.0))
+            && table.contains("0.045"),
+        "{table}"
+    );
 }
 
 #[test]
@@ -176,4 +256,46 @@ fn plans_that_fail_are_not_written() {
     assert!(matches!(err, sortie::formats::FormatsError::Refused(_)));
     assert!(err.to_string().contains("needs"), "{err}");
     assert!(!out.exists() || std::fs::read_dir(&out).unwrap().next().is_none());
+}
+
+/// 700 km from the origin the plane under-states distances; the mission is checked on WGS84
+/// and must still pass its turn checks, and the WGS84 path must come out longer than the plane's.
+#[test]
+fn far_from_the_origin_turns_hold_and_length_is_measured_on_wgs84() {
+    let mut plan = common::plan();
+    let p = Point2::new;
+    plan.scenario.bases[0].position = p(368.0, 319.0);
+    let path = vec![
+        p(368.0, 319.0),
+        p(266.0, 720.0),
+        p(267.0, 721.0),
+        p(266.2, 722.5),
+        p(265.0, 721.6),
+        p(225.0, 605.0),
+        p(368.0, 319.0),
+    ];
+    let s = common::sortie(
+        &plan.scenario,
+        "FAR",
+        "S-2",
+        path,
+        &[("A0101", 1, 1.0), ("A0102", 3, 0.5)],
+    );
+    let f = fly_sortie(&plan.scenario, &s, &opts()).unwrap();
+    let af = plan.scenario.airframe("FY-1").unwrap();
+    let c = check_mission("FAR", "x", af, &f.items, 0.1, &opts());
+    assert!(c.tight_turns.is_empty(), "{:?}", c.tight_turns);
+    let plane: f64 = f
+        .points
+        .windows(2)
+        .map(|w| w[0].local.distance(w[1].local).0)
+        .sum();
+    println!("far sortie: plane {plane:.3} km, WGS84 {:.3} km", c.path.0);
+    assert!(
+        c.path.0 > plane * 1.0005,
+        "WGS84 {} vs plane {plane}",
+        c.path.0
+    );
+    // The surface distance out there exceeds the plane's by about r²/6R² (0.2 % at 700 km).
+    assert!(c.path.0 < plane * 1.01);
 }

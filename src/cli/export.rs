@@ -58,14 +58,14 @@ pub fn run(args: Args) -> Outcome {
     let plan = formats::read_plan(&args.plan).map_err(Failure::input)?;
     let (written, report) = formats::write_flight_files(&plan, &args.flight.options(), &args.out)
         .map_err(|e| match e {
-            FormatsError::Refused(r) => Failure::work(anyhow!(
-                "{}: missions fail the pre-takeoff checks; nothing was written to {}:\n{}",
-                args.plan.display(),
-                args.out.display(),
-                r.table(false)
-            )),
-            e => failure(e),
-        })?;
+        FormatsError::Refused(r) => Failure::work(anyhow!(
+            "{}: missions fail the pre-takeoff checks; nothing was written to {}:\n{}",
+            args.plan.display(),
+            args.out.display(),
+            r.table(false)
+        )),
+        e => failure(e),
+    })?;
     print!("{}", report.table(true));
     println!("wrote {} files to {}", written.len(), args.out.display());
     Ok(())

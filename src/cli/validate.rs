@@ -8,9 +8,9 @@
 use super::export::FlightArgs;
 use super::{Failure, Outcome};
 use anyhow::anyhow;
+use mavlink::dialects::common::MISSION_ITEM_INT_DATA;
 use sortie::flight::endurance;
 use sortie::formats::{self, flight_files::file_stem, wpl};
-use mavlink::dialects::common::MISSION_ITEM_INT_DATA;
 use std::path::{Path, PathBuf};
 
 /// Check missions (plan.json + .waypoints files) against endurance and turn radius.
@@ -34,9 +34,15 @@ pub fn run(args: Args) -> Outcome {
         (p.clone(), None)
     } else if p.extension().is_some_and(|e| e == "waypoints") {
         let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned());
-        (p.parent().map_or(PathBuf::from("."), Path::to_path_buf), stem)
+        (
+            p.parent().map_or(PathBuf::from("."), Path::to_path_buf),
+            stem,
+        )
     } else if p.is_file() {
-        (p.parent().map_or(PathBuf::from("."), Path::to_path_buf), None)
+        (
+            p.parent().map_or(PathBuf::from("."), Path::to_path_buf),
+            None,
+        )
     } else {
         return Err(Failure::input(anyhow!(
             "{}: no such directory or file",

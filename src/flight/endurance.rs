@@ -90,14 +90,8 @@ impl Report {
         let mut out = String::new();
         let _ = writeln!(
             out,
-            "{:<16} {:<10} {:<10} {:>10} {:>11} {:>11}  {}",
-            "sortie",
-            "airframe",
-            "id",
-            "path km",
-            "required h",
-            "available h",
-            "verdict"
+            "{:<16} {:<10} {:<10} {:>10} {:>11} {:>11}  verdict",
+            "sortie", "airframe", "id", "path km", "required h", "available h"
         );
         for m in self.missions.iter().filter(|m| all || !m.passes()) {
             let mut verdict = Vec::new();
@@ -318,14 +312,11 @@ fn check_missions(
         let sortie = plan.sorties.iter().find(|s| &s.id == id);
         let af = sortie.and_then(|s| scenario.airframe(&s.airframe_type));
         match (sortie, af) {
-            (Some(s), Some(af)) => report.missions.push(check_mission(
-                id,
-                &s.airframe_id,
-                af,
-                items,
-                reserve,
-                opts,
-            )),
+            (Some(s), Some(af)) => {
+                report
+                    .missions
+                    .push(check_mission(id, &s.airframe_id, af, items, reserve, opts))
+            }
             _ => report.missions.push(MissionCheck {
                 sortie: id.clone(),
                 airframe_type: sortie.map_or("?".into(), |s| s.airframe_type.clone()),

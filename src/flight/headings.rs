@@ -77,9 +77,9 @@ pub fn plan_route(points: &[Waypoint], radius_m: f64, k: usize, ahead_m: f64) ->
     // cost[j]: shortest length to reach point i with heading j; back[i][j]: predecessor.
     let mut cost = vec![0.0; cands[0].len()];
     let mut back: Vec<Vec<usize>> = vec![Vec::new()];
-    for i in 1..points.len() {
-        let mut next = vec![f64::INFINITY; cands[i].len()];
-        let mut from = vec![0usize; cands[i].len()];
+    for (i, here) in cands.iter().enumerate().skip(1) {
+        let mut next = vec![f64::INFINITY; here.len()];
+        let mut from = vec![0usize; here.len()];
         for (j, slot) in next.iter_mut().enumerate() {
             let to = pose(i, j);
             for (p, c) in cost.iter().enumerate() {

@@ -48,12 +48,7 @@ fn item(command: MavCmd, frame: MavFrame) -> MISSION_ITEM_INT_DATA {
     }
 }
 
-fn positioned(
-    command: MavCmd,
-    frame: MavFrame,
-    at: LatLon,
-    z: f32,
-) -> MISSION_ITEM_INT_DATA {
+fn positioned(command: MavCmd, frame: MavFrame, at: LatLon, z: f32) -> MISSION_ITEM_INT_DATA {
     MISSION_ITEM_INT_DATA {
         x: deg_e7(at.lat_deg),
         y: deg_e7(at.lon_deg),
@@ -107,7 +102,10 @@ pub fn build(
         if let PointKind::Observation(_) = p.kind {
             items.push(MISSION_ITEM_INT_DATA {
                 x: 1,
-                ..item(MavCmd::MAV_CMD_DO_DIGICAM_CONTROL, MavFrame::MAV_FRAME_MISSION)
+                ..item(
+                    MavCmd::MAV_CMD_DO_DIGICAM_CONTROL,
+                    MavFrame::MAV_FRAME_MISSION,
+                )
             });
         }
     }

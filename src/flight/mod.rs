@@ -70,7 +70,9 @@ pub enum FlightError {
     UnknownSensor { sortie: String, sensor: String },
     #[error("sortie {sortie}: the path has {points} point(s); a sortie flies base to base")]
     ShortPath { sortie: String, points: usize },
-    #[error("sortie {sortie}: airframe type `{airframe}` has turn radius {radius} m; it must be positive")]
+    #[error(
+        "sortie {sortie}: airframe type `{airframe}` has turn radius {radius} m; it must be positive"
+    )]
     BadRadius {
         sortie: String,
         airframe: String,
@@ -149,7 +151,10 @@ fn check_options(opts: &FlightOptions) -> Result<(), FlightError> {
     if !(opts.climb_angle_deg > 0.0 && opts.climb_angle_deg < 90.0) {
         return Err(FlightError::BadOption {
             option: "climb angle",
-            message: format!("{}°; it must lie strictly between 0 and 90", opts.climb_angle_deg),
+            message: format!(
+                "{}°; it must lie strictly between 0 and 90",
+                opts.climb_angle_deg
+            ),
         });
     }
     Ok(())
@@ -160,12 +165,13 @@ pub fn airframe_of<'a>(
     scenario: &'a Scenario,
     sortie: &Sortie,
 ) -> Result<&'a AirframeType, FlightError> {
-    let af = scenario
-        .airframe(&sortie.airframe_type)
-        .ok_or_else(|| FlightError::UnknownAirframe {
-            sortie: sortie.id.clone(),
-            airframe: sortie.airframe_type.clone(),
-        })?;
+    let af =
+        scenario
+            .airframe(&sortie.airframe_type)
+            .ok_or_else(|| FlightError::UnknownAirframe {
+                sortie: sortie.id.clone(),
+                airframe: sortie.airframe_type.clone(),
+            })?;
     if !(af.turn_radius.0.is_finite() && af.turn_radius.0 > 0.0) {
         return Err(FlightError::BadRadius {
             sortie: sortie.id.clone(),

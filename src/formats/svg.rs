@@ -112,8 +112,11 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
         r#"<?xml version="1.0" encoding="UTF-8"?>
 <svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{height:.0}" viewBox="0 0 {width:.0} {height:.0}" font-family="sans-serif" font-size="12">
 <title>{}</title>
-<rect width="100%" height="100%" fill="white"/>"#,
-        esc(&sc.name)
+<rect width="100%" height="100%" fill="white"/>
+<defs><clipPath id="map"><rect x="0" y="0" width="{:.1}" height="{height:.0}"/></clipPath></defs>
+<g clip-path="url(#map)">"#,
+        esc(&sc.name),
+        width - legend_w - 4.0
     );
 
     // Radar circles.
@@ -132,6 +135,13 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
             cx - 4.0,
             cy + 3.0
         );
+        let _ = writeln!(
+            s,
+            r##"<text x="{:.1}" y="{:.1}" font-size="10" fill="#d62728">{}</text>"##,
+            cx + 6.0,
+            cy + 3.0,
+            esc(&g.name)
+        );
     }
 
     // Sensor footprints.
@@ -139,7 +149,10 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
         let Some(sortie) = plan.sorties.iter().find(|x| x.id == f.sortie_id) else {
             continue;
         };
-        let colour = colour_of.get(f.airframe_id.as_str()).copied().unwrap_or("#000");
+        let colour = colour_of
+            .get(f.airframe_id.as_str())
+            .copied()
+            .unwrap_or("#000");
         for obs in &sortie.observations {
             let Some(sensor) = sc.sensor(&obs.sensor) else {
                 continue;
@@ -155,7 +168,7 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
                         let (cx, cy) = v.xy(t.position);
                         let _ = writeln!(
                             s,
-                            r#"<circle cx="{cx:.1}" cy="{cy:.1}" r="{:.1}" fill="{colour}" fill-opacity="0.07" stroke="{colour}" stroke-width="0.6" stroke-dasharray="2 2"/>"#,
+                            r#"<circle cx="{cx:.1}" cy="{cy:.1}" r="{:.1}" fill="none" stroke="{colour}" stroke-width="0.8" stroke-dasharray="2 3"/>"#,
                             px(range.0)
                         );
                     }
@@ -174,7 +187,12 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
                             -(b.y - a.y) / len * sign * swath.0,
                             (b.x - a.x) / len * sign * swath.0,
                         );
-                        let quad = [a, b, Point2::new(b.x + n.x, b.y + n.y), Point2::new(a.x + n.x, a.y + n.y)];
+                        let quad = [
+                            a,
+                            b,
+                            Point2::new(b.x + n.x, b.y + n.y),
+                            Point2::new(a.x + n.x, a.y + n.y),
+                        ];
                         let d: Vec<String> = quad
                             .iter()
                             .map(|&p| {
@@ -193,12 +211,26 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
         }
     }
 
-    // Flown paths.
+    // Flown paths; the take-off climb-out leg dashed.
     for f in flown {
-        let colour = colour_of.get(f.airframe_id.as_str()).copied().unwrap_or("#000");
+        let colour = colour_of
+            .get(f.airframe_id.as_str())
+            .copied()
+            .unwrap_or("#000");
+        let climb = f.points.iter().position(|p| p.kind == PointKind::ClimbOut);
+        if let Some(c) = climb {
+            let (x0, y0) = v.xy(f.points[0].local);
+            let (x1, y1) = v.xy(f.points[c].local);
+            let _ = writeln!(
+                s,
+                r#"<line x1="{x0:.1}" y1="{y0:.1}" x2="{x1:.1}" y2="{y1:.1}" stroke="{colour}" stroke-width="1.8" stroke-dasharray="5 4"><title>{}: take-off climb-out</title></line>"#,
+                esc(&f.sortie_id)
+            );
+        }
         let d: Vec<String> = f
             .points
             .iter()
+            .skip(climb.unwrap_or(0))
             .map(|p| {
                 let (x, y) = v.xy(p.local);
                 format!("{x:.1},{y:.1}")
@@ -230,9 +262,12 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
             let (x, y) = v.xy(t.position);
             let _ = writeln!(
                 s,
-                r#"<path d="M{:.1} {:.1}l6 6m0 -6l-6 6" stroke="black" stroke-width="1.4"><title>{}</title></path>"#,
+                r##"<path d="M{:.1} {:.1}l6 6m0 -6l-6 6" stroke="black" stroke-width="1.4"><title>{}</title></path><text x="{:.1}" y="{:.1}" font-size="9" fill="#444">{}</text>"##,
                 x - 3.0,
                 y - 3.0,
+                esc(&t.name),
+                x + 5.0,
+                y + 11.0,
                 esc(&t.name)
             );
         }
@@ -249,6 +284,8 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
             esc(&b.name)
         );
     }
+
+    s.push_str("</g>\n");
 
     // Scale bar, bottom left of the map.
     let bar = scale_bar_km(pad_max.x - pad_min.x);
@@ -288,18 +325,42 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
     );
     ly += 22.0;
     let fixed = [
-        (r##"<rect x="{x}" y="{y}" width="10" height="10" fill="#333"/>"##, "base"),
-        (r#"<path d="M{x} {y}l8 8m0 -8l-8 8" stroke="black" stroke-width="1.4"/>"#, "target"),
-        (r##"<rect x="{x}" y="{y}" width="14" height="10" fill="#d62728" fill-opacity="0.1" stroke="#d62728" stroke-dasharray="3 2"/>"##, "radar detection circle"),
-        (r##"<circle cx="{cx}" cy="{cy}" r="4" fill="white" stroke="#333" stroke-width="1.6"/>"##, "camera trigger"),
-        (r##"<rect x="{x}" y="{y}" width="14" height="10" fill="#333" fill-opacity="0.18"/>"##, "sensor footprint"),
+        (
+            r##"<rect x="{x}" y="{y}" width="10" height="10" fill="#333"/>"##,
+            "base",
+        ),
+        (
+            r#"<path d="M{x} {y}l8 8m0 -8l-8 8" stroke="black" stroke-width="1.4"/>"#,
+            "target",
+        ),
+        (
+            r##"<rect x="{x}" y="{y}" width="14" height="10" fill="#d62728" fill-opacity="0.1" stroke="#d62728" stroke-dasharray="3 2"/>"##,
+            "radar detection circle",
+        ),
+        (
+            r##"<circle cx="{cx}" cy="{cy}" r="4" fill="white" stroke="#333" stroke-width="1.6"/>"##,
+            "camera trigger",
+        ),
+        (
+            r##"<rect x="{x}" y="{y}" width="14" height="10" fill="#333" fill-opacity="0.18"/>"##,
+            "S-1 swath beside an imaging leg",
+        ),
+        (
+            r##"<circle cx="{cx}" cy="{cy}" r="5" fill="none" stroke="#333" stroke-dasharray="2 2"/>"##,
+            "S-2 range around a target",
+        ),
+        (
+            r##"<line x1="{x}" y1="{cy}" x2="{x2}" y2="{cy}" stroke="#333" stroke-width="1.8" stroke-dasharray="5 4"/>"##,
+            "take-off climb-out",
+        ),
     ];
     for (shape, label) in fixed {
         let shape = shape
             .replace("{x}", &format!("{lx:.1}"))
             .replace("{y}", &format!("{:.1}", ly - 9.0))
             .replace("{cx}", &format!("{:.1}", lx + 5.0))
-            .replace("{cy}", &format!("{:.1}", ly - 4.0));
+            .replace("{cy}", &format!("{:.1}", ly - 4.0))
+            .replace("{x2}", &format!("{:.1}", lx + 16.0));
         let _ = writeln!(
             s,
             r#"{shape}<text x="{:.1}" y="{ly:.1}">{label}</text>"#,
@@ -313,7 +374,10 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
             let _ = writeln!(s, r#"<text x="{lx:.1}" y="{ly:.1}">…</text>"#);
             break;
         }
-        let colour = colour_of.get(f.airframe_id.as_str()).copied().unwrap_or("#000");
+        let colour = colour_of
+            .get(f.airframe_id.as_str())
+            .copied()
+            .unwrap_or("#000");
         let _ = writeln!(
             s,
             r#"<line x1="{lx:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{colour}" stroke-width="3"/><text x="{:.1}" y="{ly:.1}">{} · {} · {:.1} km</text>"#,

@@ -1,7 +1,7 @@
 //! Hand-built scenarios and sorties for the flight tests (the planner is written elsewhere).
 #![allow(dead_code)]
 
-use sortie::plan::{Observation, Plan, Sortie, Totals, PLAN_SCHEMA};
+use sortie::plan::{Observation, PLAN_SCHEMA, Plan, Sortie, Totals};
 use sortie::scenario::{
     AirframeType, Base, Options, Origin, Radar, Role, Scenario, Sensor, SensorKind, Side, Target,
     TargetGroup,
@@ -58,7 +58,7 @@ pub fn scenario() -> Scenario {
                 },
                 Target {
                     name: "A0102".into(),
-                    position: Point2::new(1.2, 2.6),
+                    position: Point2::new(1.6, 2.1),
                 },
             ],
         }],
@@ -122,7 +122,13 @@ pub fn plan() -> Plan {
         &sc,
         "FY1-01",
         "S-2",
-        vec![p(0.0, 0.0), p(1.5, 0.4), p(1.9, 1.8), p(0.6, 2.0), p(0.0, 0.0)],
+        vec![
+            p(0.0, 0.0),
+            p(1.5, 0.4),
+            p(1.9, 1.8),
+            p(0.6, 2.0),
+            p(0.0, 0.0),
+        ],
         &[("A0101", 1, 0.3), ("A0102", 2, 1.0)],
     );
     // Imaging leg: segment 1, heading north, targets on its right (east) within the swath.
@@ -130,7 +136,13 @@ pub fn plan() -> Plan {
         &sc,
         "FY1-02",
         "S-1",
-        vec![p(0.0, 0.0), p(1.0, -0.2), p(1.0, 2.4), p(-0.4, 1.2), p(0.0, 0.0)],
+        vec![
+            p(0.0, 0.0),
+            p(1.0, -0.2),
+            p(1.0, 2.4),
+            p(-0.4, 1.2),
+            p(0.0, 0.0),
+        ],
         &[("A0101", 1, 0.46), ("A0102", 1, 0.9)],
     );
     let sorties = vec![s2, s1];
