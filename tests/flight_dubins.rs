@@ -1,6 +1,7 @@
 //! Dubins lengths against an independent computation, chord sampling against the curve, and
 //! the heading DP against the Euclidean lower bound.
 
+#[path = "flight_common/mod.rs"]
 mod common;
 
 use sortie::flight::dubins::{Dubins, Pose, max_chord_angle};

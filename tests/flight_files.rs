@@ -1,6 +1,7 @@
 //! Flight files read back by third-party readers (pymavlink's MAVWPLoader), the .plan files
 //! against what QGroundControl requires, and the `export` / `validate` commands end to end.
 
+#[path = "flight_common/mod.rs"]
 mod common;
 
 use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavFrame};

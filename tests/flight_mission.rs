@@ -1,6 +1,7 @@
 //! Mission items of flown sorties: structure, camera triggers at the observation points,
 //! straight S-1 legs, turns within the radius, and endurance refusals with figures.
 
+#[path = "flight_common/mod.rs"]
 mod common;
 
 use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavCmd, MavFrame};
@@ -298,4 +299,51 @@ fn far_from_the_origin_turns_hold_and_length_is_measured_on_wgs84() {
     );
     // The surface distance out there exceeds the plane's by about r²/6R² (0.2 % at 700 km).
     assert!(c.path.0 < plane * 1.01);
+}
+
+/// A timed sortie (a relay keeping pace) that reaches a point later than cruise would loiters
+/// there for the difference, and the loiter time is counted against endurance.
+#[test]
+fn timetable_waits_become_loiters_counted_in_endurance() {
+    let plan = common::plan();
+    let p = Point2::new;
+    let mut s = common::sortie(
+        &plan.scenario,
+        "R1",
+        "S-2",
+        vec![p(0.0, 0.0), p(20.0, 0.0), p(20.0, 20.0), p(0.0, 0.0)],
+        &[],
+    );
+    s.sensor = None;
+    // 20 km at 200 km/h is 0.1 h; the timetable gives 0.1 h to the first leg and 0.35 h to
+    // the second: a 0.25 h (900 s) wait at (20, 0) before it.
+    s.times_h = Some(vec![
+        Hours(0.0),
+        Hours(0.1),
+        Hours(0.45),
+        Hours(0.45 + 28.284271247 / 200.0),
+    ]);
+    let f = fly_sortie(&plan.scenario, &s, &opts()).unwrap();
+    let loiters: Vec<_> = f
+        .items
+        .iter()
+        .filter(|i| i.command == MavCmd::MAV_CMD_NAV_LOITER_TIME)
+        .collect();
+    assert_eq!(loiters.len(), 1);
+    assert_eq!(loiters[0].param1, 900.0);
+    assert_eq!(loiters[0].param3, 70.0);
+    let frame = plan.scenario.frame();
+    let at = frame.to_latlon(p(20.0, 0.0));
+    assert_eq!(loiters[0].x, (at.lat_deg * 1e7).round() as i32);
+    let af = plan.scenario.airframe("FY-1").unwrap();
+    let with = check_mission("R1", "x", af, &f.items, 0.1, &opts());
+    let without: Vec<_> = f
+        .items
+        .iter()
+        .filter(|i| i.command != MavCmd::MAV_CMD_NAV_LOITER_TIME)
+        .cloned()
+        .collect();
+    let plain = check_mission("R1", "x", af, &without, 0.1, &opts());
+    assert!((with.required.0 - plain.required.0 - 0.25).abs() < 1e-9);
+    assert!(with.passes(), "{:?}", with);
 }

@@ -9,6 +9,8 @@
 //!   Chords are shorter than the surface arc by L³/24R², 1 m on a 100 km leg: noise here.
 //! - the climb and the descent: `altitude / sin(climb angle)` each, added on top of the path
 //!   (so the ground covered while climbing counts twice: on the safe side);
+//! - loiters: the seconds of every NAV_LOITER_TIME, whose radius must not be under the turn
+//!   radius;
 //! - at the speed the mission sets (its DO_CHANGE_SPEED; else the airframe's cruise speed);
 //! - against the airframe's endurance × (1 − reserve) (scenario option `reserve_fraction`).
 //!
@@ -53,6 +55,8 @@ pub struct MissionCheck {
     /// Climb plus descent allowance.
     pub climb: Km,
     pub speed: KmPerHour,
+    /// Time spent in NAV_LOITER_TIME items.
+    pub loiter: Hours,
     pub required: Hours,
     /// Endurance × (1 − reserve).
     pub available: Hours,
@@ -182,8 +186,19 @@ pub fn check_mission(
     let mut speed = airframe.speed;
     let mut climb_alt: Option<f64> = None;
     let mut rtl = false;
+    let mut loiter_s = 0.0;
     for it in items.iter().skip(1) {
         match it.command {
+            MavCmd::MAV_CMD_NAV_LOITER_TIME => {
+                loiter_s += f64::from(it.param1.max(0.0));
+                let r = f64::from(it.param3.abs());
+                if r > 0.0 && r < airframe.turn_radius.0 - 1e-3 {
+                    problems.push(format!(
+                        "item {}: loiter radius {r:.1} m is tighter than the turn radius {:.1} m",
+                        it.seq, airframe.turn_radius.0
+                    ));
+                }
+            }
             MavCmd::MAV_CMD_DO_CHANGE_SPEED if it.param2 > 0.0 => {
                 speed = KmPerHour(it.param2 as f64 * 3.6);
             }
@@ -227,7 +242,8 @@ pub fn check_mission(
     }
     let alt = climb_alt.unwrap_or(airframe.altitude.0).max(0.0);
     let climb = 2.0 * alt / opts.climb_angle_deg.to_radians().sin() / 1000.0;
-    let required = Km(path + climb) / speed;
+    let loiter = Hours(loiter_s / 3600.0);
+    let required = Km(path + climb) / speed + loiter;
     let available = airframe.endurance * (1.0 - reserve_fraction);
     let tight_turns = tight_turns(&track, airframe.turn_radius.0);
     MissionCheck {
@@ -237,6 +253,7 @@ pub fn check_mission(
         path: Km(path),
         climb: Km(climb),
         speed,
+        loiter,
         required,
         available,
         endurance: airframe.endurance,
@@ -324,6 +341,7 @@ fn check_missions(
                 path: Km(0.0),
                 climb: Km(0.0),
                 speed: KmPerHour(0.0),
+                loiter: Hours(0.0),
                 required: Hours(0.0),
                 available: Hours(0.0),
                 endurance: Hours(0.0),

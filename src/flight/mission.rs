@@ -8,6 +8,7 @@
 //! | 2 | DO_CHANGE_SPEED (178) | 2 MISSION | param1 = 0 (airspeed), param2 = cruise m/s, param3 = −1 (throttle unchanged) |
 //! | 3… | NAV_WAYPOINT (16) | 3 RELATIVE_ALT | the flown polyline from the climb-out point to the base |
 //! | after an observation waypoint | DO_DIGICAM_CONTROL (203) | 2 MISSION | x (param5) = 1: take one picture |
+//! | after a waypoint with a wait | NAV_LOITER_TIME (19) | 3 RELATIVE_ALT | param1 = seconds, param3 = turn radius (clockwise), param4 = 1 (leave on the line to the next point) |
 //! | last | NAV_RETURN_TO_LAUNCH (20) | 2 MISSION | |
 //!
 //! Camera: ArduPilot runs the DO commands that follow a NAV command once that NAV command is
@@ -107,6 +108,23 @@ pub fn build(
                     MavFrame::MAV_FRAME_MISSION,
                 )
             });
+        }
+        // ArduPilot stores loiter time as 16-bit seconds: split longer waits.
+        let mut left = p.loiter_s.ceil();
+        while left >= 1.0 {
+            let now = left.min(f64::from(u16::MAX));
+            items.push(MISSION_ITEM_INT_DATA {
+                param1: now as f32,
+                param3: airframe.turn_radius.0 as f32,
+                param4: 1.0,
+                ..positioned(
+                    MavCmd::MAV_CMD_NAV_LOITER_TIME,
+                    MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                    p.latlon,
+                    alt,
+                )
+            });
+            left -= now;
         }
     }
     items.push(item(

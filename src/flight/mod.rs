@@ -21,6 +21,11 @@
 //!   for `altitude / tan(climb_angle)`; the Dubins path starts at that climb-out point, at
 //!   cruise altitude. The heading is free because a catapult or a runway choice sets it; the
 //!   operator reads it off the first leg.
+//! - Waits: a sortie with `times_h` (a relay keeping pace with the aircraft it covers) that
+//!   reaches a point later than its cruise speed would bring it there loiters for the
+//!   difference before that leg: a NAV_LOITER_TIME at the point, at the turn radius. A fixed
+//!   wing cannot fly slower; orbiting keeps it on the plan's timetable, and the endurance check
+//!   counts the loiter time.
 //! - Points closer than a fifth of the tolerance to the previous one are dropped (the plan's
 //!   points never are): coordinates are rounded to 1e−7° (≈ 1 cm), and a leg of centimetres
 //!   would make the turn at its ends meaningless.
@@ -32,7 +37,7 @@ pub mod mission;
 
 use crate::plan::{Plan, Sortie};
 use crate::scenario::{AirframeType, Scenario, SensorKind};
-use crate::units::{Km, LatLon, Metres, Point2};
+use crate::units::{Km, KmPerHour, LatLon, Metres, Point2};
 use headings::{Route, Waypoint};
 use mavlink::dialects::common::MISSION_ITEM_INT_DATA;
 use thiserror::Error;
@@ -105,6 +110,8 @@ pub struct FlownPoint {
     pub local: Point2,
     pub latlon: LatLon,
     pub kind: PointKind,
+    /// Seconds to loiter here before flying on (0: none).
+    pub loiter_s: f64,
 }
 
 /// One sortie as flown.
@@ -187,6 +194,26 @@ struct Node {
     at: Point2,
     fixed: Option<f64>,
     observations: Vec<usize>,
+    /// Seconds to wait here, from the sortie's timetable.
+    wait_s: f64,
+}
+
+/// Seconds to wait at each point of `path` before its next leg: the timetable's time for the
+/// leg less the time to fly it at `speed`; waits under a second are noise.
+fn waits(sortie: &Sortie, speed: KmPerHour) -> Vec<f64> {
+    let path = &sortie.path_km;
+    let mut out = vec![0.0; path.len()];
+    let Some(times) = sortie.times_h.as_ref().filter(|t| t.len() == path.len()) else {
+        return out;
+    };
+    for k in 0..path.len() - 1 {
+        let fly = (path[k].distance(path[k + 1]) / speed).0;
+        let wait = (times[k + 1].0 - times[k].0 - fly) * 3600.0;
+        if wait >= 1.0 {
+            out[k] = wait;
+        }
+    }
+    out
 }
 
 /// Within this distance (km) an observation is taken to be at a path vertex: 0.5 m.
@@ -224,8 +251,13 @@ fn locate(path: &[Point2], cum: &[f64], at: Point2, along: f64) -> (usize, f64) 
     (best.0, best.1)
 }
 
-fn nodes_of(scenario: &Scenario, sortie: &Sortie) -> Result<Vec<Node>, FlightError> {
+fn nodes_of(
+    scenario: &Scenario,
+    sortie: &Sortie,
+    speed: KmPerHour,
+) -> Result<Vec<Node>, FlightError> {
     let path = &sortie.path_km;
+    let wait = waits(sortie, speed);
     let mut cum = vec![0.0];
     for w in path.windows(2) {
         cum.push(cum[cum.len() - 1] + w[0].distance(w[1]).0);
@@ -247,6 +279,7 @@ fn nodes_of(scenario: &Scenario, sortie: &Sortie) -> Result<Vec<Node>, FlightErr
         at: path[0],
         fixed: None,
         observations: Vec::new(),
+        wait_s: 0.0,
     }];
     for (i, seg) in on_segment.iter_mut().enumerate() {
         seg.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -254,6 +287,7 @@ fn nodes_of(scenario: &Scenario, sortie: &Sortie) -> Result<Vec<Node>, FlightErr
         let Some(last) = nodes.last_mut() else {
             break;
         };
+        last.wait_s += wait[i];
         if a.distance(b).0 < SAME_POINT_KM {
             last.observations.extend(seg.iter().map(|s| s.1));
             continue;
@@ -271,6 +305,7 @@ fn nodes_of(scenario: &Scenario, sortie: &Sortie) -> Result<Vec<Node>, FlightErr
                             at: mid,
                             fixed: Some(d),
                             observations: Vec::new(),
+                            wait_s: 0.0,
                         });
                     }
                 }
@@ -292,6 +327,7 @@ fn nodes_of(scenario: &Scenario, sortie: &Sortie) -> Result<Vec<Node>, FlightErr
                     at,
                     fixed: straight.then_some(d),
                     observations: vec![o],
+                    wait_s: 0.0,
                 });
             }
         }
@@ -299,6 +335,7 @@ fn nodes_of(scenario: &Scenario, sortie: &Sortie) -> Result<Vec<Node>, FlightErr
             at: b,
             fixed: straight.then_some(d),
             observations: at_end,
+            wait_s: 0.0,
         });
     }
     Ok(nodes)
@@ -319,7 +356,7 @@ pub fn fly_sortie(
         });
     }
     let radius = af.turn_radius.0;
-    let nodes = nodes_of(scenario, sortie)?;
+    let nodes = nodes_of(scenario, sortie, af.speed)?;
     let waypoints: Vec<Waypoint> = nodes
         .iter()
         .map(|n| Waypoint {
@@ -335,17 +372,25 @@ pub fn fly_sortie(
     let min_leg = tol / 5.0;
     let sagitta = tol - min_leg;
     let frame = scenario.frame();
-    let mut pts: Vec<(Point2, PointKind)> = vec![(nodes[0].at, PointKind::Base)];
+    let mut pts: Vec<(Point2, PointKind, f64)> = vec![(nodes[0].at, PointKind::Base, 0.0)];
     let first = route.poses[0];
     let first_km = Point2::new(first.x / 1000.0, first.y / 1000.0);
     if climb_out / 1000.0 > min_leg / 1000.0 {
-        pts.push((first_km, PointKind::ClimbOut));
+        pts.push((first_km, PointKind::ClimbOut, 0.0));
     }
     if !nodes[0].observations.is_empty() {
         // An observation at the base itself: trigger as soon as the climb is done.
         if let Some(last) = pts.last_mut() {
             last.1 = PointKind::Observation(nodes[0].observations.clone());
         }
+    }
+    // A wait at the base is flown as a loiter once at altitude.
+    let mut carry_wait = nodes[0].wait_s;
+    if pts.len() > 1
+        && let Some(last) = pts.last_mut()
+    {
+        last.2 += carry_wait;
+        carry_wait = 0.0;
     }
     let n_nodes = nodes.len();
     for (i, leg) in route.legs.iter().enumerate() {
@@ -358,6 +403,11 @@ pub fn fly_sortie(
                 node.at
             } else {
                 Point2::new(s[0] / 1000.0, s[1] / 1000.0)
+            };
+            let wait = if is_node {
+                node.wait_s + std::mem::take(&mut carry_wait)
+            } else {
+                0.0
             };
             let kind = if !is_node {
                 PointKind::Arc
@@ -376,6 +426,9 @@ pub fn fly_sortie(
             if close && prev.1 == PointKind::Arc {
                 pts.pop();
             } else if close {
+                if let Some(prev) = pts.last_mut() {
+                    prev.2 += wait;
+                }
                 // Two mandatory points within centimetres: keep one, with both roles.
                 if let (Some(prev), PointKind::Observation(o)) = (pts.last_mut(), &kind) {
                     match &mut prev.1 {
@@ -385,15 +438,16 @@ pub fn fly_sortie(
                 }
                 continue;
             }
-            pts.push((p, kind));
+            pts.push((p, kind, wait));
         }
     }
     let points: Vec<FlownPoint> = pts
         .into_iter()
-        .map(|(local, kind)| FlownPoint {
+        .map(|(local, kind, loiter_s)| FlownPoint {
             local,
             latlon: frame.to_latlon(local),
             kind,
+            loiter_s,
         })
         .collect();
     let straight_length = Km(cum_length(&sortie.path_km));
