@@ -94,7 +94,8 @@ pub fn fly_and_check(
     Ok((flown, report))
 }
 
-/// The files of a flown plan, as (file name, contents).
+/// The files of a flown plan, as (file name, contents): per sortie `<id>.plan` and
+/// `<id>.waypoints`, then `plan.geojson` and `map.svg`.
 pub fn render(plan: &Plan, flown: &[FlownSortie]) -> Result<Vec<(String, String)>, FormatsError> {
     let mut files = Vec::new();
     let mut seen: std::collections::BTreeMap<String, String> = Default::default();
@@ -116,13 +117,18 @@ pub fn render(plan: &Plan, flown: &[FlownSortie]) -> Result<Vec<(String, String)
     }
     files.push(("plan.geojson".into(), geojson::write(plan, flown)));
     files.push(("map.svg".into(), svg::write(plan, flown)));
-    let mut json = serde_json::to_string_pretty(plan).map_err(|e| FormatsError::Io {
-        path: "plan.json".into(),
-        source: e.into(),
-    })?;
-    json.push('\n');
-    files.push(("plan.json".into(), json));
     Ok(files)
+}
+
+/// Fly and check a plan and render its flight files (not `plan.json`), for a caller that
+/// writes them together with its own files (`sortie plan`). `Err(Refused)` when any mission
+/// fails its checks.
+pub fn flight_files(
+    plan: &Plan,
+    opts: &FlightOptions,
+) -> Result<(Vec<(String, String)>, Report), FormatsError> {
+    let (flown, report) = fly_and_check(plan, opts)?;
+    Ok((render(plan, &flown)?, report))
 }
 
 /// Write `files` into `dir` all or nothing (temporary names, then renames).
@@ -168,7 +174,12 @@ pub fn write_flight_files(
     opts: &FlightOptions,
     dir: &Path,
 ) -> Result<(Vec<PathBuf>, Report), FormatsError> {
-    let (flown, report) = fly_and_check(plan, opts)?;
-    let files = render(plan, &flown)?;
+    let (mut files, report) = flight_files(plan, opts)?;
+    let mut json = serde_json::to_string_pretty(plan).map_err(|e| FormatsError::Io {
+        path: dir.join("plan.json"),
+        source: e.into(),
+    })?;
+    json.push('\n');
+    files.push(("plan.json".into(), json));
     Ok((write_all(dir, &files)?, report))
 }

@@ -6,4 +6,4 @@ pub mod qgc_plan;
 pub mod svg;
 pub mod wpl;
 
-pub use flight_files::{FormatsError, read_plan, write_flight_files};
+pub use flight_files::{FormatsError, flight_files, read_plan, write_flight_files};

@@ -86,7 +86,14 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
     let map_w = 900.0;
     let scale = map_w / (pad_max.x - pad_min.x).max(pad_max.y - pad_min.y);
     let margin = 20.0;
-    let legend_w = 260.0;
+    // Wide enough for the longest legend line (about 7 px a character at 12 px).
+    let longest = flown
+        .iter()
+        .map(|f| f.sortie_id.len() + f.airframe_id.len() + 14)
+        .chain([32, sc.name.len()])
+        .max()
+        .unwrap_or(32);
+    let legend_w = (longest as f64 * 7.0 + 40.0).max(260.0);
     let map_h = (pad_max.y - pad_min.y) * scale;
     let height = (map_h + 2.0 * margin).max(420.0);
     let width = (pad_max.x - pad_min.x) * scale + 2.0 * margin + legend_w;
@@ -135,11 +142,11 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
             cx - 4.0,
             cy + 3.0
         );
+        // The group's name above its circle, clear of the targets near the radar.
         let _ = writeln!(
             s,
-            r##"<text x="{:.1}" y="{:.1}" font-size="10" fill="#d62728">{}</text>"##,
-            cx + 6.0,
-            cy + 3.0,
+            r##"<text x="{cx:.1}" y="{:.1}" font-size="10" fill="#d62728" text-anchor="middle">{}</text>"##,
+            cy - px(g.radar.radius.0) - 3.0,
             esc(&g.name)
         );
     }
@@ -257,9 +264,26 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
     }
 
     // Targets and bases on top.
+    // Names only where they have room: a target whose nearest neighbour is under 40 px away
+    // keeps its cross and a tooltip, and its group's name at the radar says where it is.
+    let all: Vec<Point2> = sc
+        .groups
+        .iter()
+        .flat_map(|g| g.targets.iter().map(|t| t.position))
+        .collect();
+    let roomy = |p: Point2| {
+        all.iter()
+            .filter(|&&q| q != p)
+            .all(|&q| px(q.distance(p).0) >= 40.0)
+    };
     for g in &sc.groups {
         for t in &g.targets {
             let (x, y) = v.xy(t.position);
+            let label = if roomy(t.position) {
+                esc(&t.name)
+            } else {
+                String::new()
+            };
             let _ = writeln!(
                 s,
                 r##"<path d="M{:.1} {:.1}l6 6m0 -6l-6 6" stroke="black" stroke-width="1.4"><title>{}</title></path><text x="{:.1}" y="{:.1}" font-size="9" fill="#444">{}</text>"##,
@@ -268,7 +292,7 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
                 esc(&t.name),
                 x + 5.0,
                 y + 11.0,
-                esc(&t.name)
+                label
             );
         }
     }
