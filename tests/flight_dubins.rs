@@ -221,76 +221,93 @@ fn seg_len(a: [f64; 2], b: [f64; 2]) -> f64 {
     (b[0] - a[0]).hypot(b[1] - a[1])
 }
 
+/// Ten tight layouts: eight points in a 2 km square in nearest-neighbour order, closed.
+fn tight_layouts() -> Vec<Vec<[f64; 2]>> {
+    let mut rng = Lcg(42);
+    (0..10)
+        .map(|_| {
+            let mut pts: Vec<[f64; 2]> = (0..8)
+                .map(|_| [rng.range(0.0, 2000.0), rng.range(0.0, 2000.0)])
+                .collect();
+            let mut tour = vec![pts.remove(0)];
+            while !pts.is_empty() {
+                let last = tour[tour.len() - 1];
+                let (i, _) = pts
+                    .iter()
+                    .enumerate()
+                    .min_by(|a, b| seg_len(last, *a.1).total_cmp(&seg_len(last, *b.1)))
+                    .unwrap();
+                tour.push(pts.remove(i));
+            }
+            tour.push(tour[0]);
+            tour
+        })
+        .collect()
+}
+
+/// Naive headings: at every point, head for the next one (the last keeps its incoming leg).
+fn naive_length(tour: &[[f64; 2]], r: f64) -> f64 {
+    let h = |j: usize| {
+        let (a, b) = if j + 1 < tour.len() {
+            (tour[j], tour[j + 1])
+        } else {
+            (tour[j - 1], tour[j])
+        };
+        (b[1] - a[1]).atan2(b[0] - a[0])
+    };
+    (0..tour.len() - 1)
+        .map(|i| {
+            Dubins::shortest(
+                Pose::new(tour[i][0], tour[i][1], h(i)),
+                Pose::new(tour[i + 1][0], tour[i + 1][1], h(i + 1)),
+                r,
+            )
+            .length()
+        })
+        .sum()
+}
+
 #[test]
 fn heading_dp_nears_the_euclidean_bound_on_tight_layouts() {
-    let mut rng = Lcg(42);
     let r = 70.0;
-    let (mut dp_total, mut naive_total, mut euclid_total) = (0.0, 0.0, 0.0);
-    for _ in 0..10 {
-        // Eight points in a 2 km square, visited in a nearest-neighbour order so the layout
-        // looks like a planner's tour.
-        let mut pts: Vec<[f64; 2]> = (0..8)
-            .map(|_| [rng.range(0.0, 2000.0), rng.range(0.0, 2000.0)])
-            .collect();
-        let mut tour = vec![pts.remove(0)];
-        while !pts.is_empty() {
-            let last = tour[tour.len() - 1];
-            let (i, _) = pts
-                .iter()
-                .enumerate()
-                .min_by(|a, b| seg_len(last, *a.1).total_cmp(&seg_len(last, *b.1)))
-                .unwrap();
-            tour.push(pts.remove(i));
-        }
-        tour.push(tour[0]);
-        let wps: Vec<Waypoint> = tour
+    let layouts = tight_layouts();
+    let euclid: f64 = layouts
+        .iter()
+        .map(|t| t.windows(2).map(|w| seg_len(w[0], w[1])).sum::<f64>())
+        .sum();
+    let naive: f64 = layouts.iter().map(|t| naive_length(t, r)).sum();
+    println!("tight 2 km layouts (10 × 8 points), r = 70 m, excess over the Euclidean bound:");
+    println!(
+        "  naive (head for the next point): +{:.1} %",
+        (naive / euclid - 1.0) * 100.0
+    );
+    for k in [8, 16, 32] {
+        let dp: f64 = layouts
             .iter()
-            .map(|p| Waypoint {
-                x: p[0],
-                y: p[1],
-                fixed_heading: None,
-            })
-            .collect();
-        let euclid: f64 = tour.windows(2).map(|w| seg_len(w[0], w[1])).sum();
-        let dp = plan_route(&wps, r, 32, 0.0).length();
-        // Naive: head for the next point at every point.
-        let naive: f64 = (0..tour.len() - 1)
-            .map(|i| {
-                let h = |j: usize| {
-                    let k = (j + 1).min(tour.len() - 1);
-                    let (a, b) = if k == j {
-                        (tour[j - 1], tour[j])
-                    } else {
-                        (tour[j], tour[k])
-                    };
-                    (b[1] - a[1]).atan2(b[0] - a[0])
-                };
-                Dubins::shortest(
-                    Pose::new(tour[i][0], tour[i][1], h(i)),
-                    Pose::new(tour[i + 1][0], tour[i + 1][1], h(i + 1)),
-                    r,
-                )
-                .length()
+            .map(|t| {
+                let wps: Vec<Waypoint> = t
+                    .iter()
+                    .map(|p| Waypoint {
+                        x: p[0],
+                        y: p[1],
+                        fixed_heading: None,
+                    })
+                    .collect();
+                plan_route(&wps, r, k, 0.0).length()
             })
             .sum();
+        println!(
+            "  DP, {k:>2} sampled headings:        +{:.1} %",
+            (dp / euclid - 1.0) * 100.0
+        );
         assert!(dp >= euclid - 1e-6);
-        dp_total += dp;
-        naive_total += naive;
-        euclid_total += euclid;
+        assert!(dp < naive);
+        if k >= 16 {
+            assert!(
+                dp / euclid - 1.0 < 0.03,
+                "DP with {k} headings is {:.1} % over",
+                (dp / euclid - 1.0) * 100.0
+            );
+        }
     }
-    let (dp_gap, naive_gap) = (
-        dp_total / euclid_total - 1.0,
-        naive_total / euclid_total - 1.0,
-    );
-    println!(
-        "tight 2 km layouts, r = 70 m: DP +{:.1} %, naive headings +{:.1} % over Euclidean",
-        dp_gap * 100.0,
-        naive_gap * 100.0
-    );
-    assert!(
-        dp_gap < 0.03,
-        "DP is {:.1} % over the Euclidean bound",
-        dp_gap * 100.0
-    );
-    assert!(naive_gap > dp_gap);
 }
