@@ -347,3 +347,33 @@ fn timetable_waits_become_loiters_counted_in_endurance() {
     assert!((with.required.0 - plain.required.0 - 0.25).abs() < 1e-9);
     assert!(with.passes(), "{:?}", with);
 }
+
+#[test]
+fn a_mission_whose_home_is_not_its_base_is_flagged() {
+    let mut plan = common::plan();
+    let flown = fly_plan(&plan, &opts()).unwrap();
+    let missions: Vec<_> = flown
+        .iter()
+        .map(|f| (f.sortie_id.clone(), f.items.clone()))
+        .collect();
+    plan.scenario.bases[0].position = Point2::new(3.0, 4.0);
+    let r = check_plan(&plan, &missions, &opts());
+    assert!(!r.passes());
+    let m = &r.missions[0];
+    assert!(
+        m.problems
+            .iter()
+            .any(|p| p.contains("5000 m from base P01")),
+        "{:?}",
+        m.problems
+    );
+}
+
+#[test]
+fn a_non_finite_path_point_is_an_error_not_a_panic() {
+    let plan = common::plan();
+    let mut s = plan.sorties[0].clone();
+    s.path_km[2].x = f64::NAN;
+    let e = fly_sortie(&plan.scenario, &s, &opts()).unwrap_err();
+    assert!(e.to_string().contains("path_km[2]"), "{e}");
+}

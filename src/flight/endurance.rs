@@ -330,9 +330,20 @@ fn check_missions(
         let af = sortie.and_then(|s| scenario.airframe(&s.airframe_type));
         match (sortie, af) {
             (Some(s), Some(af)) => {
-                report
-                    .missions
-                    .push(check_mission(id, &s.airframe_id, af, items, reserve, opts))
+                let mut check = check_mission(id, &s.airframe_id, af, items, reserve, opts);
+                // A mission whose home is not the sortie's base is the wrong file.
+                if let (Some(base), Some(home)) = (scenario.base(&s.base), items.first()) {
+                    let at = scenario.frame().to_latlon(base.position);
+                    let h = Metres(f64::from(home.z));
+                    let off = LocalFrame::chord(at, h, latlon(home), h).to_metres();
+                    if off.0 > 100.0 {
+                        check.problems.push(format!(
+                            "home (item 0) is {:.0} m from base {}: not this sortie's mission?",
+                            off.0, base.name
+                        ));
+                    }
+                }
+                report.missions.push(check);
             }
             _ => report.missions.push(MissionCheck {
                 sortie: id.clone(),

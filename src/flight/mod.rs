@@ -83,6 +83,10 @@ pub enum FlightError {
         airframe: String,
         radius: f64,
     },
+    #[error("sortie {sortie}: {what} is not a finite position")]
+    BadPoint { sortie: String, what: String },
+    #[error("sortie {sortie}: {items} mission items; MAVLink numbers at most 65535")]
+    TooManyItems { sortie: String, items: usize },
     #[error("option {option}: {message}")]
     BadOption {
         option: &'static str,
@@ -355,6 +359,19 @@ pub fn fly_sortie(
             points: sortie.path_km.len(),
         });
     }
+    let finite = |p: Point2| p.x.is_finite() && p.y.is_finite();
+    if let Some(i) = sortie.path_km.iter().position(|&p| !finite(p)) {
+        return Err(FlightError::BadPoint {
+            sortie: sortie.id.clone(),
+            what: format!("path_km[{i}]"),
+        });
+    }
+    if let Some(o) = sortie.observations.iter().find(|o| !finite(o.at_km)) {
+        return Err(FlightError::BadPoint {
+            sortie: sortie.id.clone(),
+            what: format!("the observation of {}", o.target),
+        });
+    }
     let radius = af.turn_radius.0;
     let nodes = nodes_of(scenario, sortie, af.speed)?;
     let waypoints: Vec<Waypoint> = nodes
@@ -464,6 +481,12 @@ pub fn fly_sortie(
         items: Vec::new(),
     };
     flown.items = mission::build(&flown, scenario, af, opts);
+    if flown.items.len() > usize::from(u16::MAX) {
+        return Err(FlightError::TooManyItems {
+            sortie: sortie.id.clone(),
+            items: flown.items.len(),
+        });
+    }
     Ok(flown)
 }
 
