@@ -377,3 +377,63 @@ fn a_non_finite_path_point_is_an_error_not_a_panic() {
     let e = fly_sortie(&plan.scenario, &s, &opts()).unwrap_err();
     assert!(e.to_string().contains("path_km[2]"), "{e}");
 }
+
+/// Relay sorties from the relay planner fly on their timetable: loiters make up for the speed
+/// difference, so the mission's time (climb and descent aside) is the sortie's time.
+#[test]
+fn relay_sorties_fly_their_timetable() {
+    use sortie::plan::relay::{RelayOptions, plan_relays};
+    use sortie::scenario::{AirframeType, Role};
+    use sortie::units::{Km, KmPerHour, Metres};
+    let mut plan = common::plan();
+    let sc = &mut plan.scenario;
+    sc.airframes.push(AirframeType {
+        name: "FY-2".into(),
+        role: Role::Relay,
+        speed: KmPerHour(300.0),
+        endurance: Hours(8.0),
+        altitude: Metres(5000.0),
+        turn_radius: Metres(70.0),
+        relay_range: Some(Km(50.0)),
+    });
+    sc.bases[0].fleet.insert("FY-2".into(), 2);
+    sc.groups[0].radar.position = Point2::new(0.0, 300.0);
+    sc.groups[0].radar.radius = Km(70.0);
+    let mut recon = common::sortie(
+        sc,
+        "A",
+        "S-2",
+        vec![
+            Point2::new(0.0, 0.0),
+            Point2::new(0.0, 300.0),
+            Point2::new(30.0, 360.0),
+            Point2::new(0.0, 0.0),
+        ],
+        &[],
+    );
+    recon.takeoff_h = Hours(1.0);
+    recon.landing_h = Hours(1.0 + recon.length_km.0 / 200.0);
+    let relays = plan_relays(sc, &[recon], &RelayOptions::default()).unwrap();
+    assert!(!relays.sorties.is_empty());
+    let af = sc.airframe("FY-2").unwrap().clone();
+    for r in &relays.sorties {
+        let f = fly_sortie(sc, r, &opts()).unwrap();
+        let c = check_mission(&r.id, &r.airframe_id, &af, &f.items, 0.1, &opts());
+        assert!(c.passes(), "{}", r.id);
+        let flying = c.required.0 - c.climb.0 / 300.0;
+        let planned = r.landing_h.0 - r.takeoff_h.0;
+        println!(
+            "{}: planned {planned:.3} h, mission {flying:.3} h ({:.3} h loitering)",
+            r.id, c.loiter.0
+        );
+        assert!(
+            c.loiter.0 > 0.0,
+            "a 300 km/h relay keeping pace with a 200 km/h UAV must loiter"
+        );
+        assert!(
+            (flying - planned).abs() / planned < 0.02,
+            "{}: {flying} h vs {planned} h",
+            r.id
+        );
+    }
+}
