@@ -228,6 +228,22 @@ fn geojson_holds_bases_targets_radars_and_paths_as_flown() {
     let svg = std::fs::read_to_string(dir.path().join("map.svg")).unwrap();
     assert!(svg.starts_with("<?xml") && svg.trim_end().ends_with("</svg>"));
     assert_eq!(svg.matches("<polyline").count(), 2);
+    // One colour per airframe, a legend line per sortie, a scale bar.
+    let colours: std::collections::BTreeSet<&str> = svg
+        .split("<polyline")
+        .skip(1)
+        .filter_map(|p| p.split("stroke=\"").nth(1)?.split('"').next())
+        .collect();
+    assert_eq!(colours.len(), 2, "{colours:?}");
+    for f in &flown {
+        assert!(
+            svg.contains(&format!(">{} · {} · ", f.sortie_id, f.airframe_id)),
+            "legend for {}",
+            f.sortie_id
+        );
+    }
+    assert!(svg.contains(" km</text>") && svg.contains("north up"));
+    assert!(svg.contains("radar detection circle"));
 }
 
 fn sortie_cmd(args: &[&str]) -> std::process::Output {
@@ -350,4 +366,22 @@ fn write_files_for_a_look() {
         return;
     };
     written_plan(Path::new(&dir));
+}
+
+#[test]
+fn sortie_ids_become_safe_file_names_and_clashes_are_refused() {
+    use sortie::formats::flight_files::file_stem;
+    assert_eq!(file_stem("P01-FY-1-1-S1"), "P01-FY-1-1-S1");
+    assert_eq!(file_stem("a/b c"), "a_b_c");
+    assert_eq!(file_stem("../x"), "_.._x");
+    let mut plan = common::plan();
+    plan.sorties[1].id = "FY1/01".into();
+    plan.sorties[0].id = "FY1_01".into();
+    let dir = tempfile::tempdir().unwrap();
+    let e = formats::write_flight_files(&plan, &FlightOptions::default(), dir.path()).unwrap_err();
+    assert!(e.to_string().contains("same file name `FY1_01`"), "{e}");
+    assert!(
+        std::fs::read_dir(dir.path()).unwrap().next().is_none(),
+        "nothing written"
+    );
 }

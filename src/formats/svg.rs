@@ -89,7 +89,7 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
     // Wide enough for the longest legend line (about 7 px a character at 12 px).
     let longest = flown
         .iter()
-        .map(|f| f.sortie_id.len() + f.airframe_id.len() + 14)
+        .map(|f| f.sortie_id.len() + f.airframe_id.len() + 22)
         .chain([32, sc.name.len()])
         .max()
         .unwrap_or(32);
@@ -245,8 +245,9 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
             .collect();
         let _ = writeln!(
             s,
-            r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="1.8" stroke-linejoin="round"><title>{} ({}, {}): {:.1} km flown</title></polyline>"#,
+            r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="1.8" stroke-linejoin="round" data-airframe="{}"><title>{} ({}, {}): {:.1} km flown</title></polyline>"#,
             d.join(" "),
+            esc(&f.airframe_id),
             esc(&f.sortie_id),
             esc(&f.airframe_type),
             esc(&f.airframe_id),
@@ -402,15 +403,22 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
             .get(f.airframe_id.as_str())
             .copied()
             .unwrap_or("#000");
+        let what = plan
+            .sorties
+            .iter()
+            .find(|x| x.id == f.sortie_id)
+            .and_then(|x| x.sensor.clone())
+            .unwrap_or_else(|| "relay".into());
         let _ = writeln!(
             s,
-            r#"<line x1="{lx:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{colour}" stroke-width="3"/><text x="{:.1}" y="{ly:.1}">{} · {} · {:.1} km</text>"#,
+            r#"<line x1="{lx:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{colour}" stroke-width="3"/><text x="{:.1}" y="{ly:.1}">{} · {} · {} · {:.1} km</text>"#,
             ly - 4.0,
             lx + 16.0,
             ly - 4.0,
             lx + 22.0,
             esc(&f.sortie_id),
             esc(&f.airframe_id),
+            esc(&what),
             f.dubins_length.0
         );
         ly += 18.0;
