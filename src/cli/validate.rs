@@ -5,11 +5,10 @@
 //! in a ground station after planning is checked too. FILE may be one `.waypoints` file (its
 //! directory's plan.json supplies the airframe) or a plan.json (its directory is checked).
 
-use super::export::FlightArgs;
 use super::{Failure, Outcome};
 use anyhow::anyhow;
 use mavlink::dialects::common::MISSION_ITEM_INT_DATA;
-use sortie::flight::endurance;
+use sortie::flight::{FlightOptions, endurance};
 use sortie::formats::{self, flight_files::file_stem, wpl};
 use std::path::{Path, PathBuf};
 
@@ -18,8 +17,9 @@ use std::path::{Path, PathBuf};
 pub struct Args {
     /// A plan directory, one of its .waypoints files, or its plan.json.
     path: PathBuf,
-    #[command(flatten)]
-    flight: FlightArgs,
+    /// Climb and descent angle (degrees) counted against endurance.
+    #[arg(long, value_name = "DEGREES", default_value_t = 8.0)]
+    climb_angle: f64,
 }
 
 fn read_items(path: &Path) -> Result<Vec<MISSION_ITEM_INT_DATA>, Failure> {
@@ -73,7 +73,17 @@ pub fn run(args: Args) -> Outcome {
             plan_path.display()
         )));
     }
-    let report = endurance::check_plan(&plan, &missions, &args.flight.options());
+    if !(args.climb_angle > 0.0 && args.climb_angle < 90.0) {
+        return Err(Failure::input(anyhow!(
+            "--climb-angle {}: it must lie strictly between 0 and 90 degrees",
+            args.climb_angle
+        )));
+    }
+    let opts = FlightOptions {
+        climb_angle_deg: args.climb_angle,
+        ..FlightOptions::default()
+    };
+    let report = endurance::check_plan(&plan, &missions, &opts);
     print!("{}", report.table(true));
     if report.passes() {
         println!("{} mission(s) pass", report.missions.len());
