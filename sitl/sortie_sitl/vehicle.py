@@ -1,0 +1,176 @@
+"""The simulated vehicle: heartbeats, the mission server, commands, injected
+faults at the protocol level (silence, reboot) and, with --fly, the flight.
+
+Like `MissionServer` it has no sockets and no clock: the runner passes every
+decoded message and the time in, and sends what comes back.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+from . import mav
+from .dump import EventLog
+from .mav import MAV
+from .mission import Home, MissionServer, Nack, ProtocolConfig
+
+HEARTBEAT_PERIOD_S = 1.0
+# ArduPlane's custom modes we report.
+PLANE_MODE_MANUAL = 0
+PLANE_MODE_AUTO = 10
+
+
+@dataclass
+class VehicleConfig:
+    sysid: int
+    home: Home
+    protocol: ProtocolConfig
+    nacks: list[Nack]
+    boot_busy_s: float = 0.0
+    silent_after: Optional[int] = None
+    reboot_at: Optional[int] = None
+    reboot_quiet_s: float = 1.5
+    reboot_busy_s: float = 1.0
+    fly: bool = False
+    fly_on_upload: bool = False
+    flight: Optional[object] = None  # flight.FlightConfig when fly is set
+
+
+class Vehicle:
+    def __init__(self, config: VehicleConfig, log: EventLog, now: float) -> None:
+        self.config = config
+        self.sysid = config.sysid
+        self.log = log
+        self.server = MissionServer(config.sysid, config.home, config.protocol, config.nacks, log)
+        self.server.busy_until = now + config.boot_busy_s
+        self.boot_time = now
+        self.next_heartbeat = now
+        self.silent = False
+        self.quiet_until = 0.0
+        self.reboots = 0
+        self._reboot_done = False
+        self.gcs: Optional[tuple[int, int]] = None
+        self.flight = None  # a flight.FlightRun while flying or after a flight
+        self.flight_result: Optional[dict] = None
+
+    # -- state seen by the runner ------------------------------------------
+
+    def is_quiet(self, now: float) -> bool:
+        return self.silent or now < self.quiet_until
+
+    def take_changed(self) -> bool:
+        changed = self.server.changed
+        self.server.changed = False
+        return changed
+
+    # -- input ---------------------------------------------------------------
+
+    def _addressed_to_us(self, msg) -> bool:
+        ts = getattr(msg, "target_system", None)
+        if ts is not None and ts not in (0, self.sysid):
+            return False
+        tc = getattr(msg, "target_component", None)
+        if tc is not None and tc not in (0, mav.COMP_ID):
+            return False
+        return True
+
+    def handle(self, msg, now: float) -> list:
+        if self.is_quiet(now):
+            return []
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        if src[0] == self.sysid or not self._addressed_to_us(msg):
+            return []
+        kind = msg.get_type()
+        if kind == "HEARTBEAT":
+            self.gcs = src
+            return []
+        if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.server.upload is not None:
+            seq = msg.seq
+            if self.config.silent_after is not None and seq == self.config.silent_after:
+                self.silent = True
+                self.log.add(f"silent after item {seq}")
+                return []
+            if self.config.reboot_at is not None and seq == self.config.reboot_at and not self._reboot_done:
+                self._reboot(now, seq)
+                return []
+        if kind == "COMMAND_LONG":
+            return self._on_command(msg, src, now)
+        out = self.server.handle(msg, src, now)
+        if self.server.mission_accepted:
+            self.server.mission_accepted = False
+            if self.config.fly and self.config.fly_on_upload:
+                self._start_flight(now)
+        return out
+
+    def _reboot(self, now: float, seq: int) -> None:
+        self._reboot_done = True
+        self.reboots += 1
+        self.log.add(f"reboot at item {seq}: state lost")
+        self.server.reset(now, self.config.reboot_quiet_s + self.config.reboot_busy_s)
+        self.server.uploads_failed += 1
+        self.quiet_until = now + self.config.reboot_quiet_s
+        self.next_heartbeat = self.quiet_until
+        self.flight = None
+        self.boot_time = self.quiet_until
+
+    def _on_command(self, msg, src, now) -> list:
+        cmd = msg.command
+        result = MAV.MAV_RESULT_UNSUPPORTED
+        if cmd == mav.CMD_MISSION_START:
+            if not self.config.fly:
+                result = MAV.MAV_RESULT_DENIED
+                self.log.add("mission start denied: not started with --fly")
+            elif len(self.server.mission()) < 2:
+                result = MAV.MAV_RESULT_DENIED
+                self.log.add("mission start denied: no mission")
+            else:
+                result = MAV.MAV_RESULT_ACCEPTED
+                self._start_flight(now)
+        elif cmd == mav.CMD_ARM_DISARM:
+            result = MAV.MAV_RESULT_ACCEPTED
+        return [MAV.MAVLink_command_ack_message(cmd, result, 0, 0, src[0], src[1])]
+
+    # -- flight ---------------------------------------------------------------
+
+    def _start_flight(self, now: float) -> None:
+        from .flight import FlightRun  # only with --fly
+
+        self.flight = FlightRun(self.config.flight, self.config.home, self.server.mission(), now)
+        self.flight_result = None
+        self.log.add("flight started")
+
+    # -- timers ---------------------------------------------------------------
+
+    def tick(self, now: float) -> list:
+        if self.is_quiet(now):
+            return []
+        out = []
+        if now >= self.next_heartbeat:
+            out.append(self._heartbeat())
+            self.next_heartbeat = max(self.next_heartbeat + HEARTBEAT_PERIOD_S, now)
+        out.extend(self.server.tick(now))
+        if self.flight is not None and not self.flight.finished:
+            out.extend(self.flight.advance(now, self.sysid))
+            if self.flight.finished:
+                self.flight_result = self.flight.result()
+                self.server.changed = True
+                self.log.add("flight finished: " + self.flight.summary())
+                out.append(MAV.MAVLink_statustext_message(MAV.MAV_SEVERITY_INFO,
+                                                          self.flight.summary()[:50].encode()))
+        return out
+
+    def _heartbeat(self):
+        flying = self.flight is not None and not self.flight.finished
+        base = MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if flying:
+            base |= MAV.MAV_MODE_FLAG_SAFETY_ARMED | MAV.MAV_MODE_FLAG_AUTO_ENABLED
+        return MAV.MAVLink_heartbeat_message(
+            MAV.MAV_TYPE_FIXED_WING, MAV.MAV_AUTOPILOT_ARDUPILOTMEGA, base,
+            PLANE_MODE_AUTO if flying else PLANE_MODE_MANUAL,
+            MAV.MAV_STATE_ACTIVE if flying else MAV.MAV_STATE_STANDBY, 3)
+
+    def finish_flight(self) -> None:
+        """At exit: record an unfinished flight as it stands."""
+        if self.flight is not None and self.flight_result is None:
+            self.flight_result = self.flight.result()
