@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -182,6 +183,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def parse_args(argv: Optional[list[str]] = None) -> Config:
     p = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # "--home -35.3,149.1,584" must work: argparse would take "-35.3,..." for a flag.
+    for i in range(len(argv) - 1):
+        if argv[i] == "--home" and argv[i + 1].startswith("-"):
+            argv[i:i + 2] = [f"--home={argv[i + 1]}", ""]
+    argv = [a for a in argv if a != ""]
     a = p.parse_args(argv)
     if not 1 <= a.sysid <= 255:
         p.error(f"--sysid {a.sysid}: must be 1..255")

@@ -33,8 +33,9 @@ def free_udp_port() -> int:
 
 
 class MockProcess:
-    def __init__(self, tmp: Path, sysid: int, args: list[str], vehicle_listens: bool = False):
-        self.port = free_udp_port()
+    def __init__(self, tmp: Path, sysid: int, args: list[str], vehicle_listens: bool = False,
+                 port: int | None = None):
+        self.port = port if port is not None else free_udp_port()
         self.sysid = sysid
         self.ready = tmp / f"ready-{sysid}-{self.port}.json"
         self.dump_path = tmp / f"dump-{sysid}-{self.port}.json"
@@ -90,8 +91,14 @@ def start_mock(tmp_path):
 
     def start(*args: str, sysid: int = 7, vehicle_listens: bool = False, key: bytes | None = None,
               wait_heartbeat: bool = True):
-        mock = MockProcess(tmp_path, sysid, list(args), vehicle_listens)
-        gcs = Gcs(mock.gcs_url(), key=key)
+        port = free_udp_port()
+        if vehicle_listens:
+            mock = MockProcess(tmp_path, sysid, list(args), vehicle_listens, port)
+            gcs = Gcs(mock.gcs_url(), key=key)
+        else:
+            # As with SITL: the GCS listens first, so the first heartbeat is not lost.
+            gcs = Gcs(f"udpin:127.0.0.1:{port}", key=key)
+            mock = MockProcess(tmp_path, sysid, list(args), vehicle_listens, port)
         started.append((mock, [gcs]))
         if vehicle_listens:
             gcs.hello()
