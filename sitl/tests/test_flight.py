@@ -1,0 +1,177 @@
+"""--fly: the kinematic flight reaches every nav item, keeps to the planned
+track and respects the turn radius; checked from the wire and the dump."""
+
+import math
+import time
+
+from gcs import M, Item
+
+from sortie_sitl.config import FlightConfig
+from sortie_sitl.flight import FlightSim
+from sortie_sitl.geo import LocalFrame
+from sortie_sitl.mission import Home, MissionItem
+
+HOME = Home(-35.36, 149.16, 584.0)
+FRAME = LocalFrame(HOME.lat, HOME.lon, HOME.alt_amsl)
+
+
+def _ll(e, n):
+    lat, lon, _ = FRAME.to_geodetic(e, n, 0.0)
+    return round(lat * 1e7), round(lon * 1e7)
+
+
+def _wp(seq, e, n, cmd=16, z=100.0):
+    x, y = _ll(e, n)
+    return MissionItem(seq, 3, cmd, 0, 1, 0.0, 0.0, 0.0, 0.0, x, y, z, 0)
+
+
+def _takeoff(seq, z=100.0):
+    return MissionItem(seq, 3, 22, 0, 1, 0.0, 0.0, 0.0, 0.0, 0, 0, z, 0)
+
+
+def _fly(items, **kw):
+    sim = FlightSim(FlightConfig(**kw), HOME, [HOME.as_item()] + items)
+    while not sim.finished:
+        sim.step()
+    return sim
+
+
+def _flat_metres(lat0, lon0, lat, lon):
+    """Equirectangular east/north metres: an independent small-area check."""
+    r = 6371008.8
+    return (math.radians(lon - lon0) * r * math.cos(math.radians(lat0)), math.radians(lat - lat0) * r)
+
+
+def _dist_to_polyline(p, poly):
+    best = math.inf
+    for a, b in zip(poly, poly[1:]):
+        dx, dy = b[0] - a[0], b[1] - a[1]
+        l2 = dx * dx + dy * dy
+        t = 0 if l2 == 0 else max(0, min(1, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2))
+        best = min(best, math.hypot(p[0] - a[0] - t * dx, p[1] - a[1] - t * dy))
+    return best
+
+
+def test_straight_line_is_flown_on_the_track():
+    sim = _fly([_wp(1, 0, 500), _wp(2, 0, 3000), _wp(3, 0, 6000)])
+    r = sim.result()
+    assert r["reached"] == [1, 2, 3] and r["end"] == "mission complete"
+    assert r["max_cross_track_m"] < 0.5
+    # 6 km at 22 m/s, less the 30 m acceptance radius at the end.
+    assert abs(r["flight_time_s"] - 5970 / 22) < 1.0
+
+
+def test_square_keeps_within_a_turn_radius_of_the_track():
+    radius = 60.0
+    # Starts ahead of the takeoff run (which goes north from home).
+    pts = [(0, 1000), (0, 3000), (2000, 3000), (2000, 1000), (0, 1000)]
+    sim = _fly([_takeoff(1)] + [_wp(i + 2, e, n) for i, (e, n) in enumerate(pts)], turn_radius_m=radius)
+    r = sim.result()
+    assert r["reached"] == [1, 2, 3, 4, 5, 6]
+    # A 90 degree corner flown at the minimum radius strays less than R.
+    assert 5.0 < r["max_cross_track_m"] < radius
+    assert all(v <= 30.0 + 1e-6 for v in r["closest_approach_m"].values())
+    # Independent check on the dumped track: every point within R of the square.
+    poly = [(0.0, 0.0)] + [(float(e), float(n)) for e, n in pts]  # the takeoff run first
+    lat0, lon0 = HOME.lat, HOME.lon
+    worst = max(_dist_to_polyline(_flat_metres(lat0, lon0, lat, lon), poly) for lat, lon in r["track"])
+    assert worst < radius + 2.0
+
+
+def test_turns_never_tighter_than_the_minimum_radius():
+    radius = 100.0
+    sim = FlightSim(FlightConfig(turn_radius_m=radius), HOME,
+                    [HOME.as_item(), _wp(1, 0, 500), _wp(2, 0, 0), _wp(3, 300, 500)])
+    heading = sim.heading
+    pos = (sim.e, sim.n)
+    tightest = math.inf
+    while not sim.finished:
+        sim.step(0.05)
+        dpsi = abs((sim.heading - heading + math.pi) % (2 * math.pi) - math.pi)
+        ds = math.hypot(sim.e - pos[0], sim.n - pos[1])
+        if dpsi > 1e-9:
+            tightest = min(tightest, ds / dpsi)
+        heading, pos = sim.heading, (sim.e, sim.n)
+    assert sim.reached == [1, 2, 3]
+    assert tightest >= radius * 0.999
+
+
+def test_do_jump_repeats_and_do_change_speed_applies():
+    speed = MissionItem(3, 2, 178, 0, 1, 0.0, 30.0, -1.0, 0.0, 0, 0, 0.0, 0)
+    jump = MissionItem(4, 2, 177, 0, 1, 1.0, 1.0, 0.0, 0.0, 0, 0, 0.0, 0)
+    sim = _fly([_wp(1, 0, 1000), _wp(2, 1000, 1000), speed, jump, _wp(5, 1000, 0, cmd=21, z=0.0)])
+    assert sim.reached == [1, 2, 1, 2, 5]
+    assert sim.end_reason == "landed" and sim.speed == 30.0
+    assert abs(sim.alt - HOME.alt_amsl) < 1.0
+
+
+def test_rtl_flies_home():
+    rtl = MissionItem(2, 3, 20, 0, 1, 0.0, 0.0, 0.0, 0.0, 0, 0, 0.0, 0)
+    sim = _fly([_wp(1, 0, 2000), rtl])
+    assert sim.reached == [1, 2] and sim.end_reason == "returned to launch"
+    assert math.hypot(sim.e, sim.n) <= 30.0
+
+
+def test_fly_over_mavlink_streams_and_reports(start_mock):
+    mock, gcs = start_mock("--fly", "--time-scale", "40", "--speed-ms", "25", "--turn-radius-m", "70")
+    pts = [(0, 1500), (1500, 1500), (1500, 3000)]
+    items = [Item(0, 0, 16, round(HOME.lat * 1e7), round(HOME.lon * 1e7), 584.0),
+             Item(1, 3, 22, 0, 0, 80.0)]
+    for i, (e, n) in enumerate(pts):
+        x, y = _ll(e, n)
+        items.append(Item(i + 2, 6, 16, x, y, 100.0))
+    items.append(Item(5, 3, 20, 0, 0, 0.0))
+    assert gcs.upload(mock.sysid, items).result == M.MAV_MISSION_ACCEPTED
+
+    gcs.conn.mav.command_long_send(mock.sysid, 1, M.MAV_CMD_MISSION_START, 0, 0, 0, 0, 0, 0, 0, 0)
+    reached, currents, positions = [], [], []
+    ack = None
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline:
+        m = gcs.recv(["COMMAND_ACK", "MISSION_ITEM_REACHED", "MISSION_CURRENT", "GLOBAL_POSITION_INT"], 1)
+        if m is None:
+            continue
+        t = m.get_type()
+        if t == "COMMAND_ACK":
+            ack = m
+        elif t == "MISSION_ITEM_REACHED":
+            reached.append(m.seq)
+            if m.seq == 5:
+                break
+        elif t == "MISSION_CURRENT":
+            if not currents or currents[-1] != m.seq:
+                currents.append(m.seq)
+        else:
+            positions.append(m)
+    assert ack is not None and ack.command == M.MAV_CMD_MISSION_START and ack.result == M.MAV_RESULT_ACCEPTED
+    assert reached == [1, 2, 3, 4, 5]
+    assert currents[:5] == [1, 2, 3, 4, 5]
+    # >= 2 Hz of simulated time: the flight lasts well over 200 simulated seconds.
+    sim_seconds = (positions[-1].time_boot_ms - positions[0].time_boot_ms) / 1000
+    assert sim_seconds > 150 and len(positions) >= 2 * sim_seconds * 0.9
+    assert max(p.relative_alt for p in positions) >= 79_000
+
+    time.sleep(0.3)
+    flight = mock.stop()["flight"]
+    assert flight["reached"] == [1, 2, 3, 4, 5] and flight["end"] == "returned to launch"
+    # 90 degree corners stray less than R; the turn back home (RTL) is a near
+    # reversal, which a fixed-wing flies out wider (up to ~2R).
+    xt = flight["cross_track_by_seq"]
+    assert xt["3"] < 70.0 and xt["4"] < 70.0 and flight["max_cross_track_m"] < 140.0
+    assert len(flight["track"]) > 50
+
+
+def test_mission_start_without_fly_is_denied(start_mock):
+    mock, gcs = start_mock()
+    gcs.conn.mav.command_long_send(mock.sysid, 1, M.MAV_CMD_MISSION_START, 0, 0, 0, 0, 0, 0, 0, 0)
+    ack = gcs.recv(["COMMAND_ACK"], 1)
+    assert ack is not None and ack.result == M.MAV_RESULT_DENIED
+
+
+def test_fly_on_upload_starts_by_itself(start_mock):
+    mock, gcs = start_mock("--fly-on-upload", "--time-scale", "50")
+    x, y = _ll(0, 800)
+    items = [Item(0, 0, 16, round(HOME.lat * 1e7), round(HOME.lon * 1e7), 584.0), Item(1, 6, 16, x, y, 50.0)]
+    assert gcs.upload(mock.sysid, items).result == M.MAV_MISSION_ACCEPTED
+    m = gcs.recv(["MISSION_ITEM_REACHED"], 5)
+    assert m is not None and m.seq == 1
