@@ -1,0 +1,188 @@
+#!/usr/bin/env python3
+"""Start one mock autopilot per vehicle of a fleet file and keep them up
+until Ctrl-C (or SIGTERM), so the whole sortie flow can be tried on one
+machine.
+
+    sitl/.venv/bin/python sitl/fleet_up.py --fleet FLEET.toml [--dump-dir DIR] [-- MOCK FLAGS...]
+
+The fleet file is the one sortie's uploader reads:
+
+    [[vehicle]]
+    id = "P01-FY-1-1"
+    connect = "udpin:127.0.0.1:14551"   # the GCS side's connection string
+    sysid = 11
+
+For a GCS on `udpin:HOST:PORT` the mock gets `--link udpout:HOST:PORT`; for a
+GCS on `udpout:HOST:PORT` it gets `--link udpin:HOST:PORT`. Flags after `--`
+go to every mock (e.g. `-- --fly --time-scale 10 --old-requests`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+MOCK = HERE / "mock_autopilot.py"
+
+
+class FleetError(ValueError):
+    pass
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    id: str
+    connect: str
+    sysid: int
+
+    @property
+    def mock_link(self) -> str:
+        kind, host, port = self.connect.split(":")
+        if host in ("0.0.0.0", ""):
+            host = "127.0.0.1"  # a GCS listening on all interfaces is reached on loopback
+        return f"{'udpout' if kind == 'udpin' else 'udpin'}:{host}:{port}"
+
+
+def load_fleet(path: str) -> list[Vehicle]:
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except OSError as e:
+        raise FleetError(f"{path}: cannot read: {e}") from e
+    except tomllib.TOMLDecodeError as e:
+        raise FleetError(f"{path}: not valid TOML: {e}") from e
+    entries = data.get("vehicle")
+    if not isinstance(entries, list) or not entries:
+        raise FleetError(f"{path}: no [[vehicle]] entries")
+    out: list[Vehicle] = []
+    for i, v in enumerate(entries, start=1):
+        where = f"{path}: vehicle #{i}"
+        if not isinstance(v, dict):
+            raise FleetError(f"{where}: not a table")
+        vid = v.get("id")
+        if not isinstance(vid, str) or not vid:
+            raise FleetError(f"{where}: `id` must be a non-empty string")
+        where = f"{path}: vehicle #{i} ({vid})"
+        sysid = v.get("sysid")
+        if not isinstance(sysid, int) or isinstance(sysid, bool) or not 1 <= sysid <= 255:
+            raise FleetError(f"{where}: `sysid` must be an integer 1..255, got {sysid!r}")
+        connect = v.get("connect")
+        if not isinstance(connect, str) or not re.fullmatch(r"(udpin|udpout):[^:]*:\d{1,5}", connect):
+            raise FleetError(f"{where}: `connect` must be udpin:HOST:PORT or udpout:HOST:PORT, got {connect!r}")
+        port = int(connect.rsplit(":", 1)[1])
+        if not 1 <= port <= 65535:
+            raise FleetError(f"{where}: port {port} out of range")
+        out.append(Vehicle(vid, connect, sysid))
+    for field in ("id", "sysid", "connect"):
+        seen: dict = {}
+        for v in out:
+            key = getattr(v, field)
+            if key in seen:
+                raise FleetError(f"{path}: vehicles {seen[key]} and {v.id} share {field} {key!r}")
+            seen[key] = v.id
+    return out
+
+
+def _python() -> str:
+    venv = HERE / ".venv" / "bin" / "python"
+    return str(venv) if venv.exists() else sys.executable
+
+
+def _safe(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]", "_", name)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    passthrough: list[str] = []
+    if "--" in argv:
+        cut = argv.index("--")
+        argv, passthrough = argv[:cut], argv[cut + 1:]
+    p = argparse.ArgumentParser(prog="fleet_up.py", description=__doc__.split("\n\n")[0])
+    p.add_argument("--fleet", required=True, help="fleet TOML ([[vehicle]] id, connect, sysid)")
+    p.add_argument("--dump-dir", help="each mock writes DIR/<id>.json (its held mission, events, flight)")
+    p.add_argument("--ready-file", help="written once every mock is serving (JSON list of the vehicles)")
+    p.add_argument("--verbose", action="store_true", help="mocks print their events to stderr")
+    a = p.parse_args(argv)
+    try:
+        fleet = load_fleet(a.fleet)
+    except FleetError as e:
+        print(f"fleet_up: {e}", file=sys.stderr)
+        return 2
+
+    run_dir = Path(a.dump_dir) if a.dump_dir else Path(os.environ.get("TMPDIR", "/tmp")) / f"sortie-sitl-{os.getpid()}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    stopping = False
+
+    def stop(signum, frame):
+        nonlocal stopping
+        stopping = True
+
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
+
+    procs: list[tuple[Vehicle, subprocess.Popen, Path]] = []
+    for v in fleet:
+        ready = run_dir / f".ready-{_safe(v.id)}.json"
+        ready.unlink(missing_ok=True)
+        cmd = [_python(), str(MOCK), "--sysid", str(v.sysid), "--link", v.mock_link,
+               "--ready-file", str(ready), "--dump", str(run_dir / f"{_safe(v.id)}.json"), *passthrough]
+        if a.verbose:
+            cmd.append("--verbose")
+        procs.append((v, subprocess.Popen(cmd, start_new_session=True), ready))
+
+    status = 0
+    try:
+        deadline = time.monotonic() + 20
+        while not stopping and not all(r.exists() for _, _, r in procs):
+            for v, proc, _ in procs:
+                if proc.poll() is not None:
+                    print(f"fleet_up: mock for {v.id} exited with {proc.returncode}", file=sys.stderr)
+                    return 1
+            if time.monotonic() > deadline:
+                print("fleet_up: mocks did not come up within 20 s", file=sys.stderr)
+                return 1
+            time.sleep(0.05)
+        if not stopping:
+            for v, proc, _ in procs:
+                print(f"{v.id}: sysid {v.sysid}, GCS {v.connect} <-> mock {v.mock_link} (pid {proc.pid})")
+            print(f"fleet_up: {len(procs)} mocks up; dumps in {run_dir}; Ctrl-C to stop", flush=True)
+            if a.ready_file:
+                tmp = Path(a.ready_file + ".tmp")
+                tmp.write_text(json.dumps([{"id": v.id, "sysid": v.sysid, "connect": v.connect,
+                                            "link": v.mock_link, "pid": proc.pid,
+                                            "dump": str(run_dir / f"{_safe(v.id)}.json")}
+                                           for v, proc, _ in procs], indent=1))
+                os.replace(tmp, a.ready_file)
+        while not stopping:
+            for v, proc, _ in procs:
+                if proc.poll() is not None and proc.returncode != 0:
+                    print(f"fleet_up: mock for {v.id} died with {proc.returncode}", file=sys.stderr)
+                    status = 1
+                    stopping = True
+            time.sleep(0.2)
+    finally:
+        for _, proc, _ in procs:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGTERM)
+        for _, proc, _ in procs:
+            try:
+                proc.wait(5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(5)
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,80 @@
+"""fleet_up.py: one mock per vehicle of a fleet file, both link layouts."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+from conftest import SITL, free_udp_port
+from gcs import Gcs, M, waypoints
+
+FLEET_UP = SITL / "fleet_up.py"
+
+
+def test_fleet_up_starts_one_mock_per_vehicle(tmp_path):
+    p1, p2 = free_udp_port(), free_udp_port()
+    fleet = tmp_path / "fleet.toml"
+    fleet.write_text(f'''
+[[vehicle]]
+id = "P01-FY-1-1"
+connect = "udpin:127.0.0.1:{p1}"
+sysid = 11
+
+[[vehicle]]
+id = "P01-FY-2-1"
+connect = "udpout:127.0.0.1:{p2}"
+sysid = 12
+''')
+    g1 = Gcs(f"udpin:127.0.0.1:{p1}")
+    ready = tmp_path / "ready.json"
+    dumps = tmp_path / "dumps"
+    proc = subprocess.Popen([sys.executable, str(FLEET_UP), "--fleet", str(fleet), "--dump-dir", str(dumps),
+                             "--ready-file", str(ready), "--", "--rerequest-ms", "300"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    g2 = None
+    try:
+        deadline = time.monotonic() + 15
+        while not ready.exists():
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        info = json.loads(ready.read_text())
+        assert [(v["id"], v["sysid"], v["link"]) for v in info] == [
+            ("P01-FY-1-1", 11, f"udpout:127.0.0.1:{p1}"), ("P01-FY-2-1", 12, f"udpin:127.0.0.1:{p2}")]
+        g2 = Gcs(f"udpout:127.0.0.1:{p2}")
+        g2.hello()
+        assert g1.wait_heartbeat(3).get_srcSystem() == 11
+        assert g2.wait_heartbeat(3).get_srcSystem() == 12
+        assert g1.upload(11, waypoints(3)).result == M.MAV_MISSION_ACCEPTED
+        assert g2.upload(12, waypoints(5)).result == M.MAV_MISSION_ACCEPTED
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(10)
+        g1.close()
+        if g2 is not None:
+            g2.close()
+    assert proc.returncode == 0
+    d1 = json.loads((dumps / "P01-FY-1-1.json").read_text())
+    d2 = json.loads((dumps / "P01-FY-2-1.json").read_text())
+    assert (d1["sysid"], len(d1["mission"])) == (11, 4)
+    assert (d2["sysid"], len(d2["mission"])) == (12, 6)
+
+
+def test_bad_fleet_file_names_the_vehicle(tmp_path):
+    fleet = tmp_path / "fleet.toml"
+    fleet.write_text('[[vehicle]]\nid = "A"\nconnect = "udpin:127.0.0.1:14551"\nsysid = 11\n'
+                     '[[vehicle]]\nid = "B"\nconnect = "tcp:127.0.0.1:5760"\nsysid = 12\n')
+    p = subprocess.run([sys.executable, str(FLEET_UP), "--fleet", str(fleet)], capture_output=True, text=True,
+                       timeout=20)
+    assert p.returncode == 2
+    assert "vehicle #2 (B)" in p.stderr and "connect" in p.stderr
+
+
+def test_duplicate_sysid_is_refused(tmp_path):
+    fleet = tmp_path / "fleet.toml"
+    fleet.write_text('[[vehicle]]\nid = "A"\nconnect = "udpin:127.0.0.1:14551"\nsysid = 11\n'
+                     '[[vehicle]]\nid = "B"\nconnect = "udpin:127.0.0.1:14552"\nsysid = 11\n')
+    p = subprocess.run([sys.executable, str(FLEET_UP), "--fleet", str(fleet)], capture_output=True, text=True,
+                       timeout=20)
+    assert p.returncode == 2 and "share sysid 11" in p.stderr
