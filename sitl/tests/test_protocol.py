@@ -180,8 +180,14 @@ def test_boot_busy_answers_no_space_then_accepts(start_mock):
     conn.mav.mission_count_send(mock.sysid, 1, 2, 0)
     ack = gcs.recv(["MISSION_ACK"], 1.0)
     assert ack is not None and ack.type == M.MAV_MISSION_NO_SPACE
-    time.sleep(max(0.0, 2.6 - (time.monotonic() - t0)))
-    assert gcs.upload(mock.sysid, waypoints(1)).result == M.MAV_MISSION_ACCEPTED
+    # A GCS that retries gets through once the vehicle is ready, not before.
+    while True:
+        result = gcs.upload(mock.sysid, waypoints(1)).result
+        if result != M.MAV_MISSION_NO_SPACE or time.monotonic() - t0 > 6:
+            break
+        time.sleep(0.1)
+    assert result == M.MAV_MISSION_ACCEPTED
+    assert 2.5 <= time.monotonic() - t0 < 4.5
 
 
 def test_second_gcs_is_denied_during_an_upload(start_mock):
