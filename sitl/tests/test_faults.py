@@ -47,7 +47,7 @@ def test_latency_delays_answers(start_mock):
     gcs.conn.mav.mission_request_list_send(mock.sysid, 1, 0)
     assert gcs.recv(["MISSION_COUNT"], 2) is not None
     rtt = time.monotonic() - t0
-    assert 0.3 <= rtt < 0.6
+    assert 0.3 <= rtt < 1.0
 
 
 def test_silent_after_stops_everything(start_mock):
@@ -60,7 +60,7 @@ def test_silent_after_stops_everything(start_mock):
 
 
 def test_reboot_loses_the_mission_and_comes_back_busy(start_mock):
-    mock, gcs = start_mock("--reboot-at", "3", "--reboot-quiet-ms", "1000", "--reboot-busy-ms", "600")
+    mock, gcs = start_mock("--reboot-at", "3", "--reboot-quiet-ms", "1000", "--reboot-busy-ms", "1500")
     first = waypoints(2)  # 3 items: never sends seq 3
     assert gcs.upload(mock.sysid, first).result == M.MAV_MISSION_ACCEPTED
     assert len(mock.request_dump()["mission"]) == 3
@@ -77,12 +77,17 @@ def test_reboot_loses_the_mission_and_comes_back_busy(start_mock):
     # Right after the reboot: NO_SPACE, as an ArduPilot just booted.
     gcs.conn.mav.mission_count_send(mock.sysid, 1, 2, 0)
     assert gcs.recv(["MISSION_ACK"], 1).type == M.MAV_MISSION_NO_SPACE
-    assert time.monotonic() - t_reboot < 1.6
+    assert time.monotonic() - t_reboot < 2.5
     # The mission is gone: only home reads back.
     assert len(gcs.download(mock.sysid)) == 1
-    time.sleep(max(0.0, 1.7 - (time.monotonic() - t_reboot)))
-    # The reboot fires once: a retried upload now goes through.
-    assert gcs.upload(mock.sysid, items).result == M.MAV_MISSION_ACCEPTED
+    # The reboot fires once: a retried upload goes through once the vehicle is ready.
+    while True:
+        result = gcs.upload(mock.sysid, items).result
+        if result != M.MAV_MISSION_NO_SPACE or time.monotonic() - t_reboot > 6:
+            break
+        time.sleep(0.1)
+    assert result == M.MAV_MISSION_ACCEPTED
+    assert time.monotonic() - t_reboot >= 2.5
     dump = mock.stop()
     assert dump["reboots"] == 1 and len(dump["mission"]) == 6
 

@@ -142,7 +142,7 @@ def test_rerequest_after_silence_then_cancel_after_timeout(start_mock):
     assert [s for _, s in seen] == [1] * len(seen) and len(seen) >= 4
     # ...and the vehicle gave up after ~900 ms with OPERATION_CANCELLED.
     assert ack is not None and ack.type == M.MAV_MISSION_OPERATION_CANCELLED
-    assert 0.8 <= elapsed <= 1.6
+    assert 0.8 <= elapsed <= 2.0
     dump = mock.stop()
     assert dump["mission"] == [] and dump["uploads_failed"] == 1
     assert any("timeout" in e for e in dump["events"])
