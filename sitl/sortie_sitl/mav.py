@@ -69,7 +69,3 @@ CMD_DO_JUMP = mavlink.MAV_CMD_DO_JUMP
 CMD_DO_CHANGE_SPEED = mavlink.MAV_CMD_DO_CHANGE_SPEED
 CMD_MISSION_START = mavlink.MAV_CMD_MISSION_START
 CMD_ARM_DISARM = mavlink.MAV_CMD_COMPONENT_ARM_DISARM
-
-
-def msg_name(msg) -> str:
-    return msg.get_type()

@@ -3,7 +3,6 @@ files (ready file, dump). Everything it drives is pure and gets `now`."""
 
 from __future__ import annotations
 
-import json
 import os
 import select
 import signal
@@ -33,21 +32,31 @@ class _Sink:
 
 
 class Packer:
-    def __init__(self, sysid: int, key: Optional[bytes]) -> None:
+    """Encodes (and signs) outgoing messages.
+
+    The signing timestamp never falls behind the wall clock: a receiver
+    meeting our stream for the first time compares it with its own clock and
+    drops anything more than a minute old, so counting up by one per message
+    from the start time would be rejected by any GCS that joins later."""
+
+    def __init__(self, sysid: int, key: Optional[bytes], wall=time.time) -> None:
+        self._wall = wall
         self.mav = MAV.MAVLink(_Sink(), sysid, COMP_ID)
         if key is not None:
             self.mav.signing.secret_key = key
             self.mav.signing.sign_outgoing = True
             self.mav.signing.link_id = 0
-            self.mav.signing.timestamp = timestamp_now()
+            self.mav.signing.timestamp = timestamp_now(self._wall())
 
     def pack(self, msg) -> bytes:
+        if self.mav.signing.secret_key is not None:
+            self.mav.signing.timestamp = self.timestamp
         self.mav.send(msg)
         return self.mav.file.data
 
     @property
     def timestamp(self) -> int:
-        return self.mav.signing.timestamp
+        return max(self.mav.signing.timestamp, timestamp_now(self._wall()))
 
     def saw_timestamp(self, stamp: int) -> None:
         # The spec: our next timestamp is at least the newest one accepted.
@@ -55,8 +64,6 @@ class Packer:
 
     def reboot(self) -> None:
         self.mav.seq = 0
-        if self.mav.signing.secret_key is not None:
-            self.mav.signing.timestamp = max(self.mav.signing.timestamp, timestamp_now())
 
 
 class Runner:

@@ -44,7 +44,6 @@ class Vehicle:
         self.log = log
         self.server = MissionServer(config.sysid, config.home, config.protocol, config.nacks, log)
         self.server.busy_until = now + config.boot_busy_s
-        self.boot_time = now
         self.next_heartbeat = now
         self.silent = False
         self.quiet_until = 0.0
@@ -112,7 +111,6 @@ class Vehicle:
         self.quiet_until = now + self.config.reboot_quiet_s
         self.next_heartbeat = self.quiet_until
         self.flight = None
-        self.boot_time = self.quiet_until
 
     def _on_command(self, msg, src, now) -> list:
         cmd = msg.command

@@ -4,7 +4,6 @@ pymavlink GCS for it; stop it and read its dump afterwards."""
 from __future__ import annotations
 
 import json
-import os
 import signal
 import socket
 import subprocess

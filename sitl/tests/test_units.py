@@ -139,3 +139,24 @@ def test_forged_frame_with_a_future_timestamp_does_not_lock_out_the_real_sender(
     assert v.check(_frame(key, now), 255, 190, now)[0] is Verdict.OK
     assert v.check(_frame(wrong, now + 10**9), 255, 190, now)[0] is Verdict.BAD_SIGNATURE
     assert v.check(_frame(key, now + 1), 255, 190, now)[0] is Verdict.OK
+
+
+def test_outgoing_signing_timestamps_follow_the_wall_clock():
+    from sortie_sitl.runner import Packer
+    from sortie_sitl.signing import timestamp_now
+
+    wall = [1.9e9]
+    packer = Packer(1, bytes(32), wall=lambda: wall[0])
+    hb = mavlink2.MAVLink_heartbeat_message(1, 3, 0, 0, 3, 3)
+
+    def stamp(frame):
+        return int.from_bytes(frame[-12:-6], "little")
+
+    first = stamp(packer.pack(hb))
+    assert first == timestamp_now(1.9e9)
+    assert stamp(packer.pack(hb)) == first + 1  # strictly increasing within the same 10 us
+    wall[0] += 120.0  # two minutes later a new GCS must still accept us
+    assert stamp(packer.pack(hb)) == timestamp_now(1.9e9 + 120.0)
+    # A fresh receiver (its clock = wall) accepts it as a new stream.
+    v = Verifier(bytes(32))
+    assert v.check(packer.pack(hb), 1, 1, timestamp_now(wall[0]))[0] is Verdict.OK
