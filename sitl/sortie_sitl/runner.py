@@ -201,6 +201,10 @@ def main(argv: Optional[list[str]] = None) -> int:
     from .config import parse_args
 
     config = parse_args(argv)
+    for flag, path in (("--dump", config.dump), ("--ready-file", config.ready_file)):
+        if path and not os.path.isdir(os.path.dirname(os.path.abspath(path))):
+            print(f"mock_autopilot: {flag} {path}: folder does not exist", file=sys.stderr)
+            return 2
     try:
         runner = Runner(config)
     except (SigningKeyError, LinkError) as e:
