@@ -14,7 +14,8 @@ The fleet file is the one sortie's uploader reads:
 
 For a GCS on `udpin:HOST:PORT` the mock gets `--link udpout:HOST:PORT`; for a
 GCS on `udpout:HOST:PORT` it gets `--link udpin:HOST:PORT`. Flags after `--`
-go to every mock (e.g. `-- --fly --time-scale 10 --old-requests`).
+go to every mock (e.g. `-- --fly --time-scale 10 --old-requests`); so do
+flags this script does not know, without the `--`.
 """
 
 from __future__ import annotations
@@ -108,12 +109,15 @@ def main(argv: list[str] | None = None) -> int:
     if "--" in argv:
         cut = argv.index("--")
         argv, passthrough = argv[:cut], argv[cut + 1:]
-    p = argparse.ArgumentParser(prog="fleet_up.py", description=__doc__.split("\n\n")[0])
+    # allow_abbrev off: a mock flag such as --dump must not be taken for --dump-dir.
+    p = argparse.ArgumentParser(prog="fleet_up.py", description=__doc__.split("\n\n")[0], allow_abbrev=False)
     p.add_argument("--fleet", required=True, help="fleet TOML ([[vehicle]] id, connect, sysid)")
     p.add_argument("--dump-dir", help="each mock writes DIR/<id>.json (its held mission, events, flight)")
     p.add_argument("--ready-file", help="written once every mock is serving (JSON list of the vehicles)")
     p.add_argument("--verbose", action="store_true", help="mocks print their events to stderr")
-    a = p.parse_args(argv)
+    # Flags this script does not know go to every mock too, with or without `--`.
+    a, unknown = p.parse_known_args(argv)
+    passthrough = unknown + passthrough
     try:
         fleet = load_fleet(a.fleet)
     except FleetError as e:

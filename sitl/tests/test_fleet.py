@@ -30,7 +30,7 @@ sysid = 12
     ready = tmp_path / "ready.json"
     dumps = tmp_path / "dumps"
     proc = subprocess.Popen([sys.executable, str(FLEET_UP), "--fleet", str(fleet), "--dump-dir", str(dumps),
-                             "--ready-file", str(ready), "--", "--rerequest-ms", "300"],
+                             "--ready-file", str(ready), "--home", "-35.5,149.5,600", "--", "--max-items", "5"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     g2 = None
     try:
@@ -47,7 +47,11 @@ sysid = 12
         assert g1.wait_heartbeat(3).get_srcSystem() == 11
         assert g2.wait_heartbeat(3).get_srcSystem() == 12
         assert g1.upload(11, waypoints(3)).result == M.MAV_MISSION_ACCEPTED
-        assert g2.upload(12, waypoints(5)).result == M.MAV_MISSION_ACCEPTED
+        assert g2.upload(12, waypoints(4)).result == M.MAV_MISSION_ACCEPTED
+        # Mock flags reach every mock, with or without "--".
+        assert g2.upload(12, waypoints(5)).result == M.MAV_MISSION_NO_SPACE
+        home = g1.download(11)[0]
+        assert (home.x, home.y, round(home.z)) == (-355000000, 1495000000, 600)
     finally:
         proc.send_signal(signal.SIGTERM)
         proc.wait(10)
@@ -58,7 +62,7 @@ sysid = 12
     d1 = json.loads((dumps / "P01-FY-1-1.json").read_text())
     d2 = json.loads((dumps / "P01-FY-2-1.json").read_text())
     assert (d1["sysid"], len(d1["mission"])) == (11, 4)
-    assert (d2["sysid"], len(d2["mission"])) == (12, 6)
+    assert (d2["sysid"], len(d2["mission"])) == (12, 5)
 
 
 def test_bad_fleet_file_names_the_vehicle(tmp_path):
