@@ -93,7 +93,7 @@ class Vehicle:
             if self.config.reboot_at is not None and seq == self.config.reboot_at and not self._reboot_done:
                 self._reboot(now, seq)
                 return []
-        if kind == "COMMAND_LONG":
+        if kind in ("COMMAND_LONG", "COMMAND_INT"):
             return self._on_command(msg, src, now)
         out = self.server.handle(msg, src, now)
         if self.server.mission_accepted:

@@ -175,3 +175,15 @@ def test_fly_on_upload_starts_by_itself(start_mock):
     assert gcs.upload(mock.sysid, items).result == M.MAV_MISSION_ACCEPTED
     m = gcs.recv(["MISSION_ITEM_REACHED"], 5)
     assert m is not None and m.seq == 1
+
+
+def test_mission_start_as_command_int_flies(start_mock):
+    mock, gcs = start_mock("--fly", "--time-scale", "50")
+    x, y = _ll(0, 600)
+    items = [Item(0, 0, 16, round(HOME.lat * 1e7), round(HOME.lon * 1e7), 584.0), Item(1, 6, 16, x, y, 50.0)]
+    assert gcs.upload(mock.sysid, items).result == M.MAV_MISSION_ACCEPTED
+    gcs.conn.mav.command_int_send(mock.sysid, 1, 0, M.MAV_CMD_MISSION_START, 0, 0, 0, 0, 0, 0, 0, 0, 0)
+    ack = gcs.recv(["COMMAND_ACK"], 2)
+    assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
+    m = gcs.recv(["MISSION_ITEM_REACHED"], 5)
+    assert m is not None and m.seq == 1
