@@ -68,8 +68,9 @@ def test_square_keeps_within_a_turn_radius_of_the_track():
     sim = _fly([_takeoff(1)] + [_wp(i + 2, e, n) for i, (e, n) in enumerate(pts)], turn_radius_m=radius)
     r = sim.result()
     assert r["reached"] == [1, 2, 3, 4, 5, 6]
-    # A 90 degree corner flown at the minimum radius strays less than R.
-    assert 5.0 < r["max_cross_track_m"] < radius
+    # A 90 degree corner turned at radius R from the acceptance distance d
+    # before it overshoots the new leg by R - d (circle geometry).
+    assert abs(r["max_cross_track_m"] - (radius - 30.0)) < 2.0
     assert all(v <= 30.0 + 1e-6 for v in r["closest_approach_m"].values())
     # Independent check on the dumped track: every point within R of the square.
     poly = [(0.0, 0.0)] + [(float(e), float(n)) for e, n in pts]  # the takeoff run first
