@@ -84,6 +84,23 @@ class MockProcess:
         return self.dump()
 
 
+TEST_LIMIT_S = 60
+
+
+@pytest.fixture(autouse=True)
+def bounded_run_time():
+    """Every test ends within TEST_LIMIT_S: a hang fails the test instead of the CI run."""
+
+    def too_long(signum, frame):
+        raise TimeoutError(f"test ran longer than {TEST_LIMIT_S} s")
+
+    previous = signal.signal(signal.SIGALRM, too_long)
+    signal.alarm(TEST_LIMIT_S)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, previous)
+
+
 @pytest.fixture
 def start_mock(tmp_path):
     started: list[tuple[MockProcess, list[Gcs]]] = []
