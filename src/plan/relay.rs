@@ -335,7 +335,6 @@ pub fn plan_relays(
         range,
         step_km: ty.speed.0 * opts.step_h,
     };
-    let (lower_bound, bound_reason) = lower_bound(&problem, recon);
 
     // Duties: jobs that one relay can serve together, in order of start.
     let mut order: Vec<usize> = (0..problem.jobs.len()).collect();
@@ -382,6 +381,17 @@ pub fn plan_relays(
     let budget = ty.endurance.0 * (1.0 - scenario.options.reserve_fraction);
     let turnaround = scenario.options.turnaround.0;
     let speed = ty.speed.0;
+    let (lower_bound, bound_reason) = {
+        let (n, why) = lower_bound(&problem, recon);
+        let homes: Vec<Point2> = fleet
+            .iter()
+            .map(|a| scenario.bases[a.base].position)
+            .collect();
+        match endurance_bound(&problem, recon, &homes, speed, budget) {
+            Some(why_relief) if n < 2 => (2, why_relief),
+            _ => (n, why),
+        }
+    };
 
     struct Leg {
         airframe: usize,
@@ -619,6 +629,33 @@ fn lower_bound(p: &Problem<'_>, recon: &[Sortie]) -> (u32, String) {
         ),
     };
     (n as u32, reason)
+}
+
+/// A work window no single relay can cover from take-off to landing needs a relief, and the
+/// relief must be airborne while the first relay still serves: two airframes at least, whatever
+/// the schedule.
+fn endurance_bound(
+    p: &Problem<'_>,
+    recon: &[Sortie],
+    homes: &[Point2],
+    speed: f64,
+    budget: f64,
+) -> Option<String> {
+    p.jobs.iter().find_map(|job| {
+        let track = &p.pos[job.recon];
+        let (a, b) = (track[job.start], track[job.end]);
+        let work = p.time(job.end) - p.time(job.start);
+        let transit = homes
+            .iter()
+            .map(|h| (h.distance(a).0 + h.distance(b).0) / speed)
+            .fold(f64::INFINITY, f64::min);
+        (work + transit > budget).then(|| {
+            format!(
+                "{} needs a relay for {work:.2} h, and the nearest base adds {transit:.2} h of transit: more than the {budget:.2} h one relay may fly, so a second must take over while the first is still up",
+                recon[job.recon].id
+            )
+        })
+    })
 }
 
 /// Exact for up to 16 candidates, greedy beyond (still a valid bound: any such set is one).
