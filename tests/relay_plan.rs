@@ -288,14 +288,15 @@ fn a_tired_relay_is_relieved() {
     let plan = plan_relays(&sc, &r, &RelayOptions::default()).unwrap();
     assert!(plan.sorties.len() >= 2, "{:#?}", plan.notes);
     assert_eq!(check(&sc, &r, &plan.sorties), 2);
-    assert_eq!(plan.lower_bound, 1);
+    // Whatever the schedule, one relay cannot cover 6 h of work 1 h from base: the bound
+    // says so, and the plan meets it.
+    assert_eq!(plan.lower_bound, 2, "{}", plan.bound_reason);
     assert!(
-        plan.notes
-            .iter()
-            .any(|n| n.contains("against a bound of 1")),
-        "{:#?}",
-        plan.notes
+        plan.bound_reason.contains("LONG needs a relay"),
+        "{}",
+        plan.bound_reason
     );
+    assert_eq!(plan.airframes, 2);
 }
 
 #[test]
