@@ -3,9 +3,11 @@
 
 mod bench;
 mod check;
+mod export;
 mod plan;
 mod scenario;
 mod tsp;
+mod validate;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -26,6 +28,10 @@ enum Command {
     Tsp(tsp::Args),
     /// Benchmarks that print tables.
     Bench(bench::Args),
+    /// Rebuild the flight files (.plan, .waypoints, GeoJSON, SVG) of a saved plan.
+    Export(export::Args),
+    /// Check missions against endurance and turn radius before takeoff.
+    Validate(validate::Args),
 }
 
 /// A failure and the exit code it deserves.
@@ -44,7 +50,6 @@ impl Failure {
     }
 
     /// The input was fine but the work could not be done (exit 1).
-    #[allow(dead_code)] // the first subcommand to fail at work (plan, upload) uses it
     pub fn work(error: impl Into<anyhow::Error>) -> Self {
         Failure {
             code: 1,
@@ -63,6 +68,8 @@ pub fn main() -> ExitCode {
         Command::Scenario(args) => scenario::run(args),
         Command::Tsp(args) => tsp::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Export(args) => export::run(args),
+        Command::Validate(args) => validate::run(args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
