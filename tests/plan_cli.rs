@@ -139,3 +139,50 @@ fn bad_usage_exits_2() {
     assert_eq!(run.status.code(), Some(2));
     assert!(!out.exists());
 }
+
+#[test]
+fn every_planned_sortie_passes_the_pre_takeoff_check_as_flown() {
+    // Short endurance, so that sorties are planned close to the limit; the flown missions
+    // (Dubins turns, climb and descent, WGS84 legs) must still pass `sortie validate`.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = std::fs::read_to_string(paper_toml()).expect("paper.toml");
+    let short = text.replace("endurance_h = 10.0", "endurance_h = 5.0");
+    let scenario = dir.path().join("short.toml");
+    std::fs::write(&scenario, short).expect("write");
+    let out = dir.path().join("out");
+    let run = sortie()
+        .args(["plan", "--quiet", "--out"])
+        .arg(&out)
+        .arg(&scenario)
+        .output()
+        .expect("runs");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let flight = dir.path().join("flight");
+    let run = sortie()
+        .arg("export")
+        .arg(out.join("plan.json"))
+        .arg("--out")
+        .arg(&flight)
+        .output()
+        .expect("runs");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let run = sortie()
+        .arg("validate")
+        .arg(&flight)
+        .output()
+        .expect("runs");
+    assert!(
+        run.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&run.stdout),
+        String::from_utf8_lossy(&run.stderr)
+    );
+}

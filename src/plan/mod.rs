@@ -71,6 +71,14 @@ const QUICK_SEARCH_ABOVE: usize = 16;
 /// The exact (Held–Karp) reference tour is computed up to this many subgroups.
 const EXACT_TOUR_MAX: usize = 13;
 
+/// Share of a sortie's planned time added for what the flown mission has on top of the
+/// planning polyline: Dubins turns (about 0.3 % on the paper's S-1 routes) and WGS84 legs,
+/// which the plane under-states by up to 0.2 % at 700 km from the origin.
+pub const FLOWN_ALLOWANCE: f64 = 0.01;
+
+/// The climb and descent angle the pre-takeoff check assumes (`sortie export`'s default).
+pub const CLIMB_ANGLE_DEG: f64 = 8.0;
+
 /// Reference tours start from this many bases nearest the middle of the targets.
 const REFERENCE_BASES: usize = 3;
 
@@ -471,6 +479,15 @@ impl<'a> Ctx<'a> {
         })
     }
 
+    /// The flight time the pre-takeoff check will count for a sortie planned at `time`:
+    /// with [`FLOWN_ALLOWANCE`] for Dubins turns and WGS84 distances, and the climb and
+    /// descent at [`CLIMB_ANGLE_DEG`] to and from cruise altitude.
+    pub(crate) fn needed(&self, airframe_type: usize, time: Hours) -> Hours {
+        let a = &self.sc.airframes[airframe_type];
+        let climb = Km(2.0 * a.altitude.to_km().0 / CLIMB_ANGLE_DEG.to_radians().sin());
+        time * (1.0 + FLOWN_ALLOWANCE) + climb / a.speed
+    }
+
     pub(crate) fn usable(&self, airframe_type: usize) -> Hours {
         let a = &self.sc.airframes[airframe_type];
         a.endurance * (1.0 - self.sc.options.reserve_fraction)
@@ -649,7 +666,8 @@ impl<'a> Ctx<'a> {
                         let a = &self.sc.airframes[t];
                         let time = Km(c.lengths[si]) / a.speed;
                         let usable = self.usable(t);
-                        if time.0 <= usable.0 {
+                        let needed = self.needed(t, time);
+                        if needed.0 <= usable.0 {
                             options.push(JobOption {
                                 base: b,
                                 airframe_type: t,
@@ -657,12 +675,13 @@ impl<'a> Ctx<'a> {
                                 exposure: Km(c.inside[si]) / a.speed,
                             });
                             which.push(k);
-                        } else if shortfall.as_ref().is_none_or(|s| time.0 - usable.0 < s.0) {
+                        } else if shortfall.as_ref().is_none_or(|s| needed.0 - usable.0 < s.0) {
                             shortfall = Some((
-                                time.0 - usable.0,
+                                needed.0 - usable.0,
                                 format!(
-                                    "target group {} ({}): its {} sortie is {:.1} km = {:.2} h from {} at {} km/h; \
-                                     {} may fly {:.2} h ({} h less the {:.0} % reserve): over by {:.2} h",
+                                    "target group {} ({}): its {} sortie is {:.1} km = {:.2} h from {} at {} km/h, \
+                                     {:.2} h with climb, descent and turns; {} may fly {:.2} h ({} h less the {:.0} % \
+                                     reserve): over by {:.2} h",
                                     cluster::cluster_name(ci),
                                     self.group_list(&c.order.subgroups),
                                     self.sc.sensors[self.sensors[si]].name,
@@ -670,11 +689,12 @@ impl<'a> Ctx<'a> {
                                     time.0,
                                     self.sc.bases[b].name,
                                     a.speed.0,
+                                    needed.0,
                                     a.name,
                                     usable.0,
                                     a.endurance.0,
                                     self.sc.options.reserve_fraction * 100.0,
-                                    time.0 - usable.0
+                                    needed.0 - usable.0
                                 ),
                             ));
                         }
@@ -893,15 +913,21 @@ impl<'a> Ctx<'a> {
                 .filter(|s| s.airframe_type == a.name)
                 .max_by(|x, y| x.time_h.0.total_cmp(&y.time_h.0))
             {
+                let needed = self.needed(t, s.time_h);
                 notes.push(format!(
-                    "endurance (Eq. 10): longest {} sortie {} flies {:.2} h of {:.2} h usable ({} h less the {:.0} % reserve), margin {:.2} h",
+                    "endurance (Eq. 10): longest {} sortie {} flies {:.2} h, {:.2} h counting the climb and descent \
+                     ({:.0}°) and {:.0} % for turns and WGS84 legs, of {:.2} h usable ({} h less the {:.0} % reserve): \
+                     margin {:.2} h",
                     a.name,
                     s.id,
                     s.time_h.0,
+                    needed.0,
+                    CLIMB_ANGLE_DEG,
+                    FLOWN_ALLOWANCE * 100.0,
                     self.usable(t).0,
                     a.endurance.0,
                     self.sc.options.reserve_fraction * 100.0,
-                    self.usable(t).0 - s.time_h.0
+                    self.usable(t).0 - needed.0
                 ));
             }
         }

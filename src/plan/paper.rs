@@ -193,7 +193,7 @@ pub(crate) fn plan(
     if let Some(worst) = sorties
         .iter()
         .max_by(|a, b| a.time_h.0.total_cmp(&b.time_h.0))
-        && worst.time_h.0 > usable.0
+        && ctx.needed(recon_type, worst.time_h).0 > usable.0
     {
         notes.push(format!(
             "endurance (Eq. 10) NOT MET: {} flies {:.2} h, {:.2} h usable",
