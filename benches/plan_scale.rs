@@ -104,7 +104,7 @@ fn main() {
     };
     let me = std::env::current_exe().unwrap_or_default();
     println!(
-        "| case | targets | groups | bases | FY-1 | target groups | sorties | km | input s | plan s | files s | total s | peak MiB |"
+        "| case | targets | groups | bases | FY-1 | target groups (all sensors) | sorties | km | input s | plan s | files s | total s | peak MiB |"
     );
     println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for case in &cases {
