@@ -14,8 +14,9 @@ pub struct Args {
 
 #[derive(clap::Subcommand)]
 enum Sub {
-    /// Generate a synthetic scenario: target groups on a grid 40 km apart, radars at 70 km,
-    /// bases spread over the same area, the paper's airframes and sensors.
+    /// Generate a synthetic scenario: a front of target groups on a grid 40 km apart (at most
+    /// six rows), radars at 70 km, bases along its near side outside radar range, the paper's
+    /// airframes and sensors.
     Generate(GenerateArgs),
 }
 
@@ -33,11 +34,13 @@ struct GenerateArgs {
     /// Number of reconnaissance airframes (FY-1); default one per 50 targets, at least 8.
     #[arg(long)]
     airframes: Option<usize>,
+    /// Seed of the layout.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Write here instead of stdout (refuses to overwrite unless --force).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Overwrite --out if it exists.
     #[arg(long)]
     force: bool,
 }
