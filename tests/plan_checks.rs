@@ -283,3 +283,44 @@ fn the_report_says_where_the_paper_breaks_capacity() {
     assert!(report.contains("breaks its own Eq. 9"), "{report}");
     assert!(report.contains("| Target group |") && report.contains("| Airframe |"));
 }
+
+#[test]
+fn s2_gets_fewer_larger_groups_when_that_fits_and_flies_less() {
+    // With 5 h airframes, S-1 routes need more groups than S-2 routes over the same targets.
+    let mut sc = common::paper();
+    sc.airframes[0].endurance = sortie::units::Hours(5.0);
+    let auto = plan(&sc, &PlanOptions::default(), &quiet, &|| false).expect("plans");
+    let count = |prefix: &str| {
+        auto.clusters
+            .iter()
+            .filter(|c| c.name.starts_with(prefix))
+            .count()
+    };
+    let (k1, k2) = (count("S-1 "), count("S-2 "));
+    assert!(k2 > 0 && k2 < k1, "S-1 {k1} groups, S-2 {k2}");
+    assert!(common::violations(&auto, true).is_empty());
+    // Against one grouping for both sensors (the S-1 one), the S-2 sorties fly less.
+    let joint = plan(
+        &sc,
+        &PlanOptions {
+            clusters: Some(k1),
+            ..PlanOptions::default()
+        },
+        &quiet,
+        &|| false,
+    )
+    .expect("plans");
+    let s2_km = |p: &sortie::plan::Plan| -> f64 {
+        p.sorties
+            .iter()
+            .filter(|s| s.sensor.as_deref() == Some("S-2"))
+            .map(|s| s.length_km.0)
+            .sum()
+    };
+    assert!(
+        s2_km(&auto) < s2_km(&joint),
+        "{} vs {}",
+        s2_km(&auto),
+        s2_km(&joint)
+    );
+}
