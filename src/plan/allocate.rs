@@ -9,7 +9,10 @@
 //! - **Endurance (Eq. 10)** per sortie against the *usable* endurance, `endurance × (1 −
 //!   reserve_fraction)`: the pre-takeoff check applies the reserve to the Dubins-accurate
 //!   length later, and a plan that check refuses is useless, so the planner keeps the reserve
-//!   out of its own budget. Options over it are never offered here.
+//!   out of its own budget, and counts a sortie at what that check will count: its planned
+//!   time plus 1 % (Dubins turns, WGS84 legs) plus the climb and descent at 8°
+//!   ([`super::FLOWN_ALLOWANCE`], [`super::CLIMB_ANGLE_DEG`]). Options over it are never
+//!   offered here.
 //!
 //! Objectives: least total flight time, then least exposure (the default, Eq. 11); least
 //! exposure first; or least makespan (when the last airframe lands). Without a mission
