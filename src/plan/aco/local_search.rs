@@ -296,3 +296,121 @@ fn in_segment(tour: &Tour, first: u32, len: usize, v: u32) -> bool {
     let n = tour.len();
     (tour.pos[v as usize] as usize + n - tour.pos[first as usize] as usize) % n < len
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::aco::DenseCosts;
+
+    /// The tour as a cycle read from `from` in the direction where `next` follows it.
+    fn cycle(t: &Tour, from: u32, next: u32) -> Vec<u32> {
+        let forward = t.succ(from) == next;
+        let mut out = vec![from];
+        let mut v = from;
+        for _ in 1..t.len() {
+            v = if forward { t.succ(v) } else { t.pred(v) };
+            out.push(v);
+        }
+        out
+    }
+
+    fn line(n: usize) -> (DenseCosts, Candidates) {
+        let c = DenseCosts::from_fn(n, |i, j| (i as f64 - j as f64).abs());
+        let k = Candidates::build(&c, 10);
+        (c, k)
+    }
+
+    #[test]
+    fn or_opt_moves_land_where_asked_both_ways_round() {
+        let (c, k) = line(16);
+        let ls = LocalSearch::new(&c, &k, None, 1e-9);
+        // Segment 3 4 5 (p = 2, q = 6) to between 10 and 11, each end next to 10 in turn,
+        // and between 11 and 10 named the other way round.
+        for (cc, d, ec, want) in [
+            (
+                10,
+                11,
+                3,
+                vec![0, 1, 2, 6, 7, 8, 9, 10, 3, 4, 5, 11, 12, 13, 14, 15],
+            ),
+            (
+                10,
+                11,
+                5,
+                vec![0, 1, 2, 6, 7, 8, 9, 10, 5, 4, 3, 11, 12, 13, 14, 15],
+            ),
+            (
+                11,
+                10,
+                3,
+                vec![0, 1, 2, 6, 7, 8, 9, 10, 5, 4, 3, 11, 12, 13, 14, 15],
+            ),
+            (
+                6,
+                7,
+                3,
+                vec![0, 1, 2, 6, 3, 4, 5, 7, 8, 9, 10, 11, 12, 13, 14, 15],
+            ),
+            (
+                1,
+                2,
+                5,
+                vec![0, 1, 5, 4, 3, 2, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15],
+            ),
+            (
+                15,
+                0,
+                5,
+                vec![0, 1, 2, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 5, 4, 3],
+            ),
+        ] {
+            let mut t = Tour::new(16);
+            t.set(&(0..16).collect::<Vec<u32>>());
+            ls.move_segment(&mut t, 2, 3, 5, 6, cc, d, ec);
+            assert_eq!(cycle(&t, 0, want[1]), want, "c={cc} d={d} ec={ec}");
+        }
+    }
+
+    #[test]
+    fn local_search_keeps_a_permutation_and_the_fixed_edge() {
+        let n = 60;
+        let pts: Vec<(f64, f64)> = (0..n)
+            .map(|i| {
+                let a = i as f64 * 2.399;
+                (
+                    (a * 7.1).sin() * 50.0 + (i as f64 * 0.37).cos() * 30.0,
+                    (a * 3.3).cos() * 50.0,
+                )
+            })
+            .collect();
+        let c = DenseCosts::from_fn(n, |i, j| {
+            ((pts[i].0 - pts[j].0).powi(2) + (pts[i].1 - pts[j].1).powi(2)).sqrt()
+        });
+        let k = Candidates::build(&c, 12);
+        let cost = |t: &Tour| -> f64 {
+            (0..n)
+                .map(|i| c.cost(t.order[i] as usize, t.order[(i + 1) % n] as usize))
+                .sum()
+        };
+        for shift in 0..5u32 {
+            // A poor start: every seventh node.
+            let order: Vec<u32> = (0..n as u32).map(|i| (i * 7 + shift) % n as u32).collect();
+            let (a, b) = (order[10], order[11]);
+            let ls = LocalSearch::new(&c, &k, Some((a, b)), 1e-9);
+            let mut t = Tour::new(n);
+            t.set(&order);
+            let before = cost(&t);
+            let mut q = Queue::new(n);
+            order.iter().for_each(|&v| q.push(v));
+            ls.run(&mut t, &mut q);
+            let mut sorted = t.order.clone();
+            sorted.sort_unstable();
+            assert_eq!(sorted, (0..n as u32).collect::<Vec<_>>());
+            assert!(t.succ(a) == b || t.pred(a) == b, "fixed edge removed");
+            assert!(cost(&t) < 0.5 * before, "{} vs {before}", cost(&t));
+            for (p, &v) in t.order.iter().enumerate() {
+                assert_eq!(t.pos[v as usize] as usize, p);
+            }
+        }
+    }
+}
