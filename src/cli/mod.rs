@@ -3,7 +3,9 @@
 
 mod bench;
 mod check;
+mod export;
 mod tsp;
+mod validate;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -22,6 +24,10 @@ enum Command {
     Tsp(tsp::Args),
     /// Benchmarks that print tables.
     Bench(bench::Args),
+    /// Rebuild the flight files (.plan, .waypoints, GeoJSON, SVG) of a saved plan.
+    Export(export::Args),
+    /// Check missions against endurance and turn radius before takeoff.
+    Validate(validate::Args),
 }
 
 /// A failure and the exit code it deserves.
@@ -56,6 +62,8 @@ pub fn main() -> ExitCode {
         Command::Check(args) => check::run(args),
         Command::Tsp(args) => tsp::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Export(args) => export::run(args),
+        Command::Validate(args) => validate::run(args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
