@@ -252,11 +252,20 @@ pub enum AcoError {
     BadCost { from: usize, to: usize, cost: f64 },
     #[error("the colony needs at least one ant")]
     NoAnts,
+    #[error("the paper's construction keeps a trail on all n² edges; {0} nodes is too many (at most {max}), use candidate lists", max = MAX_DENSE_NODES)]
+    TooLargeForDense(usize),
 }
+
+/// Largest instance for [`Construction::Paper`] (two n² tables of f64: 2 × 128 MB here).
+pub const MAX_DENSE_NODES: usize = 4000;
 
 /// Cost of `order` under `shape`.
 pub fn order_cost(costs: &dyn Costs, shape: Shape, order: &[usize]) -> f64 {
-    let mut c: f64 = order.windows(2).map(|w| costs.cost(w[0], w[1])).sum();
+    // Summed from +0.0: an empty float sum is −0.0, which would print as "-0".
+    let mut c = 0.0;
+    for w in order.windows(2) {
+        c += costs.cost(w[0], w[1]);
+    }
     if shape == Shape::Closed && order.len() > 1 {
         c += costs.cost(order[order.len() - 1], order[0]);
     }
@@ -315,6 +324,9 @@ pub fn solve_with_budget(
     }
     if params.ants == 0 {
         return Err(AcoError::NoAnts);
+    }
+    if params.construction == Construction::Paper && n > MAX_DENSE_NODES {
+        return Err(AcoError::TooLargeForDense(n));
     }
     if n <= exact::MAX_NODES {
         check_costs(costs)?;

@@ -117,6 +117,8 @@ fn tiny_instances() {
     )
     .unwrap();
     assert_eq!(s.order, vec![0]);
+    // "0", not "-0", in reports.
+    assert!(s.cost == 0.0 && s.cost.is_sign_positive());
     let p = random_points(3, 9);
     let c = euclid(&p);
     for shape in [Shape::Closed, Shape::Path { start: 2, end: 0 }] {
@@ -151,6 +153,20 @@ fn bad_input_is_an_error_not_a_panic() {
         solve(&nan, Shape::Closed, &p, &never),
         Err(AcoError::BadCost { from: 3, to: 7, .. })
     ));
+    // A callback, not a matrix: the check must come before anything n²-sized is built.
+    struct Big;
+    impl Costs for Big {
+        fn len(&self) -> usize {
+            MAX_DENSE_NODES + 1
+        }
+        fn cost(&self, _: usize, _: usize) -> f64 {
+            1.0
+        }
+    }
+    assert_eq!(
+        solve(&Big, Shape::Closed, &Params::paper(), &never),
+        Err(AcoError::TooLargeForDense(MAX_DENSE_NODES + 1))
+    );
     let none = Params {
         ants: 0,
         ..Params::default()
