@@ -8,10 +8,13 @@
 //! local search only has to repair a few edges per ant. The paper's own colony stays selectable
 //! through [`Variant`], [`Construction`] and [`Params::local_search`].
 //!
-//! Submodules, one job each: [`candidates`] (nearest-neighbour lists), [`fuzzy`] (the
-//! controller of Tables 2–3), [`pheromone`] (trails, evaporation, bounds), [`construct`]
-//! (one ant's walk, Eq. 13), [`local_search`] (2-opt + Or-opt), [`exact`] (tiny instances by
-//! dynamic programming), [`colony`] (the loop of Algorithm 2).
+//! Submodules, one job each: `candidates` (nearest-neighbour lists), [`fuzzy`] (the
+//! controller of Tables 2–3), `pheromone` (trails, evaporation, bounds), `construct` (one
+//! ant's walk, Eq. 13), `local_search` (2-opt + Or-opt), `exact` (up to 12 nodes by
+//! Held–Karp dynamic programming), `colony` (the loop of Algorithm 2), `rng` (per-ant streams).
+//! All of it is written here rather than taken from a crate: no maintained Rust crate offers
+//! an ant colony with these variants, fixed-end paths and a cost callback, and the colony is
+//! the subject of the paper this project implements.
 //!
 //! Determinism: every ant draws from its own random stream seeded from `(seed, iteration,
 //! ant)`, ants are reduced in index order, so the result depends on the seed only — not on the
