@@ -3,7 +3,7 @@
 
 use super::candidates::Candidates;
 use super::construct::{self, Scratch, Shared};
-use super::local_search::{LocalSearch, Queue, Tour};
+use super::local_search::{self, LocalSearch, Queue, Tour};
 use super::pheromone::Pheromone;
 use super::{
     Budget, Construction, Costs, Params, Shape, Solution, StopReason, Variant, fuzzy, rng,
@@ -233,7 +233,7 @@ pub fn run(costs: &dyn Costs, shape: Shape, params: &Params, budget: &dyn Budget
                 order: w.order.clone(),
             }
         };
-        let ants: Vec<Ant> = match &pool {
+        let mut ants: Vec<Ant> = match &pool {
             Some(pool) => pool.install(|| {
                 (0..params.ants)
                     .into_par_iter()
@@ -253,6 +253,13 @@ pub fn run(costs: &dyn Costs, shape: Shape, params: &Params, budget: &dyn Budget
                 ib = a;
             }
             worst = worst.max(ant.cost);
+        }
+        if params.local_search && !symmetric {
+            // Asymmetric costs: the reversing moves do not apply; improve the iteration's best
+            // with direction-keeping Or-opt instead.
+            let ant = &mut ants[ib];
+            local_search::directed_or_opt(costs, &mut ant.order, ends.is_some(), eps);
+            ant.cost = closed_cost(costs, &ant.order);
         }
         let ib_cost = ants[ib].cost;
         if ib_cost < best_cost - eps {

@@ -292,6 +292,77 @@ impl<'a> LocalSearch<'a> {
     }
 }
 
+/// Or-opt for asymmetric costs: segments of 1–3 nodes moved elsewhere without reversing
+/// anything, so every edge keeps its direction and the gains are exact. Plain first-improvement
+/// over all positions (O(n²) per pass): the colony runs it on one tour per iteration, and only
+/// when the costs are asymmetric, where the reversing moves above do not apply.
+/// `order` is a closed tour; with `path`, it runs from its first to its last node, which stay.
+pub fn directed_or_opt(costs: &dyn Costs, order: &mut Vec<u32>, path: bool, eps: f64) {
+    let n = order.len();
+    if n < 5 {
+        return;
+    }
+    let c = |a: u32, b: u32| costs.cost(a as usize, b as usize);
+    let mut rest: Vec<u32> = Vec::with_capacity(n);
+    let mut improved = true;
+    while improved {
+        improved = false;
+        'moves: for len in 1..=3usize {
+            // Segment order[i .. i + len]; a path keeps its first and last node in place.
+            let (lo, hi) = if path { (1, n - 1) } else { (0, n) };
+            for i in lo..hi.saturating_sub(len - 1) {
+                if i + len > hi {
+                    break;
+                }
+                let (s0, s1) = (order[i], order[i + len - 1]);
+                let p = order[(i + n - 1) % n];
+                let q = order[(i + len) % n];
+                // No pruning on `removed`: without the triangle inequality an insertion can
+                // gain even when the removal does not.
+                let removed = c(p, s0) + c(s1, q) - c(p, q);
+                rest.clear();
+                rest.extend_from_slice(&order[i + len..]);
+                rest.extend_from_slice(&order[..i]);
+                // rest is the cycle q … p; insert between rest[j] and rest[j + 1].
+                let m = rest.len();
+                let edges = if path { m - 1 } else { m };
+                for j in 0..edges {
+                    let (a, b) = (rest[j], rest[(j + 1) % m]);
+                    if a == p && b == q {
+                        continue;
+                    }
+                    if path && !order_in_path(order, &rest, j) {
+                        continue;
+                    }
+                    let added = c(a, s0) + c(s1, b) - c(a, b);
+                    if removed - added > eps {
+                        let seg: Vec<u32> = order[i..i + len].to_vec();
+                        let mut out = Vec::with_capacity(n);
+                        out.extend_from_slice(&rest[..=j]);
+                        out.extend_from_slice(&seg);
+                        out.extend_from_slice(&rest[j + 1..]);
+                        if path {
+                            // Back to first … last: rotate so the original first node leads.
+                            let first = order[0];
+                            let at = out.iter().position(|&v| v == first).unwrap_or(0);
+                            out.rotate_left(at);
+                        }
+                        *order = out;
+                        improved = true;
+                        break 'moves;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// In a path, the closing edge last → first is not an edge: skip inserting there.
+fn order_in_path(order: &[u32], rest: &[u32], j: usize) -> bool {
+    let (first, last) = (order[0], order[order.len() - 1]);
+    !(rest[j] == last && rest[(j + 1) % rest.len()] == first)
+}
+
 fn in_segment(tour: &Tour, first: u32, len: usize, v: u32) -> bool {
     let n = tour.len();
     (tour.pos[v as usize] as usize + n - tour.pos[first as usize] as usize) % n < len
@@ -410,6 +481,63 @@ mod tests {
             assert!(cost(&t) < 0.5 * before, "{} vs {before}", cost(&t));
             for (p, &v) in t.order.iter().enumerate() {
                 assert_eq!(t.pos[v as usize] as usize, p);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod directed_tests {
+    use super::*;
+    use crate::plan::aco::DenseCosts;
+    use rand::{RngExt, SeedableRng};
+
+    fn cost(c: &DenseCosts, o: &[u32], path: bool) -> f64 {
+        let n = o.len();
+        let edges = if path { n - 1 } else { n };
+        (0..edges)
+            .map(|i| c.cost(o[i] as usize, o[(i + 1) % n] as usize))
+            .sum()
+    }
+
+    #[test]
+    fn directed_or_opt_improves_keeps_ends_and_leaves_no_single_move() {
+        let n = 25;
+        for seed in 0..6u64 {
+            let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let m: Vec<f64> = (0..n * n).map(|_| r.random::<f64>() * 100.0).collect();
+            let c = DenseCosts::from_fn(n, |i, j| m[i * n + j]);
+            for path in [false, true] {
+                let mut o: Vec<u32> = (0..n as u32).collect();
+                let before = cost(&c, &o, path);
+                directed_or_opt(&c, &mut o, path, 1e-9);
+                let after = cost(&c, &o, path);
+                assert!(after < before, "{after} vs {before}");
+                let mut sorted = o.clone();
+                sorted.sort_unstable();
+                assert_eq!(sorted, (0..n as u32).collect::<Vec<_>>());
+                if path {
+                    assert_eq!((o[0], o[n - 1]), (0, n as u32 - 1));
+                }
+                // No single interior node can move anywhere for a gain.
+                let lo = usize::from(path);
+                for i in lo..n - lo {
+                    for j in 0..n {
+                        let mut t = o.clone();
+                        let v = t.remove(i);
+                        if j > t.len() || (path && (j == 0 || j == t.len())) {
+                            continue;
+                        }
+                        t.insert(j, v);
+                        if path && (t[0] != o[0] || t[n - 1] != o[n - 1]) {
+                            continue;
+                        }
+                        assert!(
+                            cost(&c, &t, path) >= after - 1e-6,
+                            "seed {seed} i {i} j {j}"
+                        );
+                    }
+                }
             }
         }
     }

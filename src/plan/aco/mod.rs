@@ -21,10 +21,11 @@
 //! thread count. A run cut short by a clock-driven `stop` is of course only as reproducible as
 //! the moment the clock fires.
 //!
-//! Costs: any non-negative costs. The local search reverses segments, which is only sound for
-//! symmetric costs, so it runs only when [`Costs::is_symmetric`] says so; on asymmetric costs
-//! the colony works alone (all lengths stay exact: every reported cost is recomputed from the
-//! order with the caller's own costs).
+//! Costs: any finite non-negative costs. 2-opt and the segment-reversing Or-opt assume
+//! symmetric costs, so they run only when [`Costs::is_symmetric`] says so; on asymmetric costs
+//! the iteration's best ant gets a direction-keeping Or-opt instead (slower, O(n²) a pass, but
+//! exact). Lengths are always exact: every reported cost is recomputed from the order with the
+//! caller's own costs.
 
 mod candidates;
 mod colony;
@@ -164,7 +165,8 @@ pub struct Params {
     /// Iteration limit (Algorithm 2, Step 6). Also the scale of the fuzzy controller's
     /// iteration input (Eq. 15), together with [`Budget::used`].
     pub iterations: usize,
-    /// 2-opt + Or-opt on every ant's tour (symmetric costs only).
+    /// 2-opt + Or-opt on every ant's tour (symmetric costs); direction-keeping Or-opt on each
+    /// iteration's best tour (asymmetric costs).
     pub local_search: bool,
     pub seed: u64,
     /// Worker threads for the ants; the result does not depend on it.

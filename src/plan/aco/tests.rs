@@ -263,25 +263,33 @@ fn asymmetric_costs_give_exact_lengths() {
     for shape in [Shape::Closed, Shape::Path { start: 0, end: 39 }] {
         let s = solve(&c, shape, &Params::default(), &never).unwrap();
         assert_valid(&c, shape, &s);
-        // The colony alone still beats a random order by far (mean edge ≈ 26).
-        assert!(s.cost < 20.0 * 40.0, "{}", s.cost);
+        // Direction-keeping Or-opt on top of the colony helps.
+        let bare = Params {
+            local_search: false,
+            ..Params::default()
+        };
+        let b = solve(&c, shape, &bare, &never).unwrap();
+        assert_valid(&c, shape, &b);
+        assert!(s.cost < b.cost, "{} vs {}", s.cost, b.cost);
     }
 }
 
 #[test]
-fn colony_alone_solves_small_asymmetric_instances() {
-    for seed in 0..3 {
-        let c = asymmetric(13, 60 + seed);
-        let shape = Shape::Path { start: 0, end: 12 };
+fn colony_solves_small_asymmetric_instances_exactly() {
+    for (seed, shape) in [
+        Shape::Path { start: 0, end: 12 },
+        Shape::Closed,
+        Shape::Path { start: 5, end: 2 },
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let c = asymmetric(13, 60 + seed as u64);
         let s = solve(&c, shape, &Params::default(), &never).unwrap();
         assert_ne!(s.reason, StopReason::Exact);
         assert_valid(&c, shape, &s);
         let best = length(&c, shape, &exact::solve(&c, shape));
-        assert!(
-            s.cost <= best * 1.02 + 1e-9,
-            "seed {seed}: {} vs {best}",
-            s.cost
-        );
+        assert!(s.cost <= best + 1e-9, "seed {seed}: {} vs {best}", s.cost);
     }
 }
 
