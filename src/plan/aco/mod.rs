@@ -8,20 +8,24 @@
 //! local search only has to repair a few edges per ant. The paper's own colony stays selectable
 //! through [`Variant`], [`Construction`] and [`Params::local_search`].
 //!
-//! Submodules, one job each: [`candidates`] (nearest-neighbour lists), [`fuzzy`] (the
-//! controller of Tables 2–3), [`pheromone`] (trails, evaporation, bounds), [`construct`]
-//! (one ant's walk, Eq. 13), [`local_search`] (2-opt + Or-opt), [`exact`] (tiny instances by
-//! dynamic programming), [`colony`] (the loop of Algorithm 2).
+//! Submodules, one job each: `candidates` (nearest-neighbour lists), [`fuzzy`] (the
+//! controller of Tables 2–3), `pheromone` (trails, evaporation, bounds), `construct` (one
+//! ant's walk, Eq. 13), `local_search` (2-opt + Or-opt), `exact` (up to 12 nodes by
+//! Held–Karp dynamic programming), `colony` (the loop of Algorithm 2), `rng` (per-ant streams).
+//! All of it is written here rather than taken from a crate: no maintained Rust crate offers
+//! an ant colony with these variants, fixed-end paths and a cost callback, and the colony is
+//! the subject of the paper this project implements.
 //!
 //! Determinism: every ant draws from its own random stream seeded from `(seed, iteration,
 //! ant)`, ants are reduced in index order, so the result depends on the seed only — not on the
 //! thread count. A run cut short by a clock-driven `stop` is of course only as reproducible as
 //! the moment the clock fires.
 //!
-//! Costs: any non-negative costs. The local search reverses segments, which is only sound for
-//! symmetric costs, so it runs only when [`Costs::is_symmetric`] says so; on asymmetric costs
-//! the colony works alone (all lengths stay exact: every reported cost is recomputed from the
-//! order with the caller's own costs).
+//! Costs: any finite non-negative costs. 2-opt and the segment-reversing Or-opt assume
+//! symmetric costs, so they run only when [`Costs::is_symmetric`] says so; on asymmetric costs
+//! the iteration's best ant gets a direction-keeping Or-opt instead (slower, O(n²) a pass, but
+//! exact). Lengths are always exact: every reported cost is recomputed from the order with the
+//! caller's own costs.
 
 mod candidates;
 mod colony;
@@ -161,7 +165,8 @@ pub struct Params {
     /// Iteration limit (Algorithm 2, Step 6). Also the scale of the fuzzy controller's
     /// iteration input (Eq. 15), together with [`Budget::used`].
     pub iterations: usize,
-    /// 2-opt + Or-opt on every ant's tour (symmetric costs only).
+    /// 2-opt + Or-opt on every ant's tour (symmetric costs); direction-keeping Or-opt on each
+    /// iteration's best tour (asymmetric costs).
     pub local_search: bool,
     pub seed: u64,
     /// Worker threads for the ants; the result does not depend on it.
@@ -252,11 +257,20 @@ pub enum AcoError {
     BadCost { from: usize, to: usize, cost: f64 },
     #[error("the colony needs at least one ant")]
     NoAnts,
+    #[error("the paper's construction keeps a trail on all n² edges; {0} nodes is too many (at most {max}), use candidate lists", max = MAX_DENSE_NODES)]
+    TooLargeForDense(usize),
 }
+
+/// Largest instance for [`Construction::Paper`] (two n² tables of f64: 2 × 128 MB here).
+pub const MAX_DENSE_NODES: usize = 4000;
 
 /// Cost of `order` under `shape`.
 pub fn order_cost(costs: &dyn Costs, shape: Shape, order: &[usize]) -> f64 {
-    let mut c: f64 = order.windows(2).map(|w| costs.cost(w[0], w[1])).sum();
+    // Summed from +0.0: an empty float sum is −0.0, which would print as "-0".
+    let mut c = 0.0;
+    for w in order.windows(2) {
+        c += costs.cost(w[0], w[1]);
+    }
     if shape == Shape::Closed && order.len() > 1 {
         c += costs.cost(order[order.len() - 1], order[0]);
     }
@@ -315,6 +329,9 @@ pub fn solve_with_budget(
     }
     if params.ants == 0 {
         return Err(AcoError::NoAnts);
+    }
+    if params.construction == Construction::Paper && n > MAX_DENSE_NODES {
+        return Err(AcoError::TooLargeForDense(n));
     }
     if n <= exact::MAX_NODES {
         check_costs(costs)?;
