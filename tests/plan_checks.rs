@@ -31,20 +31,24 @@ fn default_plan_meets_every_constraint() {
         seen.dedup();
         assert_eq!(seen.len(), 68, "{sensor}");
     }
-    // Totals add up.
-    let d: f64 = p.sorties.iter().map(|s| s.length_km.0).sum();
+    // Totals add up: distance over the reconnaissance sorties (relays have their own).
+    let d: f64 = p
+        .sorties
+        .iter()
+        .filter(|s| s.role == sortie::scenario::Role::Recon)
+        .map(|s| s.length_km.0)
+        .sum();
     assert!((d - p.totals.distance_km.0).abs() < 1e-6);
     let landing = p.sorties.iter().map(|s| s.landing_h.0).fold(0.0, f64::max);
     assert!((landing - p.totals.makespan_h.0).abs() < 1e-9);
-    assert_eq!(
-        p.totals.airframes_used.get("FY-1").copied().unwrap_or(0) as usize,
-        {
-            let mut ids: Vec<&str> = p.sorties.iter().map(|s| s.airframe_id.as_str()).collect();
-            ids.sort();
-            ids.dedup();
-            ids.len()
-        }
-    );
+    for ty in ["FY-1", "FY-2"] {
+        let of_type: Vec<_> = p.sorties.iter().filter(|s| s.airframe_type == ty).collect();
+        assert_eq!(
+            p.totals.airframes_used.get(ty).copied().unwrap_or(0) as usize,
+            common::airframes(&of_type),
+            "{ty}"
+        );
+    }
     // The lat/lon path is the local path in WGS84.
     let frame = p.scenario.frame();
     for s in &p.sorties {
@@ -108,7 +112,13 @@ fn forced_clusters_and_objectives_still_meet_every_constraint() {
         assert!(bad.is_empty(), "{k:?} {objective:?}: {bad:#?}");
         if let Some(k) = k {
             assert_eq!(p.clusters.len(), k);
-            assert_eq!(p.sorties.len(), 2 * k);
+            let recon = p
+                .sorties
+                .iter()
+                .filter(|s| s.role == sortie::scenario::Role::Recon);
+            assert_eq!(recon.count(), 2 * k);
+            let relay_bad = common::relay_violations(&p.scenario, &p.sorties);
+            assert!(relay_bad.is_empty(), "{k:?}: {relay_bad:#?}");
         }
     }
 }
@@ -160,7 +170,8 @@ fn auto_k_is_the_fewest_that_fit_and_fewer_are_refused() {
         .count();
     let k = if s1 > 0 { s1 } else { auto.clusters.len() };
     assert!(k > 1);
-    assert!(common::violations(&auto, true).is_empty());
+    let bad = common::violations(&auto, true);
+    assert!(bad.is_empty(), "{bad:#?}");
     let fewer = plan(
         &sc,
         &PlanOptions {

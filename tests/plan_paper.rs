@@ -66,9 +66,14 @@ fn paper_mode_gives_the_papers_external_mileage() {
     assert!(common::violations(&p, false).is_empty());
     // Capacity is not enforced, as in the paper: P01 has four FY-1 in the air at 0 h and the
     // plan says so.
-    let p01 = p.sorties.iter().filter(|s| s.base == "P01").count();
+    let recon: Vec<_> = p
+        .sorties
+        .iter()
+        .filter(|s| s.role == sortie::scenario::Role::Recon)
+        .collect();
+    let p01 = recon.iter().filter(|s| s.base == "P01").count();
     assert_eq!(p01, 4);
-    assert!(p.sorties.iter().all(|s| s.takeoff_h.0 == 0.0));
+    assert!(recon.iter().all(|s| s.takeoff_h.0 == 0.0));
     assert!(
         p.notes
             .iter()

@@ -8,7 +8,7 @@ use sortie::scenario::*;
 use sortie::units::*;
 use std::collections::BTreeMap;
 
-const STEP_H: f64 = 10.0 / 3600.0;
+mod common;
 
 fn scenario(relays_at_base: u32) -> Scenario {
     let mut fleet = BTreeMap::new();
@@ -88,120 +88,12 @@ fn recon(id: &str, takeoff: f64, path: &[(f64, f64)]) -> Sortie {
     }
 }
 
-/// (time, position) of every path point, from the sortie's own timing rule.
-fn timed(s: &Sortie, speed: f64) -> Vec<(f64, Point2)> {
-    match &s.times_h {
-        Some(t) => t
-            .iter()
-            .map(|t| t.0)
-            .zip(s.path_km.iter().copied())
-            .collect(),
-        None => {
-            let mut t = s.takeoff_h.0;
-            let mut out = vec![(t, s.path_km[0])];
-            for w in s.path_km.windows(2) {
-                t += w[0].distance(w[1]).0 / speed;
-                out.push((t, w[1]));
-            }
-            out
-        }
-    }
-}
-
-fn at(track: &[(f64, Point2)], t: f64) -> Option<Point2> {
-    if t < track[0].0 || t > track[track.len() - 1].0 {
-        return None;
-    }
-    for w in track.windows(2) {
-        if t <= w[1].0 {
-            let f = if w[1].0 > w[0].0 {
-                (t - w[0].0) / (w[1].0 - w[0].0)
-            } else {
-                1.0
-            };
-            return Some(w[0].1.lerp(w[1].1, f));
-        }
-    }
-    Some(track[track.len() - 1].1)
-}
-
-/// Checks every relay property by simulation; returns the number of relay airframes.
+/// Every relay property by simulation (tests/common); returns the number of relay airframes.
 fn check(sc: &Scenario, recon: &[Sortie], relays: &[Sortie]) -> usize {
-    let relay_ty = sc.airframe("FY-2").unwrap();
-    let range = relay_ty.relay_range.unwrap().0;
-    let radar = &sc.groups[0].radar;
-    let rt: Vec<Vec<(f64, Point2)>> = relays.iter().map(|s| timed(s, 300.0)).collect();
-    for (s, track) in relays.iter().zip(&rt) {
-        assert_eq!(s.role, Role::Relay);
-        let home = sc.base(&s.base).unwrap().position;
-        assert_eq!(track[0].1, home, "{} does not take off from its base", s.id);
-        assert_eq!(
-            track[track.len() - 1].1,
-            home,
-            "{} does not land at its base",
-            s.id
-        );
-        let flight = track[track.len() - 1].0 - track[0].0;
-        assert!(
-            flight <= relay_ty.endurance.0 + 1e-9,
-            "{}: {flight} h > endurance",
-            s.id
-        );
-        assert!((s.time_h.0 - flight).abs() < 1e-9);
-        for w in track.windows(2) {
-            let dt = w[1].0 - w[0].0;
-            let d = w[0].1.distance(w[1].1).0;
-            assert!(dt >= 0.0, "{}: time runs backwards", s.id);
-            assert!(
-                d <= 300.0 * dt + 1e-6,
-                "{}: {d} km in {dt} h is faster than 300 km/h",
-                s.id
-            );
-        }
-    }
-    for r in recon {
-        let track = timed(r, 200.0);
-        let mut t = track[0].0;
-        while t <= track[track.len() - 1].0 {
-            let p = at(&track, t).unwrap();
-            if p.distance(radar.position).0 <= radar.radius.0 {
-                let nearest = rt
-                    .iter()
-                    .filter_map(|x| at(x, t))
-                    .map(|q| q.distance(p).0)
-                    .fold(f64::INFINITY, f64::min);
-                assert!(
-                    nearest <= range,
-                    "{} at {t:.4} h is {nearest:.2} km from the nearest relay",
-                    r.id
-                );
-            }
-            t += STEP_H;
-        }
-    }
-    // Capacity: at no instant more relays of a base in the air than it owns.
-    let t_end = rt.iter().map(|x| x[x.len() - 1].0).fold(0.0, f64::max);
-    let t_start = rt.iter().map(|x| x[0].0).fold(f64::INFINITY, f64::min);
-    let mut t = t_start;
-    while t <= t_end {
-        for base in &sc.bases {
-            let up = relays
-                .iter()
-                .zip(&rt)
-                .filter(|(s, x)| s.base == base.name && at(x, t).is_some())
-                .count();
-            assert!(
-                up as u32 <= base.owns("FY-2"),
-                "{} has {up} relays up at {t} h",
-                base.name
-            );
-        }
-        t += STEP_H;
-    }
-    let mut ids: Vec<&str> = relays.iter().map(|s| s.airframe_id.as_str()).collect();
-    ids.sort();
-    ids.dedup();
-    ids.len()
+    let all: Vec<Sortie> = recon.iter().chain(relays).cloned().collect();
+    let bad = common::relay_violations(sc, &all);
+    assert!(bad.is_empty(), "{bad:#?}");
+    common::airframes(&relays.iter().collect::<Vec<_>>())
 }
 
 /// Out to the radar area and back along x = `x`.

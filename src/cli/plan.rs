@@ -1,8 +1,10 @@
-//! `sortie plan SCENARIO --out DIR`: plan a scenario and write `plan.json` and `report.md`.
+//! `sortie plan SCENARIO --out DIR`: plan a scenario (reconnaissance sorties and their relays),
+//! fly every sortie into its MAVLink mission, check the missions before takeoff, and write
+//! `plan.json`, `report.md`, `<sortie>.plan`, `<sortie>.waypoints`, `plan.geojson`, `map.svg`.
 //!
-//! Planning happens entirely before anything is written; the files are then written into a
-//! fresh sibling directory and moved into DIR, so a failed plan (or a failed write) leaves DIR
-//! as it was.
+//! Planning and the checks happen entirely before anything is written; the files are then
+//! written into a fresh sibling directory and moved into DIR, so a failed plan, a mission that
+//! fails its checks, or a failed write leaves DIR as it was.
 
 use super::{Failure, Outcome};
 use anyhow::Context;
@@ -51,6 +53,14 @@ pub struct Args {
     /// No progress bar and no summary.
     #[arg(long)]
     quiet: bool,
+    /// Plan no communication relays.
+    #[arg(long)]
+    no_relays: bool,
+    /// The most a reconnaissance take-off may be delayed so that fewer relays serve (0: never).
+    #[arg(long, value_name = "HOURS", default_value_t = 4.0)]
+    relay_delay_max: f64,
+    #[command(flatten)]
+    flight: super::export::FlightArgs,
 }
 
 pub fn run(args: Args) -> Outcome {
@@ -64,8 +74,16 @@ pub fn run(args: Args) -> Outcome {
             ObjectiveArg::Makespan => Objective::Makespan,
         },
         paper: args.paper,
+        relays: !args.no_relays,
+        relay_max_delay: sortie::units::Hours(args.relay_delay_max),
         ..PlanOptions::default()
     };
+    if !(args.relay_delay_max.is_finite() && args.relay_delay_max >= 0.0) {
+        return Err(Failure::input(anyhow::anyhow!(
+            "--relay-delay-max {}: must be a non-negative number of hours",
+            args.relay_delay_max
+        )));
+    }
     let deadline = match args.time_limit {
         Some(s) if s.is_finite() && s >= 0.0 => Some(Instant::now() + Duration::from_secs_f64(s)),
         Some(s) => {
@@ -108,20 +126,29 @@ pub fn run(args: Args) -> Outcome {
             PlanError::BadClusterCount { .. }
             | PlanError::UnknownSensor(_)
             | PlanError::Paper(_) => Failure::input(what),
-            PlanError::NoTargets | PlanError::NoRecon | PlanError::Endurance(_) => {
-                Failure::work(what)
-            }
+            PlanError::NoTargets
+            | PlanError::NoRecon
+            | PlanError::Endurance(_)
+            | PlanError::Relay(_) => Failure::work(what),
         }
     })?;
     let json = serde_json::to_vec_pretty(&plan)
         .context("serialising the plan")
         .map_err(Failure::work)?;
     let report = sortie::formats::report::render(&plan);
-    write_all_or_nothing(
-        &args.out,
-        &[("plan.json", json), ("report.md", report.into_bytes())],
-    )
-    .map_err(Failure::work)?;
+    let (flight_files, checks) = sortie::formats::flight_files(&plan, &args.flight.options())
+        .map_err(|e| {
+            Failure::work(anyhow::anyhow!(
+                "{}: the plan's missions cannot be written: {e}",
+                args.scenario.display()
+            ))
+        })?;
+    let mut files: Vec<(String, Vec<u8>)> = vec![
+        ("plan.json".into(), json),
+        ("report.md".into(), report.into_bytes()),
+    ];
+    files.extend(flight_files.into_iter().map(|(n, t)| (n, t.into_bytes())));
+    write_all_or_nothing(&args.out, &files).map_err(Failure::work)?;
     let elapsed = started.elapsed().as_secs_f64();
     if args.json {
         let summary = serde_json::json!({
@@ -146,10 +173,25 @@ pub fn run(args: Args) -> Outcome {
             t.exposure_h.0,
             t.makespan_h.0
         );
+        if let Some(r) = &plan.relays {
+            println!(
+                "relays: {} sorties by {} airframes (lower bound {})",
+                plan.sorties
+                    .iter()
+                    .filter(|s| s.role == sortie::scenario::Role::Relay)
+                    .count(),
+                r.airframes,
+                r.lower_bound
+            );
+        }
         println!(
-            "wrote {} and {}",
-            args.out.join("plan.json").display(),
-            args.out.join("report.md").display()
+            "pre-takeoff checks: {} missions pass",
+            checks.missions.len()
+        );
+        println!(
+            "wrote {} files into {}: plan.json, report.md, map.svg, plan.geojson, a .plan and a .waypoints per sortie",
+            files.len(),
+            args.out.display()
         );
     }
     Ok(())
@@ -157,7 +199,7 @@ pub fn run(args: Args) -> Outcome {
 
 /// Write `files` into `dir` so that either all of them land or none does: they are written
 /// into a fresh sibling directory first, then moved in.
-fn write_all_or_nothing(dir: &Path, files: &[(&str, Vec<u8>)]) -> anyhow::Result<()> {
+fn write_all_or_nothing(dir: &Path, files: &[(String, Vec<u8>)]) -> anyhow::Result<()> {
     let parent = match dir.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),

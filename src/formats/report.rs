@@ -56,7 +56,7 @@ pub fn render(plan: &Plan) -> String {
                 .map(move |t| (t.name.as_str(), g.name.as_str()))
         })
         .collect();
-    for s in &plan.sorties {
+    for s in plan.sorties.iter().filter(|s| s.role == Role::Recon) {
         let _ = writeln!(
             out,
             "| {} | {} | {} | {} | {} | {:.2} | {:.4} | {:.2} | {:.2} | {:.4} | {:.4} | {} |",
@@ -77,8 +77,12 @@ pub fn render(plan: &Plan) -> String {
             s.observations.len()
         );
     }
+    relays(&mut out, plan);
     let t = &plan.totals;
-    let _ = writeln!(out, "\n## Totals\n");
+    let _ = writeln!(
+        out,
+        "\n## Totals (reconnaissance sorties; relays in Table 6)\n"
+    );
     let _ = writeln!(out, "| | |\n|---|---:|");
     let _ = writeln!(out, "| Distance flown | {:.2} km |", t.distance_km.0);
     let _ = writeln!(
@@ -101,6 +105,56 @@ pub fn render(plan: &Plan) -> String {
         }
     }
     out
+}
+
+/// Table 6: the relay sorties, in the paper's layout (base, relay, mileage outside and inside
+/// radar range, flight time), with what each covers and the lower bound.
+fn relays(out: &mut String, plan: &Plan) {
+    let Some(r) = &plan.relays else { return };
+    let radars: Vec<_> = plan
+        .scenario
+        .groups
+        .iter()
+        .map(|g| g.radar.clone())
+        .collect();
+    let _ = writeln!(out, "\n## Table 6. Communication relays\n");
+    let _ = writeln!(
+        out,
+        "| Take-off base | Relay | External flight mileage (km) | Internal flight mileage (km) | Flight time (h) | Take-off (h) | Landing (h) | Covers (sortie, from–to h) |"
+    );
+    let _ = writeln!(out, "|---|---|---:|---:|---:|---:|---:|---|");
+    for s in plan.sorties.iter().filter(|s| s.role == Role::Relay) {
+        let inside = crate::plan::exposure::inside_length(&s.path_km, &radars).0;
+        let covers: Vec<String> = s
+            .covers
+            .iter()
+            .map(|c| format!("{} {:.2}–{:.2}", c.sortie, c.from_h.0, c.to_h.0))
+            .collect();
+        let _ = writeln!(
+            out,
+            "| {} | {} | {:.2} | {:.2} | {:.4} | {:.2} | {:.2} | {} |",
+            s.base,
+            s.id,
+            s.length_km.0 - inside,
+            inside,
+            s.time_h.0,
+            s.takeoff_h.0,
+            s.landing_h.0,
+            covers.join("; ")
+        );
+    }
+    let _ = writeln!(
+        out,
+        "\n{} relay airframes, {:.2} km, {:.4} h in all. Lower bound: {} — {}.",
+        r.airframes, r.distance_km.0, r.flight_time_h.0, r.lower_bound, r.bound_reason
+    );
+    for d in &r.delays {
+        let _ = writeln!(
+            out,
+            "\n{} takes off {:.2} h later than the allocation put it, so that fewer relays serve.",
+            d.sortie, d.by_h.0
+        );
+    }
 }
 
 /// "P01-A01-A08-A02-P01": the base, the subgroups in the order the sortie first observes

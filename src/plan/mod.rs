@@ -51,7 +51,9 @@ pub mod sensors;
 pub mod timeline;
 
 pub use allocate::Objective;
-pub use model::{Cluster, Cover, Observation, PLAN_SCHEMA, Plan, Sortie, Totals};
+pub use model::{
+    Cluster, Cover, Delay, Observation, PLAN_SCHEMA, Plan, RelaySummary, Sortie, Totals,
+};
 
 use crate::scenario::{Role, Scenario, SensorKind};
 use crate::units::{Hours, Km, Point2};
@@ -85,6 +87,10 @@ pub struct PlanOptions {
     pub paper: bool,
     /// Route engine settings; its seed is derived from the plan's.
     pub colony: aco::Params,
+    /// Plan communication relays for the reconnaissance sorties ([`relay`]).
+    pub relays: bool,
+    /// How much a reconnaissance take-off may be delayed so that fewer relays serve.
+    pub relay_max_delay: Hours,
 }
 
 impl Default for PlanOptions {
@@ -95,6 +101,8 @@ impl Default for PlanOptions {
             objective: Objective::FlightTime,
             paper: false,
             colony: aco::Params::default(),
+            relays: true,
+            relay_max_delay: Hours(4.0),
         }
     }
 }
@@ -123,6 +131,8 @@ pub enum PlanError {
     Endurance(String),
     #[error("reproduction mode: {0}")]
     Paper(String),
+    #[error("relays: {0}")]
+    Relay(#[from] relay::RelayError),
 }
 
 /// Plan a scenario. `progress` hears about stages and routes; `stop` returning true makes
@@ -170,7 +180,7 @@ pub fn plan(
     } else {
         search::choose(&ctx, opts, &dendrogram, progress, stop)?
     };
-    Ok(ctx.assemble(ev, notes, progress, stop))
+    ctx.assemble(ev, notes, progress, stop)
 }
 
 /// What every level needs to know about the scenario, computed once.
@@ -190,6 +200,9 @@ pub(crate) struct Ctx<'a> {
     /// Required sensors (scenario indices).
     pub sensors: Vec<usize>,
     pub leg: Km,
+    pub relays: bool,
+    /// Zero when take-offs must stay where allocation put them (the makespan objective).
+    pub relay_max_delay: Hours,
 }
 
 /// One way to fly a target group from one base: the order, and one route per sensor.
@@ -320,6 +333,13 @@ impl<'a> Ctx<'a> {
             recon,
             sensors,
             leg: sensors::imaging_leg_length(turn),
+            relays: opts.relays,
+            // The paper flies every sortie at once; makespan would only lose by a delay.
+            relay_max_delay: if opts.paper || opts.objective == Objective::Makespan {
+                Hours(0.0)
+            } else {
+                opts.relay_max_delay
+            },
         })
     }
 
@@ -685,7 +705,7 @@ impl<'a> Ctx<'a> {
         mut notes: Vec<String>,
         progress: &(dyn Fn(Progress) + Sync),
         stop: &(dyn Fn() -> bool + Sync),
-    ) -> Plan {
+    ) -> Result<Plan, PlanError> {
         let frame = self.sc.frame();
         let mut sorties = Vec::new();
         let mut clusters = Vec::new();
@@ -741,10 +761,66 @@ impl<'a> Ctx<'a> {
                 .total_cmp(&b.takeoff_h.0)
                 .then(a.id.cmp(&b.id))
         });
+        let relays = self.add_relays(&mut sorties, &mut notes)?;
         notes.extend(self.binding_notes(&sorties));
-        notes.extend(self.bounds(&sorties, &external, progress, stop));
-        notes.extend(paper::comparison(self, &sorties));
-        finish(self, sorties, clusters, notes)
+        let recon: Vec<Sortie> = sorties
+            .iter()
+            .filter(|s| s.role == Role::Recon)
+            .cloned()
+            .collect();
+        notes.extend(self.bounds(&recon, &external, progress, stop));
+        notes.extend(paper::comparison(self, &recon));
+        Ok(finish(self, sorties, clusters, notes, relays))
+    }
+
+    /// Plan relays for the reconnaissance sorties among `sorties` and add them, delaying
+    /// take-offs where that lets fewer relays serve.
+    pub(crate) fn add_relays(
+        &self,
+        sorties: &mut Vec<Sortie>,
+        notes: &mut Vec<String>,
+    ) -> Result<Option<RelaySummary>, PlanError> {
+        if !self.relays {
+            return Ok(None);
+        }
+        let mut recon: Vec<Sortie> = sorties
+            .iter()
+            .filter(|s| s.role == Role::Recon)
+            .cloned()
+            .collect();
+        let (plan, delays) = relay::plan_relays_shifting(
+            self.sc,
+            &mut recon,
+            &relay::RelayOptions::default(),
+            self.relay_max_delay.0,
+        )?;
+        if plan.sorties.is_empty() && plan.lower_bound == 0 {
+            return Ok(None);
+        }
+        notes.extend(plan.notes.iter().cloned());
+        let summary = RelaySummary {
+            airframes: plan.airframes,
+            lower_bound: plan.lower_bound,
+            bound_reason: plan.bound_reason.clone(),
+            distance_km: plan.sorties.iter().map(|s| s.length_km).sum(),
+            flight_time_h: plan.sorties.iter().map(|s| s.time_h).sum(),
+            delays: delays
+                .into_iter()
+                .map(|(sortie, by)| Delay {
+                    sortie,
+                    by_h: Hours(by),
+                })
+                .collect(),
+        };
+        *sorties = recon;
+        sorties.extend(plan.sorties);
+        sorties.sort_by(|a, b| {
+            a.takeoff_h
+                .0
+                .total_cmp(&b.takeoff_h.0)
+                .then(a.id.cmp(&b.id))
+        });
+        Ok(Some(summary))
     }
 
     /// Subgroup names for a message: the first few, and how many in all.
@@ -768,6 +844,7 @@ pub(crate) fn finish(
     sorties: Vec<Sortie>,
     clusters: Vec<Cluster>,
     notes: Vec<String>,
+    relays: Option<RelaySummary>,
 ) -> Plan {
     let mut used: BTreeMap<String, std::collections::BTreeSet<String>> = BTreeMap::new();
     for s in &sorties {
@@ -775,11 +852,12 @@ pub(crate) fn finish(
             .or_default()
             .insert(s.airframe_id.clone());
     }
+    let recon = || sorties.iter().filter(|s| s.role == Role::Recon);
     let totals = Totals {
-        distance_km: sorties.iter().map(|s| s.length_km).sum(),
-        flight_time_h: sorties.iter().map(|s| s.time_h).sum(),
-        exposure_h: sorties.iter().map(|s| s.exposure_h).sum(),
-        outside_h: sorties.iter().map(|s| s.time_h - s.exposure_h).sum(),
+        distance_km: recon().map(|s| s.length_km).sum(),
+        flight_time_h: recon().map(|s| s.time_h).sum(),
+        exposure_h: recon().map(|s| s.exposure_h).sum(),
+        outside_h: recon().map(|s| s.time_h - s.exposure_h).sum(),
         makespan_h: Hours(sorties.iter().map(|s| s.landing_h.0).fold(0.0, f64::max)),
         airframes_used: used.into_iter().map(|(k, v)| (k, v.len() as u32)).collect(),
     };
@@ -791,5 +869,6 @@ pub(crate) fn finish(
         sorties,
         totals,
         notes,
+        relays,
     }
 }

@@ -27,6 +27,31 @@ pub struct Plan {
     /// Readings taken and constraints that bound the plan, in words, for the report.
     #[serde(default)]
     pub notes: Vec<String>,
+    /// The communication relays planned (their sorties are in `sorties`, role `relay`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relays: Option<RelaySummary>,
+}
+
+/// What the relay planning found: how many relay airframes, against which lower bound.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RelaySummary {
+    /// Distinct relay airframes flown.
+    pub airframes: u32,
+    /// No plan can do with fewer relays in the air at once (or airframes, when a relief is
+    /// unavoidable).
+    pub lower_bound: u32,
+    pub bound_reason: String,
+    pub distance_km: Km,
+    pub flight_time_h: Hours,
+    /// Reconnaissance take-offs delayed so that fewer relays serve.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub delays: Vec<Delay>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Delay {
+    pub sortie: String,
+    pub by_h: Hours,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -82,13 +107,16 @@ pub struct Cover {
     pub to_h: Hours,
 }
 
+/// Distance, flight time and exposure are the reconnaissance sorties' (the paper's Eq. 11
+/// objective); relays have their own figures in [`RelaySummary`]. Makespan and airframes
+/// count every sortie.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Totals {
     pub distance_km: Km,
     pub flight_time_h: Hours,
-    /// Time inside radar range, all sorties (t1).
+    /// Time inside radar range, reconnaissance sorties (t1).
     pub exposure_h: Hours,
-    /// Time outside radar range, all sorties (t2).
+    /// Time outside radar range, reconnaissance sorties (t2).
     pub outside_h: Hours,
     /// When the last airframe lands.
     pub makespan_h: Hours,

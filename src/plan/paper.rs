@@ -200,9 +200,15 @@ pub(crate) fn plan(
             worst.id, worst.time_h.0, usable.0
         ));
     }
+    let relays = ctx.add_relays(&mut sorties, &mut notes)?;
     notes.extend(ctx.binding_notes(&sorties));
-    notes.extend(ctx.bounds(&sorties, &external, progress, stop));
-    Ok(super::finish(ctx, sorties, clusters, notes))
+    let recon: Vec<_> = sorties
+        .iter()
+        .filter(|s| s.role == crate::scenario::Role::Recon)
+        .cloned()
+        .collect();
+    notes.extend(ctx.bounds(&recon, &external, progress, stop));
+    Ok(super::finish(ctx, sorties, clusters, notes, relays))
 }
 
 /// On the paper's own scenario, how this plan compares with the paper's Table 5, and where

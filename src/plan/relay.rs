@@ -12,8 +12,8 @@
 //!   does that by orbiting as it goes, which the straight legs of `path_km` do not draw.
 //! - Every relay sortie takes off from and lands at the same base, owned airframes only, no
 //!   more in the air at once than the base owns, a turnaround on the ground between sorties, and
-//!   flight time within endurance × (1 − reserve_fraction), so the pre-takeoff check's reserve is
-//!   kept.
+//!   flight time within what the pre-takeoff check allows: endurance × (1 − reserve_fraction)
+//!   less the climb and descent and the allowance for turns, as for reconnaissance sorties.
 //! - One relay may serve several reconnaissance UAVs at once (it flies where all of them are in
 //!   range) and hand over from one to the next; a relay whose endurance runs out is relieved by
 //!   a fresh one at the point where it leaves.
@@ -153,13 +153,17 @@ impl Problem<'_> {
                     }
                 }
             }
-            let preferred = if sw > 0.0 {
+            // Serving someone: the centroid (with the ones about to start ramping in). Serving
+            // no one: head for the next start at the pace that arrives just in time, so the
+            // relay never waits on a spot.
+            let preferred = if !discs.is_empty() && sw > 0.0 {
                 Point2::new(sx / sw, sy / sw)
             } else if let Some((s, q)) = next_start {
                 // Between jobs: head for the next one, arriving just in time.
+                // Reaching `q` at sample `s` itself (not one before) keeps the relay moving.
                 let c = cur.unwrap_or(q);
-                let left = (s - k) as f64;
-                c.lerp(q, 1.0 / left.max(1.0))
+                let left = (s - k) as f64 + 1.0;
+                c.lerp(q, 1.0 / left)
             } else {
                 cur.unwrap_or_default()
             };
@@ -378,7 +382,12 @@ pub fn plan_relays(
     if fleet.is_empty() {
         return Err(RelayError::NoRelayAirframes(ty.name.clone()));
     }
-    let budget = ty.endurance.0 * (1.0 - scenario.options.reserve_fraction);
+    // The timetable may use what the pre-takeoff check leaves: endurance less the reserve, less
+    // the climb and descent, less the allowance for turns and WGS84 legs (as for reconnaissance).
+    let climb_h =
+        2.0 * ty.altitude.to_km().0 / super::CLIMB_ANGLE_DEG.to_radians().sin() / ty.speed.0;
+    let budget = (ty.endurance.0 * (1.0 - scenario.options.reserve_fraction) - climb_h)
+        / (1.0 + super::FLOWN_ALLOWANCE);
     let turnaround = scenario.options.turnaround.0;
     let speed = ty.speed.0;
     let (lower_bound, bound_reason) = {
@@ -410,6 +419,17 @@ pub fn plan_relays(
         let kend = k0 + track.len() - 1;
         let mut a = k0;
         loop {
+            // A relay taking over between two jobs of the duty meets the track where the next
+            // job starts rather than flying the gap.
+            if let Some(next) = duty
+                .iter()
+                .map(|&j| &problem.jobs[j])
+                .filter(|j| j.end >= a)
+                .map(|j| j.start.max(a))
+                .min()
+            {
+                a = next;
+            }
             let ta = problem.time(a);
             let mut best: Option<Candidate> = None;
             for (fi, af) in fleet.iter().enumerate() {
@@ -741,10 +761,11 @@ fn airframes_keep_turnaround(scenario: &Scenario, sorties: &[Sortie]) -> bool {
 }
 
 /// Relays for `recon`, delaying reconnaissance take-offs (by at most `max_delay_h` each) where
-/// that lets fewer relay airframes serve, then less relay flight time. Returns the plan and the
-/// delays applied (sortie id, hours); `recon` is updated in place. The search is greedy (one
-/// sortie at a time, delays that line one sortie's work up after another's, or on a half-hour
-/// grid) and only runs for up to `MAX_SHIFTED` sorties: each candidate is a full relay plan.
+/// that lets fewer relay airframes serve — only then: a delay costs the makespan. Returns the
+/// plan and the delays applied (sortie id, hours); `recon` is updated in place. The search is
+/// greedy: one sortie at a time, the smallest of the candidate delays (lining its work up after
+/// another's, or on a half-hour grid) that gives the fewest airframes; it only runs for up to
+/// `MAX_SHIFTED` sorties, as each candidate is a full relay plan.
 pub fn plan_relays_shifting(
     scenario: &Scenario,
     recon: &mut Vec<Sortie>,
@@ -752,12 +773,6 @@ pub fn plan_relays_shifting(
     max_delay_h: f64,
 ) -> Result<(RelayPlan, Vec<(String, f64)>), RelayError> {
     const MAX_SHIFTED: usize = 12;
-    let score = |p: &RelayPlan| {
-        (
-            p.airframes,
-            p.sorties.iter().map(|s| s.time_h.0).sum::<f64>(),
-        )
-    };
     let mut best = plan_relays(scenario, recon, opts);
     let mut delays: Vec<(String, f64)> = Vec::new();
     if recon.len() > MAX_SHIFTED || max_delay_h <= 0.0 {
@@ -780,6 +795,8 @@ pub fn plan_relays_shifting(
                 .filter_map(|(_, w)| w.map(|(_, end_j)| end_j - start_i + opts.step_h))
                 .collect();
             candidates.extend((1..=(2.0 * max_delay_h) as usize).map(|k| k as f64 * 0.5));
+            // The smallest delay that gives the fewest airframes for this sortie, if fewer than now.
+            let mut pick: Option<(f64, Vec<Sortie>, RelayPlan)> = None;
             for delay in candidates {
                 if delay <= 0.0 || delay > max_delay_h {
                     continue;
@@ -792,20 +809,22 @@ pub fn plan_relays_shifting(
                 let Ok(plan) = plan_relays(scenario, &trial, opts) else {
                     continue;
                 };
-                let better = match &best {
-                    Ok(b) => {
-                        score(&plan).0 < score(b).0
-                            || (score(&plan).0 == score(b).0 && score(&plan).1 < score(b).1 - 1e-6)
-                    }
+                let fewer = match &best {
+                    Ok(b) => plan.airframes < b.airframes,
                     Err(_) => true,
                 };
-                if better {
-                    *recon = trial;
-                    delays.push((recon[i].id.clone(), delay));
-                    best = Ok(plan);
-                    improved = true;
-                    break;
+                let smaller = pick
+                    .as_ref()
+                    .is_none_or(|(d, _, p)| (plan.airframes, delay) < (p.airframes, *d));
+                if fewer && smaller {
+                    pick = Some((delay, trial, plan));
                 }
+            }
+            if let Some((delay, trial, plan)) = pick {
+                *recon = trial;
+                delays.push((recon[i].id.clone(), delay));
+                best = Ok(plan);
+                improved = true;
             }
         }
         if !improved {

@@ -2,8 +2,8 @@
 //! independent of the planner's own code.
 #![allow(dead_code)]
 
-use sortie::plan::Plan;
-use sortie::scenario::Scenario;
+use sortie::plan::{Plan, Sortie};
+use sortie::scenario::{Role, Scenario};
 use sortie::units::Point2;
 use std::collections::BTreeMap;
 
@@ -113,11 +113,63 @@ pub fn violations(plan: &Plan, check_capacity: bool) -> Vec<String> {
         if (l - s.length_km.0).abs() > 1e-6 {
             bad.push(format!("{} length {} vs polyline {l}", s.id, s.length_km.0));
         }
-        let t = l / a.speed.0;
-        if (t - s.time_h.0).abs() > 1e-9 || (s.landing_h.0 - s.takeoff_h.0 - t).abs() > 1e-9 {
-            bad.push(format!("{} time {} vs {t}", s.id, s.time_h.0));
-        }
-        let inside = sampled_inside(&s.path_km, &radars, 0.02) / a.speed.0;
+        let inside = match &s.times_h {
+            // A timetable (relays): monotone, never faster than cruise, the times the sortie's.
+            Some(times) => {
+                let t: Vec<f64> = times.iter().map(|t| t.0).collect();
+                if t.len() != s.path_km.len() {
+                    bad.push(format!(
+                        "{}: {} times for {} points",
+                        s.id,
+                        t.len(),
+                        s.path_km.len()
+                    ));
+                    continue;
+                }
+                for (w, dt) in s.path_km.windows(2).zip(t.windows(2)) {
+                    let d = length(w);
+                    if dt[1] < dt[0] || d > a.speed.0 * (dt[1] - dt[0]) + 1e-6 {
+                        bad.push(format!(
+                            "{}: {d:.3} km in {:.5} h, faster than {} km/h",
+                            s.id,
+                            dt[1] - dt[0],
+                            a.speed.0
+                        ));
+                    }
+                }
+                let span = t[t.len() - 1] - t[0];
+                if (span - s.time_h.0).abs() > 1e-9
+                    || (t[0] - s.takeoff_h.0).abs() > 1e-9
+                    || (t[t.len() - 1] - s.landing_h.0).abs() > 1e-9
+                {
+                    bad.push(format!(
+                        "{} time {} vs its timetable {span}",
+                        s.id, s.time_h.0
+                    ));
+                }
+                // Each segment's share inside radar range, timed by its own duration.
+                s.path_km
+                    .windows(2)
+                    .zip(t.windows(2))
+                    .map(|(w, dt)| {
+                        let l = length(w);
+                        if l == 0.0 {
+                            0.0
+                        } else {
+                            sampled_inside(w, &radars, 0.02) / l * (dt[1] - dt[0])
+                        }
+                    })
+                    .sum::<f64>()
+            }
+            None => {
+                let t = l / a.speed.0;
+                if (t - s.time_h.0).abs() > 1e-9 || (s.landing_h.0 - s.takeoff_h.0 - t).abs() > 1e-9
+                {
+                    bad.push(format!("{} time {} vs {t}", s.id, s.time_h.0));
+                }
+                sampled_inside(&s.path_km, &radars, 0.02) / a.speed.0
+            }
+        };
         if (inside - s.exposure_h.0).abs() > 0.001 {
             bad.push(format!(
                 "{} exposure {} vs sampled {inside}",
@@ -189,4 +241,141 @@ pub fn violations(plan: &Plan, check_capacity: bool) -> Vec<String> {
         }
     }
     bad
+}
+
+/// (time, position) at every path point, from the sortie's own timing rule: its timetable, or
+/// its path flown at `speed` from take-off.
+pub fn timed(s: &Sortie, speed: f64) -> Vec<(f64, Point2)> {
+    match &s.times_h {
+        Some(t) => t
+            .iter()
+            .map(|t| t.0)
+            .zip(s.path_km.iter().copied())
+            .collect(),
+        None => {
+            let mut t = s.takeoff_h.0;
+            let mut out = vec![(t, s.path_km[0])];
+            for w in s.path_km.windows(2) {
+                t += length(w) / speed;
+                out.push((t, w[1]));
+            }
+            out
+        }
+    }
+}
+
+/// Position on a timed track at `t`, None outside the flight.
+pub fn at(track: &[(f64, Point2)], t: f64) -> Option<Point2> {
+    if track.is_empty() || t < track[0].0 || t > track[track.len() - 1].0 {
+        return None;
+    }
+    for w in track.windows(2) {
+        if t <= w[1].0 {
+            let f = if w[1].0 > w[0].0 {
+                (t - w[0].0) / (w[1].0 - w[0].0)
+            } else {
+                1.0
+            };
+            return Some(Point2::new(
+                w[0].1.x + f * (w[1].1.x - w[0].1.x),
+                w[0].1.y + f * (w[1].1.y - w[0].1.y),
+            ));
+        }
+    }
+    Some(track[track.len() - 1].1)
+}
+
+/// The relays' promises by simulation every 10 s: each reconnaissance UAV inside any radar's
+/// range has a relay within the relay type's range; relays take off from and land at their base,
+/// within endurance, never faster than cruise; no base has more relays up than it owns.
+pub fn relay_violations(sc: &Scenario, sorties: &[Sortie]) -> Vec<String> {
+    const STEP_H: f64 = 10.0 / 3600.0;
+    let mut bad = Vec::new();
+    let speed = |s: &Sortie| sc.airframe(&s.airframe_type).map_or(0.0, |a| a.speed.0);
+    let relays: Vec<&Sortie> = sorties.iter().filter(|s| s.role == Role::Relay).collect();
+    let range = relays
+        .first()
+        .and_then(|s| sc.airframe(&s.airframe_type))
+        .and_then(|a| a.relay_range)
+        .map_or(0.0, |r| r.0);
+    let tracks: Vec<Vec<(f64, Point2)>> = relays.iter().map(|s| timed(s, speed(s))).collect();
+    for (s, track) in relays.iter().zip(&tracks) {
+        let a = sc.airframe(&s.airframe_type).expect("relay type");
+        let home = sc.base(&s.base).expect("base").position;
+        if track[0].1 != home || track[track.len() - 1].1 != home {
+            bad.push(format!("{} does not take off and land at {}", s.id, s.base));
+        }
+        let flight = track[track.len() - 1].0 - track[0].0;
+        if flight > a.endurance.0 + 1e-9 {
+            bad.push(format!(
+                "{}: {flight:.3} h beyond the {} h endurance",
+                s.id, a.endurance.0
+            ));
+        }
+        for w in track.windows(2) {
+            let (dt, d) = (w[1].0 - w[0].0, length(&[w[0].1, w[1].1]));
+            if dt < 0.0 || d > a.speed.0 * dt + 1e-6 {
+                bad.push(format!("{}: {d:.3} km in {dt:.5} h", s.id));
+            }
+        }
+    }
+    let radars: Vec<(Point2, f64)> = sc
+        .groups
+        .iter()
+        .map(|g| (g.radar.position, g.radar.radius.0))
+        .collect();
+    for r in sorties.iter().filter(|s| s.role == Role::Recon) {
+        let track = timed(r, speed(r));
+        let mut t = track[0].0;
+        while t <= track[track.len() - 1].0 {
+            let p = at(&track, t).expect("in flight");
+            let working = radars.iter().any(|(c, rad)| length(&[*c, p]) <= *rad);
+            if working {
+                let nearest = tracks
+                    .iter()
+                    .filter_map(|x| at(x, t))
+                    .map(|q| length(&[q, p]))
+                    .fold(f64::INFINITY, f64::min);
+                if nearest > range {
+                    bad.push(format!(
+                        "{} at {t:.4} h is {nearest:.2} km from the nearest relay",
+                        r.id
+                    ));
+                    break;
+                }
+            }
+            t += STEP_H;
+        }
+    }
+    let (t0, t1) = tracks.iter().fold((f64::INFINITY, 0.0f64), |(a, b), x| {
+        (a.min(x[0].0), b.max(x[x.len() - 1].0))
+    });
+    let mut t = t0;
+    while t <= t1 {
+        for base in &sc.bases {
+            let up = relays
+                .iter()
+                .zip(&tracks)
+                .filter(|(s, x)| s.base == base.name && at(x, t).is_some())
+                .count();
+            let owned = relays.first().map_or(0, |s| base.owns(&s.airframe_type));
+            if up as u32 > owned {
+                bad.push(format!(
+                    "{} has {up} relays in the air at {t:.3} h, owns {owned}",
+                    base.name
+                ));
+                return bad;
+            }
+        }
+        t += STEP_H;
+    }
+    bad
+}
+
+/// Distinct airframes among `sorties`.
+pub fn airframes(sorties: &[&Sortie]) -> usize {
+    let mut ids: Vec<&str> = sorties.iter().map(|s| s.airframe_id.as_str()).collect();
+    ids.sort();
+    ids.dedup();
+    ids.len()
 }

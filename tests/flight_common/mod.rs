@@ -158,5 +158,6 @@ pub fn plan() -> Plan {
         sorties,
         totals,
         notes: Vec::new(),
+        relays: None,
     }
 }
