@@ -1,1 +1,22 @@
-//! The MAVLink mission protocol over UDP: upload, download, clear and verify, one task per vehicle.
+//! The MAVLink mission protocol over UDP: upload, download, clear and verify, one task per
+//! vehicle.
+//!
+//! [`upload`], [`download`] and [`clear`] are sans-IO state machines (messages and time in,
+//! messages out) sharing [`transfer`]; [`conn`] drives one of them over one `mavlink` crate
+//! connection; [`fleet`] runs one task per vehicle; [`verify`] compares a read-back mission.
+
+pub mod clear;
+pub mod conn;
+pub mod download;
+mod error;
+pub mod fleet;
+pub mod signing;
+#[cfg(test)]
+mod sim;
+pub mod transfer;
+pub mod upload;
+pub mod verify;
+
+pub use error::{LinkError, result_name};
+pub use signing::SigningKey;
+pub use transfer::{Peer, Progress, Timing};

@@ -1,0 +1,375 @@
+//! Test bench for the transfer machines: an ArduPilot-like vehicle and a lossy, duplicating,
+//! reordering link in memory, on simulated time. Deterministic per seed.
+
+use super::transfer::{GCS, Peer, Status, Transfer};
+use mavlink::MavHeader;
+use mavlink::dialects::common::*;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::time::Duration;
+
+pub const VEHICLE: Peer = Peer {
+    system: 7,
+    component: 1,
+};
+
+#[derive(Clone, Default)]
+pub struct VehicleOptions {
+    pub max_items: Option<u16>,
+    pub nack: Option<(u16, MavMissionResult)>,
+    pub silent_after: Option<u16>,
+    pub old_requests: bool,
+    /// NACK (MAV_MISSION_ERROR) an item that arrives when no upload is going on.
+    pub nack_idle_items: bool,
+    /// Answer the first MISSION_COUNT with NO_SPACE (busy at boot).
+    pub busy_once: bool,
+}
+
+pub struct Vehicle {
+    pub peer: Peer,
+    pub opts: VehicleOptions,
+    pub mission: Vec<MISSION_ITEM_INT_DATA>,
+    receiving: Option<(u16, u16, Vec<MISSION_ITEM_INT_DATA>)>,
+    last_activity: Duration,
+    silent: bool,
+    pub uploads_completed: u32,
+}
+
+const REREQUEST: Duration = Duration::from_millis(1000);
+const UPLOAD_TIMEOUT: Duration = Duration::from_millis(8000);
+
+impl Vehicle {
+    pub fn new(peer: Peer, opts: VehicleOptions) -> Self {
+        Vehicle {
+            peer,
+            opts,
+            mission: Vec::new(),
+            receiving: None,
+            last_activity: Duration::ZERO,
+            silent: false,
+            uploads_completed: 0,
+        }
+    }
+
+    fn ack(&self, r: MavMissionResult) -> MavMessage {
+        MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+            target_system: GCS.system,
+            target_component: GCS.component,
+            mavtype: r,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            opaque_id: 0,
+        })
+    }
+
+    #[allow(deprecated)]
+    fn request(&self, seq: u16) -> MavMessage {
+        let d = MISSION_REQUEST_INT_DATA {
+            seq,
+            target_system: GCS.system,
+            target_component: GCS.component,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        };
+        if self.opts.old_requests {
+            MavMessage::MISSION_REQUEST(MISSION_REQUEST_DATA {
+                seq: d.seq,
+                target_system: d.target_system,
+                target_component: d.target_component,
+                mission_type: d.mission_type,
+            })
+        } else {
+            MavMessage::MISSION_REQUEST_INT(d)
+        }
+    }
+
+    pub fn on_message(&mut self, now: Duration, msg: &MavMessage, out: &mut Vec<MavMessage>) {
+        if self.silent {
+            return;
+        }
+        self.last_activity = now;
+        match msg {
+            MavMessage::MISSION_COUNT(c) => {
+                if self.opts.busy_once {
+                    self.opts.busy_once = false;
+                    return out.push(self.ack(MavMissionResult::MAV_MISSION_NO_SPACE));
+                }
+                if self.opts.max_items.is_some_and(|m| c.count > m) {
+                    return out.push(self.ack(MavMissionResult::MAV_MISSION_NO_SPACE));
+                }
+                if c.count == 0 {
+                    self.mission.clear();
+                    return out.push(self.ack(MavMissionResult::MAV_MISSION_ACCEPTED));
+                }
+                self.receiving = Some((c.count, 0, Vec::new()));
+                out.push(self.request(0));
+            }
+            MavMessage::MISSION_ITEM_INT(it) => {
+                let Some((count, expected, items)) = self.receiving.as_mut() else {
+                    if self.opts.nack_idle_items {
+                        out.push(self.ack(MavMissionResult::MAV_MISSION_ERROR));
+                    }
+                    return;
+                };
+                if it.seq != *expected {
+                    let e = *expected;
+                    out.push(self.ack(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE));
+                    return out.push(self.request(e));
+                }
+                if let Some((seq, r)) = self.opts.nack
+                    && seq == it.seq
+                {
+                    self.receiving = None;
+                    return out.push(self.ack(r));
+                }
+                items.push(it.clone());
+                *expected += 1;
+                if self.opts.silent_after.is_some_and(|s| it.seq >= s) {
+                    self.silent = true;
+                    return;
+                }
+                if *expected == *count {
+                    self.mission = std::mem::take(items);
+                    self.receiving = None;
+                    self.uploads_completed += 1;
+                    return out.push(self.ack(MavMissionResult::MAV_MISSION_ACCEPTED));
+                }
+                let e = *expected;
+                out.push(self.request(e));
+            }
+            MavMessage::MISSION_REQUEST_LIST(_) => {
+                out.push(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+                    count: self.mission.len() as u16,
+                    target_system: GCS.system,
+                    target_component: GCS.component,
+                    mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                    opaque_id: 0,
+                }))
+            }
+            MavMessage::MISSION_REQUEST_INT(r) => {
+                if let Some(it) = self.mission.get(usize::from(r.seq)) {
+                    out.push(MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+                        target_system: GCS.system,
+                        target_component: GCS.component,
+                        ..it.clone()
+                    }))
+                }
+            }
+            MavMessage::MISSION_CLEAR_ALL(_) => {
+                self.mission.clear();
+                out.push(self.ack(MavMissionResult::MAV_MISSION_ACCEPTED));
+            }
+            MavMessage::MISSION_ACK(a)
+                if a.mavtype == MavMissionResult::MAV_MISSION_OPERATION_CANCELLED =>
+            {
+                self.receiving = None;
+            }
+            _ => {}
+        }
+    }
+
+    pub fn on_tick(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        if self.silent {
+            return;
+        }
+        if let Some((_, expected, _)) = &self.receiving {
+            let idle = now - self.last_activity;
+            if idle >= UPLOAD_TIMEOUT {
+                self.receiving = None;
+                out.push(self.ack(MavMissionResult::MAV_MISSION_OPERATION_CANCELLED));
+            } else if idle >= REREQUEST {
+                let e = *expected;
+                self.last_activity = now;
+                out.push(self.request(e));
+            }
+        }
+    }
+}
+
+/// Loss, duplication and delay, each direction alike.
+#[derive(Clone, Copy)]
+pub struct LinkModel {
+    pub loss: f64,
+    pub duplicate: f64,
+    pub latency: Duration,
+    /// Extra uniform delay up to this, which reorders messages.
+    pub jitter: Duration,
+    /// Drop every final ACCEPTED (to test a lost final ack).
+    pub drop_accepted: u32,
+}
+
+impl Default for LinkModel {
+    fn default() -> Self {
+        LinkModel {
+            loss: 0.0,
+            duplicate: 0.0,
+            latency: Duration::from_micros(300),
+            jitter: Duration::ZERO,
+            drop_accepted: 0,
+        }
+    }
+}
+
+pub struct Run<T> {
+    pub result: Result<T, super::LinkError>,
+    pub elapsed: Duration,
+    pub sent_by_gcs: Vec<MavMessage>,
+}
+
+/// Run `transfer` against `vehicles` (messages from all of them reach the transfer) until it
+/// ends or `limit` of simulated time passes.
+pub fn run<T: Transfer>(
+    mut transfer: T,
+    vehicles: &mut [Vehicle],
+    link: LinkModel,
+    seed: u64,
+    limit: Duration,
+) -> Run<T::Output> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut drop_accepted = link.drop_accepted;
+    // (delivery time, to_vehicle index or usize::MAX for the GCS, from, message)
+    let mut flight: Vec<(Duration, usize, Peer, MavMessage)> = Vec::new();
+    let mut sent_by_gcs = Vec::new();
+    let mut now = Duration::ZERO;
+    let mut out = Vec::new();
+    transfer.start(now, &mut out);
+    let mut post = |now: Duration,
+                    to: usize,
+                    from: Peer,
+                    msgs: &mut Vec<MavMessage>,
+                    flight: &mut Vec<(Duration, usize, Peer, MavMessage)>,
+                    rng: &mut ChaCha8Rng| {
+        for m in msgs.drain(..) {
+            if let MavMessage::MISSION_ACK(a) = &m
+                && a.mavtype == MavMissionResult::MAV_MISSION_ACCEPTED
+                && to == usize::MAX
+                && drop_accepted > 0
+            {
+                drop_accepted -= 1;
+                continue;
+            }
+            let copies = if rng.random_bool(link.duplicate) {
+                2
+            } else {
+                1
+            };
+            for _ in 0..copies {
+                if rng.random_bool(link.loss) {
+                    continue;
+                }
+                let jitter = link.jitter.mul_f64(rng.random::<f64>());
+                flight.push((now + link.latency + jitter, to, from, m.clone()));
+            }
+        }
+    };
+    for m in &out {
+        sent_by_gcs.push(m.clone());
+    }
+    for v in 0..vehicles.len() {
+        let mut copy = out.clone();
+        post(now, v, GCS, &mut copy, &mut flight, &mut rng);
+    }
+    out.clear();
+    let tick = Duration::from_millis(10);
+    let mut next_vehicle_tick = tick;
+    loop {
+        if let Status::Done(result) = transfer.poll() {
+            return Run {
+                result,
+                elapsed: now,
+                sent_by_gcs,
+            };
+        }
+        let next_msg = flight.iter().map(|f| f.0).min();
+        let mut t = transfer.deadline().max(now).min(next_vehicle_tick);
+        if let Some(m) = next_msg {
+            t = t.min(m);
+        }
+        now = t;
+        if now > limit {
+            panic!("the transfer did not end within {limit:?} of simulated time");
+        }
+        if let Some(i) = flight.iter().position(|f| f.0 <= now) {
+            let (_, to, from, msg) = flight.remove(i);
+            if to == usize::MAX {
+                let header = MavHeader {
+                    system_id: u32::from(from.system),
+                    component_id: from.component,
+                    sequence: 0,
+                };
+                transfer.on_message(now, &header, &msg, &mut out);
+            } else {
+                let mut replies = Vec::new();
+                vehicles[to].on_message(now, &msg, &mut replies);
+                let from = vehicles[to].peer;
+                post(now, usize::MAX, from, &mut replies, &mut flight, &mut rng);
+            }
+        } else if now >= next_vehicle_tick {
+            next_vehicle_tick = now + tick;
+            for v in vehicles.iter_mut() {
+                let mut replies = Vec::new();
+                v.on_tick(now, &mut replies);
+                let from = v.peer;
+                post(now, usize::MAX, from, &mut replies, &mut flight, &mut rng);
+            }
+        } else {
+            transfer.on_tick(now, &mut out);
+        }
+        if !out.is_empty() {
+            if std::env::var_os("SIM_TRACE").is_some() {
+                for m in &out {
+                    let d = match m {
+                        MavMessage::MISSION_ITEM_INT(i) => format!("item {}", i.seq),
+                        MavMessage::MISSION_COUNT(c) => format!("count {}", c.count),
+                        MavMessage::MISSION_ACK(a) => format!("ack {:?}", a.mavtype),
+                        other => format!("{other:?}").chars().take(40).collect(),
+                    };
+                    eprintln!("{:>10.4} gcs {d}", now.as_secs_f64());
+                }
+            }
+            sent_by_gcs.extend(out.iter().cloned());
+            for v in 0..vehicles.len() {
+                let mut copy = out.clone();
+                post(now, v, GCS, &mut copy, &mut flight, &mut rng);
+            }
+            out.clear();
+        }
+    }
+}
+
+/// A mission of `n` items with varied commands, frames and params (item 0 = home).
+pub fn mission(n: usize) -> Vec<MISSION_ITEM_INT_DATA> {
+    (0..n)
+        .map(|i| {
+            let (command, frame) = match i {
+                0 => (MavCmd::MAV_CMD_NAV_WAYPOINT, MavFrame::MAV_FRAME_GLOBAL),
+                1 => (
+                    MavCmd::MAV_CMD_NAV_TAKEOFF,
+                    MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                ),
+                _ if i % 7 == 3 => (MavCmd::MAV_CMD_DO_CHANGE_SPEED, MavFrame::MAV_FRAME_MISSION),
+                _ if i % 5 == 4 => (
+                    MavCmd::MAV_CMD_NAV_LOITER_TURNS,
+                    MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                ),
+                _ => (
+                    MavCmd::MAV_CMD_NAV_WAYPOINT,
+                    MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                ),
+            };
+            MISSION_ITEM_INT_DATA {
+                seq: i as u16,
+                command,
+                frame,
+                param1: (i % 4) as f32 * 1.5,
+                param2: 30.0 + i as f32 * 0.125,
+                param3: -(i as f32),
+                param4: if i % 2 == 0 { f32::NAN } else { 90.0 },
+                x: -353_632_620 + i as i32 * 1_013,
+                y: 1_491_652_370 - i as i32 * 777,
+                z: 100.0 + i as f32 * 0.1,
+                autocontinue: 1,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                ..Default::default()
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,208 @@
+//! What the upload, download and clear state machines share: the peer they talk to, the
+//! timing policy, the retransmit-timeout estimator and the filter for incoming messages.
+//!
+//! The machines are sans-IO (after MAVSDK's transfer client): they are fed incoming messages
+//! and the time, and return the messages to send. Time is a [`Duration`] since an arbitrary
+//! origin chosen by the driver, so tests run them on fake time over a lossy in-memory link.
+
+use super::LinkError;
+use mavlink::MavHeader;
+use mavlink::dialects::common::{MavMessage, MavMissionType};
+use std::time::Duration;
+
+/// The system and component a transfer talks to (the vehicle's autopilot), and ours.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Peer {
+    pub system: u8,
+    pub component: u8,
+}
+
+/// Our identity on the link: a ground station (MAV_COMP_ID_MISSIONPLANNER).
+pub const GCS: Peer = Peer {
+    system: 255,
+    component: 190,
+};
+
+/// How long to wait and how often to try again.
+///
+/// `timeout` and `retries` are the spec's give-up bound (1.5 s, 5 retries): a transfer fails
+/// once it has made no progress for `timeout × (retries + 1)`. Within that bound a lost message
+/// is resent much sooner, after a retransmit timeout estimated from the round trips seen so far
+/// (as TCP does), starting at `initial_rto` and never below `min_rto`; each unanswered resend
+/// doubles it, up to `timeout`. On a lossless link nothing is ever resent.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    pub timeout: Duration,
+    pub retries: u32,
+    pub initial_rto: Duration,
+    pub min_rto: Duration,
+    /// Items requested at once while downloading.
+    pub download_window: u16,
+}
+
+impl Default for Timing {
+    fn default() -> Self {
+        Timing {
+            timeout: Duration::from_millis(1500),
+            retries: 5,
+            initial_rto: Duration::from_millis(250),
+            min_rto: Duration::from_millis(2),
+            download_window: 8,
+        }
+    }
+}
+
+impl Timing {
+    /// No progress for this long ends the transfer.
+    pub fn give_up_after(&self) -> Duration {
+        self.timeout * (self.retries + 1)
+    }
+}
+
+/// Retransmit timeout from smoothed round-trip samples (RFC 6298, without the clock-granularity
+/// term: the driver's timer already rounds up to a millisecond).
+#[derive(Debug, Clone)]
+pub(crate) struct Rto {
+    srtt: Option<f64>,
+    rttvar: f64,
+    backoff: u32,
+    timing: Timing,
+}
+
+impl Rto {
+    pub(crate) fn new(timing: Timing) -> Self {
+        Rto {
+            srtt: None,
+            rttvar: 0.0,
+            backoff: 0,
+            timing,
+        }
+    }
+
+    pub(crate) fn sample(&mut self, rtt: Duration) {
+        let r = rtt.as_secs_f64();
+        match self.srtt {
+            None => {
+                self.srtt = Some(r);
+                self.rttvar = r / 2.0;
+            }
+            Some(s) => {
+                self.rttvar = 0.75 * self.rttvar + 0.25 * (s - r).abs();
+                self.srtt = Some(0.875 * s + 0.125 * r);
+            }
+        }
+        self.backoff = 0;
+    }
+
+    /// An answer arrived: the next wait starts from the estimate again.
+    pub(crate) fn reset_backoff(&mut self) {
+        self.backoff = 0;
+    }
+
+    /// A resend went unanswered: wait twice as long next time.
+    pub(crate) fn back_off(&mut self) {
+        self.backoff = (self.backoff + 1).min(16);
+    }
+
+    pub(crate) fn current(&self) -> Duration {
+        let base = match self.srtt {
+            None => self.timing.initial_rto,
+            Some(s) => Duration::from_secs_f64(s + 4.0 * self.rttvar).max(self.timing.min_rto),
+        };
+        base.saturating_mul(1 << self.backoff.min(16))
+            .min(self.timing.timeout)
+    }
+}
+
+/// The outcome of feeding a machine.
+#[derive(Debug)]
+pub enum Status<T> {
+    Busy,
+    Done(Result<T, LinkError>),
+}
+
+/// Progress of a transfer, for the progress line: items done out of total.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Progress {
+    pub done: usize,
+    pub total: usize,
+}
+
+/// A mission transfer driven by messages and time.
+pub trait Transfer {
+    type Output;
+    /// The first messages to send.
+    fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>);
+    /// Feed one incoming message (any message from anyone: the machine filters).
+    fn on_message(
+        &mut self,
+        now: Duration,
+        header: &MavHeader,
+        msg: &MavMessage,
+        out: &mut Vec<MavMessage>,
+    );
+    /// Feed the time; call at or after [`Transfer::deadline`].
+    fn on_tick(&mut self, now: Duration, out: &mut Vec<MavMessage>);
+    /// When the machine next wants [`Transfer::on_tick`].
+    fn deadline(&self) -> Duration;
+    /// `Done` once the transfer has ended; the result is handed out once.
+    fn poll(&mut self) -> Status<Self::Output>;
+    fn progress(&self) -> Progress;
+    /// Resends so far (every message sent again because an answer did not come).
+    fn retries(&self) -> u32;
+}
+
+/// Whether a mission message comes from the vehicle we talk to and is meant for us: other
+/// vehicles on a shared link, other ground stations' traffic and stale messages of other plan
+/// types must never steer a transfer.
+pub(crate) fn from_peer(header: &MavHeader, peer: Peer) -> bool {
+    header.system_id == u32::from(peer.system) && header.component_id == peer.component
+}
+
+pub(crate) fn for_us(target_system: u8, target_component: u8) -> bool {
+    (target_system == GCS.system || target_system == 0)
+        && (target_component == GCS.component || target_component == 0)
+}
+
+pub(crate) fn is_mission(t: MavMissionType) -> bool {
+    t == MavMissionType::MAV_MISSION_TYPE_MISSION
+}
+
+/// A MISSION_ACK from us to the vehicle.
+pub(crate) fn ack(peer: Peer, result: mavlink::dialects::common::MavMissionResult) -> MavMessage {
+    MavMessage::MISSION_ACK(mavlink::dialects::common::MISSION_ACK_DATA {
+        target_system: peer.system,
+        target_component: peer.component,
+        mavtype: result,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rto_follows_samples_and_backs_off_to_the_timeout() {
+        let timing = Timing::default();
+        let mut rto = Rto::new(timing);
+        assert_eq!(rto.current(), timing.initial_rto);
+        for _ in 0..50 {
+            rto.sample(Duration::from_millis(10));
+        }
+        let settled = rto.current();
+        assert!(
+            settled >= Duration::from_millis(10) && settled < Duration::from_millis(20),
+            "{settled:?}"
+        );
+        rto.back_off();
+        assert!(rto.current() >= settled * 2 - Duration::from_micros(10));
+        for _ in 0..20 {
+            rto.back_off();
+        }
+        assert_eq!(rto.current(), timing.timeout);
+        rto.reset_backoff();
+        assert_eq!(rto.current(), settled);
+    }
+}
