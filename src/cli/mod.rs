@@ -2,6 +2,11 @@
 //! (an infeasible plan, a failed upload), 2 bad input or usage.
 
 mod check;
+mod clear;
+mod download;
+mod link_args;
+mod sitl;
+mod upload;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -17,6 +22,14 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     Check(check::Args),
+    /// Upload each vehicle's mission (DIR/<id>.waypoints) to the fleet, all at once.
+    Upload(upload::Args),
+    /// Read a vehicle's mission into a .waypoints file.
+    Download(download::Args),
+    /// Erase a vehicle's mission.
+    Clear(clear::Args),
+    /// Mock autopilots for trying the flow on one machine.
+    Sitl(sitl::Args),
 }
 
 /// A failure and the exit code it deserves.
@@ -35,7 +48,6 @@ impl Failure {
     }
 
     /// The input was fine but the work could not be done (exit 1).
-    #[allow(dead_code)] // the first subcommand to fail at work (plan, upload) uses it
     pub fn work(error: impl Into<anyhow::Error>) -> Self {
         Failure {
             code: 1,
@@ -50,6 +62,10 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let outcome = match cli.command {
         Command::Check(args) => check::run(args),
+        Command::Upload(args) => upload::run(args),
+        Command::Download(args) => download::run(args),
+        Command::Clear(args) => clear::run(args),
+        Command::Sitl(args) => sitl::run(args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,

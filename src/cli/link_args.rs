@@ -1,0 +1,58 @@
+//! Options shared by the subcommands that talk to vehicles (upload, download, clear).
+
+use anyhow::Context;
+use sortie::link::fleet::Options;
+use sortie::link::{SigningKey, Timing};
+use std::path::PathBuf;
+use std::time::Duration;
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct LinkArgs {
+    /// MAVLink 2 signing key: a file of 64 hex digits (the 32-byte secret).
+    #[arg(long, value_name = "FILE")]
+    pub signing_key: Option<PathBuf>,
+    /// Resend timeout of the mission protocol, in milliseconds (the spec's 1500).
+    #[arg(long, default_value_t = 1500, value_name = "MS")]
+    pub timeout_ms: u64,
+    /// Retries before giving up (the spec's 5): a transfer fails after no progress for
+    /// timeout × (retries + 1).
+    #[arg(long, default_value_t = 5)]
+    pub retries: u32,
+    /// How long to wait for a vehicle's first heartbeat, in seconds.
+    #[arg(long, default_value_t = 10.0, value_name = "S")]
+    pub heartbeat_s: f64,
+}
+
+impl LinkArgs {
+    /// The library options; a bad key file or value is bad input (exit 2).
+    pub fn options(&self, verify: bool) -> anyhow::Result<Options> {
+        let key = match &self.signing_key {
+            Some(p) => Some(SigningKey::load(p)?),
+            None => None,
+        };
+        anyhow::ensure!(self.timeout_ms > 0, "--timeout-ms must be positive");
+        anyhow::ensure!(
+            self.heartbeat_s.is_finite() && self.heartbeat_s > 0.0,
+            "--heartbeat-s must be a positive number of seconds"
+        );
+        let timing = Timing {
+            timeout: Duration::from_millis(self.timeout_ms),
+            retries: self.retries,
+            ..Timing::default()
+        };
+        Ok(Options {
+            timing,
+            verify,
+            key,
+            heartbeat_wait: Duration::from_secs_f64(self.heartbeat_s),
+        })
+    }
+}
+
+/// A tokio runtime for one command.
+pub fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .context("cannot start the async runtime")
+}
