@@ -1,0 +1,567 @@
+//! End-to-end: `sortie upload/download/clear` against the Python mock autopilot (sitl/) on
+//! loopback. Each test starts its own mocks on free ports and checks what the mock ends up
+//! holding (its JSON dump), not just the exit code.
+
+use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavCmd, MavFrame, MavMissionType};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Provision sitl/.venv once per test binary.
+fn setup() {
+    static DONE: OnceLock<()> = OnceLock::new();
+    DONE.get_or_init(|| {
+        let ok = Command::new("bash")
+            .arg(root().join("sitl/setup.sh"))
+            .status()
+            .is_ok_and(|s| s.success());
+        assert!(ok, "sitl/setup.sh failed");
+    });
+}
+
+fn free_port() -> u16 {
+    // Bound and released: the mock or sortie binds it a moment later. Ports come from the
+    // kernel's ephemeral range, so parallel tests do not collide.
+    let s = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind");
+    s.local_addr().expect("addr").port()
+}
+
+struct Mock {
+    child: Child,
+    dump: PathBuf,
+    _dir: tempfile::TempDir,
+}
+
+impl Mock {
+    /// A mock with system id `sysid`; `gcs_listens` picks the SITL layout (we listen on
+    /// udpin, the mock sends) or the other one. Returns the mock and our connection string.
+    fn start(sysid: u8, gcs_listens: bool, extra: &[&str]) -> (Mock, String) {
+        setup();
+        let port = free_port();
+        let (ours, theirs) = if gcs_listens {
+            (
+                format!("udpin:127.0.0.1:{port}"),
+                format!("udpout:127.0.0.1:{port}"),
+            )
+        } else {
+            (
+                format!("udpout:127.0.0.1:{port}"),
+                format!("udpin:127.0.0.1:{port}"),
+            )
+        };
+        let dir = tempfile::tempdir().expect("tempdir");
+        let dump = dir.path().join("dump.json");
+        let ready = dir.path().join("ready.json");
+        let child = Command::new(root().join("sitl/.venv/bin/python"))
+            .arg(root().join("sitl/mock_autopilot.py"))
+            .args(["--sysid", &sysid.to_string(), "--link", &theirs])
+            .arg("--dump")
+            .arg(&dump)
+            .arg("--ready-file")
+            .arg(&ready)
+            .args(extra)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start mock");
+        let t0 = Instant::now();
+        while !ready.exists() {
+            assert!(
+                t0.elapsed() < Duration::from_secs(20),
+                "mock {sysid} never became ready"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        (
+            Mock {
+                child,
+                dump,
+                _dir: dir,
+            },
+            ours,
+        )
+    }
+
+    /// Stop the mock (SIGTERM, so it writes its final dump) and read the dump.
+    fn finish(mut self) -> Value {
+        let _ = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status();
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_secs(5) {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let text = std::fs::read_to_string(&self.dump).expect("dump");
+        serde_json::from_str(&text).expect("dump json")
+    }
+}
+
+impl Drop for Mock {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+struct Run {
+    code: i32,
+    stdout: String,
+    stderr: String,
+    seconds: f64,
+}
+
+/// Run `sortie ARGS`, killed after `limit`.
+fn sortie(args: &[&str], limit: Duration) -> Run {
+    let t0 = Instant::now();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sortie"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run sortie");
+    loop {
+        if let Ok(Some(_)) = child.try_wait() {
+            break;
+        }
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            panic!("sortie {args:?} ran longer than {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let out = child.wait_with_output().expect("output");
+    Run {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+        seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+/// A mission of `n` items whose coordinates depend on `salt`, so two vehicles' missions differ.
+fn mission(n: usize, salt: i32) -> Vec<MISSION_ITEM_INT_DATA> {
+    (0..n)
+        .map(|i| {
+            let (command, frame) = match i {
+                0 => (MavCmd::MAV_CMD_NAV_WAYPOINT, MavFrame::MAV_FRAME_GLOBAL),
+                1 => (
+                    MavCmd::MAV_CMD_NAV_TAKEOFF,
+                    MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                ),
+                _ if i == n - 1 => (
+                    MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH,
+                    MavFrame::MAV_FRAME_MISSION,
+                ),
+                _ if i % 7 == 3 => (MavCmd::MAV_CMD_DO_CHANGE_SPEED, MavFrame::MAV_FRAME_MISSION),
+                _ if i % 5 == 4 => (
+                    MavCmd::MAV_CMD_NAV_LOITER_TURNS,
+                    MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                ),
+                _ => (
+                    MavCmd::MAV_CMD_NAV_WAYPOINT,
+                    MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                ),
+            };
+            let positional = frame != MavFrame::MAV_FRAME_MISSION && i != 1;
+            MISSION_ITEM_INT_DATA {
+                seq: i as u16,
+                command,
+                frame,
+                param1: if command == MavCmd::MAV_CMD_DO_CHANGE_SPEED {
+                    0.0
+                } else {
+                    (i % 3) as f32
+                },
+                param2: if command == MavCmd::MAV_CMD_DO_CHANGE_SPEED {
+                    22.5
+                } else {
+                    0.0
+                },
+                param4: if i % 2 == 0 { f32::NAN } else { 0.0 },
+                x: if positional {
+                    -353_632_620 + salt * 10_000 + i as i32 * 900
+                } else {
+                    0
+                },
+                y: if positional {
+                    1_491_652_370 + salt * 10_000 - i as i32 * 700
+                } else {
+                    0
+                },
+                z: if i == 0 {
+                    584.09
+                } else if positional || i == 1 {
+                    100.0 + i as f32 * 0.5
+                } else {
+                    0.0
+                },
+                autocontinue: 1,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                ..Default::default()
+            }
+        })
+        .collect()
+}
+
+fn write_mission(dir: &Path, id: &str, items: &[MISSION_ITEM_INT_DATA]) {
+    std::fs::write(
+        dir.join(format!("{id}.waypoints")),
+        sortie::formats::wpl::write(items),
+    )
+    .expect("write mission");
+}
+
+fn write_fleet(dir: &Path, vehicles: &[(&str, &str, u8)]) -> PathBuf {
+    let mut text = String::new();
+    for (id, url, sysid) in vehicles {
+        text.push_str(&format!(
+            "[[vehicle]]\nid = \"{id}\"\nconnect = \"{url}\"\nsysid = {sysid}\n\n"
+        ));
+    }
+    let path = dir.join("fleet.toml");
+    std::fs::write(&path, text).expect("write fleet");
+    path
+}
+
+/// The mission the mock holds matches what we sent: command and x/y of every item but home.
+fn assert_holds(dump: &Value, sent: &[MISSION_ITEM_INT_DATA]) {
+    let held = dump["mission"].as_array().expect("mission array");
+    assert_eq!(
+        held.len(),
+        sent.len(),
+        "mock {} holds {} items",
+        dump["sysid"],
+        held.len()
+    );
+    for (h, s) in held.iter().zip(sent).skip(1) {
+        assert_eq!(
+            h["command"].as_u64(),
+            Some(s.command as u64),
+            "seq {}",
+            s.seq
+        );
+        assert_eq!(h["x"].as_i64(), Some(i64::from(s.x)), "seq {}", s.seq);
+        assert_eq!(h["y"].as_i64(), Some(i64::from(s.y)), "seq {}", s.seq);
+    }
+}
+
+const LIMIT: Duration = Duration::from_secs(60);
+
+#[test]
+fn a_fleet_uploads_at_once_verifies_and_keeps_missions_apart() {
+    let dir = tempfile::tempdir().unwrap();
+    let layouts = [(11, true), (12, false), (13, true), (14, false)];
+    let mut mocks = Vec::new();
+    let mut fleet = Vec::new();
+    let ids: Vec<String> = layouts
+        .iter()
+        .map(|(s, _)| format!("P01-FY-1-{s}"))
+        .collect();
+    for (k, (sysid, listens)) in layouts.iter().enumerate() {
+        let (mock, url) = Mock::start(*sysid, *listens, &[]);
+        let items = mission(30 + 7 * k, k as i32);
+        write_mission(dir.path(), &ids[k], &items);
+        mocks.push((mock, items));
+        fleet.push(url);
+    }
+    let entries: Vec<(&str, &str, u8)> = (0..layouts.len())
+        .map(|k| (ids[k].as_str(), fleet[k].as_str(), layouts[k].0))
+        .collect();
+    let fleet_file = write_fleet(dir.path(), &entries);
+    let d = dir.path().to_str().unwrap();
+    let run = sortie(
+        &[
+            "upload",
+            d,
+            "--fleet",
+            fleet_file.to_str().unwrap(),
+            "--verify",
+        ],
+        LIMIT,
+    );
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    for id in &ids {
+        let row = run
+            .stdout
+            .lines()
+            .find(|l| l.starts_with(id.as_str()))
+            .expect("table row");
+        assert!(row.contains("verified"), "{row}");
+    }
+    for (mock, items) in mocks {
+        let dump = mock.finish();
+        assert_eq!(dump["uploads_completed"], 1);
+        assert_holds(&dump, &items);
+    }
+
+    // Read one back into a file and clear it.
+    let (mock, url) = Mock::start(21, true, &[]);
+    let items = mission(12, 5);
+    write_mission(dir.path(), "solo", &items);
+    let run = sortie(&["upload", d, "--vehicle", &format!("solo={url}")], LIMIT);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let back = dir.path().join("back.waypoints");
+    let run = sortie(
+        &[
+            "download",
+            "--connect",
+            &url,
+            "--out",
+            back.to_str().unwrap(),
+        ],
+        LIMIT,
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let got = sortie::formats::wpl::parse(&std::fs::read_to_string(&back).unwrap()).unwrap();
+    sortie::link::verify::compare(&items, &got).unwrap();
+    let run = sortie(&["clear", "--connect", &url], LIMIT);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert_eq!(mock.finish()["mission"].as_array().map(Vec::len), Some(0));
+}
+
+#[test]
+fn twenty_percent_loss_with_duplicates_and_reordering_still_verifies() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut mocks = Vec::new();
+    let mut entries = Vec::new();
+    for (k, sysid) in [31u8, 32].iter().enumerate() {
+        let seed = sysid.to_string();
+        let (mock, url) = Mock::start(
+            *sysid,
+            true,
+            &[
+                "--drop",
+                "0.2",
+                "--duplicate",
+                "0.1",
+                "--reorder",
+                "0.1",
+                "--seed",
+                &seed,
+            ],
+        );
+        let items = mission(80, k as i32);
+        write_mission(dir.path(), &format!("V{sysid}"), &items);
+        mocks.push((mock, items));
+        entries.push((format!("V{sysid}"), url, *sysid));
+    }
+    let e: Vec<(&str, &str, u8)> = entries
+        .iter()
+        .map(|(a, b, c)| (a.as_str(), b.as_str(), *c))
+        .collect();
+    let fleet = write_fleet(dir.path(), &e);
+    let run = sortie(
+        &[
+            "upload",
+            dir.path().to_str().unwrap(),
+            "--fleet",
+            fleet.to_str().unwrap(),
+            "--verify",
+        ],
+        LIMIT,
+    );
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    for (mock, items) in mocks {
+        assert_holds(&mock.finish(), &items);
+    }
+}
+
+/// Upload one mission to one mock with `mock_args` and short timeouts; the run must fail.
+fn failing_upload(mock_args: &[&str], n: usize) -> (Run, Value) {
+    let dir = tempfile::tempdir().unwrap();
+    let (mock, url) = Mock::start(41, true, mock_args);
+    write_mission(dir.path(), "V41", &mission(n, 0));
+    let run = sortie(
+        &[
+            "upload",
+            dir.path().to_str().unwrap(),
+            "--vehicle",
+            &format!("V41={url}"),
+            "--timeout-ms",
+            "300",
+            "--retries",
+            "2",
+        ],
+        LIMIT,
+    );
+    assert_eq!(run.code, 1, "{}\n{}", run.stdout, run.stderr);
+    assert!(
+        run.stderr.contains("V41:"),
+        "the failed vehicle is named: {}",
+        run.stderr
+    );
+    (run, mock.finish())
+}
+
+// The give-up bound with --timeout-ms 300 --retries 2: 0.9 s without progress, plus start-up.
+const FAIL_BOUND_S: f64 = 0.9 + 3.0;
+
+#[test]
+fn hopeless_loss_fails_explicitly_never_a_silent_partial_mission() {
+    let (run, dump) = failing_upload(&["--drop", "0.8", "--seed", "3"], 60);
+    assert!(
+        run.stderr.contains("gave up") || run.stderr.contains("heartbeat"),
+        "{}",
+        run.stderr
+    );
+    assert_eq!(dump["uploads_completed"], 0);
+    assert!(run.stdout.contains("FAILED"));
+}
+
+#[test]
+fn nack_no_space_silence_and_reboot_are_clear_errors_within_the_bound() {
+    let (run, _) = failing_upload(&["--nack", "5:3"], 20);
+    assert!(
+        run.stderr.contains("item 5 of 20") && run.stderr.contains("MAV_MISSION_UNSUPPORTED"),
+        "{}",
+        run.stderr
+    );
+    assert!(run.seconds < FAIL_BOUND_S, "{}", run.seconds);
+
+    let (run, _) = failing_upload(&["--max-items", "10"], 20);
+    assert!(
+        run.stderr.contains("no space for 20 items"),
+        "{}",
+        run.stderr
+    );
+    assert!(run.seconds < FAIL_BOUND_S, "{}", run.seconds);
+
+    let (run, dump) = failing_upload(&["--silent-after", "7"], 20);
+    assert!(
+        run.stderr.contains("item 8 of 20 was never requested"),
+        "{}",
+        run.stderr
+    );
+    assert!(run.seconds < FAIL_BOUND_S, "{}", run.seconds);
+    assert_eq!(dump["uploads_completed"], 0);
+
+    let (run, dump) = failing_upload(&["--reboot-at", "9"], 20);
+    assert!(run.stderr.contains("was never requested"), "{}", run.stderr);
+    assert!(run.seconds < FAIL_BOUND_S, "{}", run.seconds);
+    assert_eq!(dump["uploads_completed"], 0);
+}
+
+#[test]
+fn signed_uploads_pass_and_unsigned_or_wrong_key_ones_are_rejected() {
+    let dir = tempfile::tempdir().unwrap();
+    let key = dir.path().join("key.hex");
+    let wrong = dir.path().join("wrong.hex");
+    std::fs::write(&key, "0123456789abcdef".repeat(4)).unwrap();
+    std::fs::write(&wrong, "fedcba9876543210".repeat(4)).unwrap();
+    let items = mission(15, 2);
+    write_mission(dir.path(), "S", &items);
+    let d = dir.path().to_str().unwrap();
+    let k = key.to_str().unwrap();
+    let quick = [
+        "--timeout-ms",
+        "300",
+        "--retries",
+        "2",
+        "--heartbeat-s",
+        "3",
+    ];
+
+    let (mock, url) = Mock::start(51, true, &["--signing-key", k]);
+    let v = format!("S={url}");
+    let mut args = vec!["upload", d, "--vehicle", &v, "--verify", "--signing-key", k];
+    args.extend(quick);
+    let run = sortie(&args, LIMIT);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    assert_holds(&mock.finish(), &items);
+
+    let (mock, url) = Mock::start(52, true, &["--signing-key", k]);
+    let v = format!("S={url}");
+    let mut args = vec!["upload", d, "--vehicle", &v];
+    args.extend(quick);
+    let run = sortie(&args, LIMIT);
+    assert_eq!(run.code, 1, "{}", run.stderr);
+    let dump = mock.finish();
+    assert_eq!(dump["uploads_completed"], 0);
+    assert!(
+        dump["rejected_unsigned"].as_u64().unwrap_or(0) > 0,
+        "{dump}"
+    );
+
+    let (mock, url) = Mock::start(53, true, &["--signing-key", k]);
+    let v = format!("S={url}");
+    let mut args = vec![
+        "upload",
+        d,
+        "--vehicle",
+        &v,
+        "--signing-key",
+        wrong.to_str().unwrap(),
+    ];
+    args.extend(quick);
+    let run = sortie(&args, LIMIT);
+    assert_eq!(run.code, 1, "{}", run.stderr);
+    assert!(run.stderr.contains("signing is on"), "{}", run.stderr);
+    let dump = mock.finish();
+    assert_eq!(dump["uploads_completed"], 0);
+    assert!(
+        dump["rejected_bad_signature"].as_u64().unwrap_or(0) > 0,
+        "{dump}"
+    );
+}
+
+#[test]
+fn bad_input_exits_2_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap();
+    let run = sortie(&["upload", d, "--fleet", "/nonexistent/fleet.toml"], LIMIT);
+    assert_eq!(run.code, 2);
+    assert!(
+        run.stderr.contains("/nonexistent/fleet.toml"),
+        "{}",
+        run.stderr
+    );
+
+    let fleet = write_fleet(dir.path(), &[("NOPE", "udpin:127.0.0.1:9", 3)]);
+    let run = sortie(&["upload", d, "--fleet", fleet.to_str().unwrap()], LIMIT);
+    assert_eq!(run.code, 2);
+    assert!(run.stderr.contains("NOPE.waypoints"), "{}", run.stderr);
+
+    std::fs::write(
+        dir.path().join("NOPE.waypoints"),
+        "QGC WPL 110\n0 0 0 16 0 0 0 0 1 2\n",
+    )
+    .unwrap();
+    let run = sortie(&["upload", d, "--fleet", fleet.to_str().unwrap()], LIMIT);
+    assert_eq!(run.code, 2);
+    assert!(
+        run.stderr.contains("NOPE.waypoints: line 2"),
+        "{}",
+        run.stderr
+    );
+
+    write_mission(dir.path(), "NOPE", &mission(5, 0));
+    std::fs::write(dir.path().join("key"), "12ab").unwrap();
+    let key = dir.path().join("key");
+    let run = sortie(
+        &[
+            "upload",
+            d,
+            "--fleet",
+            fleet.to_str().unwrap(),
+            "--signing-key",
+            key.to_str().unwrap(),
+        ],
+        LIMIT,
+    );
+    assert_eq!(run.code, 2);
+    assert!(run.stderr.contains("64 hex digits"), "{}", run.stderr);
+
+    std::fs::write(&fleet, "[[vehicle]]\nid = \"A\"\n").unwrap();
+    let run = sortie(&["upload", d, "--fleet", fleet.to_str().unwrap()], LIMIT);
+    assert_eq!(run.code, 2);
+    assert!(run.stderr.contains("fleet.toml"), "{}", run.stderr);
+}
