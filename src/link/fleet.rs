@@ -74,22 +74,28 @@ pub struct Outcome {
     pub items: usize,
     pub result: Result<Summary, LinkError>,
     pub retries: u32,
+    /// The transfer's time (upload and verify), from the first message after the vehicle's
+    /// heartbeat was heard to the end.
     pub seconds: f64,
 }
 
+/// The vehicle's sysid, the result, the resends, and when the transfer began (after the
+/// heartbeat was heard).
 async fn upload_one(
     index: usize,
     job: &Job,
     opts: &Options,
     events: &Events,
-) -> (Option<u8>, Result<Summary, LinkError>, u32) {
+) -> (Option<u8>, Result<Summary, LinkError>, u32, Option<Instant>) {
     let mut retries = 0;
     let mut sysid = job.sysid;
+    let mut began = None;
     let r = async {
         events(index, Event::Stage(Stage::Connecting));
         let mut link = Link::open(&job.url, opts.key.as_ref()).await?;
         let peer = link.find_vehicle(job.sysid, opts.heartbeat_wait).await?;
         sysid = Some(peer.system);
+        began = Some(Instant::now());
         let upload = Upload::new(peer, &job.mission, opts.timing)?;
         events(index, Event::Stage(Stage::Uploading));
         let mut on_up = |p| events(index, Event::Progress(Stage::Uploading, p));
@@ -113,7 +119,7 @@ async fn upload_one(
         })
     }
     .await;
-    (sysid, r, retries)
+    (sysid, r, retries, began)
 }
 
 /// Upload every job concurrently; one outcome per job, in the same order.
@@ -124,8 +130,7 @@ pub async fn upload_all(jobs: Vec<Job>, opts: Options, events: Events) -> Vec<Ou
         let opts = Arc::clone(&opts);
         let events = Arc::clone(&events);
         handles.push(tokio::spawn(async move {
-            let t0 = Instant::now();
-            let (sysid, result, retries) = upload_one(index, &job, &opts, &events).await;
+            let (sysid, result, retries, began) = upload_one(index, &job, &opts, &events).await;
             let finished = match &result {
                 Ok(s) => Ok(describe(s)),
                 Err(e) => Err(e.to_string()),
@@ -137,7 +142,7 @@ pub async fn upload_all(jobs: Vec<Job>, opts: Options, events: Events) -> Vec<Ou
                 items: job.mission.len(),
                 result,
                 retries,
-                seconds: t0.elapsed().as_secs_f64(),
+                seconds: began.map_or(0.0, |t| t.elapsed().as_secs_f64()),
             }
         }));
     }

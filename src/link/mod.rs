@@ -3,7 +3,8 @@
 //!
 //! [`upload`], [`download`] and [`clear`] are sans-IO state machines (messages and time in,
 //! messages out) sharing [`transfer`]; [`conn`] drives one of them over one `mavlink` crate
-//! connection; [`fleet`] runs one task per vehicle; [`verify`] compares a read-back mission.
+//! connection; [`fleet`] runs one task per vehicle; [`verify`] compares a read-back mission;
+//! [`sim`] is an in-memory vehicle and lossy link for tests and benchmarks.
 
 pub mod clear;
 pub mod conn;
@@ -11,8 +12,7 @@ pub mod download;
 mod error;
 pub mod fleet;
 pub mod signing;
-#[cfg(test)]
-mod sim;
+pub mod sim;
 pub mod transfer;
 pub mod upload;
 pub mod verify;

@@ -1,5 +1,6 @@
-//! Test bench for the transfer machines: an ArduPilot-like vehicle and a lossy, duplicating,
-//! reordering link in memory, on simulated time. Deterministic per seed.
+//! Test bench for the transfer machines: an ArduPilot-like vehicle (sans-IO, so the benchmark
+//! can also serve it over UDP as a vehicle that is never the bottleneck) and a lossy,
+//! duplicating, reordering link in memory, on simulated time. Deterministic per seed.
 
 use super::transfer::{GCS, Peer, Status, Transfer};
 use mavlink::MavHeader;
@@ -33,6 +34,8 @@ pub struct Vehicle {
     last_activity: Duration,
     silent: bool,
     pub uploads_completed: u32,
+    /// Who replies go to: the sender of the last message.
+    partner: Peer,
 }
 
 const REREQUEST: Duration = Duration::from_millis(1000);
@@ -48,13 +51,14 @@ impl Vehicle {
             last_activity: Duration::ZERO,
             silent: false,
             uploads_completed: 0,
+            partner: GCS,
         }
     }
 
     fn ack(&self, r: MavMissionResult) -> MavMessage {
         MavMessage::MISSION_ACK(MISSION_ACK_DATA {
-            target_system: GCS.system,
-            target_component: GCS.component,
+            target_system: self.partner.system,
+            target_component: self.partner.component,
             mavtype: r,
             mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
             opaque_id: 0,
@@ -65,8 +69,8 @@ impl Vehicle {
     fn request(&self, seq: u16) -> MavMessage {
         let d = MISSION_REQUEST_INT_DATA {
             seq,
-            target_system: GCS.system,
-            target_component: GCS.component,
+            target_system: self.partner.system,
+            target_component: self.partner.component,
             mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
         };
         if self.opts.old_requests {
@@ -79,6 +83,18 @@ impl Vehicle {
         } else {
             MavMessage::MISSION_REQUEST_INT(d)
         }
+    }
+
+    /// A message from `from`; replies are addressed to it.
+    pub fn on_message_from(
+        &mut self,
+        now: Duration,
+        from: Peer,
+        msg: &MavMessage,
+        out: &mut Vec<MavMessage>,
+    ) {
+        self.partner = from;
+        self.on_message(now, msg, out);
     }
 
     pub fn on_message(&mut self, now: Duration, msg: &MavMessage, out: &mut Vec<MavMessage>) {
@@ -138,8 +154,8 @@ impl Vehicle {
             MavMessage::MISSION_REQUEST_LIST(_) => {
                 out.push(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
                     count: self.mission.len() as u16,
-                    target_system: GCS.system,
-                    target_component: GCS.component,
+                    target_system: self.partner.system,
+                    target_component: self.partner.component,
                     mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
                     opaque_id: 0,
                 }))
@@ -147,8 +163,8 @@ impl Vehicle {
             MavMessage::MISSION_REQUEST_INT(r) => {
                 if let Some(it) = self.mission.get(usize::from(r.seq)) {
                     out.push(MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
-                        target_system: GCS.system,
-                        target_component: GCS.component,
+                        target_system: self.partner.system,
+                        target_component: self.partner.component,
                         ..it.clone()
                     }))
                 }

@@ -1,0 +1,238 @@
+#!/usr/bin/env python3
+"""Upload benchmark: `sortie upload` against MAVProxy's `wp load`, same mission, same vehicle,
+same run. Prints a table with the ratios.
+
+    bench/setup_mavproxy.sh && sitl/setup.sh
+    cargo build --release --bin sortie --example fast_vehicle
+    bench/.venv/bin/python bench/upload_bench.py [--items 1000] [--vehicles 50] [--fleet-items 100]
+
+Both uploaders are timed the same way, on the vehicle's side: from the vehicle receiving
+MISSION_COUNT to it sending MISSION_ACK ACCEPTED (timestamped log lines of the vehicle, read as
+they are flushed). Vehicles: the pymavlink mock of sitl/ (which bounds both uploaders: it is the
+slow side) and `fast_vehicle`, the Rust in-memory vehicle served over UDP, which is not.
+Loss is applied by the vehicle to each datagram in both directions (`--drop` on the mock).
+MAVProxy is given --mavproxy-cap seconds; beyond that its time is reported as "> cap".
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+MOCK_PY = ROOT / "sitl/.venv/bin/python"
+MOCK = ROOT / "sitl/mock_autopilot.py"
+FAST = ROOT / "target/release/examples/fast_vehicle"
+SORTIE = ROOT / "target/release/sortie"
+MAVPROXY = ROOT / "bench/.venv/bin/mavproxy.py"
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def write_mission(path: Path, n: int, salt: int = 0) -> None:
+    rows = ["QGC WPL 110"]
+    for i in range(n):
+        if i == 0:
+            frame, cmd = 0, 16
+        elif i == 1:
+            frame, cmd = 3, 22
+        elif i % 7 == 3:
+            frame, cmd = 2, 178
+        else:
+            frame, cmd = 3, 16
+        lat = -35.363262 + salt * 0.001 + i * 0.0000900
+        lon = 149.165237 + salt * 0.001 - i * 0.0000700
+        if frame == 2 or i == 1:
+            lat = lon = 0.0
+        alt = 584.09 if i == 0 else 100 + (i % 50) * 0.5
+        p2 = 22.5 if cmd == 178 else 0
+        rows.append(f"{i}\t0\t{frame}\t{cmd}\t0\t{p2}\t0\t0\t{lat:.7f}\t{lon:.7f}\t{alt}\t1")
+    path.write_text("\n".join(rows) + "\n")
+
+
+class Vehicle:
+    """A vehicle process whose log lines are timestamped as they arrive."""
+
+    def __init__(self, kind: str, sysid: int, port: int, loss: float, seed: int) -> None:
+        link = f"udpout:127.0.0.1:{port}"
+        if kind == "mock":
+            cmd = [str(MOCK_PY), str(MOCK), "--sysid", str(sysid), "--link", link, "--verbose",
+                   "--seed", str(seed)]
+            if loss:
+                cmd += ["--drop", str(loss)]
+        else:
+            cmd = [str(FAST), str(sysid), link, str(loss), str(seed)]
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        self.count_at: float | None = None
+        self.accepted_at: float | None = None
+        self.done = threading.Event()
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        assert self.proc.stderr is not None
+        for line in self.proc.stderr:
+            now = time.monotonic()
+            if " count " in line and "from 255/" in line and self.count_at is None:
+                self.count_at = now
+            elif " accepted " in line and self.accepted_at is None and self.count_at is not None:
+                self.accepted_at = now
+                self.done.set()
+
+    def seconds(self) -> float | None:
+        if self.count_at is None or self.accepted_at is None:
+            return None
+        return self.accepted_at - self.count_at
+
+    def stop(self) -> None:
+        self.proc.terminate()
+        try:
+            self.proc.wait(5)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+
+
+def sortie_upload(mission_dir: Path, vehicles: list[tuple[str, int]], timeout: float) -> tuple[int, float, str]:
+    fleet = mission_dir / "fleet.toml"
+    fleet.write_text("".join(f'[[vehicle]]\nid = "{vid}"\nconnect = "udpin:127.0.0.1:{port}"\nsysid = {sysid}\n\n'
+                             for sysid, (vid, port) in enumerate(vehicles, start=1)))
+    t0 = time.monotonic()
+    r = subprocess.run([str(SORTIE), "upload", str(mission_dir), "--fleet", str(fleet)],
+                       capture_output=True, text=True, timeout=timeout)
+    return r.returncode, time.monotonic() - t0, r.stdout + r.stderr
+
+
+def mavproxy_upload(port: int, mission: Path, vehicle: Vehicle, cap: float) -> float | None:
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    p = subprocess.Popen([str(MAVPROXY), f"--master=udpin:127.0.0.1:{port}", "--no-state"],
+                         stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         text=True, env=env, cwd=mission.parent)
+    try:
+        time.sleep(4)  # link up (heartbeats heard) before the command, as the recipe says
+        assert p.stdin is not None
+        p.stdin.write(f"wp load {mission}\n")
+        p.stdin.flush()
+        vehicle.done.wait(cap)
+        try:
+            p.stdin.write("exit\n")
+            p.stdin.flush()
+        except BrokenPipeError:
+            pass
+    finally:
+        try:
+            p.wait(3)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+    return vehicle.seconds()
+
+
+def one(kind: str, n: int, loss: float, seed: int, tmp: Path, cap: float) -> tuple[float | None, float | None]:
+    d = tmp / f"{kind}-{n}-{loss}"
+    d.mkdir()
+    write_mission(d / "B.waypoints", n)
+    port = free_port()
+    v = Vehicle(kind, 1, port, loss, seed)
+    try:
+        time.sleep(0.5 if kind == "fast" else 1.5)
+        code, _, out = sortie_upload(d, [("B", port)], timeout=120)
+        v.done.wait(5)
+        ours = v.seconds() if code == 0 else None
+        if code != 0:
+            print(f"  sortie failed ({kind}, loss {loss}):\n{out}", file=sys.stderr)
+    finally:
+        v.stop()
+    port = free_port()
+    v = Vehicle(kind, 1, port, loss, seed)
+    try:
+        time.sleep(0.5 if kind == "fast" else 1.5)
+        theirs = mavproxy_upload(port, d / "B.waypoints", v, cap)
+    finally:
+        v.stop()
+    return ours, theirs
+
+
+def fmt(s: float | None, cap: float | None = None) -> str:
+    if s is None:
+        return f"> {cap:.0f} s" if cap else "failed"
+    return f"{s:.3f} s"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--items", type=int, default=1000)
+    ap.add_argument("--losses", type=float, nargs="+", default=[0.0, 0.2])
+    ap.add_argument("--vehicles", type=int, default=50)
+    ap.add_argument("--fleet-items", type=int, default=100)
+    ap.add_argument("--mavproxy-cap", type=float, default=30.0)
+    ap.add_argument("--seed", type=int, default=1)
+    a = ap.parse_args()
+    for f in (SORTIE, FAST, MAVPROXY, MOCK_PY):
+        if not f.exists():
+            sys.exit(f"missing {f}: see the usage at the top of {__file__}")
+
+    with tempfile.TemporaryDirectory() as t:
+        tmp = Path(t)
+        print(f"## {a.items}-item mission, one vehicle (vehicle-side time COUNT -> ACK ACCEPTED)\n")
+        print("| vehicle | loss | sortie | MAVProxy wp load | MAVProxy / sortie |")
+        print("|---|---|---|---|---|")
+        lossless: dict[str, float | None] = {}
+        for kind in ("mock", "fast"):
+            for loss in a.losses:
+                ours, theirs = one(kind, a.items, loss, a.seed, tmp, a.mavproxy_cap)
+                if loss == 0:
+                    lossless[kind] = ours
+                if ours and theirs:
+                    ratio = f"{theirs / ours:.2f}x"
+                elif ours and theirs is None:
+                    ratio = f"> {a.mavproxy_cap / ours:.1f}x"
+                else:
+                    ratio = "-"
+                print(f"| {kind} | {loss:.0%} | {fmt(ours)} | {fmt(theirs, a.mavproxy_cap)} | {ratio} |", flush=True)
+                if loss > 0 and ours and lossless.get(kind):
+                    print(f"|  | sortie at {loss:.0%} / lossless | {ours / lossless[kind]:.2f}x | | |", flush=True)
+
+        print(f"\n## {a.vehicles} vehicles at once, {a.fleet_items} items each, pymavlink mocks, no loss\n")
+        d = tmp / "fleet"
+        d.mkdir()
+        vehicles = []
+        entries = []
+        for k in range(a.vehicles):
+            vid = f"V{k + 1:02d}"
+            write_mission(d / f"{vid}.waypoints", a.fleet_items, salt=k)
+            port = free_port()
+            vehicles.append(Vehicle("mock", k + 1, port, 0.0, a.seed))
+            entries.append((vid, port))
+        try:
+            time.sleep(max(3.0, a.vehicles * 0.08))
+            code, wall, out = sortie_upload(d, entries, timeout=300)
+            for v in vehicles:
+                v.done.wait(5)
+            starts = [v.count_at for v in vehicles if v.count_at]
+            ends = [v.accepted_at for v in vehicles if v.accepted_at]
+            ok = sum(1 for v in vehicles if v.seconds() is not None)
+            span = max(ends) - min(starts) if starts and ends else math.nan
+            per = [v.seconds() for v in vehicles if v.seconds() is not None]
+            print("| vehicles accepted | first COUNT -> last ACK | slowest vehicle | sortie process wall time (incl. heartbeat wait) |")
+            print("|---|---|---|---|")
+            print(f"| {ok}/{a.vehicles} | {span:.3f} s | {max(per) if per else math.nan:.3f} s | {wall:.3f} s |")
+            if code != 0:
+                print(out, file=sys.stderr)
+        finally:
+            for v in vehicles:
+                v.stop()
+
+
+if __name__ == "__main__":
+    main()
