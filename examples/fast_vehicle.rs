@@ -29,7 +29,9 @@ async fn main() {
     if args.len() < 2 {
         usage();
     }
-    let Ok(sysid) = args[0].parse::<u8>() else { usage() };
+    let Ok(sysid) = args[0].parse::<u8>() else {
+        usage()
+    };
     let loss: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(0.0);
     let seed: u64 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(0);
     let conn = match mavlink::connect_async::<MavMessage>(&args[1]).await {
@@ -39,8 +41,15 @@ async fn main() {
             std::process::exit(1)
         }
     };
-    let me = Peer { system: sysid, component: 1 };
-    let header = MavHeader { system_id: u32::from(sysid), component_id: 1, sequence: 0 };
+    let me = Peer {
+        system: sysid,
+        component: 1,
+    };
+    let header = MavHeader {
+        system_id: u32::from(sysid),
+        component_id: 1,
+        sequence: 0,
+    };
     let mut vehicle = Vehicle::new(me, VehicleOptions::default());
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let origin = Instant::now();

@@ -569,7 +569,11 @@ fn bad_input_exits_2_naming_the_file() {
 #[test]
 fn a_flying_mock_reaches_every_item_of_the_uploaded_mission() {
     let dir = tempfile::tempdir().unwrap();
-    let (mock, url) = Mock::start(61, true, &["--fly", "--fly-on-upload", "--time-scale", "100"]);
+    let (mock, url) = Mock::start(
+        61,
+        true,
+        &["--fly", "--fly-on-upload", "--time-scale", "100"],
+    );
     let (lat0, lon0) = (-353_632_620, 1_491_652_370);
     // A box of 450 m legs, wide enough for the 80 m turn radius.
     let corners = [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (0, 0)];
@@ -588,14 +592,32 @@ fn a_flying_mock_reaches_every_item_of_the_uploaded_mission() {
         });
     }
     write_mission(dir.path(), "F", &items);
-    let run = sortie(&["upload", dir.path().to_str().unwrap(), "--vehicle", &format!("F={url}")], LIMIT);
+    let run = sortie(
+        &[
+            "upload",
+            dir.path().to_str().unwrap(),
+            "--vehicle",
+            &format!("F={url}"),
+        ],
+        LIMIT,
+    );
     assert_eq!(run.code, 0, "{}", run.stderr);
     // The flight takes a few simulated minutes: about two wall seconds at 100×.
     std::thread::sleep(Duration::from_secs(6));
     let dump = mock.finish();
     let flight = &dump["flight"];
-    let reached: Vec<u64> = flight["reached"].as_array().expect("reached").iter().filter_map(Value::as_u64).collect();
-    let nav: Vec<u64> = flight["nav_items"].as_array().expect("nav items").iter().filter_map(Value::as_u64).collect();
+    let reached: Vec<u64> = flight["reached"]
+        .as_array()
+        .expect("reached")
+        .iter()
+        .filter_map(Value::as_u64)
+        .collect();
+    let nav: Vec<u64> = flight["nav_items"]
+        .as_array()
+        .expect("nav items")
+        .iter()
+        .filter_map(Value::as_u64)
+        .collect();
     assert_eq!(nav, (1..8).collect::<Vec<u64>>(), "{flight}");
     assert_eq!(reached, nav, "{flight}");
 }

@@ -158,6 +158,7 @@ impl Link {
         let mut shown = None;
         loop {
             for m in out.drain(..) {
+                tracing::trace!(url = %self.url, t = self.now().as_secs_f64(), "send {m:?}");
                 self.send(&m).await?;
             }
             if let Status::Done(r) = transfer.poll() {
@@ -174,6 +175,7 @@ impl Link {
                 biased;
                 r = self.conn.recv() => {
                     let (h, msg) = r.map_err(|e| LinkError::Receive(format!("{}: {e}", self.url)))?;
+                    tracing::trace!(url = %self.url, t = self.now().as_secs_f64(), "recv {msg:?}");
                     transfer.on_message(self.now(), &h, &msg, &mut out);
                 }
                 _ = sleep_until(deadline) => transfer.on_tick(self.now(), &mut out),

@@ -46,7 +46,7 @@ impl Default for Timing {
             timeout: Duration::from_millis(1500),
             retries: 5,
             initial_rto: Duration::from_millis(250),
-            min_rto: Duration::from_millis(2),
+            min_rto: Duration::from_millis(1),
             download_window: 8,
         }
     }
@@ -58,6 +58,9 @@ impl Timing {
         self.timeout * (self.retries + 1)
     }
 }
+
+/// Resends at the plain estimate before the timeout starts doubling.
+const FREE_RESENDS: u32 = 2;
 
 /// Retransmit timeout from smoothed round-trip samples (RFC 6298, without the clock-granularity
 /// term: the driver's timer already rounds up to a millisecond).
@@ -99,9 +102,11 @@ impl Rto {
         self.backoff = 0;
     }
 
-    /// A resend went unanswered: wait twice as long next time.
+    /// A resend went unanswered: after the first [`FREE_RESENDS`], wait twice as long each
+    /// time. The first ones go out at the plain estimate because on a lossy link most losses
+    /// are single, and doubling at once would make every second loss cost several RTOs.
     pub(crate) fn back_off(&mut self) {
-        self.backoff = (self.backoff + 1).min(16);
+        self.backoff = (self.backoff + 1).min(24);
     }
 
     pub(crate) fn current(&self) -> Duration {
@@ -109,8 +114,8 @@ impl Rto {
             None => self.timing.initial_rto,
             Some(s) => Duration::from_secs_f64(s + 4.0 * self.rttvar).max(self.timing.min_rto),
         };
-        base.saturating_mul(1 << self.backoff.min(16))
-            .min(self.timing.timeout)
+        let doublings = self.backoff.saturating_sub(FREE_RESENDS).min(16);
+        base.saturating_mul(1 << doublings).min(self.timing.timeout)
     }
 }
 
@@ -196,6 +201,9 @@ mod tests {
             settled >= Duration::from_millis(10) && settled < Duration::from_millis(20),
             "{settled:?}"
         );
+        rto.back_off();
+        rto.back_off();
+        assert_eq!(rto.current(), settled);
         rto.back_off();
         assert!(rto.current() >= settled * 2 - Duration::from_micros(10));
         for _ in 0..20 {

@@ -17,6 +17,7 @@
 //!   the last item; after a few resends the whole upload is restarted from MISSION_COUNT rather
 //!   than assuming success: success is reported only on MISSION_ACK ACCEPTED after every item
 //!   was requested.
+//! - The first MISSION_COUNT is sent twice (see `start`).
 //! - On a real error (a NACK, a request beyond the mission, giving up) we send
 //!   MISSION_ACK OPERATION_CANCELLED so the vehicle returns to idle.
 
@@ -180,7 +181,11 @@ impl Upload {
             return self.fail(e, true, out);
         }
         if matches!(self.phase, Phase::Count | Phase::Busy) {
-            if self.count_sends == 1 && self.highest.is_none() {
+            // Timed from the latest MISSION_COUNT even when it was resent: if the answer was
+            // to an earlier one the sample is too short, which only makes the next resend
+            // early, and later items give clean samples. Without it item 0 would wait on the
+            // initial 250 ms whenever the count had to be resent.
+            if self.highest.is_none() {
                 self.rto.sample(now - self.count_sent_at);
             }
             self.phase = Phase::Items;
@@ -286,6 +291,12 @@ impl Transfer for Upload {
     fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         self.last_progress = now;
         self.send_count(now, out);
+        // The first count goes out twice: with no round trip measured yet, a lost one would
+        // cost the whole initial timeout. A repeated count before any item restarts nothing
+        // (vehicles re-request item 0), and the second request for item 0 is a duplicate.
+        if let Some(count) = out.last().cloned() {
+            out.push(count);
+        }
     }
 
     fn on_message(
