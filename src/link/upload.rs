@@ -18,6 +18,12 @@
 //!   than assuming success: success is reported only on MISSION_ACK ACCEPTED after every item
 //!   was requested.
 //! - The first MISSION_COUNT is sent twice (see `start`).
+//! - On a link that loses much (more than one item in about seven needing a resend, estimated
+//!   as the upload goes), every item is sent twice. Each recovery otherwise costs a
+//!   retransmit timeout, at least a millisecond, while a lossless item takes well under one
+//!   on loopback. The second copy reaches a vehicle that already has the first as a wrong seq:
+//!   it answers INVALID_SEQUENCE (ignored here) and, like our mock, may ask again for the next
+//!   item, which doubles the requests too; those repeats fall in the duplicate window.
 //! - On a real error (a NACK, a request beyond the mission, giving up) we send
 //!   MISSION_ACK OPERATION_CANCELLED so the vehicle returns to idle.
 
@@ -31,6 +37,11 @@ use mavlink::dialects::common::{
     MavMissionType,
 };
 use std::time::Duration;
+
+/// Share of items needing a resend above which every item is sent twice, and below which
+/// it is sent once again.
+const LOSSY_ON: f64 = 0.15;
+const LOSSY_OFF: f64 = 0.03;
 
 /// Resends of the last item, while waiting for the final ACK, before restarting the upload.
 const ACK_RESENDS: u32 = 2;
@@ -73,6 +84,12 @@ pub struct Upload {
     restarts: u32,
     busy_retries_left: u32,
     ack_resends: u32,
+    /// Resends since the vehicle last asked for a new item.
+    stalled: u32,
+    /// Share of recent items that needed a resend (exponentially weighted).
+    loss: f64,
+    /// Send every item twice (see the module docs).
+    lossy: bool,
     result: Option<Result<UploadReport, LinkError>>,
 }
 
@@ -123,6 +140,9 @@ impl Upload {
             restarts: 0,
             busy_retries_left: 1,
             ack_resends: 0,
+            stalled: 0,
+            loss: 0.0,
+            lossy: false,
             result: None,
         })
     }
@@ -152,7 +172,10 @@ impl Upload {
 
     fn send_item(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
         let i = usize::from(seq);
-        out.push(MavMessage::MISSION_ITEM_INT(self.items[i].clone()));
+        let copies = if self.lossy { 2 } else { 1 };
+        for _ in 0..copies {
+            out.push(MavMessage::MISSION_ITEM_INT(self.items[i].clone()));
+        }
         self.sent_at[i] = Some(now);
         self.sends[i] += 1;
         self.deadline = now + self.rto.current();
@@ -200,6 +223,7 @@ impl Upload {
             }
             self.highest = Some(seq);
             self.last_progress = now;
+            self.note_loss();
             self.rto.reset_backoff();
             self.ack_resends = 0;
         }
@@ -263,6 +287,20 @@ impl Upload {
                 };
                 self.fail(LinkError::Nack { what, result }, true, out)
             }
+        }
+    }
+
+    /// Update the loss estimate as an item completes; switch redundancy on above
+    /// [`LOSSY_ON`] and off below [`LOSSY_OFF`] (apart, so the lower loss that redundancy
+    /// itself brings does not switch it straight off again).
+    fn note_loss(&mut self) {
+        let x = if self.stalled > 0 { 1.0 } else { 0.0 };
+        self.loss = 0.9 * self.loss + 0.1 * x;
+        self.stalled = 0;
+        if self.loss > LOSSY_ON {
+            self.lossy = true;
+        } else if self.loss < LOSSY_OFF {
+            self.lossy = false;
         }
     }
 
@@ -361,6 +399,7 @@ impl Transfer for Upload {
                     }
                 }
                 self.retries += 1;
+                self.stalled += 1;
                 self.rto.back_off();
                 self.send_item(now, h, out);
             }
@@ -473,10 +512,12 @@ mod tests {
                 .iter()
                 .filter(|m| matches!(m, MavMessage::MISSION_ITEM_INT(_)))
                 .count();
-            // (A lost final ACK costs a whole second upload.)
+            // Each item goes out twice once the link is seen to be lossy, plus recovery; a
+            // lost final ACK costs a whole second upload. Without the duplicate window this
+            // would grow with every duplicate on the link.
             let attempts = report.restarts as usize + 1;
             assert!(
-                items_sent <= 120 * 2 * attempts,
+                items_sent <= 120 * 3 * attempts,
                 "seed {seed}: {items_sent} items sent"
             );
         }
