@@ -20,6 +20,7 @@ import argparse
 import math
 import os
 import socket
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -138,28 +139,38 @@ def mavproxy_upload(port: int, mission: Path, vehicle: Vehicle, cap: float) -> f
     return vehicle.seconds()
 
 
-def one(kind: str, n: int, loss: float, seed: int, tmp: Path, cap: float) -> tuple[float | None, float | None]:
+def timed(kind: str, d: Path, loss: float, seed: int, gcs: str, cap: float) -> float | None:
+    """One upload of d/B.waypoints by `gcs` ("sortie" or "mavproxy") to a fresh vehicle."""
+    port = free_port()
+    v = Vehicle(kind, 1, port, loss, seed)
+    try:
+        time.sleep(0.5 if kind == "fast" else 1.5)
+        if gcs == "mavproxy":
+            return mavproxy_upload(port, d / "B.waypoints", v, cap)
+        code, _, out = sortie_upload(d, [("B", port)], timeout=120)
+        v.done.wait(5)
+        if code != 0:
+            print(f"  sortie failed ({kind}, loss {loss}):\n{out}", file=sys.stderr)
+            return None
+        return v.seconds()
+    finally:
+        v.stop()
+
+
+def median(xs: list[float | None]) -> float | None:
+    if not xs or any(x is None for x in xs):
+        return None
+    return statistics.median(xs)  # type: ignore[arg-type]
+
+
+def one(kind: str, n: int, loss: float, seed: int, tmp: Path, cap: float, repeat: int) -> tuple[float | None, float | None]:
+    """Median of `repeat` sortie uploads (seeds seed, seed+1, ...), and of MAVProxy's (once when
+    lossy: it waits out the vehicle's 1 s re-requests and reaches the cap)."""
     d = tmp / f"{kind}-{n}-{loss}"
     d.mkdir()
     write_mission(d / "B.waypoints", n)
-    port = free_port()
-    v = Vehicle(kind, 1, port, loss, seed)
-    try:
-        time.sleep(0.5 if kind == "fast" else 1.5)
-        code, _, out = sortie_upload(d, [("B", port)], timeout=120)
-        v.done.wait(5)
-        ours = v.seconds() if code == 0 else None
-        if code != 0:
-            print(f"  sortie failed ({kind}, loss {loss}):\n{out}", file=sys.stderr)
-    finally:
-        v.stop()
-    port = free_port()
-    v = Vehicle(kind, 1, port, loss, seed)
-    try:
-        time.sleep(0.5 if kind == "fast" else 1.5)
-        theirs = mavproxy_upload(port, d / "B.waypoints", v, cap)
-    finally:
-        v.stop()
+    ours = median([timed(kind, d, loss, seed + r, "sortie", cap) for r in range(repeat)])
+    theirs = median([timed(kind, d, loss, seed + r, "mavproxy", cap) for r in range(1 if loss else repeat)])
     return ours, theirs
 
 
@@ -177,6 +188,7 @@ def main() -> None:
     ap.add_argument("--fleet-items", type=int, default=100)
     ap.add_argument("--mavproxy-cap", type=float, default=30.0)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--repeat", type=int, default=3, help="runs per cell (the median is shown)")
     a = ap.parse_args()
     for f in (SORTIE, FAST, MAVPROXY, MOCK_PY):
         if not f.exists():
@@ -184,13 +196,13 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
-        print(f"## {a.items}-item mission, one vehicle (vehicle-side time COUNT -> ACK ACCEPTED)\n")
+        print(f"## {a.items}-item mission, one vehicle (vehicle-side time COUNT -> ACK ACCEPTED, median of {a.repeat})\n")
         print("| vehicle | loss | sortie | MAVProxy wp load | MAVProxy / sortie |")
         print("|---|---|---|---|---|")
         lossless: dict[str, float | None] = {}
         for kind in ("mock", "fast"):
             for loss in a.losses:
-                ours, theirs = one(kind, a.items, loss, a.seed, tmp, a.mavproxy_cap)
+                ours, theirs = one(kind, a.items, loss, a.seed, tmp, a.mavproxy_cap, a.repeat)
                 if loss == 0:
                     lossless[kind] = ours
                 if ours and theirs:
