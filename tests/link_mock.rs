@@ -437,7 +437,8 @@ fn nack_no_space_silence_and_reboot_are_clear_errors_within_the_bound() {
 
     let (run, dump) = failing_upload(&["--silent-after", "7"], 20);
     assert!(
-        run.stderr.contains("item 8 of 20 was never requested"),
+        run.stderr
+            .contains("item 8 of 20 was never requested; nothing heard from the vehicle"),
         "{}",
         run.stderr
     );

@@ -96,8 +96,10 @@ impl Link {
             tokio::select! {
                 r = self.conn.recv() => {
                     let (h, msg) = r.map_err(|e| LinkError::Receive(format!("{}: {e}", self.url)))?;
+                    // The autopilot, not a camera or gimbal of the same system, nor a GCS.
                     if let MavMessage::HEARTBEAT(hb) = msg
                         && hb.mavtype != MavType::MAV_TYPE_GCS
+                        && hb.autopilot != MavAutopilot::MAV_AUTOPILOT_INVALID
                     {
                         match sysid {
                             None => if let (Ok(system), c) = (u8::try_from(h.system_id), h.component_id) {

@@ -84,6 +84,8 @@ pub struct Upload {
     restarts: u32,
     busy_retries_left: u32,
     ack_resends: u32,
+    /// When the vehicle was last heard (any message).
+    last_heard: Option<Duration>,
     /// Resends since the vehicle last asked for a new item.
     stalled: u32,
     /// Share of recent items that needed a resend (exponentially weighted).
@@ -140,6 +142,7 @@ impl Upload {
             restarts: 0,
             busy_retries_left: 1,
             ack_resends: 0,
+            last_heard: None,
             stalled: 0,
             loss: 0.0,
             lossy: false,
@@ -347,6 +350,7 @@ impl Transfer for Upload {
         if self.phase == Phase::Done || !from_peer(header, self.peer) {
             return;
         }
+        self.last_heard = Some(now);
         #[allow(deprecated)] // MISSION_REQUEST is what ArduPilot sends
         match msg {
             MavMessage::MISSION_REQUEST_INT(r)
@@ -382,6 +386,18 @@ impl Transfer for Upload {
                     format!("item {} of {count} was never requested", h + 1)
                 }
                 _ => format!("MISSION_COUNT ({count} items) was never answered"),
+            };
+            // Whether the vehicle went quiet altogether or was heard after it stopped asking
+            // (a heartbeat, an answer to a resend) tells an operator where to look.
+            let step = match self.last_heard {
+                Some(t) if t > self.last_progress => format!(
+                    "{step}; the vehicle is still heard, so it dropped the upload (after a reboot?)"
+                ),
+                Some(t) => format!(
+                    "{step}; nothing heard from the vehicle for {:.1} s",
+                    (now - t).as_secs_f64()
+                ),
+                None => format!("{step}; nothing heard from the vehicle since the start"),
             };
             let e = LinkError::Timeout {
                 step,
@@ -605,7 +621,10 @@ mod tests {
         let (run, _) = upload(10, vopts, LinkModel::default(), 1);
         match run.result {
             Err(LinkError::Timeout { step, retries }) => {
-                assert_eq!(step, "item 7 of 10 was never requested");
+                assert!(
+                    step.starts_with("item 7 of 10 was never requested; nothing heard"),
+                    "{step}"
+                );
                 assert!(retries >= 5);
             }
             other => panic!("{other:?}"),

@@ -195,7 +195,7 @@ mod tests {
         got[0].x += 12_345; // the vehicle's own home
         got[3].frame = MavFrame::MAV_FRAME_GLOBAL; // RTL reads back in frame 0
         got[2].param4 = 0.0; // NaN stored as 0
-        got[2].z = 584.090_03; // within f32 precision
+        got[2].z = f32::from_bits(sent[2].z.to_bits() + 1); // one ulp off
         let report = compare(&sent, &got).unwrap();
         assert!(report.home_replaced.unwrap().contains("-35.3620275"));
     }
@@ -203,7 +203,8 @@ mod tests {
     #[test]
     fn every_real_difference_is_named() {
         let sent = mission();
-        let cases: [(&str, fn(&mut MISSION_ITEM_INT_DATA)); 5] = [
+        type Change = fn(&mut MISSION_ITEM_INT_DATA);
+        let cases: [(&str, Change); 5] = [
             ("x", |i| i.x += 1),
             ("z", |i| i.z += 0.01),
             ("param2", |i| i.param2 = 31.0),
