@@ -622,3 +622,46 @@ fn a_flying_mock_reaches_every_item_of_the_uploaded_mission() {
     assert_eq!(nav, (1..8).collect::<Vec<u64>>(), "{flight}");
     assert_eq!(reached, nav, "{flight}");
 }
+
+#[test]
+fn sitl_up_starts_a_fleet_the_uploader_can_fly_onto() {
+    setup();
+    let dir = tempfile::tempdir().unwrap();
+    let (pa, pb) = (free_port(), free_port());
+    let (ua, ub) = (
+        format!("udpin:127.0.0.1:{pa}"),
+        format!("udpout:127.0.0.1:{pb}"),
+    );
+    let fleet = write_fleet(dir.path(), &[("A", &ua, 71), ("B", &ub, 72)]);
+    write_mission(dir.path(), "A", &mission(25, 1));
+    write_mission(dir.path(), "B", &mission(35, 2));
+    let mut up = Command::new(env!("CARGO_BIN_EXE_sortie"))
+        .args([
+            "sitl",
+            "up",
+            "--fleet",
+            fleet.to_str().unwrap(),
+            "--sitl-dir",
+        ])
+        .arg(root().join("sitl"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("sortie sitl up");
+    let run = sortie(
+        &[
+            "upload",
+            dir.path().to_str().unwrap(),
+            "--fleet",
+            fleet.to_str().unwrap(),
+            "--verify",
+        ],
+        LIMIT,
+    );
+    let _ = Command::new("kill")
+        .args(["-TERM", &up.id().to_string()])
+        .status();
+    let _ = up.wait();
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    assert_eq!(run.stdout.matches("verified").count(), 2, "{}", run.stdout);
+}

@@ -1,6 +1,7 @@
 //! `sortie sitl up --fleet FLEET.toml`: start one mock autopilot per fleet vehicle (the Python
 //! mock in `sitl/`), so the whole flow can be tried on one machine. A thin wrapper: it
-//! provisions `sitl/.venv` with `sitl/setup.sh`, then runs `sitl/fleet_up.py` until it ends.
+//! provisions `sitl/.venv` with `sitl/setup.sh`, then becomes `sitl/fleet_up.py` (which runs
+//! until Ctrl-C or SIGTERM and stops its mocks).
 
 use super::{Failure, Outcome};
 use anyhow::anyhow;
@@ -58,11 +59,25 @@ pub fn run(args: Args) -> Outcome {
             setup.display()
         )));
     }
-    let status = Command::new(sitl_dir.join(".venv/bin/python"))
-        .arg(&script)
-        .arg("--fleet")
-        .arg(&fleet)
-        .args(&mock_args)
+    let mut cmd = Command::new(sitl_dir.join(".venv/bin/python"));
+    cmd.arg(&script).arg("--fleet").arg(&fleet);
+    if !mock_args.is_empty() {
+        cmd.arg("--").args(&mock_args);
+    }
+    run_launcher(cmd, &script)
+}
+
+/// Become the launcher (Unix), so signals meant for `sortie sitl up` reach it and its mocks.
+#[cfg(unix)]
+fn run_launcher(mut cmd: Command, script: &std::path::Path) -> Outcome {
+    use std::os::unix::process::CommandExt;
+    let e = cmd.exec();
+    Err(Failure::work(anyhow!("{}: {e}", script.display())))
+}
+
+#[cfg(not(unix))]
+fn run_launcher(mut cmd: Command, script: &std::path::Path) -> Outcome {
+    let status = cmd
         .status()
         .map_err(|e| Failure::work(anyhow!("{}: {e}", script.display())))?;
     if status.success() {
