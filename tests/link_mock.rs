@@ -452,6 +452,32 @@ fn nack_no_space_silence_and_reboot_are_clear_errors_within_the_bound() {
 }
 
 #[test]
+fn a_miswired_fleet_names_the_system_it_heard() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mock, url) = Mock::start(43, true, &[]);
+    write_mission(dir.path(), "W", &mission(5, 0));
+    let fleet = write_fleet(dir.path(), &[("W", &url, 44)]);
+    let run = sortie(
+        &[
+            "upload",
+            dir.path().to_str().unwrap(),
+            "--fleet",
+            fleet.to_str().unwrap(),
+            "--heartbeat-s",
+            "2.5",
+        ],
+        LIMIT,
+    );
+    assert_eq!(run.code, 1, "{}", run.stderr);
+    assert!(
+        run.stderr.contains("no heartbeat from system 44") && run.stderr.contains("heard [43]"),
+        "{}",
+        run.stderr
+    );
+    assert_eq!(mock.finish()["uploads_completed"], 0);
+}
+
+#[test]
 fn signed_uploads_pass_and_unsigned_or_wrong_key_ones_are_rejected() {
     let dir = tempfile::tempdir().unwrap();
     let key = dir.path().join("key.hex");

@@ -172,6 +172,12 @@ impl Link {
                 on_progress(p);
             }
             self.heartbeat_if_due().await?;
+            // Checked here too, not only in the select: a steady stream of incoming messages
+            // (telemetry, a flood of duplicates) must not starve the transfer's timers.
+            if self.now() >= transfer.deadline() {
+                transfer.on_tick(self.now(), &mut out);
+                continue;
+            }
             let deadline = self.origin + transfer.deadline();
             tokio::select! {
                 biased;
