@@ -452,6 +452,27 @@ fn nack_no_space_silence_and_reboot_are_clear_errors_within_the_bound() {
 }
 
 #[test]
+fn a_vehicle_busy_after_boot_gets_the_mission_on_the_retry() {
+    let dir = tempfile::tempdir().unwrap();
+    // Answers NO_SPACE for 1.2 s after start, as ArduPilot does just after boot; the upload
+    // starts within the mock's first heartbeat period, so it meets the busy vehicle.
+    let (mock, url) = Mock::start(45, true, &["--boot-busy-ms", "1200"]);
+    let items = mission(30, 0);
+    write_mission(dir.path(), "Z", &items);
+    let run = sortie(
+        &[
+            "upload",
+            dir.path().to_str().unwrap(),
+            "--vehicle",
+            &format!("Z={url}"),
+        ],
+        LIMIT,
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert_holds(&mock.finish(), &items);
+}
+
+#[test]
 fn a_miswired_fleet_names_the_system_it_heard() {
     let dir = tempfile::tempdir().unwrap();
     let (mock, url) = Mock::start(43, true, &[]);

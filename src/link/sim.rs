@@ -22,8 +22,8 @@ pub struct VehicleOptions {
     pub old_requests: bool,
     /// NACK (MAV_MISSION_ERROR) an item that arrives when no upload is going on.
     pub nack_idle_items: bool,
-    /// Answer the first MISSION_COUNT with NO_SPACE (busy at boot).
-    pub busy_once: bool,
+    /// Answer MISSION_COUNT with NO_SPACE for this long from the start (busy at boot).
+    pub busy_for: Duration,
 }
 
 pub struct Vehicle {
@@ -104,8 +104,7 @@ impl Vehicle {
         self.last_activity = now;
         match msg {
             MavMessage::MISSION_COUNT(c) => {
-                if self.opts.busy_once {
-                    self.opts.busy_once = false;
+                if now < self.opts.busy_for {
                     return out.push(self.ack(MavMissionResult::MAV_MISSION_NO_SPACE));
                 }
                 if self.opts.max_items.is_some_and(|m| c.count > m) {
@@ -231,7 +230,7 @@ pub struct Run<T> {
 }
 
 /// Run `transfer` against `vehicles` (messages from all of them reach the transfer) until it
-/// ends or `limit` of simulated time passes.
+/// ends, or fail once `limit` of simulated time has passed (a machine that never ends).
 pub fn run<T: Transfer>(
     mut transfer: T,
     vehicles: &mut [Vehicle],
@@ -301,7 +300,13 @@ pub fn run<T: Transfer>(
         }
         now = t;
         if now > limit {
-            panic!("the transfer did not end within {limit:?} of simulated time");
+            return Run {
+                result: Err(super::LinkError::Protocol(format!(
+                    "the transfer did not end within {limit:?} of simulated time"
+                ))),
+                elapsed: now,
+                sent_by_gcs,
+            };
         }
         if let Some(i) = flight.iter().position(|f| f.0 <= now) {
             let (_, to, from, msg) = flight.remove(i);

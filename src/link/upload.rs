@@ -261,8 +261,10 @@ impl Upload {
                 }
             }
             MAV_MISSION_INVALID_SEQUENCE => {}
+            // Answers to the counts sent before the pause (the first goes out twice).
+            MAV_MISSION_NO_SPACE | MAV_MISSION_ERROR if self.phase == Phase::Busy => {}
             MAV_MISSION_NO_SPACE | MAV_MISSION_ERROR
-                if matches!(self.phase, Phase::Count) && self.busy_retries_left > 0 =>
+                if self.phase == Phase::Count && self.busy_retries_left > 0 =>
             {
                 self.busy_retries_left -= 1;
                 self.retries += 1;
@@ -635,8 +637,9 @@ mod tests {
 
     #[test]
     fn busy_at_boot_is_retried_once() {
+        // Busy for a second after boot, as ArduPilot is.
         let vopts = VehicleOptions {
-            busy_once: true,
+            busy_for: Duration::from_secs(1),
             ..Default::default()
         };
         let (run, v) = upload(10, vopts, LinkModel::default(), 1);
