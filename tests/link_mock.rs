@@ -469,7 +469,13 @@ fn a_vehicle_busy_after_boot_gets_the_mission_on_the_retry() {
         LIMIT,
     );
     assert_eq!(run.code, 0, "{}", run.stderr);
-    assert_holds(&mock.finish(), &items);
+    let dump = mock.finish();
+    let refused = dump["events"].as_array().is_some_and(|e| {
+        e.iter()
+            .any(|x| x.as_str().is_some_and(|s| s.contains("storage not ready")))
+    });
+    assert!(refused, "the upload never met the busy vehicle: {dump}");
+    assert_holds(&dump, &items);
 }
 
 #[test]
