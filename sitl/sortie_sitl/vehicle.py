@@ -44,7 +44,6 @@ class Vehicle:
         self.log = log
         self.server = MissionServer(config.sysid, config.home, config.protocol, config.nacks, log)
         self.server.busy_until = now + config.boot_busy_s
-        self.boot_time = now
         self.next_heartbeat = now
         self.silent = False
         self.quiet_until = 0.0
@@ -94,7 +93,7 @@ class Vehicle:
             if self.config.reboot_at is not None and seq == self.config.reboot_at and not self._reboot_done:
                 self._reboot(now, seq)
                 return []
-        if kind == "COMMAND_LONG":
+        if kind in ("COMMAND_LONG", "COMMAND_INT"):
             return self._on_command(msg, src, now)
         out = self.server.handle(msg, src, now)
         if self.server.mission_accepted:
@@ -112,7 +111,6 @@ class Vehicle:
         self.quiet_until = now + self.config.reboot_quiet_s
         self.next_heartbeat = self.quiet_until
         self.flight = None
-        self.boot_time = self.quiet_until
 
     def _on_command(self, msg, src, now) -> list:
         cmd = msg.command

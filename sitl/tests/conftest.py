@@ -4,7 +4,6 @@ pymavlink GCS for it; stop it and read its dump afterwards."""
 from __future__ import annotations
 
 import json
-import os
 import signal
 import socket
 import subprocess
@@ -83,6 +82,23 @@ class MockProcess:
                 self.proc.wait(5)
         self._stderr.close()
         return self.dump()
+
+
+TEST_LIMIT_S = 60
+
+
+@pytest.fixture(autouse=True)
+def bounded_run_time():
+    """Every test ends within TEST_LIMIT_S: a hang fails the test instead of the CI run."""
+
+    def too_long(signum, frame):
+        raise TimeoutError(f"test ran longer than {TEST_LIMIT_S} s")
+
+    previous = signal.signal(signal.SIGALRM, too_long)
+    signal.alarm(TEST_LIMIT_S)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, previous)
 
 
 @pytest.fixture

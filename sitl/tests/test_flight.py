@@ -68,8 +68,9 @@ def test_square_keeps_within_a_turn_radius_of_the_track():
     sim = _fly([_takeoff(1)] + [_wp(i + 2, e, n) for i, (e, n) in enumerate(pts)], turn_radius_m=radius)
     r = sim.result()
     assert r["reached"] == [1, 2, 3, 4, 5, 6]
-    # A 90 degree corner flown at the minimum radius strays less than R.
-    assert 5.0 < r["max_cross_track_m"] < radius
+    # A 90 degree corner turned at radius R from the acceptance distance d
+    # before it overshoots the new leg by R - d (circle geometry).
+    assert abs(r["max_cross_track_m"] - (radius - 30.0)) < 2.0
     assert all(v <= 30.0 + 1e-6 for v in r["closest_approach_m"].values())
     # Independent check on the dumped track: every point within R of the square.
     poly = [(0.0, 0.0)] + [(float(e), float(n)) for e, n in pts]  # the takeoff run first
@@ -173,5 +174,17 @@ def test_fly_on_upload_starts_by_itself(start_mock):
     x, y = _ll(0, 800)
     items = [Item(0, 0, 16, round(HOME.lat * 1e7), round(HOME.lon * 1e7), 584.0), Item(1, 6, 16, x, y, 50.0)]
     assert gcs.upload(mock.sysid, items).result == M.MAV_MISSION_ACCEPTED
+    m = gcs.recv(["MISSION_ITEM_REACHED"], 5)
+    assert m is not None and m.seq == 1
+
+
+def test_mission_start_as_command_int_flies(start_mock):
+    mock, gcs = start_mock("--fly", "--time-scale", "50")
+    x, y = _ll(0, 600)
+    items = [Item(0, 0, 16, round(HOME.lat * 1e7), round(HOME.lon * 1e7), 584.0), Item(1, 6, 16, x, y, 50.0)]
+    assert gcs.upload(mock.sysid, items).result == M.MAV_MISSION_ACCEPTED
+    gcs.conn.mav.command_int_send(mock.sysid, 1, 0, M.MAV_CMD_MISSION_START, 0, 0, 0, 0, 0, 0, 0, 0, 0)
+    ack = gcs.recv(["COMMAND_ACK"], 2)
+    assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
     m = gcs.recv(["MISSION_ITEM_REACHED"], 5)
     assert m is not None and m.seq == 1
