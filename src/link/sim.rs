@@ -335,16 +335,8 @@ pub fn run<T: Transfer>(
             transfer.on_tick(now, &mut out);
         }
         if !out.is_empty() {
-            if std::env::var_os("SIM_TRACE").is_some() {
-                for m in &out {
-                    let d = match m {
-                        MavMessage::MISSION_ITEM_INT(i) => format!("item {}", i.seq),
-                        MavMessage::MISSION_COUNT(c) => format!("count {}", c.count),
-                        MavMessage::MISSION_ACK(a) => format!("ack {:?}", a.mavtype),
-                        other => format!("{other:?}").chars().take(40).collect(),
-                    };
-                    eprintln!("{:>10.4} gcs {d}", now.as_secs_f64());
-                }
+            for m in &out {
+                tracing::trace!(t = now.as_secs_f64(), "gcs sends {m:?}");
             }
             sent_by_gcs.extend(out.iter().cloned());
             for v in 0..vehicles.len() {
