@@ -20,6 +20,8 @@ pub struct VehicleOptions {
     pub nack: Option<(u16, MavMissionResult)>,
     pub silent_after: Option<u16>,
     pub old_requests: bool,
+    /// Answer a wrong seq with INVALID_SEQUENCE only (ArduPilot), not also a new request.
+    pub quiet_invalid_sequence: bool,
     /// NACK (MAV_MISSION_ERROR) an item that arrives when no upload is going on.
     pub nack_idle_items: bool,
     /// Answer MISSION_COUNT with NO_SPACE for this long from the start (busy at boot).
@@ -127,6 +129,9 @@ impl Vehicle {
                 if it.seq != *expected {
                     let e = *expected;
                     out.push(self.ack(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE));
+                    if self.opts.quiet_invalid_sequence {
+                        return;
+                    }
                     return out.push(self.request(e));
                 }
                 if let Some((seq, r)) = self.opts.nack

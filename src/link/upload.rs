@@ -18,6 +18,9 @@
 //!   than assuming success: success is reported only on MISSION_ACK ACCEPTED after every item
 //!   was requested.
 //! - The first MISSION_COUNT is sent twice (see `start`).
+//! - An INVALID_SEQUENCE after a resend means the vehicle had the item and its request for
+//!   the next was lost; ArduPilot would wait a second to ask again, so we send the next item
+//!   at once (see `on_invalid_sequence`).
 //! - On a link that loses much (more than one item in about seven needing a resend, estimated
 //!   as the upload goes), every item is sent twice. Each recovery otherwise costs a
 //!   retransmit timeout, at least a millisecond, while a lossless item takes well under one
@@ -76,6 +79,11 @@ pub struct Upload {
     sent_at: Vec<Option<Duration>>,
     sends: Vec<u32>,
     highest: Option<u16>,
+    /// The item we believe the vehicle waits for: the last one it asked for, or one beyond
+    /// when an INVALID_SEQUENCE showed it already has that (see `on_invalid_sequence`).
+    target: Option<u16>,
+    /// Whether the timer has resent `target` since it last changed.
+    target_resent: bool,
     count_sent_at: Duration,
     count_sends: u32,
     last_progress: Duration,
@@ -134,6 +142,8 @@ impl Upload {
             sent_at: vec![None; n],
             sends: vec![0; n],
             highest: None,
+            target: None,
+            target_resent: false,
             count_sent_at: Duration::ZERO,
             count_sends: 0,
             last_progress: Duration::ZERO,
@@ -160,6 +170,8 @@ impl Upload {
         self.sent_at.iter_mut().for_each(|t| *t = None);
         self.sends.iter_mut().for_each(|s| *s = 0);
         self.highest = None;
+        self.target = None;
+        self.target_resent = false;
         self.ack_resends = 0;
         self.count_sent_at = now;
         self.count_sends += 1;
@@ -225,10 +237,17 @@ impl Upload {
                 self.rto.sample(now - t);
             }
             self.highest = Some(seq);
+            self.target = Some(seq);
+            self.target_resent = false;
             self.last_progress = now;
             self.note_loss();
             self.rto.reset_backoff();
             self.ack_resends = 0;
+        }
+        if self.highest == Some(seq) && self.target > self.highest {
+            // The vehicle asks again for what it last asked: the guess was wrong.
+            self.target = Some(seq);
+            self.target_resent = false;
         }
         if let Some(t) = self.sent_at[usize::from(seq)]
             && now.saturating_sub(t) < self.rto.current()
@@ -241,7 +260,9 @@ impl Upload {
     fn on_ack(&mut self, now: Duration, a: &MISSION_ACK_DATA, out: &mut Vec<MavMessage>) {
         use MavMissionResult::*;
         let count = self.count();
-        let all_requested = count == 0 || self.highest == Some(count - 1);
+        // The last item sent in this attempt: ACCEPTED can only be ours from here on (the
+        // request for the last item may itself have been lost, see `on_invalid_sequence`).
+        let all_requested = count == 0 || self.sent_at[usize::from(count - 1)].is_some();
         match a.mavtype {
             MAV_MISSION_ACCEPTED => {
                 let finished = match self.phase {
@@ -260,7 +281,7 @@ impl Upload {
                     }));
                 }
             }
-            MAV_MISSION_INVALID_SEQUENCE => {}
+            MAV_MISSION_INVALID_SEQUENCE => self.on_invalid_sequence(now, out),
             // Answers to the counts sent before the pause (the first goes out twice).
             MAV_MISSION_NO_SPACE | MAV_MISSION_ERROR if self.phase == Phase::Busy => {}
             MAV_MISSION_NO_SPACE | MAV_MISSION_ERROR
@@ -293,6 +314,22 @@ impl Upload {
                 self.fail(LinkError::Nack { what, result }, true, out)
             }
         }
+    }
+
+    /// ArduPilot answers an item it already has with INVALID_SEQUENCE and nothing else, then
+    /// waits a second before asking again. If that came after the timer resent the item we
+    /// believed the vehicle waits for, the vehicle had it and its request for the next one was
+    /// lost: move the target one on and send that item now. One step per timer resend, so a
+    /// wrong guess (a stale INVALID_SEQUENCE) cannot run ahead; any request from the vehicle
+    /// sets the target back to what it really wants.
+    fn on_invalid_sequence(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        let Some(t) = self.target else { return };
+        if self.phase != Phase::Items || !self.target_resent || t + 1 >= self.count() {
+            return;
+        }
+        self.target = Some(t + 1);
+        self.target_resent = false;
+        self.send_item(now, t + 1, out);
     }
 
     /// Update the loss estimate as an item completes; switch redundancy on above
@@ -407,7 +444,7 @@ impl Transfer for Upload {
             };
             return self.fail(e, true, out);
         }
-        match (self.phase, self.highest) {
+        match (self.phase, self.target) {
             (Phase::Busy, _) => self.send_count(now, out),
             (Phase::Items, Some(h)) => {
                 if h + 1 == count {
@@ -419,6 +456,7 @@ impl Transfer for Upload {
                 self.retries += 1;
                 self.stalled += 1;
                 self.rto.back_off();
+                self.target_resent = true;
                 self.send_item(now, h, out);
             }
             _ => {
@@ -537,6 +575,32 @@ mod tests {
             assert!(
                 items_sent <= 120 * 3 * attempts,
                 "seed {seed}: {items_sent} items sent"
+            );
+        }
+    }
+
+    #[test]
+    fn ardupilot_style_vehicles_do_not_cost_a_second_per_lost_request() {
+        // ArduPilot answers a repeated item with INVALID_SEQUENCE only, and re-requests after
+        // 1 s of silence: 20 % loss would cost about 0.4 s per item without a guess at the
+        // lost request.
+        let vopts = VehicleOptions {
+            quiet_invalid_sequence: true,
+            old_requests: true,
+            ..Default::default()
+        };
+        let link = LinkModel {
+            loss: 0.2,
+            ..Default::default()
+        };
+        for seed in 0..20 {
+            let (run, v) = upload(120, vopts.clone(), link, seed);
+            run.result.unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+            same_mission(&v.mission, &sim::mission(120));
+            assert!(
+                run.elapsed < Duration::from_secs(5),
+                "seed {seed}: {:?}",
+                run.elapsed
             );
         }
     }
