@@ -333,26 +333,30 @@ fn twenty_percent_loss_with_duplicates_and_reordering_still_verifies() {
     let dir = tempfile::tempdir().unwrap();
     let mut mocks = Vec::new();
     let mut entries = Vec::new();
-    for (k, sysid) in [31u8, 32].iter().enumerate() {
+    // One asks with MISSION_REQUEST as ArduPilot does, one listens (the other layout).
+    for (k, (sysid, old, listens)) in [(31u8, false, true), (32, true, false)]
+        .into_iter()
+        .enumerate()
+    {
         let seed = sysid.to_string();
-        let (mock, url) = Mock::start(
-            *sysid,
-            true,
-            &[
-                "--drop",
-                "0.2",
-                "--duplicate",
-                "0.1",
-                "--reorder",
-                "0.1",
-                "--seed",
-                &seed,
-            ],
-        );
+        let mut args = vec![
+            "--drop",
+            "0.2",
+            "--duplicate",
+            "0.1",
+            "--reorder",
+            "0.1",
+            "--seed",
+            &seed,
+        ];
+        if old {
+            args.push("--old-requests");
+        }
+        let (mock, url) = Mock::start(sysid, listens, &args);
         let items = mission(80, k as i32);
         write_mission(dir.path(), &format!("V{sysid}"), &items);
         mocks.push((mock, items));
-        entries.push((format!("V{sysid}"), url, *sysid));
+        entries.push((format!("V{sysid}"), url, sysid));
     }
     let e: Vec<(&str, &str, u8)> = entries
         .iter()
