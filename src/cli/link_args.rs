@@ -11,7 +11,8 @@ pub struct LinkArgs {
     /// MAVLink 2 signing key: a file of 64 hex digits (the 32-byte secret).
     #[arg(long, value_name = "FILE")]
     pub signing_key: Option<PathBuf>,
-    /// Resend timeout of the mission protocol, in milliseconds (the spec's 1500).
+    /// Longest wait for an answer before resending, in milliseconds (the spec's 1500); resends
+    /// start sooner, after the round trip measured on the link.
     #[arg(long, default_value_t = 1500, value_name = "MS")]
     pub timeout_ms: u64,
     /// Retries before giving up (the spec's 5): a transfer fails after no progress for
