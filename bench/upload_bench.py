@@ -4,7 +4,7 @@ same run. Prints a table with the ratios.
 
     bench/setup_mavproxy.sh && sitl/setup.sh
     cargo build --release --bin sortie --example fast_vehicle
-    bench/.venv/bin/python bench/upload_bench.py [--items 1000] [--vehicles 50] [--fleet-items 100]
+    bench/.venv-mavproxy/bin/python bench/upload_bench.py [--items 1000] [--vehicles 50] [--fleet-items 100]
 
 Both uploaders are timed the same way, on the vehicle's side: from the vehicle receiving
 MISSION_COUNT to it sending MISSION_ACK ACCEPTED (timestamped log lines of the vehicle, read as
@@ -33,7 +33,7 @@ MOCK_PY = ROOT / "sitl/.venv/bin/python"
 MOCK = ROOT / "sitl/mock_autopilot.py"
 FAST = ROOT / "target/release/examples/fast_vehicle"
 SORTIE = ROOT / "target/release/sortie"
-MAVPROXY = ROOT / "bench/.venv/bin/mavproxy.py"
+MAVPROXY = ROOT / "bench/.venv-mavproxy/bin/mavproxy.py"
 
 
 def free_port() -> int:

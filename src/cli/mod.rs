@@ -1,12 +1,18 @@
 //! The command line: one file per subcommand. Exit codes: 0 success, 1 the work failed
 //! (an infeasible plan, a failed upload), 2 bad input or usage.
 
+mod bench;
 mod check;
 mod clear;
 mod download;
+mod export;
 mod link_args;
+mod plan;
+mod scenario;
 mod sitl;
+mod tsp;
 mod upload;
+mod validate;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -30,6 +36,15 @@ enum Command {
     Clear(clear::Args),
     /// Mock autopilots for trying the flow on one machine.
     Sitl(sitl::Args),
+    Plan(plan::Args),
+    Scenario(scenario::Args),
+    Tsp(tsp::Args),
+    /// Benchmarks that print tables.
+    Bench(bench::Args),
+    /// Rebuild the flight files (.plan, .waypoints, GeoJSON, SVG) of a saved plan.
+    Export(export::Args),
+    /// Check missions against endurance and turn radius before takeoff.
+    Validate(validate::Args),
 }
 
 /// A failure and the exit code it deserves.
@@ -66,6 +81,12 @@ pub fn main() -> ExitCode {
         Command::Download(args) => download::run(args),
         Command::Clear(args) => clear::run(args),
         Command::Sitl(args) => sitl::run(args),
+        Command::Plan(args) => plan::run(args),
+        Command::Scenario(args) => scenario::run(args),
+        Command::Tsp(args) => tsp::run(args),
+        Command::Bench(args) => bench::run(args),
+        Command::Export(args) => export::run(args),
+        Command::Validate(args) => validate::run(args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
