@@ -117,6 +117,8 @@ fn tiny_instances() {
     )
     .unwrap();
     assert_eq!(s.order, vec![0]);
+    // "0", not "-0", in reports.
+    assert!(s.cost == 0.0 && s.cost.is_sign_positive());
     let p = random_points(3, 9);
     let c = euclid(&p);
     for shape in [Shape::Closed, Shape::Path { start: 2, end: 0 }] {
@@ -151,6 +153,20 @@ fn bad_input_is_an_error_not_a_panic() {
         solve(&nan, Shape::Closed, &p, &never),
         Err(AcoError::BadCost { from: 3, to: 7, .. })
     ));
+    // A callback, not a matrix: the check must come before anything n²-sized is built.
+    struct Big;
+    impl Costs for Big {
+        fn len(&self) -> usize {
+            MAX_DENSE_NODES + 1
+        }
+        fn cost(&self, _: usize, _: usize) -> f64 {
+            1.0
+        }
+    }
+    assert_eq!(
+        solve(&Big, Shape::Closed, &Params::paper(), &never),
+        Err(AcoError::TooLargeForDense(MAX_DENSE_NODES + 1))
+    );
     let none = Params {
         ants: 0,
         ..Params::default()
@@ -247,25 +263,33 @@ fn asymmetric_costs_give_exact_lengths() {
     for shape in [Shape::Closed, Shape::Path { start: 0, end: 39 }] {
         let s = solve(&c, shape, &Params::default(), &never).unwrap();
         assert_valid(&c, shape, &s);
-        // The colony alone still beats a random order by far (mean edge ≈ 26).
-        assert!(s.cost < 20.0 * 40.0, "{}", s.cost);
+        // Direction-keeping Or-opt on top of the colony helps.
+        let bare = Params {
+            local_search: false,
+            ..Params::default()
+        };
+        let b = solve(&c, shape, &bare, &never).unwrap();
+        assert_valid(&c, shape, &b);
+        assert!(s.cost < b.cost, "{} vs {}", s.cost, b.cost);
     }
 }
 
 #[test]
-fn colony_alone_solves_small_asymmetric_instances() {
-    for seed in 0..3 {
-        let c = asymmetric(13, 60 + seed);
-        let shape = Shape::Path { start: 0, end: 12 };
+fn colony_solves_small_asymmetric_instances_exactly() {
+    for (seed, shape) in [
+        Shape::Path { start: 0, end: 12 },
+        Shape::Closed,
+        Shape::Path { start: 5, end: 2 },
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let c = asymmetric(13, 60 + seed as u64);
         let s = solve(&c, shape, &Params::default(), &never).unwrap();
         assert_ne!(s.reason, StopReason::Exact);
         assert_valid(&c, shape, &s);
         let best = length(&c, shape, &exact::solve(&c, shape));
-        assert!(
-            s.cost <= best * 1.02 + 1e-9,
-            "seed {seed}: {} vs {best}",
-            s.cost
-        );
+        assert!(s.cost <= best + 1e-9, "seed {seed}: {} vs {best}", s.cost);
     }
 }
 
