@@ -722,3 +722,56 @@ fn sitl_up_starts_a_fleet_the_uploader_can_fly_onto() {
     assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
     assert_eq!(run.stdout.matches("verified").count(), 2, "{}", run.stdout);
 }
+
+#[test]
+fn the_paper_plan_flies_onto_every_airframe_at_once_and_verifies() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap();
+    let scenario = root().join("missions/paper.toml");
+    let run = sortie(
+        &[
+            "plan",
+            scenario.to_str().unwrap(),
+            "--out",
+            d,
+            "--time-limit",
+            "2",
+        ],
+        LIMIT,
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let plan = dir.path().join("plan.json");
+    let run = sortie(&["export", plan.to_str().unwrap(), "--out", d], LIMIT);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let mut ids: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter_map(|n| n.strip_suffix(".waypoints").map(str::to_owned))
+        .collect();
+    ids.sort();
+    assert!(ids.len() >= 2, "the paper plan flies {} sorties", ids.len());
+    let mut mocks = Vec::new();
+    let mut urls = Vec::new();
+    for (k, _) in ids.iter().enumerate() {
+        let (mock, url) = Mock::start(81 + k as u8, k % 2 == 0, &[]);
+        mocks.push(mock);
+        urls.push(url);
+    }
+    let entries: Vec<(&str, &str, u8)> = ids
+        .iter()
+        .zip(&urls)
+        .enumerate()
+        .map(|(k, (id, url))| (id.as_str(), url.as_str(), 81 + k as u8))
+        .collect();
+    let fleet = write_fleet(dir.path(), &entries);
+    let run = sortie(
+        &["upload", d, "--fleet", fleet.to_str().unwrap(), "--verify"],
+        LIMIT,
+    );
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    for (id, mock) in ids.iter().zip(mocks) {
+        let text = std::fs::read_to_string(dir.path().join(format!("{id}.waypoints"))).unwrap();
+        let sent = sortie::formats::wpl::parse(&text).unwrap();
+        assert_holds(&mock.finish(), &sent);
+    }
+}
