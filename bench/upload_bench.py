@@ -215,6 +215,8 @@ def main() -> None:
                 if loss > 0 and ours and lossless.get(kind):
                     print(f"|  | sortie at {loss:.0%} / lossless | {ours / lossless[kind]:.2f}x | | |", flush=True)
 
+        if a.vehicles < 1:
+            return
         print(f"\n## {a.vehicles} vehicles at once, {a.fleet_items} items each, pymavlink mocks, no loss\n")
         d = tmp / "fleet"
         d.mkdir()
