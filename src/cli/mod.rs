@@ -3,10 +3,15 @@
 
 mod bench;
 mod check;
+mod clear;
+mod download;
 mod export;
+mod link_args;
 mod plan;
 mod scenario;
+mod sitl;
 mod tsp;
+mod upload;
 mod validate;
 
 use clap::{Parser, Subcommand};
@@ -23,6 +28,14 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     Check(check::Args),
+    /// Upload each vehicle's mission (DIR/<id>.waypoints) to the fleet, all at once.
+    Upload(upload::Args),
+    /// Read a vehicle's mission into a .waypoints file.
+    Download(download::Args),
+    /// Erase a vehicle's mission.
+    Clear(clear::Args),
+    /// Mock autopilots for trying the flow on one machine.
+    Sitl(sitl::Args),
     Plan(plan::Args),
     Scenario(scenario::Args),
     Tsp(tsp::Args),
@@ -64,6 +77,10 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let outcome = match cli.command {
         Command::Check(args) => check::run(args),
+        Command::Upload(args) => upload::run(args),
+        Command::Download(args) => download::run(args),
+        Command::Clear(args) => clear::run(args),
+        Command::Sitl(args) => sitl::run(args),
         Command::Plan(args) => plan::run(args),
         Command::Scenario(args) => scenario::run(args),
         Command::Tsp(args) => tsp::run(args),
