@@ -383,19 +383,11 @@ fn a_non_finite_path_point_is_an_error_not_a_panic() {
 #[test]
 fn relay_sorties_fly_their_timetable() {
     use sortie::plan::relay::{RelayOptions, plan_relays};
-    use sortie::scenario::{AirframeType, Role};
-    use sortie::units::{Km, KmPerHour, Metres};
+    use sortie::scenario::AirframeType;
+    use sortie::units::Km;
     let mut plan = common::plan();
     let sc = &mut plan.scenario;
-    sc.airframes.push(AirframeType {
-        name: "FY-2".into(),
-        role: Role::Relay,
-        speed: KmPerHour(300.0),
-        endurance: Hours(8.0),
-        altitude: Metres(5000.0),
-        turn_radius: Metres(70.0),
-        relay_range: Some(Km(50.0)),
-    });
+    sc.airframes.push(AirframeType::paper_fy2());
     sc.bases[0].fleet.insert("FY-2".into(), 2);
     sc.groups[0].radar.position = Point2::new(0.0, 300.0);
     sc.groups[0].radar.radius = Km(70.0);

@@ -23,26 +23,7 @@ fn scenario(relays_at_base: u32) -> Scenario {
             position: LatLon::new(-35.363262, 149.165237),
             alt: Metres(584.0),
         },
-        airframes: vec![
-            AirframeType {
-                name: "FY-1".into(),
-                role: Role::Recon,
-                speed: KmPerHour(200.0),
-                endurance: Hours(10.0),
-                altitude: Metres(1500.0),
-                turn_radius: Metres(70.0),
-                relay_range: None,
-            },
-            AirframeType {
-                name: "FY-2".into(),
-                role: Role::Relay,
-                speed: KmPerHour(300.0),
-                endurance: Hours(8.0),
-                altitude: Metres(5000.0),
-                turn_radius: Metres(70.0),
-                relay_range: Some(Km(50.0)),
-            },
-        ],
+        airframes: vec![AirframeType::paper_fy1(), AirframeType::paper_fy2()],
         sensors: vec![],
         required_sensors: vec![],
         bases: vec![Base {

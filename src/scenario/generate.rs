@@ -13,7 +13,7 @@ use super::model::{
     AirframeType, Base, Options, Origin, Radar, Role, Scenario, Sensor, SensorKind, Side, Target,
     TargetGroup,
 };
-use crate::units::{Hours, Km, KmPerHour, LatLon, Metres, Point2};
+use crate::units::{Km, LatLon, Metres, Point2};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::collections::BTreeMap;
@@ -169,39 +169,8 @@ pub fn generate(p: &GenerateParams) -> Result<Scenario, GenerateError> {
             position: LatLon::new(-35.363262, 149.165237),
             alt: Metres(584.0),
         },
-        airframes: vec![
-            AirframeType {
-                name: "FY-1".into(),
-                role: Role::Recon,
-                speed: KmPerHour(200.0),
-                endurance: Hours(10.0),
-                altitude: Metres(1500.0),
-                turn_radius: Metres(70.0),
-                relay_range: None,
-            },
-            AirframeType {
-                name: "FY-2".into(),
-                role: Role::Relay,
-                speed: KmPerHour(300.0),
-                endurance: Hours(8.0),
-                altitude: Metres(5000.0),
-                turn_radius: Metres(70.0),
-                relay_range: Some(Km(50.0)),
-            },
-        ],
-        sensors: vec![
-            Sensor {
-                name: "S-1".into(),
-                kind: SensorKind::SideLooking {
-                    side: Side::Right,
-                    swath: Km(2.0),
-                },
-            },
-            Sensor {
-                name: "S-2".into(),
-                kind: SensorKind::Optical { range: Km(7.5) },
-            },
-        ],
+        airframes: vec![AirframeType::paper_fy1(), AirframeType::paper_fy2()],
+        sensors: vec![Sensor::paper_s1(), Sensor::paper_s2()],
         required_sensors: vec!["S-1".into(), "S-2".into()],
         bases,
         groups,

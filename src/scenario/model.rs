@@ -54,6 +54,34 @@ pub struct AirframeType {
     pub relay_range: Option<Km>,
 }
 
+impl AirframeType {
+    /// The paper's reconnaissance UAV, FY-1: 200 km/h, 10 h, 1 500 m, 70 m turn radius.
+    pub fn paper_fy1() -> Self {
+        AirframeType {
+            name: "FY-1".into(),
+            role: Role::Recon,
+            speed: KmPerHour(200.0),
+            endurance: Hours(10.0),
+            altitude: Metres(1500.0),
+            turn_radius: Metres(70.0),
+            relay_range: None,
+        }
+    }
+
+    /// The paper's relay UAV, FY-2: 300 km/h, 8 h, 5 000 m, 70 m turn radius, 50 km range.
+    pub fn paper_fy2() -> Self {
+        AirframeType {
+            name: "FY-2".into(),
+            role: Role::Relay,
+            speed: KmPerHour(300.0),
+            endurance: Hours(8.0),
+            altitude: Metres(5000.0),
+            turn_radius: Metres(70.0),
+            relay_range: Some(Km(50.0)),
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Side {
@@ -76,6 +104,27 @@ pub struct Sensor {
     pub name: String,
     #[serde(flatten)]
     pub kind: SensorKind,
+}
+
+impl Sensor {
+    /// The paper's S-1: side-looking imaging, 2 km swath on the right.
+    pub fn paper_s1() -> Self {
+        Sensor {
+            name: "S-1".into(),
+            kind: SensorKind::SideLooking {
+                side: Side::Right,
+                swath: Km(2.0),
+            },
+        }
+    }
+
+    /// The paper's S-2: an instant photograph from at most 7.5 km.
+    pub fn paper_s2() -> Self {
+        Sensor {
+            name: "S-2".into(),
+            kind: SensorKind::Optical { range: Km(7.5) },
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -3,8 +3,7 @@
 
 use sortie::plan::{Observation, PLAN_SCHEMA, Plan, Sortie, Totals};
 use sortie::scenario::{
-    AirframeType, Base, Options, Origin, Radar, Role, Scenario, Sensor, SensorKind, Side, Target,
-    TargetGroup,
+    AirframeType, Base, Options, Origin, Radar, Role, Scenario, Sensor, Target, TargetGroup,
 };
 use sortie::units::{Hours, Km, KmPerHour, LatLon, Metres, Point2};
 use std::collections::BTreeMap;
@@ -26,19 +25,7 @@ pub fn scenario() -> Scenario {
             turn_radius: Metres(70.0),
             relay_range: None,
         }],
-        sensors: vec![
-            Sensor {
-                name: "S-1".into(),
-                kind: SensorKind::SideLooking {
-                    side: Side::Right,
-                    swath: Km(2.0),
-                },
-            },
-            Sensor {
-                name: "S-2".into(),
-                kind: SensorKind::Optical { range: Km(7.5) },
-            },
-        ],
+        sensors: vec![Sensor::paper_s1(), Sensor::paper_s2()],
         required_sensors: vec!["S-1".into(), "S-2".into()],
         bases: vec![Base {
             name: "P01".into(),
