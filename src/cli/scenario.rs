@@ -34,6 +34,9 @@ struct GenerateArgs {
     /// Number of reconnaissance airframes (FY-1); default one per 50 targets, at least 8.
     #[arg(long)]
     airframes: Option<usize>,
+    /// Number of relay airframes (FY-2); default two per reconnaissance airframe.
+    #[arg(long)]
+    relays: Option<usize>,
     /// Seed of the layout.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -54,6 +57,10 @@ pub fn run(args: Args) -> Outcome {
     if let Some(n) = a.airframes {
         p.airframes = n;
         p.bases = n.div_ceil(4).max(1);
+        p.relays = 2 * n;
+    }
+    if let Some(n) = a.relays {
+        p.relays = n;
     }
     if let Some(b) = a.bases {
         p.bases = b;

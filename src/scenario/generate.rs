@@ -5,7 +5,10 @@
 //! defended by a 70 km radar at its centre, with its targets inside 12 km of the radar and at
 //! least 2 km apart (as in the paper's data); bases spread evenly along the southern side,
 //! outside radar range, so that every group is within reach of some base whatever the size;
-//! reconnaissance airframes dealt round-robin to the bases, one relay per base. Airframes
+//! reconnaissance and relay airframes dealt round-robin to the bases (by default two relays per
+//! reconnaissance airframe: FY-1s working far apart each need their own FY-2, and a relay
+//! that covers a long work window needs relief, so fewer make most large scenarios
+//! infeasible for relays). Airframes
 //! and sensors are the paper's (FY-1, FY-2, S-1, S-2). Seeded: the same parameters give the same
 //! scenario.
 
@@ -32,6 +35,8 @@ pub struct GenerateParams {
     pub bases: usize,
     /// Reconnaissance airframes (FY-1) in all.
     pub airframes: usize,
+    /// Relay airframes (FY-2) in all.
+    pub relays: usize,
     pub seed: u64,
 }
 
@@ -46,6 +51,7 @@ impl GenerateParams {
             groups,
             bases: airframes.div_ceil(4).max(1),
             airframes,
+            relays: 2 * airframes,
             seed,
         }
     }
@@ -148,7 +154,10 @@ pub fn generate(p: &GenerateParams) -> Result<Scenario, GenerateError> {
             if recon > 0 {
                 fleet.insert("FY-1".to_string(), recon as u32);
             }
-            fleet.insert("FY-2".to_string(), 1);
+            let relays = p.relays / p.bases + usize::from(b < p.relays % p.bases);
+            if relays > 0 {
+                fleet.insert("FY-2".to_string(), relays as u32);
+            }
             Base {
                 name: format!("P{:0bw$}", b + 1),
                 position: round(Point2::new(
@@ -302,6 +311,7 @@ mod tests {
             groups: 12,
             bases: 3,
             airframes: 7,
+            relays: 5,
             seed: 5,
         };
         let a = generate(&p).expect("generates");
@@ -309,6 +319,7 @@ mod tests {
         assert_eq!(a.groups.len(), 12);
         assert_eq!(a.bases.len(), 3);
         assert_eq!(a.fleet_size("FY-1"), 7);
+        assert_eq!(a.fleet_size("FY-2"), 5);
         for g in &a.groups {
             for (i, t) in g.targets.iter().enumerate() {
                 assert!(t.position.distance(g.radar.position).0 <= GROUP_RADIUS_KM + 0.01);
