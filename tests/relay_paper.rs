@@ -101,3 +101,55 @@ fn too_few_relays_is_refused_and_nothing_is_written() {
         out_dir.display()
     );
 }
+
+#[test]
+fn a_generated_scenario_plans_with_relays_and_every_mission_passes_its_checks() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("g300.toml");
+    let out_dir = dir.path().join("out");
+    let sortie = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_sortie"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    sortie(&[
+        "scenario",
+        "generate",
+        "--targets",
+        "300",
+        "--seed",
+        "3",
+        "--out",
+        scenario.to_str().unwrap(),
+    ]);
+    // `plan` refuses to write anything unless every mission passes its pre-takeoff checks.
+    sortie(&[
+        "plan",
+        scenario.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--quiet",
+    ]);
+    sortie(&["validate", out_dir.to_str().unwrap()]);
+    let p = sortie::formats::read_plan(&out_dir.join("plan.json")).unwrap();
+    let relays: Vec<_> = p.sorties.iter().filter(|s| s.role == Role::Relay).collect();
+    assert!(!relays.is_empty());
+    let bad = common::relay_violations(&p.scenario, &p.sorties);
+    assert!(bad.is_empty(), "{bad:#?}");
+    assert!(common::violations(&p, true).is_empty());
+    let summary = p.relays.as_ref().unwrap();
+    assert!(summary.airframes >= summary.lower_bound);
+    for s in &p.sorties {
+        assert!(
+            out_dir.join(format!("{}.waypoints", s.id)).exists(),
+            "{}",
+            s.id
+        );
+    }
+}

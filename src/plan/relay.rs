@@ -83,6 +83,11 @@ pub struct RelayPlan {
     pub notes: Vec<String>,
 }
 
+/// What the flown relay mission adds to the timetable: a shadowing track turns often (every
+/// few kilometres), so its Dubins turns add more than a reconnaissance route's
+/// [`super::FLOWN_ALLOWANCE`]; 1 % was measured short by 0.02 % on a 1 000-target scenario.
+const RELAY_FLOWN_ALLOWANCE: f64 = 0.03;
+
 struct Job {
     recon: usize,
     start: usize,
@@ -387,7 +392,7 @@ pub fn plan_relays(
     let climb_h =
         2.0 * ty.altitude.to_km().0 / super::CLIMB_ANGLE_DEG.to_radians().sin() / ty.speed.0;
     let budget = (ty.endurance.0 * (1.0 - scenario.options.reserve_fraction) - climb_h)
-        / (1.0 + super::FLOWN_ALLOWANCE);
+        / (1.0 + RELAY_FLOWN_ALLOWANCE);
     let turnaround = scenario.options.turnaround.0;
     let speed = ty.speed.0;
     let (lower_bound, bound_reason) = {
