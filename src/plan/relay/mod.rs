@@ -1,0 +1,475 @@
+//! Communication relays (paper Section 4.3, Table 6): the fewest relay airframes (FY-2) that
+//! keep every reconnaissance UAV within relay range while it works, then the least relay flight
+//! time.
+//!
+//! Readings taken:
+//! - A reconnaissance sortie *works* while it is inside any radar's detection radius
+//!   (`relay_coverage = "in-radar"`, the default) or, with `"always"`, while it is in the air.
+//!   It needs a relay within `relay_range` at every instant of its work, from the first instant
+//!   to the last (between two radar crossings the relay keeps it company: cheaper than leaving).
+//! - Relays fly at most at their cruise speed (the paper wrongly uses the FY-1's 200 km/h for
+//!   them). While they shadow a slower reconnaissance UAV they advance at its pace; an airframe
+//!   does that by orbiting as it goes, which the straight legs of `path_km` do not draw.
+//! - Every relay sortie takes off from and lands at the same base, owned airframes only, no
+//!   more in the air at once than the base owns, a turnaround on the ground between sorties, and
+//!   flight time within what the pre-takeoff check allows: endurance × (1 − reserve_fraction)
+//!   less the climb and descent and the allowance for turns, as for reconnaissance sorties.
+//! - One relay may serve several reconnaissance UAVs at once (it flies where all of them are in
+//!   range) and hand over from one to the next; a relay whose endurance runs out is relieved by
+//!   a fresh one at the point where it leaves.
+//!
+//! Method. Time is sampled every `step_h` (10 s). Each reconnaissance sortie's work window is a
+//! *job*. Jobs are grouped greedily, in order of start, into *duties*: a duty is a set of jobs
+//! one relay position can serve, and its track is built sample by sample — the relay heads for
+//! the centroid of the UAVs it serves (and, ramping in over `lookahead_h`, of the ones about to
+//! start), projected onto the intersection of their range discs (Dykstra's alternating
+//! projections), at no more than its speed; a job joins the first duty whose track stays
+//! feasible. Each duty is then cut into relay sorties by endurance, each sortie flown by a free
+//! airframe of the base that lets it serve longest, reusing airframes that have already flown
+//! before taking fresh ones. Ranges are planned `margin_km` short of the real range, which keeps
+//! the coverage true between samples (in 10 s the two aircraft move under 1.4 km together).
+//!
+//! The lower bound: at any instant, working UAVs pairwise more than twice the relay range apart
+//! need distinct relays; the largest such set over all samples bounds the number of relays in
+//! the air at once, and so the airframes.
+
+mod bound;
+mod shift;
+mod track;
+
+pub use shift::plan_relays_shifting;
+
+use super::model::{Cover, Sortie};
+use super::timeline::{Disc, Timeline};
+use crate::scenario::{AirframeType, RelayCoverage, Role, Scenario};
+use crate::units::{Hours, Km, Point2};
+use bound::{endurance_bound, lower_bound};
+use thiserror::Error;
+use track::{Job, Problem, simplify};
+
+#[derive(Clone, Debug)]
+pub struct RelayOptions {
+    pub step_h: f64,
+    pub margin_km: f64,
+    pub lookahead_h: f64,
+}
+
+impl Default for RelayOptions {
+    fn default() -> Self {
+        RelayOptions {
+            step_h: 10.0 / 3600.0,
+            margin_km: 0.5,
+            lookahead_h: 1.0,
+        }
+    }
+}
+
+#[derive(Debug, Error, PartialEq)]
+pub enum RelayError {
+    #[error("{0} reconnaissance sorties need a relay, but no airframe type has role = \"relay\"")]
+    NoRelayType(usize),
+    #[error("no base owns a {0} airframe")]
+    NoRelayAirframes(String),
+    #[error("reconnaissance sortie {sortie} cannot be kept in relay range from {at_h:.2} h: {why}")]
+    Uncoverable {
+        sortie: String,
+        at_h: f64,
+        why: String,
+    },
+}
+
+/// The relays planned for a set of reconnaissance sorties.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RelayPlan {
+    /// Relay sorties (role relay), with `times_h` and `covers`.
+    pub sorties: Vec<Sortie>,
+    /// Distinct relay airframes flown.
+    pub airframes: u32,
+    /// No plan can fly fewer relays at once than this.
+    pub lower_bound: u32,
+    pub bound_reason: String,
+    pub notes: Vec<String>,
+}
+
+/// What the flown relay mission adds to the timetable: a shadowing track turns often (every
+/// few kilometres), so its Dubins turns add more than a reconnaissance route's
+/// [`super::FLOWN_ALLOWANCE`]; 1 % was measured short by 0.02 % on a 1 000-target scenario.
+const RELAY_FLOWN_ALLOWANCE: f64 = 0.03;
+
+/// A way to fly the next part of a duty: which airframe, when, until which sample. `key` orders
+/// them: reuse an airframe that has flown before, serve longest, transit least.
+struct Candidate {
+    key: (bool, std::cmp::Reverse<usize>, u64),
+    airframe: usize,
+    takeoff: f64,
+    landing: f64,
+    end: usize,
+}
+
+struct Airframe {
+    id: String,
+    base: usize,
+    busy: Vec<(f64, f64)>,
+}
+
+fn relay_type(scenario: &Scenario) -> Option<&AirframeType> {
+    // With several relay types, the one most airframes are of.
+    scenario
+        .airframes
+        .iter()
+        .filter(|a| a.role == Role::Relay)
+        .max_by_key(|a| scenario.fleet_size(&a.name))
+}
+
+/// Plan relays for `recon` (reconnaissance sorties with their timing). Pure.
+pub fn plan_relays(
+    scenario: &Scenario,
+    recon: &[Sortie],
+    opts: &RelayOptions,
+) -> Result<RelayPlan, RelayError> {
+    let timelines: Vec<Timeline> = recon
+        .iter()
+        .map(|s| {
+            let speed = scenario
+                .airframe(&s.airframe_type)
+                .map(|a| a.speed)
+                .unwrap_or_default();
+            Timeline::of(s, speed)
+        })
+        .collect();
+    let empty = RelayPlan {
+        sorties: vec![],
+        airframes: 0,
+        lower_bound: 0,
+        bound_reason: "no reconnaissance sortie works inside radar range".into(),
+        notes: vec![],
+    };
+    if timelines.is_empty() {
+        return Ok(empty);
+    }
+    let radars: Vec<Disc> = scenario
+        .groups
+        .iter()
+        .map(|g| Disc {
+            centre: g.radar.position,
+            radius: g.radar.radius.0,
+        })
+        .collect();
+    let (t0, pos, jobs) = sample(scenario, &timelines, &radars, opts);
+    if jobs.is_empty() {
+        return Ok(empty);
+    }
+    let ty = relay_type(scenario).ok_or(RelayError::NoRelayType(jobs.len()))?;
+    let range = ty.relay_range.map(|r| r.0).unwrap_or(0.0);
+    let problem = Problem {
+        opts,
+        t0,
+        pos,
+        jobs,
+        range,
+        step_km: ty.speed.0 * opts.step_h,
+    };
+
+    let duties = duties(&problem, recon)?;
+
+    let mut fleet = fleet_of(scenario, ty);
+    if fleet.is_empty() {
+        return Err(RelayError::NoRelayAirframes(ty.name.clone()));
+    }
+    // The timetable may use what the pre-takeoff check leaves: endurance less the reserve, less
+    // the climb and descent, less the allowance for turns and WGS84 legs (as for reconnaissance).
+    let climb_h =
+        2.0 * ty.altitude.to_km().0 / super::CLIMB_ANGLE_DEG.to_radians().sin() / ty.speed.0;
+    let budget = (ty.endurance.0 * (1.0 - scenario.options.reserve_fraction) - climb_h)
+        / (1.0 + RELAY_FLOWN_ALLOWANCE);
+    let turnaround = scenario.options.turnaround.0;
+    let speed = ty.speed.0;
+    let (lower_bound, bound_reason) = {
+        let (n, why) = lower_bound(&problem, recon);
+        let homes: Vec<Point2> = fleet
+            .iter()
+            .map(|a| scenario.bases[a.base].position)
+            .collect();
+        match endurance_bound(&problem, recon, &homes, speed, budget) {
+            Some(why_relief) if n < 2 => (2, why_relief),
+            _ => (n, why),
+        }
+    };
+
+    struct Leg {
+        airframe: usize,
+        duty: usize,
+        takeoff: f64,
+        landing: f64,
+        k0: usize,
+        k1: usize,
+    }
+    let mut legs: Vec<Leg> = Vec::new();
+    let mut tracks = Vec::new();
+    for (di, duty) in duties.iter().enumerate() {
+        let (k0, track) = problem
+            .track(duty)
+            .expect("duty tracks were checked when built");
+        let kend = k0 + track.len() - 1;
+        let mut a = k0;
+        loop {
+            // A relay taking over between two jobs of the duty meets the track where the next
+            // job starts rather than flying the gap.
+            if let Some(next) = duty
+                .iter()
+                .map(|&j| &problem.jobs[j])
+                .filter(|j| j.end >= a)
+                .map(|j| j.start.max(a))
+                .min()
+            {
+                a = next;
+            }
+            let ta = problem.time(a);
+            let mut best: Option<Candidate> = None;
+            for (fi, af) in fleet.iter().enumerate() {
+                let home = scenario.bases[af.base].position;
+                let takeoff = ta - home.distance(track[a - k0]).0 / speed;
+                let mut end = None;
+                for b in a + 1..=kend {
+                    let landing = problem.time(b) + home.distance(track[b - k0]).0 / speed;
+                    if landing - takeoff <= budget {
+                        end = Some((b, landing));
+                    }
+                }
+                let Some((b, landing)) = end else { continue };
+                let free = af
+                    .busy
+                    .iter()
+                    .all(|&(s, e)| landing + turnaround <= s || e <= takeoff);
+                if !free {
+                    continue;
+                }
+                let transit = ((ta - takeoff) * 1e6) as u64;
+                let key = (af.busy.is_empty(), std::cmp::Reverse(b), transit);
+                if best.as_ref().is_none_or(|c| key < c.key) {
+                    best = Some(Candidate {
+                        key,
+                        airframe: fi,
+                        takeoff,
+                        landing,
+                        end: b,
+                    });
+                }
+            }
+            let Some(Candidate {
+                airframe: fi,
+                takeoff,
+                landing,
+                end: b,
+                ..
+            }) = best
+            else {
+                let active = duty
+                    .iter()
+                    .find(|&&j| problem.jobs[j].start <= a && a <= problem.jobs[j].end)
+                    .unwrap_or(&duty[0]);
+                return Err(RelayError::Uncoverable {
+                    sortie: recon[problem.jobs[*active].recon].id.clone(),
+                    at_h: ta,
+                    why: format!(
+                        "no {} is free at a base it can fly from and back to within {:.2} h ({} owned in all)",
+                        ty.name,
+                        budget,
+                        fleet.len()
+                    ),
+                });
+            };
+            fleet[fi].busy.push((takeoff, landing + turnaround));
+            legs.push(Leg {
+                airframe: fi,
+                duty: di,
+                takeoff,
+                landing,
+                k0: a,
+                k1: b,
+            });
+            if b >= kend {
+                break;
+            }
+            a = b;
+        }
+        tracks.push((k0, track));
+    }
+
+    // Sorties, numbered per airframe in time order.
+    legs.sort_by(|x, y| x.takeoff.total_cmp(&y.takeoff));
+    let frame = scenario.frame();
+    let mut flown = vec![0u32; fleet.len()];
+    let mut sorties = Vec::new();
+    for leg in &legs {
+        let af = &fleet[leg.airframe];
+        flown[leg.airframe] += 1;
+        let base = &scenario.bases[af.base];
+        let (k0, track) = &tracks[leg.duty];
+        let mut path = vec![base.position];
+        let mut times = vec![Hours(leg.takeoff)];
+        let served: Vec<(f64, Point2)> = (leg.k0..=leg.k1)
+            .map(|k| (problem.time(k), track[k - k0]))
+            .collect();
+        for (t, p) in simplify(&served, 0.02) {
+            path.push(p);
+            times.push(Hours(t));
+        }
+        path.push(base.position);
+        times.push(Hours(leg.landing));
+        let tl = Timeline {
+            points: path.clone(),
+            times: times.iter().map(|t| t.0).collect(),
+        };
+        let length: f64 = path.windows(2).map(|w| w[0].distance(w[1]).0).sum();
+        let covers = duties[leg.duty]
+            .iter()
+            .filter_map(|&j| {
+                let job = &problem.jobs[j];
+                let (s, e) = (job.start.max(leg.k0), job.end.min(leg.k1));
+                (s < e).then(|| Cover {
+                    sortie: recon[job.recon].id.clone(),
+                    from_h: Hours(problem.time(s)),
+                    to_h: Hours(problem.time(e)),
+                })
+            })
+            .collect();
+        sorties.push(Sortie {
+            id: format!("{}-R{}", af.id, flown[leg.airframe]),
+            airframe_type: ty.name.clone(),
+            airframe_id: af.id.clone(),
+            base: base.name.clone(),
+            role: Role::Relay,
+            sensor: None,
+            takeoff_h: Hours(leg.takeoff),
+            landing_h: Hours(leg.landing),
+            path_latlon: path.iter().map(|p| frame.to_latlon(*p)).collect(),
+            path_km: path,
+            times_h: Some(times),
+            observations: vec![],
+            length_km: Km(length),
+            time_h: Hours(leg.landing - leg.takeoff),
+            exposure_h: Hours(tl.time_inside(&radars)),
+            covers,
+        });
+    }
+    let airframes = flown.iter().filter(|&&n| n > 0).count() as u32;
+    let mut notes = vec![format!(
+        "{} relay sortie(s) by {airframes} {} airframe(s) serve {} duty/duties; lower bound {lower_bound}: {bound_reason}",
+        sorties.len(),
+        ty.name,
+        duties.len()
+    )];
+    if airframes > lower_bound {
+        notes.push(format!(
+            "{} airframes against a bound of {lower_bound}: the bound counts relays needed at one instant; reliefs when endurance runs out, transits from the bases and turnaround add airframes",
+            airframes
+        ));
+    }
+    Ok(RelayPlan {
+        sorties,
+        airframes,
+        lower_bound,
+        bound_reason,
+        notes,
+    })
+}
+
+/// Every reconnaissance sortie's position at every sample, and its work window (a job) when it
+/// has one: (time of sample 0, positions, jobs).
+fn sample(
+    scenario: &Scenario,
+    timelines: &[Timeline],
+    radars: &[Disc],
+    opts: &RelayOptions,
+) -> (f64, Vec<Vec<Point2>>, Vec<Job>) {
+    let t0 = timelines
+        .iter()
+        .map(Timeline::start)
+        .fold(f64::INFINITY, f64::min);
+    let t1 = timelines
+        .iter()
+        .map(Timeline::end)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let samples = ((t1 - t0) / opts.step_h).ceil() as usize + 1;
+    let mut pos = Vec::with_capacity(timelines.len());
+    let mut jobs = Vec::new();
+    for (i, tl) in timelines.iter().enumerate() {
+        let mut p = Vec::with_capacity(samples);
+        let (mut first, mut last) = (None, None);
+        for k in 0..samples {
+            let t = t0 + k as f64 * opts.step_h;
+            let here = tl.position(t);
+            p.push(here);
+            let works = tl.flying(t)
+                && match scenario.options.relay_coverage {
+                    RelayCoverage::Always => true,
+                    RelayCoverage::InRadar => {
+                        radars.iter().any(|d| d.centre.distance(here).0 <= d.radius)
+                    }
+                };
+            if works {
+                first.get_or_insert(k);
+                last = Some(k);
+            }
+        }
+        pos.push(p);
+        if let (Some(a), Some(b)) = (first, last) {
+            // One sample of slack each side: the need begins up to a sample before it is seen.
+            let fly0 = ((tl.start() - t0) / opts.step_h).ceil() as usize;
+            let fly1 = (((tl.end() - t0) / opts.step_h).floor() as usize).min(samples - 1);
+            jobs.push(Job {
+                recon: i,
+                start: a.saturating_sub(1).max(fly0),
+                end: (b + 1).min(fly1),
+            });
+        }
+    }
+    (t0, pos, jobs)
+}
+
+/// Duties: jobs that one relay can serve together, grouped greedily in order of start.
+fn duties(problem: &Problem<'_>, recon: &[Sortie]) -> Result<Vec<Vec<usize>>, RelayError> {
+    let mut order: Vec<usize> = (0..problem.jobs.len()).collect();
+    order.sort_by_key(|&j| (problem.jobs[j].start, j));
+    let mut duties: Vec<Vec<usize>> = Vec::new();
+    for j in order {
+        let joined = duties.iter_mut().find(|d| {
+            if !problem.may_share(d, j) {
+                return false;
+            }
+            let mut with = d.to_vec();
+            with.push(j);
+            problem.track(&with).is_some()
+        });
+        match joined {
+            Some(d) => d.push(j),
+            None => {
+                if problem.track(&[j]).is_none() {
+                    return Err(RelayError::Uncoverable {
+                        sortie: recon[problem.jobs[j].recon].id.clone(),
+                        at_h: problem.time(problem.jobs[j].start),
+                        why: "a relay cannot keep up with it".into(),
+                    });
+                }
+                duties.push(vec![j]);
+            }
+        }
+    }
+    Ok(duties)
+}
+
+/// Every airframe of the relay type, base by base, with no flight booked yet.
+fn fleet_of(scenario: &Scenario, ty: &AirframeType) -> Vec<Airframe> {
+    let mut fleet: Vec<Airframe> = Vec::new();
+    for (b, base) in scenario.bases.iter().enumerate() {
+        for n in 1..=base.owns(&ty.name) {
+            fleet.push(Airframe {
+                id: format!("{}-{}-{n}", base.name, ty.name),
+                base: b,
+                busy: vec![],
+            });
+        }
+    }
+    fleet
+}
