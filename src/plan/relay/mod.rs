@@ -26,8 +26,10 @@
 //! projections), at no more than its speed; a job joins the first duty whose track stays
 //! feasible. Each duty is then cut into relay sorties by endurance, each sortie flown by a free
 //! airframe of the base that lets it serve longest, reusing airframes that have already flown
-//! before taking fresh ones. Ranges are planned `margin_km` short of the real range, which keeps
-//! the coverage true between samples (in 10 s the two aircraft move under 1.4 km together).
+//! before taking fresh ones. Ranges are planned `margin_km` (1.5 km) short of the real range,
+//! which keeps the coverage true between samples (in 10 s the two aircraft move under 1.4 km
+//! together, and the distance between two straight motions is largest at their ends) and after
+//! the track is simplified to within `simplify_km` (1 km).
 //!
 //! The lower bound: at any instant, working UAVs pairwise more than twice the relay range apart
 //! need distinct relays; the largest such set over all samples bounds the number of relays in
@@ -49,17 +51,25 @@ use track::{Job, Problem, simplify};
 
 #[derive(Clone, Debug)]
 pub struct RelayOptions {
+    /// Sampling step of the planning.
     pub step_h: f64,
+    /// Relay range is planned this much short of the real one; it must exceed `simplify_km`
+    /// plus what two aircraft can drift apart between samples.
     pub margin_km: f64,
+    /// How far ahead a relay starts heading for a UAV about to need it.
     pub lookahead_h: f64,
+    /// The sampled track is simplified to within this distance (in space and time), so that
+    /// relay missions carry a few hundred items rather than one per sample.
+    pub simplify_km: f64,
 }
 
 impl Default for RelayOptions {
     fn default() -> Self {
         RelayOptions {
             step_h: 10.0 / 3600.0,
-            margin_km: 0.5,
+            margin_km: 1.5,
             lookahead_h: 1.0,
+            simplify_km: 1.0,
         }
     }
 }
@@ -311,7 +321,7 @@ pub fn plan_relays(
         let served: Vec<(f64, Point2)> = (leg.k0..=leg.k1)
             .map(|k| (problem.time(k), track[k - k0]))
             .collect();
-        for (t, p) in simplify(&served, 0.02) {
+        for (t, p) in simplify(&served, opts.simplify_km) {
             path.push(p);
             times.push(Hours(t));
         }
