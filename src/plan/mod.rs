@@ -430,6 +430,34 @@ impl<'a> Ctx<'a> {
         }
     }
 
+    /// The route through a cluster's `members` from base `b` — global order between the
+    /// subgroups, entries and exits, local orders — in planning indices.
+    pub(crate) fn cluster_order(
+        &self,
+        b: usize,
+        members: &[usize],
+        params: &aco::Params,
+        local: &(dyn Fn(usize, usize, usize) -> Vec<usize> + Sync),
+        stop: &(dyn Fn() -> bool + Sync),
+    ) -> routes::TargetOrder {
+        let base = self.sc.bases[b].position;
+        let reps: Vec<Point2> = members.iter().map(|&g| self.reps[g]).collect();
+        let targets: Vec<Vec<Point2>> = members.iter().map(|&g| self.targets[g].clone()).collect();
+        let p = aco::Params {
+            seed: routes::mix_seed(params.seed, &[b as u64, members[0] as u64]),
+            ..params.clone()
+        };
+        let local_m = |i: usize, e: usize, x: usize| local(members[i], e, x);
+        let mut order = routes::target_order(base, &reps, &targets, &p, stop, &local_m);
+        order.subgroups = order.subgroups.iter().map(|&i| members[i]).collect();
+        order.targets = order
+            .targets
+            .iter()
+            .map(|&(i, t)| (members[i], t))
+            .collect();
+        order
+    }
+
     fn candidates(
         &self,
         members: &[usize],
@@ -437,8 +465,6 @@ impl<'a> Ctx<'a> {
         local: &(dyn Fn(usize, usize, usize) -> Vec<usize> + Sync),
         stop: &(dyn Fn() -> bool + Sync),
     ) -> Vec<Candidate> {
-        let reps: Vec<Point2> = members.iter().map(|&g| self.reps[g]).collect();
-        let targets: Vec<Vec<Point2>> = members.iter().map(|&g| self.targets[g].clone()).collect();
         let radars: Vec<crate::scenario::Radar> =
             self.sc.groups.iter().map(|g| g.radar.clone()).collect();
         let mut bases = self.candidate_bases(members);
@@ -450,19 +476,7 @@ impl<'a> Ctx<'a> {
             .into_iter()
             .map(|b| {
                 let base = self.sc.bases[b].position;
-                let p = aco::Params {
-                    seed: routes::mix_seed(params.seed, &[b as u64, members[0] as u64]),
-                    ..params.clone()
-                };
-                let local_m = |i: usize, e: usize, x: usize| local(members[i], e, x);
-                let mut order = routes::target_order(base, &reps, &targets, &p, stop, &local_m);
-                // Back to planning indices.
-                order.subgroups = order.subgroups.iter().map(|&i| members[i]).collect();
-                order.targets = order
-                    .targets
-                    .iter()
-                    .map(|&(i, t)| (members[i], t))
-                    .collect();
+                let order = self.cluster_order(b, members, params, local, stop);
                 let routes = self.sensor_routes(base, &order);
                 let lengths = routes
                     .iter()

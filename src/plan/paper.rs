@@ -13,7 +13,7 @@
 //!   four FY-1 in the air (it owns two) and P06 two (it owns none), exactly as Table 5; the
 //!   report says so. Endurance is reported, not enforced.
 
-use super::{Cluster, Ctx, PlanError, Progress, Sortie, cluster, exposure, routes, sensors};
+use super::{Cluster, Ctx, PlanError, Progress, Sortie, cluster, exposure, sensors};
 use crate::scenario::SensorKind;
 use crate::units::Hours;
 use std::collections::BTreeMap;
@@ -87,20 +87,7 @@ pub(crate) fn plan(
                 PlanError::Paper(format!("the paper's Table 5 needs base {base_name}"))
             })?;
         let base = sc.bases[b].position;
-        let reps: Vec<_> = members.iter().map(|&g| ctx.reps[g]).collect();
-        let targets: Vec<_> = members.iter().map(|&g| ctx.targets[g].clone()).collect();
-        let p = super::aco::Params {
-            seed: routes::mix_seed(ctx.params.seed, &[b as u64, members[0] as u64]),
-            ..ctx.params.clone()
-        };
-        let local_m = |i: usize, e: usize, x: usize| local(members[i], e, x);
-        let mut order = routes::target_order(base, &reps, &targets, &p, stop, &local_m);
-        order.subgroups = order.subgroups.iter().map(|&i| members[i]).collect();
-        order.targets = order
-            .targets
-            .iter()
-            .map(|&(i, t)| (members[i], t))
-            .collect();
+        let order = ctx.cluster_order(b, &members, &ctx.params, &local, stop);
         let shared = ctx.sensor_routes(base, &order)[side_looking].clone();
         progress(Progress::Routes { done: ci + 1 });
         let route_name: Vec<&str> = std::iter::once(*base_name)
