@@ -220,6 +220,14 @@ fn write_mission(dir: &Path, id: &str, items: &[MISSION_ITEM_INT_DATA]) {
     .expect("write mission");
 }
 
+/// `sortie upload DIR --vehicle ID=URL EXTRA...`: one vehicle, no fleet file.
+fn upload_one(dir: &Path, id: &str, url: &str, extra: &[&str]) -> Run {
+    let vehicle = format!("{id}={url}");
+    let mut args = vec!["upload", dir.to_str().unwrap(), "--vehicle", &vehicle];
+    args.extend_from_slice(extra);
+    sortie(&args, LIMIT)
+}
+
 fn write_fleet(dir: &Path, vehicles: &[(&str, &str, u8)]) -> PathBuf {
     let mut text = String::new();
     for (id, url, sysid) in vehicles {
@@ -307,7 +315,7 @@ fn a_fleet_uploads_at_once_verifies_and_keeps_missions_apart() {
     let (mock, url) = Mock::start(21, true, &[]);
     let items = mission(12, 5);
     write_mission(dir.path(), "solo", &items);
-    let run = sortie(&["upload", d, "--vehicle", &format!("solo={url}")], LIMIT);
+    let run = upload_one(dir.path(), "solo", &url, &[]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     let back = dir.path().join("back.waypoints");
     let run = sortie(
@@ -384,18 +392,11 @@ fn failing_upload(mock_args: &[&str], n: usize) -> (Run, Value) {
     let dir = tempfile::tempdir().unwrap();
     let (mock, url) = Mock::start(41, true, mock_args);
     write_mission(dir.path(), "V41", &mission(n, 0));
-    let run = sortie(
-        &[
-            "upload",
-            dir.path().to_str().unwrap(),
-            "--vehicle",
-            &format!("V41={url}"),
-            "--timeout-ms",
-            "300",
-            "--retries",
-            "2",
-        ],
-        LIMIT,
+    let run = upload_one(
+        dir.path(),
+        "V41",
+        &url,
+        &["--timeout-ms", "300", "--retries", "2"],
     );
     assert_eq!(run.code, 1, "{}\n{}", run.stdout, run.stderr);
     assert!(
@@ -463,15 +464,7 @@ fn a_vehicle_busy_after_boot_gets_the_mission_on_the_retry() {
     let (mock, url) = Mock::start(45, true, &["--boot-busy-ms", "1200"]);
     let items = mission(30, 0);
     write_mission(dir.path(), "Z", &items);
-    let run = sortie(
-        &[
-            "upload",
-            dir.path().to_str().unwrap(),
-            "--vehicle",
-            &format!("Z={url}"),
-        ],
-        LIMIT,
-    );
+    let run = upload_one(dir.path(), "Z", &url, &[]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     let dump = mock.finish();
     let refused = dump["events"].as_array().is_some_and(|e| {
@@ -517,7 +510,6 @@ fn signed_uploads_pass_and_unsigned_or_wrong_key_ones_are_rejected() {
     std::fs::write(&wrong, "fedcba9876543210".repeat(4)).unwrap();
     let items = mission(15, 2);
     write_mission(dir.path(), "S", &items);
-    let d = dir.path().to_str().unwrap();
     let k = key.to_str().unwrap();
     let quick = [
         "--timeout-ms",
@@ -529,18 +521,17 @@ fn signed_uploads_pass_and_unsigned_or_wrong_key_ones_are_rejected() {
     ];
 
     let (mock, url) = Mock::start(51, true, &["--signing-key", k]);
-    let v = format!("S={url}");
-    let mut args = vec!["upload", d, "--vehicle", &v, "--verify", "--signing-key", k];
-    args.extend(quick);
-    let run = sortie(&args, LIMIT);
+    let run = upload_one(
+        dir.path(),
+        "S",
+        &url,
+        &[&["--verify", "--signing-key", k], &quick[..]].concat(),
+    );
     assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
     assert_holds(&mock.finish(), &items);
 
     let (mock, url) = Mock::start(52, true, &["--signing-key", k]);
-    let v = format!("S={url}");
-    let mut args = vec!["upload", d, "--vehicle", &v];
-    args.extend(quick);
-    let run = sortie(&args, LIMIT);
+    let run = upload_one(dir.path(), "S", &url, &quick);
     assert_eq!(run.code, 1, "{}", run.stderr);
     let dump = mock.finish();
     assert_eq!(dump["uploads_completed"], 0);
@@ -550,17 +541,13 @@ fn signed_uploads_pass_and_unsigned_or_wrong_key_ones_are_rejected() {
     );
 
     let (mock, url) = Mock::start(53, true, &["--signing-key", k]);
-    let v = format!("S={url}");
-    let mut args = vec![
-        "upload",
-        d,
-        "--vehicle",
-        &v,
-        "--signing-key",
-        wrong.to_str().unwrap(),
-    ];
-    args.extend(quick);
-    let run = sortie(&args, LIMIT);
+    let wrong_key = ["--signing-key", wrong.to_str().unwrap()];
+    let run = upload_one(
+        dir.path(),
+        "S",
+        &url,
+        &[&wrong_key[..], &quick[..]].concat(),
+    );
     assert_eq!(run.code, 1, "{}", run.stderr);
     assert!(run.stderr.contains("signing is on"), "{}", run.stderr);
     let dump = mock.finish();
@@ -650,15 +637,7 @@ fn a_flying_mock_reaches_every_item_of_the_uploaded_mission() {
         });
     }
     write_mission(dir.path(), "F", &items);
-    let run = sortie(
-        &[
-            "upload",
-            dir.path().to_str().unwrap(),
-            "--vehicle",
-            &format!("F={url}"),
-        ],
-        LIMIT,
-    );
+    let run = upload_one(dir.path(), "F", &url, &[]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     // The flight takes a few simulated minutes: about two wall seconds at 100×.
     std::thread::sleep(Duration::from_secs(6));
