@@ -6,6 +6,28 @@ use sortie::link::{SigningKey, Timing};
 use std::path::PathBuf;
 use std::time::Duration;
 
+/// One vehicle on one link, for the commands that talk to a single vehicle.
+#[derive(clap::Args, Debug, Clone)]
+pub struct VehicleArgs {
+    /// Our side of the link (udpin:HOST:PORT or udpout:HOST:PORT).
+    #[arg(long, value_name = "URL")]
+    pub connect: String,
+    /// The vehicle's system id (default: the first vehicle heard).
+    #[arg(long)]
+    pub sysid: Option<u8>,
+    #[command(flatten)]
+    pub link: LinkArgs,
+}
+
+impl VehicleArgs {
+    /// The endpoint checked, and the link options.
+    pub fn options(&self) -> Result<Options, super::Failure> {
+        sortie::formats::fleet::check_endpoint(&self.connect)
+            .map_err(|e| super::Failure::input(anyhow::anyhow!("--connect {e}")))?;
+        self.link.options(false).map_err(super::Failure::input)
+    }
+}
+
 #[derive(clap::Args, Debug, Clone)]
 pub struct LinkArgs {
     /// MAVLink 2 signing key: a file of 64 hex digits (the 32-byte secret).
