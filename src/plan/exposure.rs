@@ -12,23 +12,18 @@ use crate::units::{Hours, Km, KmPerHour, Point2};
 
 /// Length of `path` inside the union of the radars' discs.
 pub fn inside_length(path: &[Point2], radars: &[Radar]) -> Km {
-    let mut total = 0.0;
-    let mut intervals: Vec<(f64, f64)> = Vec::new();
-    for w in path.windows(2) {
-        let (a, b) = (w[0], w[1]);
-        let len = a.distance(b).0;
-        if len == 0.0 {
-            continue;
-        }
-        intervals.clear();
-        for r in radars {
-            if let Some(iv) = segment_in_disc(a, b, r.position, r.radius) {
-                intervals.push(iv);
-            }
-        }
-        total += union_length(&mut intervals) * len;
-    }
-    Km(total)
+    path.windows(2)
+        .map(|w| w[0].distance(w[1]) * share_inside(w[0], w[1], radars))
+        .sum()
+}
+
+/// The share (0..1) of segment a→b inside the union of the radars' discs; 0 for a point.
+pub fn share_inside(a: Point2, b: Point2, radars: &[Radar]) -> f64 {
+    let mut intervals: Vec<(f64, f64)> = radars
+        .iter()
+        .filter_map(|r| segment_in_disc(a, b, r.position, r.radius))
+        .collect();
+    union_length(&mut intervals)
 }
 
 /// Time spent inside and outside radar range flying `path` at `speed`: (t1, t2).

@@ -1,7 +1,9 @@
 //! Where a sortie is at a given time: its path, timed by `times_h` when it has them, else flown
 //! at its airframe's cruise speed from take-off. This is the timing rule of `plan.json`.
 
+use super::exposure;
 use super::model::Sortie;
+use crate::scenario::Radar;
 use crate::units::{Hours, KmPerHour, Point2};
 
 /// A sortie's path with a time (hours) at every point.
@@ -100,61 +102,31 @@ mod tests {
     }
 }
 
-/// A disc of the plane (a radar's detection range).
-#[derive(Clone, Copy, Debug)]
-pub struct Disc {
-    pub centre: Point2,
-    pub radius: f64,
-}
-
-/// The part `[u0, u1]` of the segment `a + u (b - a)`, `u` in 0..1, inside `disc`.
-fn segment_in_disc(a: Point2, b: Point2, disc: Disc) -> Option<(f64, f64)> {
-    let (dx, dy) = (b.x - a.x, b.y - a.y);
-    let (fx, fy) = (a.x - disc.centre.x, a.y - disc.centre.y);
-    let qa = dx * dx + dy * dy;
-    let qc = fx * fx + fy * fy - disc.radius * disc.radius;
-    if qa == 0.0 {
-        return (qc <= 0.0).then_some((0.0, 1.0));
-    }
-    let qb = 2.0 * (fx * dx + fy * dy);
-    let disc_ = qb * qb - 4.0 * qa * qc;
-    if disc_ < 0.0 {
-        return None;
-    }
-    let s = disc_.sqrt();
-    let (u0, u1) = ((-qb - s) / (2.0 * qa), (-qb + s) / (2.0 * qa));
-    let (u0, u1) = (u0.max(0.0), u1.min(1.0));
-    (u0 < u1).then_some((u0, u1))
-}
-
 impl Timeline {
-    /// Time (hours) spent inside the union of `discs`, exact for the piecewise-linear motion.
-    pub fn time_inside(&self, discs: &[Disc]) -> f64 {
-        let mut total = 0.0;
-        for i in 1..self.points.len() {
-            let (a, b) = (self.points[i - 1], self.points[i]);
-            let mut spans: Vec<(f64, f64)> = discs
-                .iter()
-                .filter_map(|d| segment_in_disc(a, b, *d))
-                .collect();
-            spans.sort_by(|x, y| x.0.total_cmp(&y.0));
-            let (mut covered, mut reach) = (0.0, 0.0f64);
-            for (u0, u1) in spans {
-                let start = u0.max(reach);
-                if u1 > start {
-                    covered += u1 - start;
-                }
-                reach = reach.max(u1);
-            }
-            total += covered * (self.times[i] - self.times[i - 1]);
-        }
-        total
+    /// Time (hours) spent inside the union of the radars' discs, exact for the
+    /// piecewise-linear motion (each segment's share inside, [`exposure::share_inside`], times
+    /// its duration; a wait inside a disc counts whole).
+    pub fn time_inside(&self, radars: &[Radar]) -> f64 {
+        (1..self.points.len())
+            .map(|i| {
+                let (a, b) = (self.points[i - 1], self.points[i]);
+                let share = if a == b {
+                    f64::from(u8::from(
+                        radars.iter().any(|r| r.position.distance(a) <= r.radius),
+                    ))
+                } else {
+                    exposure::share_inside(a, b, radars)
+                };
+                share * (self.times[i] - self.times[i - 1])
+            })
+            .sum()
     }
 }
 
 #[cfg(test)]
 mod exposure_tests {
     use super::*;
+    use crate::units::Km;
 
     #[test]
     fn time_inside_overlapping_discs_counts_once() {
@@ -166,13 +138,13 @@ mod exposure_tests {
             KmPerHour(200.0),
         );
         let discs = [
-            Disc {
-                centre: Point2::new(100.0, 0.0),
-                radius: 50.0,
+            Radar {
+                position: Point2::new(100.0, 0.0),
+                radius: Km(50.0),
             },
-            Disc {
-                centre: Point2::new(150.0, 0.0),
-                radius: 50.0,
+            Radar {
+                position: Point2::new(150.0, 0.0),
+                radius: Km(50.0),
             },
         ];
         assert!((tl.time_inside(&discs) - 0.75).abs() < 1e-12);

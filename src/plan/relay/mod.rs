@@ -42,8 +42,8 @@ mod track;
 pub use shift::plan_relays_shifting;
 
 use super::model::{Cover, Sortie};
-use super::timeline::{Disc, Timeline};
-use crate::scenario::{AirframeType, RelayCoverage, Role, Scenario};
+use super::timeline::Timeline;
+use crate::scenario::{AirframeType, Radar, RelayCoverage, Role, Scenario};
 use crate::units::{Hours, Km, Point2};
 use bound::{endurance_bound, lower_bound};
 use thiserror::Error;
@@ -157,14 +157,7 @@ pub fn plan_relays(
     if timelines.is_empty() {
         return Ok(empty);
     }
-    let radars: Vec<Disc> = scenario
-        .groups
-        .iter()
-        .map(|g| Disc {
-            centre: g.radar.position,
-            radius: g.radar.radius.0,
-        })
-        .collect();
+    let radars: Vec<Radar> = scenario.groups.iter().map(|g| g.radar.clone()).collect();
     let (t0, pos, jobs) = sample(scenario, &timelines, &radars, opts);
     if jobs.is_empty() {
         return Ok(empty);
@@ -390,7 +383,7 @@ pub fn plan_relays(
 fn sample(
     scenario: &Scenario,
     timelines: &[Timeline],
-    radars: &[Disc],
+    radars: &[Radar],
     opts: &RelayOptions,
 ) -> (f64, Vec<Vec<Point2>>, Vec<Job>) {
     let t0 = timelines
@@ -415,7 +408,7 @@ fn sample(
                 && match scenario.options.relay_coverage {
                     RelayCoverage::Always => true,
                     RelayCoverage::InRadar => {
-                        radars.iter().any(|d| d.centre.distance(here).0 <= d.radius)
+                        radars.iter().any(|r| r.position.distance(here) <= r.radius)
                     }
                 };
             if works {
