@@ -208,11 +208,16 @@ pub fn plan_relays(
         k1: usize,
     }
     let mut legs: Vec<Leg> = Vec::new();
-    let mut tracks = Vec::new();
-    for (di, duty) in duties.iter().enumerate() {
-        let (k0, track) = problem
-            .track(duty)
-            .expect("duty tracks were checked when built");
+    for (
+        di,
+        Duty {
+            jobs: duty,
+            k0,
+            track,
+        },
+    ) in duties.iter().enumerate()
+    {
+        let k0 = *k0;
         let kend = k0 + track.len() - 1;
         let mut a = k0;
         loop {
@@ -296,7 +301,6 @@ pub fn plan_relays(
             }
             a = b;
         }
-        tracks.push((k0, track));
     }
 
     // Sorties, numbered per airframe in time order.
@@ -308,11 +312,11 @@ pub fn plan_relays(
         let af = &fleet[leg.airframe];
         flown[leg.airframe] += 1;
         let base = &scenario.bases[af.base];
-        let (k0, track) = &tracks[leg.duty];
+        let Duty { jobs, k0, track } = &duties[leg.duty];
         let mut path = vec![base.position];
         let mut times = vec![Hours(leg.takeoff)];
         let served: Vec<(f64, Point2)> = (leg.k0..=leg.k1)
-            .map(|k| (problem.time(k), track[k - k0]))
+            .map(|k| (problem.time(k), track[k - *k0]))
             .collect();
         for (t, p) in simplify(&served, opts.simplify_km) {
             path.push(p);
@@ -325,7 +329,7 @@ pub fn plan_relays(
             times: times.iter().map(|t| t.0).collect(),
         };
         let length: f64 = path.windows(2).map(|w| w[0].distance(w[1]).0).sum();
-        let covers = duties[leg.duty]
+        let covers = jobs
             .iter()
             .filter_map(|&j| {
                 let job = &problem.jobs[j];
@@ -431,31 +435,43 @@ fn sample(
     (t0, pos, jobs)
 }
 
+/// Jobs one relay serves together, and its track from sample `k0`.
+struct Duty {
+    jobs: Vec<usize>,
+    k0: usize,
+    track: Vec<Point2>,
+}
+
 /// Duties: jobs that one relay can serve together, grouped greedily in order of start.
-fn duties(problem: &Problem<'_>, recon: &[Sortie]) -> Result<Vec<Vec<usize>>, RelayError> {
+fn duties(problem: &Problem<'_>, recon: &[Sortie]) -> Result<Vec<Duty>, RelayError> {
     let mut order: Vec<usize> = (0..problem.jobs.len()).collect();
     order.sort_by_key(|&j| (problem.jobs[j].start, j));
-    let mut duties: Vec<Vec<usize>> = Vec::new();
+    let mut duties: Vec<Duty> = Vec::new();
     for j in order {
-        let joined = duties.iter_mut().find(|d| {
-            if !problem.may_share(d, j) {
-                return false;
+        // The first duty whose track stays feasible with `j`, and that track.
+        let joined = duties.iter_mut().find_map(|d| {
+            if !problem.may_share(&d.jobs, j) {
+                return None;
             }
-            let mut with = d.to_vec();
+            let mut with = d.jobs.clone();
             with.push(j);
-            problem.track(&with).is_some()
+            problem.track(&with).map(|t| (d, with, t))
         });
         match joined {
-            Some(d) => d.push(j),
+            Some((d, jobs, (k0, track))) => *d = Duty { jobs, k0, track },
             None => {
-                if problem.track(&[j]).is_none() {
+                let Some((k0, track)) = problem.track(&[j]) else {
                     return Err(RelayError::Uncoverable {
                         sortie: recon[problem.jobs[j].recon].id.clone(),
                         at_h: problem.time(problem.jobs[j].start),
                         why: "a relay cannot keep up with it".into(),
                     });
-                }
-                duties.push(vec![j]);
+                };
+                duties.push(Duty {
+                    jobs: vec![j],
+                    k0,
+                    track,
+                });
             }
         }
     }
