@@ -59,7 +59,6 @@ pub fn ecef_to_geodetic(p: Vector3<f64>) -> (LatLon, Metres) {
 /// A local east/north/up frame anchored at a geodetic origin.
 #[derive(Clone, Debug)]
 pub struct LocalFrame {
-    origin: LatLon,
     origin_height: Metres,
     origin_ecef: Vector3<f64>,
     /// Rows: unit east, north and up vectors in ECEF.
@@ -83,19 +82,10 @@ impl LocalFrame {
             sl,
         );
         LocalFrame {
-            origin,
             origin_height: height,
             origin_ecef: geodetic_to_ecef(origin, height),
             ecef_to_enu,
         }
-    }
-
-    pub fn origin(&self) -> LatLon {
-        self.origin
-    }
-
-    pub fn origin_height(&self) -> Metres {
-        self.origin_height
     }
 
     /// East, north, up of a geodetic position relative to the origin, metres.

@@ -49,14 +49,6 @@ impl Timeline {
         self.times.last().copied().unwrap_or(0.0)
     }
 
-    pub fn points(&self) -> &[Point2] {
-        &self.points
-    }
-
-    pub fn times(&self) -> &[f64] {
-        &self.times
-    }
-
     /// Position at time `t` (hours), held at the ends outside the flight.
     pub fn position(&self, t: f64) -> Point2 {
         let n = self.points.len();

@@ -44,16 +44,6 @@ pub enum ScenarioError {
     },
 }
 
-impl ScenarioError {
-    /// The problems found, empty for a read error.
-    pub fn problems(&self) -> &[Problem] {
-        match self {
-            ScenarioError::Read { .. } => &[],
-            ScenarioError::Invalid { problems, .. } => problems,
-        }
-    }
-}
-
 fn render_invalid(path: &std::path::Path, problems: &[Problem]) -> String {
     let n = problems.len();
     let mut s = format!(
