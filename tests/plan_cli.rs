@@ -8,6 +8,17 @@ fn sortie() -> Command {
     Command::new(env!("CARGO_BIN_EXE_sortie"))
 }
 
+/// Run `cmd` and insist it succeeded, showing its stderr when it did not.
+fn succeeds(cmd: &mut Command) -> std::process::Output {
+    let run = cmd.output().expect("runs");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    run
+}
+
 fn paper_toml() -> String {
     format!("{}/missions/paper.toml", env!("CARGO_MANIFEST_DIR"))
 }
@@ -16,16 +27,11 @@ fn paper_toml() -> String {
 fn plan_writes_a_plan_that_reads_back_and_meets_every_constraint() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("out");
-    let run = sortie()
-        .args(["plan", &paper_toml(), "--out"])
-        .arg(&out)
-        .args(["--json", "--seed", "7"])
-        .output()
-        .expect("runs");
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    let run = succeeds(
+        sortie()
+            .args(["plan", &paper_toml(), "--out"])
+            .arg(&out)
+            .args(["--json", "--seed", "7"]),
     );
     let summary: serde_json::Value = serde_json::from_slice(&run.stdout).expect("json summary");
     assert_eq!(summary["seed"], 7);
@@ -150,29 +156,19 @@ fn every_planned_sortie_passes_the_pre_takeoff_check_as_flown() {
     let scenario = dir.path().join("short.toml");
     std::fs::write(&scenario, short).expect("write");
     let out = dir.path().join("out");
-    let run = sortie()
-        .args(["plan", "--quiet", "--out"])
-        .arg(&out)
-        .arg(&scenario)
-        .output()
-        .expect("runs");
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    succeeds(
+        sortie()
+            .args(["plan", "--quiet", "--out"])
+            .arg(&out)
+            .arg(&scenario),
     );
     let flight = dir.path().join("flight");
-    let run = sortie()
-        .arg("export")
-        .arg(out.join("plan.json"))
-        .arg("--out")
-        .arg(&flight)
-        .output()
-        .expect("runs");
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    succeeds(
+        sortie()
+            .arg("export")
+            .arg(out.join("plan.json"))
+            .arg("--out")
+            .arg(&flight),
     );
     let run = sortie()
         .arg("validate")
