@@ -163,13 +163,16 @@ def median(xs: list[float | None]) -> float | None:
     return statistics.median(xs)  # type: ignore[arg-type]
 
 
-def one(kind: str, n: int, loss: float, seed: int, tmp: Path, cap: float, repeat: int) -> tuple[float | None, float | None]:
+def one(kind: str, n: int, loss: float, seed: int, tmp: Path, cap: float, repeat: int,
+        peer: bool = True) -> tuple[float | None, float | None]:
     """Median of `repeat` sortie uploads (seeds seed, seed+1, ...), and of MAVProxy's (once when
     lossy: it waits out the vehicle's 1 s re-requests and reaches the cap)."""
     d = tmp / f"{kind}-{n}-{loss}"
     d.mkdir()
     write_mission(d / "B.waypoints", n)
     ours = median([timed(kind, d, loss, seed + r, "sortie", cap) for r in range(repeat)])
+    if not peer:
+        return ours, None
     theirs = median([timed(kind, d, loss, seed + r, "mavproxy", cap) for r in range(1 if loss else repeat)])
     return ours, theirs
 
@@ -189,8 +192,10 @@ def main() -> None:
     ap.add_argument("--mavproxy-cap", type=float, default=30.0)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--repeat", type=int, default=3, help="runs per cell (the median is shown)")
+    ap.add_argument("--skip-mavproxy", action="store_true", help="time sortie only (quick iterations)")
+    ap.add_argument("--kinds", nargs="+", default=["mock", "fast"], choices=["mock", "fast"])
     a = ap.parse_args()
-    for f in (SORTIE, FAST, MAVPROXY, MOCK_PY):
+    for f in (SORTIE, FAST, MOCK_PY) + (() if a.skip_mavproxy else (MAVPROXY,)):
         if not f.exists():
             sys.exit(f"missing {f}: see the usage at the top of {__file__}")
 
@@ -200,9 +205,10 @@ def main() -> None:
         print("| vehicle | loss | sortie | MAVProxy wp load | MAVProxy / sortie |")
         print("|---|---|---|---|---|")
         lossless: dict[str, float | None] = {}
-        for kind in ("mock", "fast"):
+        for kind in a.kinds:
             for loss in a.losses:
-                ours, theirs = one(kind, a.items, loss, a.seed, tmp, a.mavproxy_cap, a.repeat)
+                ours, theirs = one(kind, a.items, loss, a.seed, tmp, a.mavproxy_cap, a.repeat,
+                                   peer=not a.skip_mavproxy)
                 if loss == 0:
                     lossless[kind] = ours
                 if ours and theirs:

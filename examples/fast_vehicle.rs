@@ -53,7 +53,6 @@ async fn main() {
     let mut vehicle = Vehicle::new(me, VehicleOptions::default());
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let origin = Instant::now();
-    let mut heartbeat = interval(Duration::from_secs(1));
     let mut tick = interval(Duration::from_millis(10));
     let mut out = Vec::new();
     let log = |line: String| {
@@ -84,17 +83,10 @@ async fn main() {
                     }
                 }
             }
-            _ = heartbeat.tick() => out.push(MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-                custom_mode: 0,
-                mavtype: MavType::MAV_TYPE_FIXED_WING,
-                autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
-                base_mode: MavModeFlag::empty(),
-                system_status: MavState::MAV_STATE_STANDBY,
-                mavlink_version: 3,
-            })),
             _ = tick.tick() => vehicle.on_tick(origin.elapsed(), &mut out),
         }
         for m in out.drain(..) {
+            // Heartbeats always pass, as the benchmark's loss is the mission link's.
             if !rng.random_bool(loss) || matches!(m, MavMessage::HEARTBEAT(_)) {
                 let _ = conn.send(&header, &m).await;
             }

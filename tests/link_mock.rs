@@ -418,8 +418,14 @@ fn hopeless_loss_fails_explicitly_never_a_silent_partial_mission() {
         "{}",
         run.stderr
     );
-    assert_eq!(dump["uploads_completed"], 0);
     assert!(run.stdout.contains("FAILED"));
+    // The vehicle holds either its old (empty) mission or, if it took every item and only
+    // its ACCEPTED was lost, the whole new one (reported as failed all the same: success
+    // needs the ACK). Never a part of it.
+    match dump["uploads_completed"].as_u64() {
+        Some(0) => assert_eq!(dump["mission"].as_array().map(Vec::len), Some(0)),
+        _ => assert_holds(&dump, &mission(60, 0)),
+    }
 }
 
 #[test]
@@ -454,6 +460,29 @@ fn nack_no_space_silence_and_reboot_are_clear_errors_within_the_bound() {
     assert!(run.stderr.contains("was never requested"), "{}", run.stderr);
     assert!(run.seconds < FAIL_BOUND_S, "{}", run.seconds);
     assert_eq!(dump["uploads_completed"], 0);
+}
+
+#[test]
+fn a_reboot_mid_upload_is_recognised_and_the_upload_restarted() {
+    let dir = tempfile::tempdir().unwrap();
+    // Silent for 1.5 s at item 25, then back with its state (and MAVLink sequence numbers)
+    // lost and NO_SPACE for a second, as ArduPilot after a reboot; the default timeouts
+    // (1.5 s x 6 without progress) outlast that.
+    let (mock, url) = Mock::start(46, true, &["--reboot-at", "25"]);
+    let items = mission(60, 4);
+    write_mission(dir.path(), "R", &items);
+    let run = upload_one(dir.path(), "R", &url, &["--verify"]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    assert!(
+        run.stdout
+            .contains("vehicle rebooted at item 25; upload restarted"),
+        "{}",
+        run.stdout
+    );
+    let dump = mock.finish();
+    assert_eq!(dump["reboots"], 1, "{dump}");
+    assert_eq!(dump["uploads_completed"], 1, "{dump}");
+    assert_holds(&dump, &items);
 }
 
 #[test]

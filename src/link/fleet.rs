@@ -159,13 +159,25 @@ pub async fn upload_all(jobs: Vec<Job>, opts: Options, events: Events) -> Vec<Ou
 
 /// One line for a successful upload.
 pub fn describe(s: &Summary) -> String {
-    match &s.verified {
+    let mut line = match &s.verified {
         None => "uploaded".to_owned(),
         Some(v) if v.home_replaced.is_some() => {
             "uploaded, verified (home replaced by the vehicle's)".to_owned()
         }
         Some(_) => "uploaded, verified".to_owned(),
+    };
+    for at in &s.upload.reboots {
+        line.push_str(&format!(
+            "; vehicle rebooted at item {at}; upload restarted"
+        ));
     }
+    let other = s.upload.restarts as usize - s.upload.reboots.len().min(s.upload.restarts as usize);
+    if other > 0 {
+        line.push_str(&format!(
+            "; restarted {other}x (final ACK lost or upload dropped by the vehicle)"
+        ));
+    }
+    line
 }
 
 /// Read the mission of the vehicle on `url`.

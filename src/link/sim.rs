@@ -38,9 +38,11 @@ pub struct Vehicle {
     pub uploads_completed: u32,
     /// Who replies go to: the sender of the last message.
     partner: Peer,
+    next_heartbeat: Duration,
 }
 
 const REREQUEST: Duration = Duration::from_millis(1000);
+const HEARTBEAT: Duration = Duration::from_millis(1000);
 const UPLOAD_TIMEOUT: Duration = Duration::from_millis(8000);
 
 impl Vehicle {
@@ -54,6 +56,7 @@ impl Vehicle {
             silent: false,
             uploads_completed: 0,
             partner: GCS,
+            next_heartbeat: Duration::ZERO,
         }
     }
 
@@ -189,6 +192,17 @@ impl Vehicle {
     pub fn on_tick(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         if self.silent {
             return;
+        }
+        if now >= self.next_heartbeat {
+            self.next_heartbeat = now + HEARTBEAT;
+            out.push(MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+                custom_mode: 0,
+                mavtype: MavType::MAV_TYPE_FIXED_WING,
+                autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+                base_mode: MavModeFlag::empty(),
+                system_status: MavState::MAV_STATE_STANDBY,
+                mavlink_version: 3,
+            }));
         }
         if let Some((_, expected, _)) = &self.receiving {
             let idle = now - self.last_activity;

@@ -38,6 +38,8 @@ pub struct Timing {
     pub min_rto: Duration,
     /// Items requested at once while downloading.
     pub download_window: u16,
+    /// Items sent ahead of the vehicle's requests while uploading.
+    pub upload_window: u16,
 }
 
 impl Default for Timing {
@@ -48,6 +50,7 @@ impl Default for Timing {
             initial_rto: Duration::from_millis(250),
             min_rto: Duration::from_millis(1),
             download_window: 8,
+            upload_window: 8,
         }
     }
 }
@@ -82,8 +85,15 @@ impl Rto {
         }
     }
 
+    /// A round trip. Clamped to four times the smoothed one: an answer that came that late
+    /// was most likely the vehicle's own re-request after a lost one (ArduPilot's comes after
+    /// a second), not the link slowing down; a link that does slow down is followed within a
+    /// few samples all the same.
     pub(crate) fn sample(&mut self, rtt: Duration) {
-        let r = rtt.as_secs_f64();
+        let r = match self.srtt {
+            Some(s) => rtt.as_secs_f64().min(4.0 * s),
+            None => rtt.as_secs_f64(),
+        };
         match self.srtt {
             None => {
                 self.srtt = Some(r);
@@ -107,6 +117,12 @@ impl Rto {
     /// are single, and doubling at once would make every second loss cost several RTOs.
     pub(crate) fn back_off(&mut self) {
         self.backoff = (self.backoff + 1).min(24);
+    }
+
+    /// The smoothed round trip (the initial timeout before any sample).
+    pub(crate) fn smoothed(&self) -> Duration {
+        self.srtt
+            .map_or(self.timing.initial_rto, Duration::from_secs_f64)
     }
 
     pub(crate) fn current(&self) -> Duration {

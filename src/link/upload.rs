@@ -1,32 +1,47 @@
-//! Upload: MISSION_COUNT, then one MISSION_ITEM_INT per request, until MISSION_ACK ACCEPTED.
+//! Upload: MISSION_COUNT, then the items, until MISSION_ACK ACCEPTED.
 //!
-//! The vehicle drives the transfer; we answer MISSION_REQUEST and MISSION_REQUEST_INT alike
-//! (ArduPilot still asks with the deprecated one) with MISSION_ITEM_INT. What this machine adds
-//! to the spec, and why:
-//! - A lost item or request would otherwise cost the vehicle's own re-request timer (1 s on
-//!   ArduPilot). We resend the item the vehicle last asked for after an estimated retransmit
-//!   timeout; if the vehicle already had it, it answers INVALID_SEQUENCE and asks again, which is
-//!   harmless (and INVALID_SEQUENCE is never fatal here).
-//! - A request for an item we sent less than one retransmit timeout ago is a duplicate of one
-//!   already answered (a duplicated datagram, or the vehicle's re-request after one of our
-//!   resends): answering it would double every later item, so it is skipped; if our answer was
-//!   in fact lost, the timer resends it. Any later duplicate is answered again.
+//! The vehicle drives the transfer by asking for one item after another; we answer
+//! MISSION_REQUEST and MISSION_REQUEST_INT alike (ArduPilot still asks with the deprecated one)
+//! with MISSION_ITEM_INT. What this machine adds to the spec, and why:
+//! - **A window of items in flight.** A request for item `s` says the vehicle holds every item
+//!   before `s`; we keep items `s .. s + window` sent. ArduPilot and PX4 take any item whose seq
+//!   is the one they want next, requested or not, so on a lossless link each item is on its way
+//!   before it is asked for and the vehicle never waits a round trip. A lost request then costs
+//!   nothing (the next request says more), where stop-and-wait loses a retransmit timeout.
+//! - **Go-back on loss.** A vehicle drops every item after a missing one, answering each with
+//!   MISSION_ACK INVALID_SEQUENCE (never fatal here). [`LOSS_SIGNALS`] such rejections that
+//!   are not expected anyway (below) mean the item the vehicle wants was lost: the window is
+//!   sent again from it at once, as TCP's fast retransmit does, instead of waiting for a timer
+//!   of at least a millisecond (a lossless item takes about ten microseconds on loopback). One
+//!   rejection alone may be a duplicated datagram.
+//! - **Expected rejections.** A rejection carries no seq, so we count the ones our own copies
+//!   will cause: after a go-back, those of the copies sent before it; after a timer resend,
+//!   those of every copy sent again until they expire (the vehicle may hold them all: it may
+//!   only have been slow). Rejections count again only a timeout after the last recovery, so
+//!   a slow vehicle answering a burst of copies late cannot make us send the next burst.
+//!   Without this the copies of one go-back trigger the next and the upload resends
+//!   everything over and over (we measured that: a lossless upload to the Python mock went
+//!   from 0.08 s to 1.7 s).
+//! - **A retransmit timer** (timeout estimated from the round trips, as TCP does) sends the
+//!   wanted item again, and one beyond the furthest sent (the vehicle may hold them all if
+//!   every request was lost), when neither requests nor rejections come; the window closes to
+//!   two items and opens again by one per item taken. A second timeout in a row resends the
+//!   whole range.
+//! - **Redundancy.** On a link that loses much (a go-back or timer in more than one step in
+//!   eight), every item goes out twice: one loss then costs nothing instead of a round trip.
+//! - A request overtaken by a later one shows a reordering link: the window closes to two.
+//! - A request for an item before the wanted one (a stale duplicate, or a vehicle that started
+//!   over) is answered with that item unless it was sent less than one timeout ago.
 //! - NO_SPACE or ERROR in answer to MISSION_COUNT is retried once after `timeout`: ArduPilot
 //!   answers so for about a second after boot. A second refusal is final.
-//! - If the final MISSION_ACK is lost the vehicle is idle and may ignore (or NACK) our resend of
-//!   the last item; after a few resends the whole upload is restarted from MISSION_COUNT rather
-//!   than assuming success: success is reported only on MISSION_ACK ACCEPTED after every item
-//!   was requested.
+//! - **Restarts.** If the vehicle is still heard but ignores our resends (it finished and its
+//!   final ACK was lost, or it dropped the upload), the upload starts again from MISSION_COUNT
+//!   rather than assuming success: success is reported only on MISSION_ACK ACCEPTED after
+//!   every item was sent.
+//! - **Reboots.** A vehicle that falls silent for a second and comes back with its MAVLink
+//!   sequence numbers started again from zero has rebooted and lost the upload: the upload
+//!   starts again at once from MISSION_COUNT, and the report says at which item.
 //! - The first MISSION_COUNT is sent twice (see `start`).
-//! - An INVALID_SEQUENCE after a resend means the vehicle had the item and its request for
-//!   the next was lost; ArduPilot would wait a second to ask again, so we send the next item
-//!   at once (see `on_invalid_sequence`).
-//! - On a link that loses much (more than one item in about seven needing a resend, estimated
-//!   as the upload goes), every item is sent twice. Each recovery otherwise costs a
-//!   retransmit timeout, at least a millisecond, while a lossless item takes well under one
-//!   on loopback. The second copy reaches a vehicle that already has the first as a wrong seq:
-//!   it answers INVALID_SEQUENCE (ignored here) and, like our mock, may ask again for the next
-//!   item, which doubles the requests too; those repeats fall in the duplicate window.
 //! - On a real error (a NACK, a request beyond the mission, giving up) we send
 //!   MISSION_ACK OPERATION_CANCELLED so the vehicle returns to idle.
 
@@ -41,23 +56,56 @@ use mavlink::dialects::common::{
 };
 use std::time::Duration;
 
-/// Share of items needing a resend above which every item is sent twice, and below which
-/// it is sent once again.
-const LOSSY_ON: f64 = 0.15;
-const LOSSY_OFF: f64 = 0.03;
+/// Unexpected rejections (INVALID_SEQUENCE) that make a go-back (one more with redundancy on,
+/// whose second copies are rejected as a matter of course).
+const LOSS_SIGNALS: u32 = 2;
 
-/// Resends of the last item, while waiting for the final ACK, before restarting the upload.
-const ACK_RESENDS: u32 = 2;
+/// Redundancy: on a link that loses much, every item goes out twice, so that a single loss
+/// costs nothing instead of a go-back (a round trip, and the window sent again). Switched on
+/// when more than [`LOSSY_ON`] of the window's steps needed a go-back or a timer resend, off
+/// when fewer than [`LOSSY_OFF`] did with items doubled (roughly the square of the loss).
+const LOSSY_ON: f64 = 0.12;
+const LOSSY_OFF: f64 = 0.005;
+/// Weight of the latest step in that estimate.
+const LOSS_WEIGHT: f64 = 0.05;
+
+/// The window never shrinks below this: with two items in flight a lost request costs
+/// nothing, and ArduPilot (which answers a wrong item with INVALID_SEQUENCE only) never waits
+/// on its one-second re-request.
+const MIN_WINDOW: f64 = 2.0;
+
+/// Timer resends that the vehicle, though heard, leaves unanswered before the upload is
+/// started again from MISSION_COUNT.
+const UNANSWERED_RESENDS: u32 = 3;
+
+/// A reboot: the vehicle silent at least this long, then heard with a MAVLink sequence number
+/// below [`REBOOT_SEQ`] that does not continue the one heard before (a link that dropped out
+/// comes back a few messages further on, and a sequence that wrapped round is such a
+/// continuation).
+const REBOOT_SILENCE: Duration = Duration::from_millis(1000);
+const REBOOT_SEQ: u8 = 16;
+const CONTINUATION: u8 = 64;
 
 /// What a successful upload reports.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UploadReport {
     pub items: usize,
     pub retries: u32,
-    /// Whole uploads started again because the final MISSION_ACK went missing.
+    /// Whole uploads started again (a lost final MISSION_ACK, a vehicle that dropped the
+    /// upload, a reboot).
     pub restarts: u32,
+    /// The items at which the vehicle was seen to reboot (the upload restarted each time).
+    pub reboots: Vec<u16>,
     /// The plan id the vehicle gave the new mission (0 when it does not support ids).
     pub opaque_id: u32,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Recovery {
+    /// Went back on rejections.
+    Rejections,
+    /// The timer resent.
+    Timer,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -78,28 +126,52 @@ pub struct Upload {
     phase: Phase,
     sent_at: Vec<Option<Duration>>,
     sends: Vec<u32>,
-    highest: Option<u16>,
-    /// The item we believe the vehicle waits for: the last one it asked for, or one beyond
-    /// when an INVALID_SEQUENCE showed it already has that (see `on_invalid_sequence`).
-    target: Option<u16>,
-    /// Whether the timer has resent `target` since it last changed.
-    target_resent: bool,
+    /// The item the vehicle last asked for (it holds every one before).
+    wanted: Option<u16>,
+    /// The next item not yet sent since the window last moved or went back.
+    next: u16,
+    /// One past the furthest item sent in this attempt.
+    sent_end: u16,
+    /// Unexpected rejections since the window last moved or went back.
+    signals: u32,
+    /// A go-back or timer resend since the window last moved.
+    recovered: bool,
+    /// Item copies sent so far, and the count when each item's latest copy went out.
+    copies: u64,
+    copy_no: Vec<u64>,
+    /// Rejections still expected for copies sent before the last go-back (or, after a
+    /// timer resend, for its own copies, which the vehicle may already hold), until `stale_until`.
+    stale: u64,
+    stale_until: Duration,
+    /// The last recovery, until the window next moves.
+    recovery: Option<Recovery>,
+    /// When the window last went back or the timer resent: rejections count again only a
+    /// timeout later, once the vehicle has worked through those copies (a slow vehicle
+    /// answering them late must not make us resend again and again).
+    last_recovery: Option<Duration>,
+    /// Share of recent steps of the window that needed recovery (exponentially weighted).
+    loss: f64,
+    /// Send every new item twice (see [`LOSSY_ON`]).
+    lossy: bool,
+    /// The window in use: halved at each loss, grown by one item per window of items taken
+    /// (TCP's additive increase, multiplicative decrease), between [`MIN_WINDOW`] and
+    /// `Timing::upload_window`.
+    cwnd: f64,
     count_sent_at: Duration,
-    count_sends: u32,
     last_progress: Duration,
     deadline: Duration,
     retries: u32,
     restarts: u32,
+    reboots: Vec<u16>,
     busy_retries_left: u32,
-    ack_resends: u32,
-    /// When the vehicle was last heard (any message).
-    last_heard: Option<Duration>,
-    /// Resends since the vehicle last asked for a new item.
-    stalled: u32,
-    /// Share of recent items that needed a resend (exponentially weighted).
-    loss: f64,
-    /// Send every item twice (see the module docs).
-    lossy: bool,
+    /// Timer resends since the vehicle last sent a mission message.
+    unanswered: u32,
+    /// Timer resends since the window last moved.
+    timer_rounds: u32,
+    /// When the vehicle was last heard (any message), and the MAVLink sequence number then.
+    last_heard: Option<(Duration, u8)>,
+    /// When the vehicle last sent a mission message (request or ack).
+    last_answer: Option<Duration>,
     result: Option<Result<UploadReport, LinkError>>,
 }
 
@@ -141,21 +213,31 @@ impl Upload {
             phase: Phase::Count,
             sent_at: vec![None; n],
             sends: vec![0; n],
-            highest: None,
-            target: None,
-            target_resent: false,
+            wanted: None,
+            next: 0,
+            sent_end: 0,
+            signals: 0,
+            recovered: false,
+            copies: 0,
+            copy_no: vec![0; n],
+            stale: 0,
+            stale_until: Duration::ZERO,
+            recovery: None,
+            last_recovery: None,
+            loss: 0.0,
+            lossy: false,
+            cwnd: f64::from(timing.upload_window.max(1)),
             count_sent_at: Duration::ZERO,
-            count_sends: 0,
             last_progress: Duration::ZERO,
             deadline: Duration::ZERO,
             retries: 0,
             restarts: 0,
+            reboots: Vec::new(),
             busy_retries_left: 1,
-            ack_resends: 0,
+            unanswered: 0,
+            timer_rounds: 0,
             last_heard: None,
-            stalled: 0,
-            loss: 0.0,
-            lossy: false,
+            last_answer: None,
             result: None,
         })
     }
@@ -165,16 +247,21 @@ impl Upload {
         self.items.len() as u16
     }
 
+    fn window(&self) -> u16 {
+        (self.cwnd as u16).clamp(1, self.timing.upload_window.max(1))
+    }
+
     fn send_count(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         self.phase = Phase::Count;
         self.sent_at.iter_mut().for_each(|t| *t = None);
         self.sends.iter_mut().for_each(|s| *s = 0);
-        self.highest = None;
-        self.target = None;
-        self.target_resent = false;
-        self.ack_resends = 0;
+        self.wanted = None;
+        self.next = 0;
+        self.sent_end = 0;
+        self.signals = 0;
+        self.unanswered = 0;
+        self.timer_rounds = 0;
         self.count_sent_at = now;
-        self.count_sends += 1;
         out.push(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
             count: self.count(),
             target_system: self.peer.system,
@@ -187,13 +274,98 @@ impl Upload {
 
     fn send_item(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
         let i = usize::from(seq);
-        let copies = if self.lossy { 2 } else { 1 };
-        for _ in 0..copies {
-            out.push(MavMessage::MISSION_ITEM_INT(self.items[i].clone()));
+        out.push(MavMessage::MISSION_ITEM_INT(self.items[i].clone()));
+        if self.sends[i] > 0 {
+            self.retries += 1;
+            if self.recovery == Some(Recovery::Timer) {
+                self.stale += 1;
+            }
         }
+        self.copies += 1;
+        self.copy_no[i] = self.copies;
         self.sent_at[i] = Some(now);
         self.sends[i] += 1;
-        self.deadline = now + self.rto.current();
+        self.sent_end = self.sent_end.max(seq + 1);
+    }
+
+    /// An item once, or twice when the link loses much (see [`LOSSY_ON`]).
+    fn send_copies(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
+        self.send_item(now, seq, out);
+        if self.lossy {
+            self.send_item(now, seq, out);
+        }
+    }
+
+    /// Send the items after `next` until the window past `wanted` is full.
+    fn fill(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        let Some(w) = self.wanted else { return };
+        let end = w.saturating_add(self.window()).min(self.count());
+        self.next = self.next.max(w);
+        while self.next < end {
+            self.send_copies(now, self.next, out);
+            self.next += 1;
+        }
+        self.arm();
+    }
+
+    /// The timer waits for an answer to the latest copy of the wanted item.
+    fn arm(&mut self) {
+        if let Some(t) = self.wanted.and_then(|w| self.sent_at[usize::from(w)]) {
+            self.deadline = t + self.rto.current();
+        }
+    }
+
+    /// Send the window again from the wanted item.
+    fn go_back(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        let Some(w) = self.wanted else { return };
+        // Every copy sent after the wanted one's latest is rejected by the vehicle (it lacks
+        // the wanted item); those rejections not yet heard are still on their way.
+        let after = self.copies - self.copy_no[usize::from(w)];
+        self.stale = after.saturating_sub(u64::from(self.signals));
+        self.stale_until = now + self.rto.current() * 2;
+        self.next = w;
+        self.signals = 0;
+        self.recovered = true;
+        self.fill(now, out);
+        self.recovery = Some(Recovery::Rejections);
+        self.last_recovery = Some(now);
+    }
+
+    /// The timer's resend. A vehicle that answered nothing for a timeout may be swamped (a
+    /// slow autopilot working through a queue of our copies), so, as TCP does after a
+    /// timeout, only the wanted item goes again, with one item beyond the furthest sent: if
+    /// every request for the window was lost the vehicle holds it all and waits for that one,
+    /// which nothing else would send (ArduPilot asks again only after a second). The window
+    /// closes to two items and opens again as the vehicle takes items. A second timeout in a
+    /// row resends every item from the wanted one to the furthest sent.
+    fn timer_resend(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        let Some(w) = self.wanted else { return };
+        let count = self.count();
+        self.signals = 0;
+        self.shrink();
+        self.recovered = true;
+        let before = self.copies;
+        let probe = self.sent_end.min(count - 1);
+        self.timer_rounds += 1;
+        if self.timer_rounds > 1 {
+            for seq in w..=probe {
+                self.send_copies(now, seq, out);
+            }
+            self.next = probe + 1;
+        } else {
+            self.send_copies(now, w, out);
+            if probe > w {
+                self.send_copies(now, probe, out);
+            }
+            self.next = w + 1;
+        }
+        // The vehicle may hold every one of these (lost requests or a slow vehicle brought us
+        // here), and every item sent again until the window moves on (see `send_item`).
+        self.stale = self.copies - before;
+        self.stale_until = now + self.rto.current() * 2;
+        self.recovery = Some(Recovery::Timer);
+        self.last_recovery = Some(now);
+        self.arm();
     }
 
     fn fail(&mut self, error: LinkError, cancel: bool, out: &mut Vec<MavMessage>) {
@@ -223,50 +395,112 @@ impl Upload {
             // to an earlier one the sample is too short, which only makes the next resend
             // early, and later items give clean samples. Without it item 0 would wait on the
             // initial 250 ms whenever the count had to be resent.
-            if self.highest.is_none() {
+            if self.wanted.is_none() {
                 self.rto.sample(now - self.count_sent_at);
             }
             self.phase = Phase::Items;
         }
-        if self.highest.is_none_or(|h| seq > h) {
-            if let Some(h) = self.highest
-                && seq == h + 1
-                && self.sends[usize::from(h)] == 1
-                && let Some(t) = self.sent_at[usize::from(h)]
-            {
-                self.rto.sample(now - t);
+        match self.wanted {
+            Some(w) if seq == w => {
+                // Asked again (the vehicle's own re-request timer, or with a rejection): news
+                // only if our latest copy is older than a timeout.
+                if self.sent_at[usize::from(seq)].is_none_or(|t| now - t >= self.rto.current()) {
+                    self.go_back(now, out);
+                }
             }
-            self.highest = Some(seq);
-            self.target = Some(seq);
-            self.target_resent = false;
-            self.last_progress = now;
-            self.note_loss();
-            self.rto.reset_backoff();
-            self.ack_resends = 0;
+            Some(w) if seq < w => {
+                // A request overtaken by a later one: the link reorders, and every reordered
+                // item in a window costs a go-back. Keep few items in flight.
+                self.shrink();
+                if self.sent_at[usize::from(seq)].is_none_or(|t| now - t >= self.rto.current()) {
+                    self.send_item(now, seq, out);
+                }
+            }
+            _ => {
+                // Karn: time only items sent once, so a sample is never of a resend.
+                if seq > 0
+                    && self.sends[usize::from(seq - 1)] == 1
+                    && let Some(t) = self.sent_at[usize::from(seq - 1)]
+                {
+                    self.rto.sample(now - t);
+                }
+                let taken = self.wanted.map_or(1, |w| seq - w);
+                self.cwnd =
+                    (self.cwnd + f64::from(taken)).min(f64::from(self.timing.upload_window.max(1)));
+                self.wanted = Some(seq);
+                self.signals = 0;
+                self.timer_rounds = 0;
+                // A go-back on rejections was needed (they showed the vehicle lacked the wanted
+                // item): once it takes the copy sent again, it wants the rest, and the
+                // rejections of older copies have come first (it answers in order). After a
+                // timer resend the vehicle may have held them all, so its copies' rejections
+                // stay expected until they expire.
+                if let Some(Recovery::Rejections) = self.recovery.take() {
+                    self.stale = 0;
+                }
+                self.note_loss();
+                self.last_progress = now;
+                self.rto.reset_backoff();
+                self.fill(now, out);
+            }
         }
-        if self.highest == Some(seq) && self.target > self.highest {
-            // The vehicle asks again for what it last asked: the guess was wrong.
-            self.target = Some(seq);
-            self.target_resent = false;
+    }
+
+    /// A timer resend: the vehicle may be swamped (a slow autopilot, a radio with a full
+    /// buffer), so the window closes to [`MIN_WINDOW`] and opens again by one item per item
+    /// taken (TCP after a retransmit timeout).
+    fn shrink(&mut self) {
+        self.cwnd = MIN_WINDOW;
+    }
+
+    /// Update the loss estimate as the window moves, and switch redundancy on or off.
+    fn note_loss(&mut self) {
+        let x = if std::mem::take(&mut self.recovered) {
+            1.0
+        } else {
+            0.0
+        };
+        self.loss += LOSS_WEIGHT * (x - self.loss);
+        if !self.lossy && self.loss > LOSSY_ON {
+            self.lossy = true;
+        } else if self.lossy && self.loss < LOSSY_OFF {
+            self.lossy = false;
         }
-        if let Some(t) = self.sent_at[usize::from(seq)]
-            && now.saturating_sub(t) < self.rto.current()
-        {
+    }
+
+    /// An INVALID_SEQUENCE: the vehicle got an item it does not want now.
+    ///
+    /// A rejection carries no seq. Those expected anyway are not news: after a go-back, the
+    /// rejections of the copies sent before it; after a timer resend, of its own copies
+    /// (the vehicle may hold them all); with redundancy on, one per step for each item's
+    /// second copy. Beyond those, [`LOSS_SIGNALS`] rejections mean the wanted item was lost.
+    fn on_rejection(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        if self.phase != Phase::Items {
             return;
         }
-        self.send_item(now, seq, out);
+        if self.stale > 0 && now < self.stale_until {
+            self.stale -= 1;
+            return;
+        }
+        self.signals += 1;
+        let settled = self
+            .last_recovery
+            .is_none_or(|t| now - t >= self.rto.current());
+        if settled && self.signals >= LOSS_SIGNALS + u32::from(self.lossy) {
+            tracing::debug!(t = now.as_secs_f64(), wanted = ?self.wanted, cwnd = self.cwnd, lossy = self.lossy, "go back on rejections");
+            self.go_back(now, out);
+        }
     }
 
     fn on_ack(&mut self, now: Duration, a: &MISSION_ACK_DATA, out: &mut Vec<MavMessage>) {
         use MavMissionResult::*;
         let count = self.count();
-        // The last item sent in this attempt: ACCEPTED can only be ours from here on (the
-        // request for the last item may itself have been lost, see `on_invalid_sequence`).
-        let all_requested = count == 0 || self.sent_at[usize::from(count - 1)].is_some();
+        // ACCEPTED can only be ours once the last item went out in this attempt.
+        let all_sent = count == 0 || self.sent_at[usize::from(count - 1)].is_some();
         match a.mavtype {
             MAV_MISSION_ACCEPTED => {
                 let finished = match self.phase {
-                    Phase::Items => all_requested,
+                    Phase::Items => all_sent,
                     Phase::Count => count == 0,
                     Phase::Busy | Phase::Done => false,
                 };
@@ -277,13 +511,20 @@ impl Upload {
                         items: self.items.len(),
                         retries: self.retries,
                         restarts: self.restarts,
+                        reboots: std::mem::take(&mut self.reboots),
                         opaque_id: a.opaque_id,
                     }));
                 }
             }
-            MAV_MISSION_INVALID_SEQUENCE => self.on_invalid_sequence(now, out),
-            // Answers to the counts sent before the pause (the first goes out twice).
-            MAV_MISSION_NO_SPACE | MAV_MISSION_ERROR if self.phase == Phase::Busy => {}
+            MAV_MISSION_INVALID_SEQUENCE => self.on_rejection(now, out),
+            // Answers to the counts sent before the pause (the first goes out twice), and
+            // refusals sooner after a count than any answer to it could come: a stale answer
+            // to items sent before a restart.
+            MAV_MISSION_NO_SPACE | MAV_MISSION_ERROR
+                if self.phase == Phase::Busy
+                    || (self.phase == Phase::Count
+                        && self.restarts > 0
+                        && now - self.count_sent_at < self.rto.smoothed() / 2) => {}
             MAV_MISSION_NO_SPACE | MAV_MISSION_ERROR
                 if self.phase == Phase::Count && self.busy_retries_left > 0 =>
             {
@@ -295,19 +536,22 @@ impl Upload {
             MAV_MISSION_NO_SPACE => self.fail(LinkError::NoSpace { count }, true, out),
             MAV_MISSION_DENIED => self.fail(LinkError::Denied, false, out),
             MAV_MISSION_OPERATION_CANCELLED => {
-                let during = match self.highest {
+                let during = match self.wanted {
                     None => "the mission count".to_owned(),
                     Some(h) => format!("item {h} of {count}"),
                 };
                 self.fail(LinkError::Cancelled { during }, false, out)
             }
-            _ if self.phase == Phase::Items && all_requested && self.ack_resends > 0 => {
+            _ if self.phase == Phase::Items
+                && all_sent
+                && (self.unanswered > 0 || self.sends[usize::from(count - 1)] > 1) =>
+            {
                 // The vehicle may have finished (its ACCEPTED lost) and now refuses our resend
-                // of the last item: start again rather than guess.
+                // of the last items: start again rather than guess.
                 self.restart(now, out);
             }
             result => {
-                let what = match (self.phase, self.highest) {
+                let what = match (self.phase, self.wanted) {
                     (Phase::Items, Some(h)) => format!("item {h} of {count}"),
                     _ => format!("the mission count ({count} items)"),
                 };
@@ -316,41 +560,50 @@ impl Upload {
         }
     }
 
-    /// ArduPilot answers an item it already has with INVALID_SEQUENCE and nothing else, then
-    /// waits a second before asking again. If that came after the timer resent the item we
-    /// believed the vehicle waits for, the vehicle had it and its request for the next one was
-    /// lost: move the target one on and send that item now. One step per timer resend, so a
-    /// wrong guess (a stale INVALID_SEQUENCE) cannot run ahead; any request from the vehicle
-    /// sets the target back to what it really wants.
-    fn on_invalid_sequence(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
-        let Some(t) = self.target else { return };
-        if self.phase != Phase::Items || !self.target_resent || t + 1 >= self.count() {
-            return;
+    /// Whether this message, after a silence, shows the vehicle booted again: its MAVLink
+    /// sequence numbers start from zero at boot.
+    fn rebooted(&self, now: Duration, sequence: u8) -> bool {
+        match self.last_heard {
+            Some((t, before)) => {
+                now - t >= REBOOT_SILENCE
+                    && sequence < REBOOT_SEQ
+                    && sequence.wrapping_sub(before) > CONTINUATION
+            }
+            None => false,
         }
-        self.target = Some(t + 1);
-        self.target_resent = false;
-        self.send_item(now, t + 1, out);
     }
 
-    /// Update the loss estimate as an item completes; switch redundancy on above
-    /// [`LOSSY_ON`] and off below [`LOSSY_OFF`] (apart, so the lower loss that redundancy
-    /// itself brings does not switch it straight off again).
-    fn note_loss(&mut self) {
-        let x = if self.stalled > 0 { 1.0 } else { 0.0 };
-        self.loss = 0.9 * self.loss + 0.1 * x;
-        self.stalled = 0;
-        if self.loss > LOSSY_ON {
-            self.lossy = true;
-        } else if self.loss < LOSSY_OFF {
-            self.lossy = false;
+    fn on_reboot(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        let at = self.wanted.unwrap_or(0);
+        self.reboots.push(at);
+        if self.reboots.len() > self.timing.retries as usize {
+            let e = LinkError::Timeout {
+                step: format!(
+                    "the vehicle rebooted {} times during the upload (last at item {at} of {})",
+                    self.reboots.len(),
+                    self.count()
+                ),
+                retries: self.retries,
+            };
+            return self.fail(e, false, out);
         }
+        tracing::info!(
+            system = self.peer.system,
+            "the vehicle rebooted at item {at}: upload restarted"
+        );
+        // ArduPilot refuses uploads for about a second after boot: allow the busy retry again.
+        self.busy_retries_left = 1;
+        self.last_progress = now;
+        self.restarts += 1;
+        self.rto.reset_backoff();
+        self.send_count(now, out);
     }
 
     fn restart(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         if self.restarts >= self.timing.retries {
             let e = LinkError::Timeout {
                 step: format!(
-                    "no MISSION_ACK after the last of {} items, {} uploads in a row",
+                    "the vehicle is heard but does not finish the upload of {} items, {} uploads in a row",
                     self.count(),
                     self.restarts + 1
                 ),
@@ -389,23 +642,30 @@ impl Transfer for Upload {
         if self.phase == Phase::Done || !from_peer(header, self.peer) {
             return;
         }
-        self.last_heard = Some(now);
+        let rebooted = self.rebooted(now, header.sequence);
+        self.last_heard = Some((now, header.sequence));
+        if rebooted {
+            return self.on_reboot(now, out);
+        }
         #[allow(deprecated)] // MISSION_REQUEST is what ArduPilot sends
         match msg {
             MavMessage::MISSION_REQUEST_INT(r)
                 if for_us(r.target_system, r.target_component) && is_mission(r.mission_type) =>
             {
+                self.answered(now);
                 self.on_request(now, r.seq, out)
             }
             MavMessage::MISSION_REQUEST(r)
                 if for_us(r.target_system, r.target_component) && is_mission(r.mission_type) =>
             {
+                self.answered(now);
                 self.on_request(now, r.seq, out)
             }
             MavMessage::MISSION_ACK(a)
                 if for_us(a.target_system, a.target_component) && is_mission(a.mission_type) =>
             {
-                self.on_ack(now, a, out)
+                self.on_ack(now, a, out);
+                self.answered(now);
             }
             _ => {}
         }
@@ -417,7 +677,7 @@ impl Transfer for Upload {
         }
         let count = self.count();
         if now.saturating_sub(self.last_progress) >= self.timing.give_up_after() {
-            let step = match (self.phase, self.highest) {
+            let step = match (self.phase, self.wanted) {
                 (Phase::Items, Some(h)) if h + 1 == count => {
                     format!("no MISSION_ACK after the last of {count} items")
                 }
@@ -427,12 +687,12 @@ impl Transfer for Upload {
                 _ => format!("MISSION_COUNT ({count} items) was never answered"),
             };
             // Whether the vehicle went quiet altogether or was heard after it stopped asking
-            // (a heartbeat, an answer to a resend) tells an operator where to look.
+            // (a heartbeat) tells an operator where to look.
             let step = match self.last_heard {
-                Some(t) if t > self.last_progress => format!(
-                    "{step}; the vehicle is still heard, so it dropped the upload (after a reboot?)"
-                ),
-                Some(t) => format!(
+                Some((t, _)) if t > self.last_progress => {
+                    format!("{step}; the vehicle is still heard, so it dropped the upload")
+                }
+                Some((t, _)) => format!(
                     "{step}; nothing heard from the vehicle for {:.1} s",
                     (now - t).as_secs_f64()
                 ),
@@ -444,20 +704,25 @@ impl Transfer for Upload {
             };
             return self.fail(e, true, out);
         }
-        match (self.phase, self.target) {
-            (Phase::Busy, _) => self.send_count(now, out),
-            (Phase::Items, Some(h)) => {
-                if h + 1 == count {
-                    self.ack_resends += 1;
-                    if self.ack_resends > ACK_RESENDS {
-                        return self.restart(now, out);
-                    }
+        match self.phase {
+            Phase::Busy => self.send_count(now, out),
+            Phase::Items => {
+                // Resends unanswered although the vehicle asked for the last item (its final
+                // ACK was lost and it is idle), or although it is heard (it has no upload
+                // going any more): start again.
+                let heard_since_answer = match (self.last_heard, self.last_answer) {
+                    (Some((h, _)), Some(a)) => h > a,
+                    (Some(_), None) => true,
+                    _ => false,
+                };
+                let last_asked = self.wanted.is_some_and(|w| w + 1 == count);
+                if self.unanswered >= UNANSWERED_RESENDS && (heard_since_answer || last_asked) {
+                    return self.restart(now, out);
                 }
-                self.retries += 1;
-                self.stalled += 1;
+                self.unanswered += 1;
+                tracing::debug!(t = now.as_secs_f64(), wanted = ?self.wanted, rto = ?self.rto.current(), late = ?(now - self.deadline), cwnd = self.cwnd, "timer resend");
                 self.rto.back_off();
-                self.target_resent = true;
-                self.send_item(now, h, out);
+                self.timer_resend(now, out);
             }
             _ => {
                 self.retries += 1;
@@ -482,13 +747,20 @@ impl Transfer for Upload {
         let total = self.items.len();
         let done = match self.phase {
             Phase::Done => total,
-            _ => self.highest.map_or(0, |h| usize::from(h) + 1),
+            _ => self.wanted.map_or(0, usize::from),
         };
         Progress { done, total }
     }
 
     fn retries(&self) -> u32 {
         self.retries
+    }
+}
+
+impl Upload {
+    fn answered(&mut self, now: Duration) {
+        self.last_answer = Some(now);
+        self.unanswered = 0;
     }
 }
 
@@ -568,12 +840,14 @@ mod tests {
                 .iter()
                 .filter(|m| matches!(m, MavMessage::MISSION_ITEM_INT(_)))
                 .count();
-            // Each item goes out twice once the link is seen to be lossy, plus recovery; a
-            // lost final ACK costs a whole second upload. Without the duplicate window this
-            // would grow with every duplicate on the link.
+            // Each item goes out twice once the link is seen to be lossy, and every reordered
+            // or lost item sends the window again; here the jitter is seven times the
+            // latency, so nearly every datagram overtakes another. A lost final ACK costs a
+            // whole second upload. If rejections of our own copies were taken for losses,
+            // each go-back would cause the next and this would grow without bound.
             let attempts = report.restarts as usize + 1;
             assert!(
-                items_sent <= 120 * 3 * attempts,
+                items_sent <= 120 * 6 * attempts,
                 "seed {seed}: {items_sent} items sent"
             );
         }
@@ -735,6 +1009,90 @@ mod tests {
             .filter(|m| matches!(m, MavMessage::MISSION_ITEM_INT(_)))
             .count();
         assert_eq!(items_sent, 15);
+    }
+
+    /// Feed `up` a request for `seq` at `ms` from a vehicle whose MAVLink sequence is `mseq`.
+    fn request(up: &mut Upload, ms: u64, mseq: u8, seq: u16, out: &mut Vec<MavMessage>) {
+        let h = MavHeader {
+            system_id: 7,
+            component_id: 1,
+            sequence: mseq,
+        };
+        let r =
+            MavMessage::MISSION_REQUEST_INT(mavlink::dialects::common::MISSION_REQUEST_INT_DATA {
+                seq,
+                target_system: 255,
+                target_component: 190,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            });
+        up.on_message(Duration::from_millis(ms), &h, &r, out);
+    }
+
+    fn heartbeat(up: &mut Upload, ms: u64, mseq: u8, out: &mut Vec<MavMessage>) {
+        let h = MavHeader {
+            system_id: 7,
+            component_id: 1,
+            sequence: mseq,
+        };
+        let hb = MavMessage::HEARTBEAT(mavlink::dialects::common::HEARTBEAT_DATA::default());
+        up.on_message(Duration::from_millis(ms), &h, &hb, out);
+    }
+
+    #[test]
+    fn a_vehicle_back_from_silence_with_its_sequence_restarted_has_rebooted() {
+        let items = sim::mission(40);
+        let mut up = Upload::new(VEHICLE, &items, Timing::default()).unwrap();
+        let mut out = Vec::new();
+        up.start(Duration::ZERO, &mut out);
+        for k in 0..20u16 {
+            request(&mut up, 1 + u64::from(k), 100 + k as u8, k, &mut out);
+        }
+        out.clear();
+        // 1.5 s of silence, then a heartbeat numbered from zero again.
+        heartbeat(&mut up, 1520, 0, &mut out);
+        assert!(
+            matches!(out.as_slice(), [MavMessage::MISSION_COUNT(c)] if c.count == 40),
+            "{out:?}"
+        );
+        assert_eq!(up.reboots, vec![19]);
+
+        // A link that only dropped out comes back further on in the sequence: no reboot.
+        let mut up = Upload::new(VEHICLE, &items, Timing::default()).unwrap();
+        up.start(Duration::ZERO, &mut out);
+        for k in 0..20u16 {
+            request(
+                &mut up,
+                1 + u64::from(k),
+                250u8.wrapping_add(k as u8),
+                k,
+                &mut out,
+            );
+        }
+        out.clear();
+        heartbeat(&mut up, 1520, 20, &mut out);
+        assert!(out.is_empty(), "{out:?}");
+        assert!(up.reboots.is_empty());
+    }
+
+    #[test]
+    fn a_vehicle_rebooting_again_and_again_fails_naming_it() {
+        let items = sim::mission(10);
+        let timing = Timing::default();
+        let mut up = Upload::new(VEHICLE, &items, timing).unwrap();
+        let mut out = Vec::new();
+        up.start(Duration::ZERO, &mut out);
+        let mut t = 0;
+        for _ in 0..=timing.retries {
+            request(&mut up, t + 1, 50, 0, &mut out);
+            heartbeat(&mut up, t + 1200, 0, &mut out);
+            t += 1300;
+        }
+        match up.poll() {
+            Status::Done(Err(LinkError::Timeout { step, .. })) => {
+                assert!(step.contains("rebooted 6 times"), "{step}")
+            }
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]

@@ -1,0 +1,178 @@
+//! The upload machine on the in-memory link of `sortie::link::sim`, on simulated time: mean
+//! time, items sent per mission item and restarts over seeds, per window and link. A quick
+//! way to see what a change to the machine does before the UDP benchmark.
+//!
+//!     cargo run --release --example upload_sim [ITEMS [SEEDS]]
+
+use mavlink::dialects::common::MavMessage;
+use sortie::link::Timing;
+use sortie::link::sim::{self, LinkModel, VEHICLE, Vehicle, VehicleOptions};
+use sortie::link::upload::Upload;
+use std::time::Duration;
+
+fn main() {
+    let args: Vec<usize> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
+    let n = args.first().copied().unwrap_or(1000);
+    let seeds = args.get(1).copied().unwrap_or(20) as u64;
+    let items = sim::mission(n);
+    let links = [
+        ("lossless", LinkModel::default(), VehicleOptions::default()),
+        (
+            "20% loss",
+            LinkModel {
+                loss: 0.2,
+                ..Default::default()
+            },
+            VehicleOptions::default(),
+        ),
+        (
+            "20% loss, ArduPilot",
+            LinkModel {
+                loss: 0.2,
+                ..Default::default()
+            },
+            VehicleOptions {
+                quiet_invalid_sequence: true,
+                old_requests: true,
+                nack_idle_items: true,
+                ..Default::default()
+            },
+        ),
+        (
+            "20% loss, 10% dup, 0.2 ms jitter",
+            LinkModel {
+                loss: 0.2,
+                duplicate: 0.1,
+                jitter: Duration::from_micros(200),
+                ..Default::default()
+            },
+            VehicleOptions::default(),
+        ),
+    ];
+    // UPLOAD_SIM_TRACE=LINK,WINDOW,SEED traces that one run (LINK is the row's index).
+    if let Some(spec) = std::env::var_os("UPLOAD_SIM_TRACE") {
+        let v: Vec<u64> = spec
+            .to_string_lossy()
+            .split(',')
+            .filter_map(|x| x.parse().ok())
+            .collect();
+        let (name, link, vopts) = links[v[0] as usize].clone();
+        let timing = Timing {
+            upload_window: v[1] as u16,
+            ..Timing::default()
+        };
+        let mut veh = [Vehicle::new(VEHICLE, vopts)];
+        let up = Traced(
+            Upload::new(VEHICLE, &items, timing).unwrap(),
+            Duration::ZERO,
+        );
+        let run = sim::run(up, &mut veh, link, v[2], Duration::from_secs(600));
+        eprintln!("{name}: {:?} in {:?}", run.result, run.elapsed);
+        return;
+    }
+    println!("{n} items, {seeds} seeds, latency 0.3 ms each way");
+    println!("| link | window | median s | max s | items sent / item | restarts | failed |");
+    println!("|---|---|---|---|---|---|---|");
+    for (name, link, vopts) in links {
+        for window in [1u16, 4, 8, 16] {
+            let timing = Timing {
+                upload_window: window,
+                ..Timing::default()
+            };
+            let (mut times, mut sent, mut restarts, mut failed) = (Vec::new(), 0, 0, 0);
+            for seed in 0..seeds {
+                let mut v = [Vehicle::new(VEHICLE, vopts.clone())];
+                let up = match Upload::new(VEHICLE, &items, timing) {
+                    Ok(u) => u,
+                    Err(e) => panic!("{e}"),
+                };
+                let run = sim::run(up, &mut v, link, seed, Duration::from_secs(600));
+                times.push(run.elapsed.as_secs_f64());
+                sent += run
+                    .sent_by_gcs
+                    .iter()
+                    .filter(|m| matches!(m, MavMessage::MISSION_ITEM_INT(_)))
+                    .count();
+                match run.result {
+                    Ok(r) => restarts += r.restarts,
+                    Err(e) => {
+                        failed += 1;
+                        if std::env::var_os("UPLOAD_SIM_ERRORS").is_some() {
+                            eprintln!("{name}, window {window}, seed {seed}: {e}");
+                        }
+                    }
+                }
+            }
+            times.sort_by(f64::total_cmp);
+            println!(
+                "| {name} | {window} | {:.3} | {:.3} | {:.2} | {restarts} | {failed} |",
+                times[times.len() / 2],
+                times[times.len() - 1],
+                sent as f64 / (n as f64 * seeds as f64)
+            );
+        }
+    }
+}
+
+/// Logs what the machine is fed and sends (UPLOAD_SIM_TRACE=1), for one run.
+pub struct Traced<T>(pub T, pub Duration);
+
+impl<T: sortie::link::transfer::Transfer> sortie::link::transfer::Transfer for Traced<T> {
+    type Output = T::Output;
+    fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        self.0.start(now, out)
+    }
+    fn on_message(
+        &mut self,
+        now: Duration,
+        h: &mavlink::MavHeader,
+        msg: &MavMessage,
+        out: &mut Vec<MavMessage>,
+    ) {
+        if now - self.1 > Duration::from_millis(20) {
+            eprintln!("--- gap {:?}", now - self.1);
+        }
+        self.1 = now;
+        eprintln!("{:.6} <- {}", now.as_secs_f64(), short(msg));
+        self.0.on_message(now, h, msg, out);
+        for m in out.iter() {
+            eprintln!("{:.6}    -> {}", now.as_secs_f64(), short(m));
+        }
+    }
+    fn on_tick(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        self.0.on_tick(now, out);
+        if !out.is_empty() {
+            eprintln!("{:.6} tick", now.as_secs_f64());
+        }
+        for m in out.iter() {
+            eprintln!("{:.6}    -> {}", now.as_secs_f64(), short(m));
+        }
+    }
+    fn deadline(&self) -> Duration {
+        self.0.deadline()
+    }
+    fn poll(&mut self) -> sortie::link::transfer::Status<T::Output> {
+        self.0.poll()
+    }
+    fn progress(&self) -> sortie::link::Progress {
+        self.0.progress()
+    }
+    fn retries(&self) -> u32 {
+        self.0.retries()
+    }
+}
+
+#[allow(deprecated)]
+fn short(m: &MavMessage) -> String {
+    match m {
+        MavMessage::MISSION_ITEM_INT(i) => format!("item {}", i.seq),
+        MavMessage::MISSION_REQUEST(r) => format!("req {}", r.seq),
+        MavMessage::MISSION_REQUEST_INT(r) => format!("req {}", r.seq),
+        MavMessage::MISSION_ACK(a) => format!("ack {:?}", a.mavtype),
+        MavMessage::MISSION_COUNT(c) => format!("count {}", c.count),
+        other => format!("{other:?}"),
+    }
+}
