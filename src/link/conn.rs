@@ -4,6 +4,7 @@
 
 use super::LinkError;
 use super::signing::SigningKey;
+use super::timer::DeadlineTimer;
 use super::transfer::{GCS, Peer, Progress, Status, Transfer};
 use mavlink::dialects::common::{
     HEARTBEAT_DATA, MavAutopilot, MavMessage, MavModeFlag, MavState, MavType,
@@ -20,6 +21,7 @@ pub struct Link {
     origin: Instant,
     next_heartbeat: Instant,
     signed: bool,
+    timer: DeadlineTimer,
 }
 
 fn gcs_heartbeat() -> MavMessage {
@@ -53,6 +55,7 @@ impl Link {
             origin: now,
             next_heartbeat: now,
             signed: key.is_some(),
+            timer: DeadlineTimer::new(),
         })
     }
 
@@ -186,7 +189,7 @@ impl Link {
                     tracing::trace!(url = %self.url, t = self.now().as_secs_f64(), "recv {msg:?}");
                     transfer.on_message(self.now(), &h, &msg, &mut out);
                 }
-                _ = sleep_until(deadline) => transfer.on_tick(self.now(), &mut out),
+                _ = self.timer.sleep_until(deadline) => transfer.on_tick(self.now(), &mut out),
                 _ = sleep_until(self.next_heartbeat) => {}
             }
         }

@@ -13,6 +13,7 @@ mod error;
 pub mod fleet;
 pub mod signing;
 pub mod sim;
+mod timer;
 pub mod transfer;
 pub mod upload;
 pub mod verify;

@@ -128,7 +128,10 @@ impl Rto {
     pub(crate) fn current(&self) -> Duration {
         let base = match self.srtt {
             None => self.timing.initial_rto,
-            Some(s) => Duration::from_secs_f64(s + 4.0 * self.rttvar).max(self.timing.min_rto),
+            // At least twice the round trip: a vehicle working through a queue of items
+            // answers with a jitter the variance of a few samples does not show.
+            Some(s) => Duration::from_secs_f64((s + 4.0 * self.rttvar).max(2.0 * s))
+                .max(self.timing.min_rto),
         };
         let doublings = self.backoff.saturating_sub(FREE_RESENDS).min(16);
         base.saturating_mul(1 << doublings).min(self.timing.timeout)
@@ -214,7 +217,8 @@ mod tests {
         }
         let settled = rto.current();
         assert!(
-            settled >= Duration::from_millis(10) && settled < Duration::from_millis(20),
+            // Twice the round trip once the variance has settled.
+            settled >= Duration::from_millis(20) && settled < Duration::from_millis(21),
             "{settled:?}"
         );
         rto.back_off();

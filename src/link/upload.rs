@@ -17,7 +17,7 @@
 //! - **Expected rejections.** A rejection carries no seq, so we count the ones our own copies
 //!   will cause: after a go-back, those of the copies sent before it; after a timer resend,
 //!   those of every copy sent again until they expire (the vehicle may hold them all: it may
-//!   only have been slow). Rejections count again only a timeout after the last recovery, so
+//!   only have been slow). Rejections count again only two round trips after the last recovery, so
 //!   a slow vehicle answering a burst of copies late cannot make us send the next burst.
 //!   Without this the copies of one go-back trigger the next and the upload resends
 //!   everything over and over (we measured that: a lossless upload to the Python mock went
@@ -126,6 +126,9 @@ pub struct Upload {
     phase: Phase,
     sent_at: Vec<Option<Duration>>,
     sends: Vec<u32>,
+    /// Sent again after its first transmission (so a request for the next one cannot be
+    /// timed against it: Karn's rule).
+    resent: Vec<bool>,
     /// The item the vehicle last asked for (it holds every one before).
     wanted: Option<u16>,
     /// The next item not yet sent since the window last moved or went back.
@@ -145,10 +148,12 @@ pub struct Upload {
     stale_until: Duration,
     /// The last recovery, until the window next moves.
     recovery: Option<Recovery>,
-    /// When the window last went back or the timer resent: rejections count again only a
-    /// timeout later, once the vehicle has worked through those copies (a slow vehicle
+    /// When the window last went back or the timer resent: rejections count again only two
+    /// round trips later, once the vehicle has worked through those copies (a slow vehicle
     /// answering them late must not make us resend again and again).
     last_recovery: Option<Duration>,
+    /// The wanted item at the last go-back on rejections.
+    went_back_at: Option<u16>,
     /// Share of recent steps of the window that needed recovery (exponentially weighted).
     loss: f64,
     /// Send every new item twice (see [`LOSSY_ON`]).
@@ -213,6 +218,7 @@ impl Upload {
             phase: Phase::Count,
             sent_at: vec![None; n],
             sends: vec![0; n],
+            resent: vec![false; n],
             wanted: None,
             next: 0,
             sent_end: 0,
@@ -224,6 +230,7 @@ impl Upload {
             stale_until: Duration::ZERO,
             recovery: None,
             last_recovery: None,
+            went_back_at: None,
             loss: 0.0,
             lossy: false,
             cwnd: f64::from(timing.upload_window.max(1)),
@@ -255,12 +262,14 @@ impl Upload {
         self.phase = Phase::Count;
         self.sent_at.iter_mut().for_each(|t| *t = None);
         self.sends.iter_mut().for_each(|s| *s = 0);
+        self.resent.iter_mut().for_each(|r| *r = false);
         self.wanted = None;
         self.next = 0;
         self.sent_end = 0;
         self.signals = 0;
         self.unanswered = 0;
         self.timer_rounds = 0;
+        self.went_back_at = None;
         self.count_sent_at = now;
         out.push(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
             count: self.count(),
@@ -275,6 +284,10 @@ impl Upload {
     fn send_item(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
         let i = usize::from(seq);
         out.push(MavMessage::MISSION_ITEM_INT(self.items[i].clone()));
+        // Copies sent together (redundancy) are one transmission for timing purposes.
+        if self.sent_at[i].is_some_and(|t| t != now) {
+            self.resent[i] = true;
+        }
         if self.sends[i] > 0 {
             self.retries += 1;
             if self.recovery == Some(Recovery::Timer) {
@@ -419,7 +432,7 @@ impl Upload {
             _ => {
                 // Karn: time only items sent once, so a sample is never of a resend.
                 if seq > 0
-                    && self.sends[usize::from(seq - 1)] == 1
+                    && !self.resent[usize::from(seq - 1)]
                     && let Some(t) = self.sent_at[usize::from(seq - 1)]
                 {
                     self.rto.sample(now - t);
@@ -483,10 +496,18 @@ impl Upload {
             return;
         }
         self.signals += 1;
+        // The copies of the last go-back must be behind us: two round trips since, and the
+        // window moved on past them. A vehicle that was only slow rejects every one of those
+        // copies, and taking its rejections for losses would resend them again and again.
         let settled = self
             .last_recovery
-            .is_none_or(|t| now - t >= self.rto.current());
+            .is_none_or(|t| now - t >= self.rto.smoothed() * 2)
+            && self
+                .went_back_at
+                .zip(self.wanted)
+                .is_none_or(|(b, w)| w >= b.saturating_add(self.window()));
         if settled && self.signals >= LOSS_SIGNALS + u32::from(self.lossy) {
+            self.went_back_at = self.wanted;
             tracing::debug!(t = now.as_secs_f64(), wanted = ?self.wanted, cwnd = self.cwnd, lossy = self.lossy, "go back on rejections");
             self.go_back(now, out);
         }
