@@ -36,10 +36,21 @@ SORTIE = ROOT / "target/release/sortie"
 MAVPROXY = ROOT / "bench/.venv-mavproxy/bin/mavproxy.py"
 
 
+_next_port = 20000 + os.getpid() % 5000
+
+
 def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+    """A free UDP port below Linux's ephemeral range (32768-60999), so that no vehicle's own
+    sending socket can have taken it by the time the uploader binds it."""
+    global _next_port
+    while True:
+        _next_port += 1
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            try:
+                s.bind(("127.0.0.1", _next_port))
+            except OSError:
+                continue
+            return _next_port
 
 
 def write_mission(path: Path, n: int, salt: int = 0) -> None:
@@ -172,12 +183,14 @@ def one(kind: str, n: int, loss: float, seed: int, tmp: Path, cap: float, repeat
     write_mission(d / "B.waypoints", n)
     ours = median([timed(kind, d, loss, seed + r, "sortie", cap) for r in range(repeat)])
     if not peer:
-        return ours, None
+        return ours, -1.0
     theirs = median([timed(kind, d, loss, seed + r, "mavproxy", cap) for r in range(1 if loss else repeat)])
     return ours, theirs
 
 
 def fmt(s: float | None, cap: float | None = None) -> str:
+    if s is not None and s < 0:
+        return "skipped"
     if s is None:
         return f"> {cap:.0f} s" if cap else "failed"
     return f"{s:.3f} s"
@@ -211,7 +224,9 @@ def main() -> None:
                                    peer=not a.skip_mavproxy)
                 if loss == 0:
                     lossless[kind] = ours
-                if ours and theirs:
+                if ours and theirs is not None and theirs < 0:
+                    ratio = "-"
+                elif ours and theirs:
                     ratio = f"{theirs / ours:.2f}x"
                 elif ours and theirs is None:
                     ratio = f"> {a.mavproxy_cap / ours:.1f}x"
@@ -224,34 +239,80 @@ def main() -> None:
         if a.vehicles < 1:
             return
         print(f"\n## {a.vehicles} vehicles at once, {a.fleet_items} items each, pymavlink mocks, no loss\n")
+        print("| uploader | vehicles accepted | first COUNT -> last ACK | slowest vehicle | process wall time (incl. heartbeat wait) |")
+        print("|---|---|---|---|---|")
         d = tmp / "fleet"
         d.mkdir()
-        vehicles = []
-        entries = []
         for k in range(a.vehicles):
-            vid = f"V{k + 1:02d}"
-            write_mission(d / f"{vid}.waypoints", a.fleet_items, salt=k)
-            port = free_port()
-            vehicles.append(Vehicle("mock", k + 1, port, 0.0, a.seed))
-            entries.append((vid, port))
-        try:
-            time.sleep(max(3.0, a.vehicles * 0.08))
+            write_mission(d / f"V{k + 1:02d}.waypoints", a.fleet_items, salt=k)
+        ours = fleet_run(a, d, "sortie")
+        theirs = None if a.skip_mavproxy else fleet_run(a, d, "mavproxy")
+        if ours and theirs:
+            print(f"|  | MAVProxy / sortie (first COUNT -> last ACK) | {theirs / ours:.1f}x | | |")
+
+
+def fleet_run(a, d: Path, gcs: str) -> float | None:
+    """All vehicles at once: one `sortie upload` for the fleet, or one MAVProxy per vehicle
+    (MAVProxy drives one vehicle per process, as operators run it), every `wp load` given at
+    the same moment. Returns first COUNT -> last ACK, as the vehicles saw it."""
+    vehicles, entries = [], []
+    for k in range(a.vehicles):
+        port = free_port()
+        vehicles.append(Vehicle("mock", k + 1, port, 0.0, a.seed))
+        entries.append((f"V{k + 1:02d}", port))
+    procs = []
+    try:
+        time.sleep(max(3.0, a.vehicles * 0.08))
+        wall = math.nan
+        if gcs == "sortie":
             code, wall, out = sortie_upload(d, entries, timeout=300)
-            for v in vehicles:
-                v.done.wait(5)
-            starts = [v.count_at for v in vehicles if v.count_at]
-            ends = [v.accepted_at for v in vehicles if v.accepted_at]
-            ok = sum(1 for v in vehicles if v.seconds() is not None)
-            span = max(ends) - min(starts) if starts and ends else math.nan
-            per = [v.seconds() for v in vehicles if v.seconds() is not None]
-            print("| vehicles accepted | first COUNT -> last ACK | slowest vehicle | sortie process wall time (incl. heartbeat wait) |")
-            print("|---|---|---|---|")
-            print(f"| {ok}/{a.vehicles} | {span:.3f} s | {max(per) if per else math.nan:.3f} s | {wall:.3f} s |")
             if code != 0:
                 print(out, file=sys.stderr)
-        finally:
+        else:
+            env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+            for _, port in entries:
+                procs.append(subprocess.Popen(
+                    [str(MAVPROXY), f"--master=udpin:127.0.0.1:{port}", "--no-state"],
+                    stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                    text=True, env=env, cwd=d))
+            # Every MAVProxy up and hearing its vehicle (they start slowly, 50 on two cores).
+            time.sleep(max(8.0, a.vehicles * 0.4))
+            t0 = time.monotonic()
+            for (vid, _), p in zip(entries, procs):
+                assert p.stdin is not None
+                p.stdin.write(f"wp load {d / (vid + '.waypoints')}\n")
+                p.stdin.flush()
+            deadline = time.monotonic() + a.mavproxy_cap
             for v in vehicles:
-                v.stop()
+                v.done.wait(max(0.0, deadline - time.monotonic()))
+            wall = time.monotonic() - t0
+        for v in vehicles:
+            v.done.wait(5 if gcs == "sortie" else 0)
+        starts = [v.count_at for v in vehicles if v.count_at]
+        ends = [v.accepted_at for v in vehicles if v.accepted_at]
+        ok = sum(1 for v in vehicles if v.seconds() is not None)
+        per = [v.seconds() for v in vehicles if v.seconds() is not None]
+        span = max(ends) - min(starts) if ok == a.vehicles else None
+        name = "sortie (one process)" if gcs == "sortie" else "MAVProxy wp load (one process per vehicle)"
+        slowest = f"{max(per):.3f} s" if per else "-"
+        print(f"| {name} | {ok}/{a.vehicles} | {fmt(span, a.mavproxy_cap)} | {slowest} | {wall:.3f} s |", flush=True)
+        return span
+    finally:
+        for p in procs:
+            try:
+                if p.stdin:
+                    p.stdin.write("exit\n")
+                    p.stdin.flush()
+            except (BrokenPipeError, ValueError):
+                pass
+        for p in procs:
+            try:
+                p.wait(3)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        for v in vehicles:
+            v.stop()
 
 
 if __name__ == "__main__":
