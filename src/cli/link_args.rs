@@ -44,6 +44,11 @@ pub struct LinkArgs {
     /// How long to wait for a vehicle's first heartbeat, in seconds.
     #[arg(long, default_value_t = 10.0, value_name = "S")]
     pub heartbeat_s: f64,
+    /// Mission items sent ahead of the vehicle's requests while uploading, and requested at
+    /// once while downloading (1 = one at a time, as QGroundControl and MAVProxy upload).
+    #[arg(long, default_value_t = 8, value_name = "N",
+          value_parser = clap::value_parser!(u16).range(1..=64))]
+    pub window: u16,
 }
 
 impl LinkArgs {
@@ -61,6 +66,8 @@ impl LinkArgs {
         let timing = Timing {
             timeout: Duration::from_millis(self.timeout_ms),
             retries: self.retries,
+            upload_window: self.window,
+            download_window: self.window,
             ..Timing::default()
         };
         Ok(Options {

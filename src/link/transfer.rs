@@ -48,7 +48,7 @@ impl Default for Timing {
             timeout: Duration::from_millis(1500),
             retries: 5,
             initial_rto: Duration::from_millis(250),
-            min_rto: Duration::from_millis(1),
+            min_rto: Duration::from_micros(300),
             download_window: 8,
             upload_window: 8,
         }

@@ -41,7 +41,7 @@
 //! - **Reboots.** A vehicle that falls silent for a second and comes back with its MAVLink
 //!   sequence numbers started again from zero has rebooted and lost the upload: the upload
 //!   starts again at once from MISSION_COUNT, and the report says at which item.
-//! - The first MISSION_COUNT is sent twice (see `start`).
+//! - The first MISSION_COUNT is sent three times (see `start`).
 //! - On a real error (a NACK, a request beyond the mission, giving up) we send
 //!   MISSION_ACK OPERATION_CANCELLED so the vehicle returns to idle.
 
@@ -538,7 +538,7 @@ impl Upload {
                 }
             }
             MAV_MISSION_INVALID_SEQUENCE => self.on_rejection(now, out),
-            // Answers to the counts sent before the pause (the first goes out twice), and
+            // Answers to the counts sent before the pause (the first goes out three times), and
             // refusals sooner after a count than any answer to it could come: a stale answer
             // to items sent before a restart.
             MAV_MISSION_NO_SPACE | MAV_MISSION_ERROR
@@ -645,10 +645,12 @@ impl Transfer for Upload {
     fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         self.last_progress = now;
         self.send_count(now, out);
-        // The first count goes out twice: with no round trip measured yet, a lost one would
-        // cost the whole initial timeout. A repeated count before any item restarts nothing
-        // (vehicles re-request item 0), and the second request for item 0 is a duplicate.
+        // The first count goes out three times: with no round trip measured yet, losing it
+        // would cost the whole initial timeout. A repeated count before any item restarts
+        // nothing (vehicles re-request item 0), and the repeated requests for item 0 are
+        // duplicates.
         if let Some(count) = out.last().cloned() {
+            out.push(count.clone());
             out.push(count);
         }
     }
@@ -898,6 +900,42 @@ mod tests {
                 run.elapsed
             );
         }
+    }
+
+    #[test]
+    fn every_window_delivers_the_mission_and_a_wider_one_is_faster() {
+        let link = LinkModel {
+            loss: 0.2,
+            ..Default::default()
+        };
+        let vopts = VehicleOptions {
+            quiet_invalid_sequence: true,
+            old_requests: true,
+            nack_idle_items: true,
+            ..Default::default()
+        };
+        let items = sim::mission(200);
+        let mut median = Vec::new();
+        for window in [1u16, 2, 8] {
+            let timing = Timing {
+                upload_window: window,
+                ..Timing::default()
+            };
+            let mut times = Vec::new();
+            for seed in 0..9 {
+                let mut v = [Vehicle::new(VEHICLE, vopts.clone())];
+                let up = Upload::new(VEHICLE, &items, timing).unwrap();
+                let run = sim::run(up, &mut v, link, seed, LIMIT);
+                run.result
+                    .unwrap_or_else(|e| panic!("window {window}, seed {seed}: {e}"));
+                same_mission(&v[0].mission, &items);
+                times.push(run.elapsed);
+            }
+            times.sort();
+            median.push(times[times.len() / 2]);
+        }
+        // Simulated time, so this is no benchmark: items in flight save round trips.
+        assert!(median[2] < median[0] / 2, "{median:?}");
     }
 
     #[test]
