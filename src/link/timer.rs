@@ -6,7 +6,6 @@
 //! waiting costs no CPU; elsewhere, and if the timerfd cannot be made, tokio's own timer is
 //! used.
 
-use std::time::Duration;
 use tokio::time::{Instant, sleep_until};
 
 pub struct DeadlineTimer {
@@ -51,7 +50,7 @@ impl DeadlineTimer {
                 }
             }
         }
-        fallback(deadline, left).await
+        sleep_until(deadline).await
     }
 }
 
@@ -59,10 +58,6 @@ impl Default for DeadlineTimer {
     fn default() -> Self {
         Self::new()
     }
-}
-
-async fn fallback(deadline: Instant, _left: Duration) {
-    sleep_until(deadline).await
 }
 
 #[cfg(target_os = "linux")]
@@ -114,6 +109,7 @@ mod linux {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::time::Duration;
 
     #[tokio::test(flavor = "current_thread")]
     async fn never_fires_early_and_uses_the_kernel_timer_on_linux() {
