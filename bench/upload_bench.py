@@ -125,11 +125,16 @@ def sortie_upload(mission_dir: Path, vehicles: list[tuple[str, int]], timeout: f
     return r.returncode, time.monotonic() - t0, r.stdout + r.stderr
 
 
-def mavproxy_upload(port: int, mission: Path, vehicle: Vehicle, cap: float) -> float | None:
+def start_mavproxy(port: int, cwd: Path) -> subprocess.Popen:
+    """MAVProxy headless on udpin:PORT, commands on stdin (see shared/peers)."""
     env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
-    p = subprocess.Popen([str(MAVPROXY), f"--master=udpin:127.0.0.1:{port}", "--no-state"],
-                         stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                         text=True, env=env, cwd=mission.parent)
+    return subprocess.Popen([str(MAVPROXY), f"--master=udpin:127.0.0.1:{port}", "--no-state"],
+                            stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            text=True, env=env, cwd=cwd)
+
+
+def mavproxy_upload(port: int, mission: Path, vehicle: Vehicle, cap: float) -> float | None:
+    p = start_mavproxy(port, mission.parent)
     try:
         time.sleep(4)  # link up (heartbeats heard) before the command, as the recipe says
         assert p.stdin is not None
@@ -269,12 +274,8 @@ def fleet_run(a, d: Path, gcs: str) -> float | None:
             if code != 0:
                 print(out, file=sys.stderr)
         else:
-            env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
             for _, port in entries:
-                procs.append(subprocess.Popen(
-                    [str(MAVPROXY), f"--master=udpin:127.0.0.1:{port}", "--no-state"],
-                    stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                    text=True, env=env, cwd=d))
+                procs.append(start_mavproxy(port, d))
             # Every MAVProxy up and hearing its vehicle (they start slowly, 50 on two cores).
             time.sleep(max(8.0, a.vehicles * 0.4))
             t0 = time.monotonic()

@@ -171,7 +171,7 @@ pub fn describe(s: &Summary) -> String {
             "; vehicle rebooted at item {at}; upload restarted"
         ));
     }
-    let other = s.upload.restarts as usize - s.upload.reboots.len().min(s.upload.restarts as usize);
+    let other = (s.upload.restarts as usize).saturating_sub(s.upload.reboots.len());
     if other > 0 {
         line.push_str(&format!(
             "; restarted {other}x (final ACK lost or upload dropped by the vehicle)"

@@ -138,7 +138,7 @@ pub struct Upload {
     /// Unexpected rejections since the window last moved or went back.
     signals: u32,
     /// A go-back or timer resend since the window last moved.
-    recovered: bool,
+    step_recovered: bool,
     /// Item copies sent so far, and the count when each item's latest copy went out.
     copies: u64,
     copy_no: Vec<u64>,
@@ -223,7 +223,7 @@ impl Upload {
             next: 0,
             sent_end: 0,
             signals: 0,
-            recovered: false,
+            step_recovered: false,
             copies: 0,
             copy_no: vec![0; n],
             stale: 0,
@@ -338,7 +338,7 @@ impl Upload {
         self.stale_until = now + self.rto.current() * 2;
         self.next = w;
         self.signals = 0;
-        self.recovered = true;
+        self.step_recovered = true;
         self.fill(now, out);
         self.recovery = Some(Recovery::Rejections);
         self.last_recovery = Some(now);
@@ -356,7 +356,7 @@ impl Upload {
         let count = self.count();
         self.signals = 0;
         self.shrink();
-        self.recovered = true;
+        self.step_recovered = true;
         let before = self.copies;
         let probe = self.sent_end.min(count - 1);
         self.timer_rounds += 1;
@@ -468,7 +468,7 @@ impl Upload {
 
     /// Update the loss estimate as the window moves, and switch redundancy on or off.
     fn note_loss(&mut self) {
-        let x = if std::mem::take(&mut self.recovered) {
+        let x = if std::mem::take(&mut self.step_recovered) {
             1.0
         } else {
             0.0
