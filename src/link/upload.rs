@@ -137,8 +137,6 @@ pub struct Upload {
     sent_end: u16,
     /// Unexpected rejections since the window last moved or went back.
     signals: u32,
-    /// A go-back or timer resend since the window last moved.
-    step_recovered: bool,
     /// Item copies sent so far, and the count when each item's latest copy went out.
     copies: u64,
     copy_no: Vec<u64>,
@@ -158,9 +156,8 @@ pub struct Upload {
     loss: f64,
     /// Send every new item twice (see [`LOSSY_ON`]).
     lossy: bool,
-    /// The window in use: halved at each loss, grown by one item per window of items taken
-    /// (TCP's additive increase, multiplicative decrease), between [`MIN_WINDOW`] and
-    /// `Timing::upload_window`.
+    /// The window in use: closed to [`MIN_WINDOW`] by a timer resend or a reordered request,
+    /// opened again by one item per item taken, up to `Timing::upload_window`.
     cwnd: f64,
     count_sent_at: Duration,
     last_progress: Duration,
@@ -223,7 +220,6 @@ impl Upload {
             next: 0,
             sent_end: 0,
             signals: 0,
-            step_recovered: false,
             copies: 0,
             copy_no: vec![0; n],
             stale: 0,
@@ -247,6 +243,12 @@ impl Upload {
             last_answer: None,
             result: None,
         })
+    }
+
+    /// The vehicle sent a mission message (request or ack).
+    fn answered(&mut self, now: Duration) {
+        self.last_answer = Some(now);
+        self.unanswered = 0;
     }
 
     fn count(&self) -> u16 {
@@ -338,7 +340,6 @@ impl Upload {
         self.stale_until = now + self.rto.current() * 2;
         self.next = w;
         self.signals = 0;
-        self.step_recovered = true;
         self.fill(now, out);
         self.recovery = Some(Recovery::Rejections);
         self.last_recovery = Some(now);
@@ -356,7 +357,6 @@ impl Upload {
         let count = self.count();
         self.signals = 0;
         self.shrink();
-        self.step_recovered = true;
         let before = self.copies;
         let probe = self.sent_end.min(count - 1);
         self.timer_rounds += 1;
@@ -448,10 +448,11 @@ impl Upload {
                 // rejections of older copies have come first (it answers in order). After a
                 // timer resend the vehicle may have held them all, so its copies' rejections
                 // stay expected until they expire.
-                if let Some(Recovery::Rejections) = self.recovery.take() {
+                let recovery = self.recovery.take();
+                if recovery == Some(Recovery::Rejections) {
                     self.stale = 0;
                 }
-                self.note_loss();
+                self.note_loss(recovery.is_some());
                 self.last_progress = now;
                 self.rto.reset_backoff();
                 self.fill(now, out);
@@ -466,13 +467,10 @@ impl Upload {
         self.cwnd = MIN_WINDOW;
     }
 
-    /// Update the loss estimate as the window moves, and switch redundancy on or off.
-    fn note_loss(&mut self) {
-        let x = if std::mem::take(&mut self.step_recovered) {
-            1.0
-        } else {
-            0.0
-        };
+    /// Update the loss estimate as the window moves (`recovered`: this step needed a go-back or
+    /// a timer resend), and switch redundancy on or off.
+    fn note_loss(&mut self, recovered: bool) {
+        let x = if recovered { 1.0 } else { 0.0 };
         self.loss += LOSS_WEIGHT * (x - self.loss);
         if !self.lossy && self.loss > LOSSY_ON {
             self.lossy = true;
@@ -777,13 +775,6 @@ impl Transfer for Upload {
 
     fn retries(&self) -> u32 {
         self.retries
-    }
-}
-
-impl Upload {
-    fn answered(&mut self, now: Duration) {
-        self.last_answer = Some(now);
-        self.unanswered = 0;
     }
 }
 
