@@ -188,14 +188,12 @@ def one(kind: str, n: int, loss: float, seed: int, tmp: Path, cap: float, repeat
     write_mission(d / "B.waypoints", n)
     ours = median([timed(kind, d, loss, seed + r, "sortie", cap) for r in range(repeat)])
     if not peer:
-        return ours, -1.0
+        return ours, None
     theirs = median([timed(kind, d, loss, seed + r, "mavproxy", cap) for r in range(1 if loss else repeat)])
     return ours, theirs
 
 
 def fmt(s: float | None, cap: float | None = None) -> str:
-    if s is not None and s < 0:
-        return "skipped"
     if s is None:
         return f"> {cap:.0f} s" if cap else "failed"
     return f"{s:.3f} s"
@@ -229,15 +227,14 @@ def main() -> None:
                                    peer=not a.skip_mavproxy)
                 if loss == 0:
                     lossless[kind] = ours
-                if ours and theirs is not None and theirs < 0:
+                theirs_cell = "skipped" if a.skip_mavproxy else fmt(theirs, a.mavproxy_cap)
+                if a.skip_mavproxy or not ours:
                     ratio = "-"
-                elif ours and theirs:
+                elif theirs:
                     ratio = f"{theirs / ours:.2f}x"
-                elif ours and theirs is None:
-                    ratio = f"> {a.mavproxy_cap / ours:.1f}x"
                 else:
-                    ratio = "-"
-                print(f"| {kind} | {loss:.0%} | {fmt(ours)} | {fmt(theirs, a.mavproxy_cap)} | {ratio} |", flush=True)
+                    ratio = f"> {a.mavproxy_cap / ours:.1f}x"
+                print(f"| {kind} | {loss:.0%} | {fmt(ours)} | {theirs_cell} | {ratio} |", flush=True)
                 if loss > 0 and ours and lossless.get(kind):
                     print(f"|  | sortie at {loss:.0%} / lossless | {ours / lossless[kind]:.2f}x | | |", flush=True)
 
