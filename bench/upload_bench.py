@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import socket
 import statistics
 import subprocess
@@ -35,6 +36,8 @@ FAST = ROOT / "target/release/examples/fast_vehicle"
 SORTIE = ROOT / "target/release/sortie"
 MAVPROXY = ROOT / "bench/.venv-mavproxy/bin/mavproxy.py"
 
+
+STAMP = re.compile(r"\[\w+ \d+ @(\d+\.\d+)\]")
 
 _next_port = 20000 + os.getpid() % 5000
 
@@ -95,7 +98,10 @@ class Vehicle:
     def _read(self) -> None:
         assert self.proc.stderr is not None
         for line in self.proc.stderr:
-            now = time.monotonic()
+            # The vehicle's own stamp of the event (a millisecond upload is shorter than this
+            # reader's scheduling delay on a busy machine); the arrival time if there is none.
+            m = STAMP.search(line)
+            now = float(m.group(1)) if m else time.time()
             if " count " in line and "from 255/" in line and self.count_at is None:
                 self.count_at = now
             elif " accepted " in line and self.accepted_at is None and self.count_at is not None:

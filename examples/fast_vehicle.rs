@@ -4,9 +4,9 @@
 //!     fast_vehicle SYSID URL [LOSS [SEED]]
 //!
 //! URL is the vehicle's side (`udpout:127.0.0.1:PORT` to send to a listening GCS). LOSS drops
-//! that fraction of datagrams in each direction. It logs, flushed, the lines the Python mock
-//! logs with --verbose (`count N ...`, `accepted N items ...`), so the benchmark times both
-//! vehicles the same way.
+//! that fraction of datagrams in each direction. It logs, flushed and stamped with the wall
+//! clock, the lines the Python mock logs with --verbose (`count N ...`, `accepted N items ...`),
+//! so the benchmark times both vehicles the same way.
 
 use mavlink::dialects::common::*;
 use mavlink::{AsyncMavConnection, MavHeader};
@@ -57,7 +57,11 @@ async fn main() {
     let mut out = Vec::new();
     let log = |line: String| {
         let mut e = std::io::stderr().lock();
-        let _ = writeln!(e, "[fast {sysid}] {line}");
+        // Stamped as the Python mock stamps its lines, so the benchmark times both alike.
+        let at = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0.0, |d| d.as_secs_f64());
+        let _ = writeln!(e, "[fast {sysid} @{at:.6}] {line}");
         let _ = e.flush();
     };
     loop {

@@ -51,6 +51,25 @@ fn main() {
             },
             VehicleOptions::default(),
         ),
+        (
+            "slow vehicle: 90 µs a message, 5 ms pause every 150",
+            LinkModel {
+                service: Duration::from_micros(90),
+                stall: Some((150, Duration::from_millis(5))),
+                ..Default::default()
+            },
+            VehicleOptions::default(),
+        ),
+        (
+            "slow vehicle, 20% loss",
+            LinkModel {
+                loss: 0.2,
+                service: Duration::from_micros(90),
+                stall: Some((150, Duration::from_millis(5))),
+                ..Default::default()
+            },
+            VehicleOptions::default(),
+        ),
     ];
     // UPLOAD_SIM_TRACE=LINK,WINDOW,SEED traces that one run (LINK is the row's index).
     if let Some(spec) = std::env::var_os("UPLOAD_SIM_TRACE") {
@@ -76,7 +95,14 @@ fn main() {
     println!("{n} items, {seeds} seeds, latency 0.3 ms each way");
     println!("| link | window | median s | max s | items sent / item | restarts | failed |");
     println!("|---|---|---|---|---|---|---|");
-    for (name, link, vopts) in links {
+    // UPLOAD_SIM_ROWS=4,5 runs only those rows.
+    let rows: Option<Vec<usize>> = std::env::var("UPLOAD_SIM_ROWS")
+        .ok()
+        .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect());
+    for (row, (name, link, vopts)) in links.into_iter().enumerate() {
+        if rows.as_ref().is_some_and(|r| !r.contains(&row)) {
+            continue;
+        }
         for window in [1u16, 4, 8, 16] {
             let timing = Timing {
                 upload_window: window,

@@ -69,7 +69,9 @@ class Packer:
 class Runner:
     def __init__(self, config: Config) -> None:
         self.config = config
-        echo = (lambda t: print(f"[mock {config.sysid}] {t}", file=sys.stderr, flush=True)) if config.verbose else None
+        # Stamped when the event happens (wall clock, as the Rust fast vehicle stamps its own),
+        # so a reader of the log times events without its own scheduling delay.
+        echo = (lambda t: print(f"[mock {config.sysid} @{time.time():.6f}] {t}", file=sys.stderr, flush=True)) if config.verbose else None
         self.log = EventLog(echo=echo)
         key = load_key(config.signing_key) if config.signing_key else None
         self.verifier = Verifier(key) if key is not None else None

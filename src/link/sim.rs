@@ -228,6 +228,11 @@ pub struct LinkModel {
     pub jitter: Duration,
     /// Drop every final ACCEPTED (to test a lost final ack).
     pub drop_accepted: u32,
+    /// How long the vehicle takes over each message it receives, one at a time (the Python
+    /// mock takes about 90 µs), and a pause of `stall.1` after every `stall.0` messages (its
+    /// garbage collector, an autopilot writing to storage). Messages wait their turn in order.
+    pub service: Duration,
+    pub stall: Option<(u32, Duration)>,
 }
 
 impl Default for LinkModel {
@@ -238,6 +243,8 @@ impl Default for LinkModel {
             latency: Duration::from_micros(300),
             jitter: Duration::ZERO,
             drop_accepted: 0,
+            service: Duration::ZERO,
+            stall: None,
         }
     }
 }
@@ -304,6 +311,9 @@ pub fn run<T: Transfer>(
     out.clear();
     let tick = Duration::from_millis(10);
     let mut next_vehicle_tick = tick;
+    // When each vehicle is free to take its next message, and how many it has taken.
+    let mut busy_until = vec![Duration::ZERO; vehicles.len()];
+    let mut served = vec![0u32; vehicles.len()];
     loop {
         if let Status::Done(result) = transfer.poll() {
             return Run {
@@ -328,6 +338,23 @@ pub fn run<T: Transfer>(
             };
         }
         if let Some(i) = flight.iter().position(|f| f.0 <= now) {
+            let to = flight[i].1;
+            if to != usize::MAX && busy_until[to] > now {
+                // The vehicle is busy: everything due for it waits, in order.
+                let free = busy_until[to];
+                for f in flight.iter_mut().filter(|f| f.1 == to && f.0 <= now) {
+                    f.0 = free;
+                }
+                continue;
+            }
+            if to != usize::MAX {
+                served[to] += 1;
+                let pause = link
+                    .stall
+                    .filter(|&(every, _)| every > 0 && served[to].is_multiple_of(every))
+                    .map_or(Duration::ZERO, |(_, d)| d);
+                busy_until[to] = now + link.service + pause;
+            }
             let (_, to, from, msg) = flight.remove(i);
             if to == usize::MAX {
                 let header = MavHeader {
@@ -340,7 +367,14 @@ pub fn run<T: Transfer>(
                 let mut replies = Vec::new();
                 vehicles[to].on_message(now, &msg, &mut replies);
                 let from = vehicles[to].peer;
-                post(now, usize::MAX, from, &mut replies, &mut flight, &mut rng);
+                post(
+                    now + link.service,
+                    usize::MAX,
+                    from,
+                    &mut replies,
+                    &mut flight,
+                    &mut rng,
+                );
             }
         } else if now >= next_vehicle_tick {
             next_vehicle_tick = now + tick;

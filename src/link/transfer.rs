@@ -65,12 +65,23 @@ impl Timing {
 /// Resends at the plain estimate before the timeout starts doubling.
 const FREE_RESENDS: u32 = 2;
 
-/// Retransmit timeout from smoothed round-trip samples (RFC 6298, without the clock-granularity
-/// term: the driver's timer already rounds up to a millisecond).
+/// Round trips the timeout looks back on.
+const RECENT: usize = 8;
+
+/// Retransmit timeout: twice the slowest of the last [`RECENT`] round trips, backed off
+/// (doubled) while resends go unanswered.
+///
+/// Not RFC 6298's smoothed mean plus four deviations: the first round trips of an upload are
+/// slow (cold caches, a vehicle waking, the first window queued at once: 2 ms where later ones
+/// take 0.1 ms, measured on loopback), and the smoothed estimate took some 30 samples to
+/// forget them, every loss in that stretch waiting out a timeout ten times too long. A window
+/// of recent samples forgets them after eight, and still follows a vehicle whose answers
+/// jitter (the slowest recent one sets the timeout).
 #[derive(Debug, Clone)]
 pub(crate) struct Rto {
     srtt: Option<f64>,
-    rttvar: f64,
+    recent: [f64; RECENT],
+    samples: usize,
     backoff: u32,
     timing: Timing,
 }
@@ -79,7 +90,8 @@ impl Rto {
     pub(crate) fn new(timing: Timing) -> Self {
         Rto {
             srtt: None,
-            rttvar: 0.0,
+            recent: [0.0; RECENT],
+            samples: 0,
             backoff: 0,
             timing,
         }
@@ -94,16 +106,9 @@ impl Rto {
             Some(s) => rtt.as_secs_f64().min(4.0 * s),
             None => rtt.as_secs_f64(),
         };
-        match self.srtt {
-            None => {
-                self.srtt = Some(r);
-                self.rttvar = r / 2.0;
-            }
-            Some(s) => {
-                self.rttvar = 0.75 * self.rttvar + 0.25 * (s - r).abs();
-                self.srtt = Some(0.875 * s + 0.125 * r);
-            }
-        }
+        self.srtt = Some(self.srtt.map_or(r, |s| 0.875 * s + 0.125 * r));
+        self.recent[self.samples % RECENT] = r;
+        self.samples += 1;
         self.backoff = 0;
     }
 
@@ -126,12 +131,11 @@ impl Rto {
     }
 
     pub(crate) fn current(&self) -> Duration {
-        let base = match self.srtt {
-            None => self.timing.initial_rto,
-            // At least twice the round trip: a vehicle working through a queue of items
-            // answers with a jitter the variance of a few samples does not show.
-            Some(s) => Duration::from_secs_f64((s + 4.0 * self.rttvar).max(2.0 * s))
-                .max(self.timing.min_rto),
+        let base = if self.samples == 0 {
+            self.timing.initial_rto
+        } else {
+            let slowest = self.recent.iter().copied().fold(0.0, f64::max);
+            Duration::from_secs_f64(2.0 * slowest).max(self.timing.min_rto)
         };
         let doublings = self.backoff.saturating_sub(FREE_RESENDS).min(16);
         base.saturating_mul(1 << doublings).min(self.timing.timeout)
@@ -232,5 +236,23 @@ mod tests {
         assert_eq!(rto.current(), timing.timeout);
         rto.reset_backoff();
         assert_eq!(rto.current(), settled);
+    }
+
+    #[test]
+    fn a_slow_start_is_forgotten_after_a_window_of_samples() {
+        // Measured on loopback: the first window answers in 2 ms, the rest in 0.1 ms.
+        let mut rto = Rto::new(Timing::default());
+        for _ in 0..9 {
+            rto.sample(Duration::from_millis(2));
+        }
+        assert_eq!(rto.current(), Duration::from_millis(4));
+        for _ in 0..RECENT {
+            rto.sample(Duration::from_micros(100));
+        }
+        // The floor, where a smoothed mean plus four deviations still stood above 1 ms.
+        assert_eq!(rto.current(), Timing::default().min_rto);
+        // One slow answer among fast ones sets the timeout at once.
+        rto.sample(Duration::from_micros(350));
+        assert_eq!(rto.current(), Duration::from_micros(700));
     }
 }

@@ -22,11 +22,16 @@
 //!   Without this the copies of one go-back trigger the next and the upload resends
 //!   everything over and over (we measured that: a lossless upload to the Python mock went
 //!   from 0.08 s to 1.7 s).
-//! - **A retransmit timer** (timeout estimated from the round trips, as TCP does) sends the
-//!   wanted item again, and one beyond the furthest sent (the vehicle may hold them all if
-//!   every request was lost), when neither requests nor rejections come; the window closes to
-//!   two items and opens again by one per item taken. A second timeout in a row resends the
-//!   whole range.
+//! - **A retransmit timer** (timeout estimated from the round trips, counted from the later of
+//!   the copy's sending and the window's last move) sends the wanted item again, and one
+//!   beyond the furthest sent (the vehicle may hold them all if every request was lost), when
+//!   neither requests nor rejections come; the window closes to two items and opens again by
+//!   one per item taken. The items between go again only once the vehicle shows it lacks them
+//!   (see `frto`): a vehicle that only paused holds them. A second timeout in a row resends
+//!   the whole range.
+//! - A repeated request for the wanted item is news only when neither its copy nor the
+//!   window's last move is younger than a timeout: a slow vehicle repeats its request with
+//!   every rejection of its queue.
 //! - **Redundancy.** On a link that loses much (a go-back or timer in more than one step in
 //!   eight), every item goes out twice: one loss then costs nothing instead of a round trip.
 //! - A request overtaken by a later one shows a reordering link: the window closes to two.
@@ -152,6 +157,14 @@ pub struct Upload {
     last_recovery: Option<Duration>,
     /// The wanted item at the last go-back on rejections.
     went_back_at: Option<u16>,
+    /// After a first timer resend of item `f - 1`: whether the timeout was spurious (the
+    /// vehicle was only slow and holds the items after it in its queue) or the vehicle lacks
+    /// them. Sending them all again at once, as TCP used to, has a slow vehicle reject every
+    /// copy (we measured a stalling vehicle sent 22 copies of each item); instead, when it asks
+    /// for `f`, one new item goes out: if it asks for more, the timeout was spurious and
+    /// nothing is resent; if it rejects that item, or asks for `f` again, the window goes back
+    /// to `f` at once (F-RTO, RFC 5682).
+    frto: Option<u16>,
     /// Share of recent steps of the window that needed recovery (exponentially weighted).
     loss: f64,
     /// Send every new item twice (see [`LOSSY_ON`]).
@@ -227,6 +240,7 @@ impl Upload {
             recovery: None,
             last_recovery: None,
             went_back_at: None,
+            frto: None,
             loss: 0.0,
             lossy: false,
             cwnd: f64::from(timing.upload_window.max(1)),
@@ -272,6 +286,7 @@ impl Upload {
         self.unanswered = 0;
         self.timer_rounds = 0;
         self.went_back_at = None;
+        self.frto = None;
         self.count_sent_at = now;
         out.push(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
             count: self.count(),
@@ -323,10 +338,13 @@ impl Upload {
         self.arm();
     }
 
-    /// The timer waits for an answer to the latest copy of the wanted item.
+    /// The timer waits for an answer to the latest copy of the wanted item, and at least a
+    /// timeout after the window last moved (RFC 6298 5.3): a vehicle working through a queue of
+    /// our items asks for each one long after it went out, and a timer counted from the
+    /// sending would fire on every item of a slow vehicle's queue.
     fn arm(&mut self) {
         if let Some(t) = self.wanted.and_then(|w| self.sent_at[usize::from(w)]) {
-            self.deadline = t + self.rto.current();
+            self.deadline = t.max(self.last_progress) + self.rto.current();
         }
     }
 
@@ -357,26 +375,28 @@ impl Upload {
         let count = self.count();
         self.signals = 0;
         self.shrink();
-        let before = self.copies;
         let probe = self.sent_end.min(count - 1);
         self.timer_rounds += 1;
+        // The vehicle may hold every copy sent again from here until the window moves (lost
+        // requests or a slow vehicle brought us here; see `send_item`), on top of what earlier
+        // rounds left expected: a vehicle that stalled answers them all.
+        self.recovery = Some(Recovery::Timer);
         if self.timer_rounds > 1 {
+            self.frto = None;
             for seq in w..=probe {
                 self.send_copies(now, seq, out);
             }
             self.next = probe + 1;
         } else {
+            // The items between stay sent for now (F-RTO, RFC 5682; see `frto`).
             self.send_copies(now, w, out);
             if probe > w {
                 self.send_copies(now, probe, out);
             }
-            self.next = w + 1;
+            self.next = self.next.max(probe + 1);
+            self.frto = Some(w + 1);
         }
-        // The vehicle may hold every one of these (lost requests or a slow vehicle brought us
-        // here), and every item sent again until the window moves on (see `send_item`).
-        self.stale = self.copies - before;
         self.stale_until = now + self.rto.current() * 2;
-        self.recovery = Some(Recovery::Timer);
         self.last_recovery = Some(now);
         self.arm();
     }
@@ -416,8 +436,13 @@ impl Upload {
         match self.wanted {
             Some(w) if seq == w => {
                 // Asked again (the vehicle's own re-request timer, or with a rejection): news
-                // only if our latest copy is older than a timeout.
-                if self.sent_at[usize::from(seq)].is_none_or(|t| now - t >= self.rto.current()) {
+                // only if our latest copy is older than a timeout, and the window has not moved
+                // for one either (as the timer, see `arm`): a slow vehicle asks again with every
+                // rejection of its queue, and that queue holds our latest copy.
+                let quiet_since = self.sent_at[usize::from(seq)].map(|t| t.max(self.last_progress));
+                if self.frto == Some(w) || quiet_since.is_none_or(|t| now - t >= self.rto.current())
+                {
+                    self.frto = None;
                     self.go_back(now, out);
                 }
             }
@@ -453,6 +478,17 @@ impl Upload {
                     self.stale = 0;
                 }
                 self.note_loss(recovery.is_some());
+                match self.frto {
+                    // The vehicle took the timer's copy (or the original) of the item before:
+                    // one new item shows whether it holds those after.
+                    Some(f) if seq == f && self.sent_end < count => {
+                        self.send_copies(now, self.sent_end, out);
+                        self.next = self.next.max(self.sent_end);
+                    }
+                    // It took items sent before the timeout: it was only slow.
+                    Some(f) if seq > f => self.frto = None,
+                    _ => {}
+                }
                 self.last_progress = now;
                 self.rto.reset_backoff();
                 self.fill(now, out);
@@ -488,6 +524,13 @@ impl Upload {
     fn on_rejection(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         if self.phase != Phase::Items {
             return;
+        }
+        if self.frto.is_some() && self.frto == self.wanted {
+            // It rejects what follows the item it now wants: it lacks the items after the one
+            // the timer resent.
+            self.frto = None;
+            self.signals = 0;
+            return self.go_back(now, out);
         }
         if self.stale > 0 && now < self.stale_until {
             self.stale -= 1;
@@ -799,6 +842,12 @@ mod tests {
         (run, v)
     }
 
+    fn items_sent(sent: &[MavMessage]) -> usize {
+        sent.iter()
+            .filter(|m| matches!(m, MavMessage::MISSION_ITEM_INT(_)))
+            .count()
+    }
+
     fn same_mission(a: &[MISSION_ITEM_INT_DATA], b: &[MISSION_ITEM_INT_DATA]) {
         assert_eq!(a.len(), b.len());
         crate::link::verify::compare(a, b).unwrap();
@@ -810,12 +859,7 @@ mod tests {
         let report = run.result.unwrap();
         assert_eq!((report.items, report.retries, report.restarts), (60, 0, 0));
         same_mission(&v.mission, &sim::mission(60));
-        let items_sent = run
-            .sent_by_gcs
-            .iter()
-            .filter(|m| matches!(m, MavMessage::MISSION_ITEM_INT(_)))
-            .count();
-        assert_eq!(items_sent, 60);
+        assert_eq!(items_sent(&run.sent_by_gcs), 60);
     }
 
     #[test]
@@ -849,11 +893,7 @@ mod tests {
                 run.elapsed
             );
             // Duplicates must not snowball into resending everything many times over.
-            let items_sent = run
-                .sent_by_gcs
-                .iter()
-                .filter(|m| matches!(m, MavMessage::MISSION_ITEM_INT(_)))
-                .count();
+            let items_sent = items_sent(&run.sent_by_gcs);
             // Each item goes out twice once the link is seen to be lossy, and every reordered
             // or lost item sends the window again; here the jitter is seven times the
             // latency, so nearly every datagram overtakes another. A lost final ACK costs a
@@ -927,6 +967,34 @@ mod tests {
         }
         // Simulated time, so this is no benchmark: items in flight save round trips.
         assert!(median[2] < median[0] / 2, "{median:?}");
+    }
+
+    #[test]
+    fn a_slow_vehicle_that_stalls_is_not_flooded_with_copies() {
+        // The Python mock's way: 90 µs per message, and now and then a pause of several
+        // timeouts. A pause makes the timer resend; the vehicle then answers its whole queue,
+        // old copies and resends alike, and rejects the resends: those rejections must not be
+        // taken for losses, nor must every queued item time out.
+        let link = LinkModel {
+            service: Duration::from_micros(90),
+            stall: Some((150, Duration::from_millis(5))),
+            ..Default::default()
+        };
+        let n = 1000;
+        for seed in 0..3 {
+            let (run, v) = upload(n, VehicleOptions::default(), link, seed);
+            let report = run.result.unwrap();
+            same_mission(&v.mission, &sim::mission(n));
+            let sent = items_sent(&run.sent_by_gcs);
+            // Busy 90 ms, paused 6 × 5 ms: never more than half as long again.
+            let busy = Duration::from_micros(90) * n as u32 + Duration::from_millis(35);
+            assert!(
+                run.elapsed < busy * 3 / 2,
+                "seed {seed}: {:?} for {busy:?} of work, {sent} items sent, {report:?}",
+                run.elapsed
+            );
+            assert!(sent < n * 5 / 4, "seed {seed}: {sent} items sent for {n}");
+        }
     }
 
     #[test]
