@@ -70,6 +70,25 @@ fn main() {
             },
             VehicleOptions::default(),
         ),
+        (
+            "loopback-like: 40 µs each way, 5 µs a message",
+            LinkModel {
+                latency: Duration::from_micros(40),
+                service: Duration::from_micros(5),
+                ..Default::default()
+            },
+            VehicleOptions::default(),
+        ),
+        (
+            "loopback-like, 20% loss",
+            LinkModel {
+                loss: 0.2,
+                latency: Duration::from_micros(40),
+                service: Duration::from_micros(5),
+                ..Default::default()
+            },
+            VehicleOptions::default(),
+        ),
     ];
     // UPLOAD_SIM_TRACE=LINK,WINDOW,SEED traces that one run (LINK is the row's index).
     if let Some(spec) = std::env::var_os("UPLOAD_SIM_TRACE") {
@@ -92,7 +111,7 @@ fn main() {
         eprintln!("{name}: {:?} in {:?}", run.result, run.elapsed);
         return;
     }
-    println!("{n} items, {seeds} seeds, latency 0.3 ms each way");
+    println!("{n} items, {seeds} seeds, latency 0.3 ms each way unless said");
     println!("| link | window | median s | max s | items sent / item | restarts | failed |");
     println!("|---|---|---|---|---|---|---|");
     // UPLOAD_SIM_ROWS=4,5 runs only those rows.

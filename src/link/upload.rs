@@ -17,8 +17,9 @@
 //! - **Expected rejections.** A rejection carries no seq, so we count the ones our own copies
 //!   will cause: after a go-back, those of the copies sent before it; after a timer resend,
 //!   those of every copy sent again until they expire (the vehicle may hold them all: it may
-//!   only have been slow). Rejections count again only two round trips after the last recovery, so
-//!   a slow vehicle answering a burst of copies late cannot make us send the next burst.
+//!   only have been slow). Rejections count again only two round trips after the last
+//!   recovery, and once the vehicle took the item we went back for, so a slow vehicle
+//!   answering a burst of copies late cannot make us send the next burst.
 //!   Without this the copies of one go-back trigger the next and the upload resends
 //!   everything over and over (we measured that: a lossless upload to the Python mock went
 //!   from 0.08 s to 1.7 s).
@@ -537,16 +538,19 @@ impl Upload {
             return;
         }
         self.signals += 1;
-        // The copies of the last go-back must be behind us: two round trips since, and the
-        // window moved on past them. A vehicle that was only slow rejects every one of those
-        // copies, and taking its rejections for losses would resend them again and again.
+        // The last go-back must be behind us: two round trips since, and the vehicle has
+        // taken the item it went back for. A vehicle that was only slow rejects every one of
+        // those copies, and taking its rejections for losses would resend them again and
+        // again. (Waiting until the window had moved a whole window on, as we did, left a
+        // second loss within it to the timer: on simulated time, a vehicle taking 90 µs a
+        // message at 20 % loss took 0.74 s instead of 0.35 s.)
         let settled = self
             .last_recovery
             .is_none_or(|t| now - t >= self.rto.smoothed() * 2)
             && self
                 .went_back_at
                 .zip(self.wanted)
-                .is_none_or(|(b, w)| w >= b.saturating_add(self.window()));
+                .is_none_or(|(b, w)| w > b);
         if settled && self.signals >= LOSS_SIGNALS + u32::from(self.lossy) {
             self.went_back_at = self.wanted;
             tracing::debug!(t = now.as_secs_f64(), wanted = ?self.wanted, cwnd = self.cwnd, lossy = self.lossy, "go back on rejections");
