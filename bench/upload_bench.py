@@ -7,8 +7,9 @@ same run. Prints a table with the ratios.
     bench/.venv-mavproxy/bin/python bench/upload_bench.py [--items 1000] [--vehicles 50] [--fleet-items 100]
 
 Both uploaders are timed the same way, on the vehicle's side: from the vehicle receiving
-MISSION_COUNT to it sending MISSION_ACK ACCEPTED (timestamped log lines of the vehicle, read as
-they are flushed). Vehicles: the pymavlink mock of sitl/ (which bounds both uploaders: it is the
+MISSION_COUNT to it sending MISSION_ACK ACCEPTED (the vehicle stamps its log lines when the
+event happens). `--baseline OTHER/sortie` also times another build on the same seeds, each
+run right before ours, to compare two builds on a machine whose speed drifts. Vehicles: the pymavlink mock of sitl/ (which bounds both uploaders: it is the
 slow side) and `fast_vehicle`, the Rust in-memory vehicle served over UDP, which is not.
 Loss is applied by the vehicle to each datagram in both directions (`--drop` on the mock).
 MAVProxy is given --mavproxy-cap seconds; beyond that its time is reported as "> cap".
@@ -121,12 +122,13 @@ class Vehicle:
             self.proc.kill()
 
 
-def sortie_upload(mission_dir: Path, vehicles: list[tuple[str, int]], timeout: float) -> tuple[int, float, str]:
+def sortie_upload(mission_dir: Path, vehicles: list[tuple[str, int]], timeout: float,
+                  sortie: Path = SORTIE) -> tuple[int, float, str]:
     fleet = mission_dir / "fleet.toml"
     fleet.write_text("".join(f'[[vehicle]]\nid = "{vid}"\nconnect = "udpin:127.0.0.1:{port}"\nsysid = {sysid}\n\n'
                              for sysid, (vid, port) in enumerate(vehicles, start=1)))
     t0 = time.monotonic()
-    r = subprocess.run([str(SORTIE), "upload", str(mission_dir), "--fleet", str(fleet)],
+    r = subprocess.run([str(sortie), "upload", str(mission_dir), "--fleet", str(fleet)],
                        capture_output=True, text=True, timeout=timeout)
     return r.returncode, time.monotonic() - t0, r.stdout + r.stderr
 
@@ -161,7 +163,8 @@ def mavproxy_upload(port: int, mission: Path, vehicle: Vehicle, cap: float) -> f
     return vehicle.seconds()
 
 
-def timed(kind: str, d: Path, loss: float, seed: int, gcs: str, cap: float) -> float | None:
+def timed(kind: str, d: Path, loss: float, seed: int, gcs: str, cap: float,
+          sortie: Path = SORTIE) -> float | None:
     """One upload of d/B.waypoints by `gcs` ("sortie" or "mavproxy") to a fresh vehicle."""
     port = free_port()
     v = Vehicle(kind, 1, port, loss, seed)
@@ -169,7 +172,7 @@ def timed(kind: str, d: Path, loss: float, seed: int, gcs: str, cap: float) -> f
         time.sleep(0.5 if kind == "fast" else 1.5)
         if gcs == "mavproxy":
             return mavproxy_upload(port, d / "B.waypoints", v, cap)
-        code, _, out = sortie_upload(d, [("B", port)], timeout=120)
+        code, _, out = sortie_upload(d, [("B", port)], timeout=120, sortie=sortie)
         v.done.wait(5)
         if code != 0:
             print(f"  sortie failed ({kind}, loss {loss}):\n{out}", file=sys.stderr)
@@ -186,17 +189,25 @@ def median(xs: list[float | None]) -> float | None:
 
 
 def one(kind: str, n: int, loss: float, seed: int, tmp: Path, cap: float, repeat: int,
-        peer: bool = True) -> tuple[float | None, float | None]:
-    """Median of `repeat` sortie uploads (seeds seed, seed+1, ...), and of MAVProxy's (once when
-    lossy: it waits out the vehicle's 1 s re-requests and reaches the cap)."""
+        peer: bool = True, baseline: Path | None = None) -> tuple[float | None, float | None, float | None]:
+    """Median of `repeat` sortie uploads (seeds seed, seed+1, ...), of the baseline build's
+    (each seed right before ours: on a shared machine only pairs run back to back compare), and
+    of MAVProxy's (once when lossy: it waits out the vehicle's 1 s re-requests and reaches the
+    cap)."""
     d = tmp / f"{kind}-{n}-{loss}"
     d.mkdir()
     write_mission(d / "B.waypoints", n)
-    ours = median([timed(kind, d, loss, seed + r, "sortie", cap) for r in range(repeat)])
+    ours, base = [], []
+    for r in range(repeat):
+        if baseline:
+            base.append(timed(kind, d, loss, seed + r, "sortie", cap, sortie=baseline))
+        ours.append(timed(kind, d, loss, seed + r, "sortie", cap))
+    theirs_base = median(base) if baseline else None
     if not peer:
-        return ours, None
+        return median(ours), None, theirs_base
+    ours = median(ours)
     theirs = median([timed(kind, d, loss, seed + r, "mavproxy", cap) for r in range(1 if loss else repeat)])
-    return ours, theirs
+    return ours, theirs, theirs_base
 
 
 def fmt(s: float | None, cap: float | None = None) -> str:
@@ -216,21 +227,24 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3, help="runs per cell (the median is shown)")
     ap.add_argument("--skip-mavproxy", action="store_true", help="time sortie only (quick iterations)")
     ap.add_argument("--kinds", nargs="+", default=["mock", "fast"], choices=["mock", "fast"])
+    ap.add_argument("--baseline", type=Path,
+                    help="another sortie binary, timed on the same seeds, each run right before ours")
     a = ap.parse_args()
-    for f in (SORTIE, FAST, MOCK_PY) + (() if a.skip_mavproxy else (MAVPROXY,)):
+    for f in (SORTIE, FAST, MOCK_PY) + (() if a.skip_mavproxy else (MAVPROXY,)) + ((a.baseline,) if a.baseline else ()):
         if not f.exists():
             sys.exit(f"missing {f}: see the usage at the top of {__file__}")
 
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
         print(f"## {a.items}-item mission, one vehicle (vehicle-side time COUNT -> ACK ACCEPTED, median of {a.repeat})\n")
-        print("| vehicle | loss | sortie | MAVProxy wp load | MAVProxy / sortie |")
-        print("|---|---|---|---|---|")
+        extra = " baseline | baseline / sortie |" if a.baseline else ""
+        print("| vehicle | loss | sortie | MAVProxy wp load | MAVProxy / sortie |" + extra)
+        print("|---|---|---|---|---|" + ("---|---|" if a.baseline else ""))
         lossless: dict[str, float | None] = {}
         for kind in a.kinds:
             for loss in a.losses:
-                ours, theirs = one(kind, a.items, loss, a.seed, tmp, a.mavproxy_cap, a.repeat,
-                                   peer=not a.skip_mavproxy)
+                ours, theirs, base = one(kind, a.items, loss, a.seed, tmp, a.mavproxy_cap, a.repeat,
+                                         peer=not a.skip_mavproxy, baseline=a.baseline)
                 if loss == 0:
                     lossless[kind] = ours
                 theirs_cell = "skipped" if a.skip_mavproxy else fmt(theirs, a.mavproxy_cap)
@@ -240,7 +254,11 @@ def main() -> None:
                     ratio = f"{theirs / ours:.2f}x"
                 else:
                     ratio = f"> {a.mavproxy_cap / ours:.1f}x"
-                print(f"| {kind} | {loss:.0%} | {fmt(ours)} | {theirs_cell} | {ratio} |", flush=True)
+                base_cells = ""
+                if a.baseline:
+                    base_ratio = f"{base / ours:.2f}x" if base and ours else "-"
+                    base_cells = f" {fmt(base)} | {base_ratio} |"
+                print(f"| {kind} | {loss:.0%} | {fmt(ours)} | {theirs_cell} | {ratio} |{base_cells}", flush=True)
                 if loss > 0 and ours and lossless.get(kind):
                     print(f"|  | sortie at {loss:.0%} / lossless | {ours / lossless[kind]:.2f}x | | |", flush=True)
 

@@ -18,6 +18,18 @@ fn main() {
     let n = args.first().copied().unwrap_or(1000);
     let seeds = args.get(1).copied().unwrap_or(20) as u64;
     let items = sim::mission(n);
+    // A vehicle that takes time over each message and pauses now and then, as the Python mock
+    // does, and one like the fast vehicle over loopback.
+    let slow = LinkModel {
+        service: Duration::from_micros(90),
+        stall: Some((150, Duration::from_millis(5))),
+        ..Default::default()
+    };
+    let loopback = LinkModel {
+        latency: Duration::from_micros(40),
+        service: Duration::from_micros(5),
+        ..Default::default()
+    };
     let links = [
         ("lossless", LinkModel::default(), VehicleOptions::default()),
         (
@@ -53,39 +65,24 @@ fn main() {
         ),
         (
             "slow vehicle: 90 µs a message, 5 ms pause every 150",
-            LinkModel {
-                service: Duration::from_micros(90),
-                stall: Some((150, Duration::from_millis(5))),
-                ..Default::default()
-            },
+            slow,
             VehicleOptions::default(),
         ),
         (
             "slow vehicle, 20% loss",
-            LinkModel {
-                loss: 0.2,
-                service: Duration::from_micros(90),
-                stall: Some((150, Duration::from_millis(5))),
-                ..Default::default()
-            },
+            LinkModel { loss: 0.2, ..slow },
             VehicleOptions::default(),
         ),
         (
             "loopback-like: 40 µs each way, 5 µs a message",
-            LinkModel {
-                latency: Duration::from_micros(40),
-                service: Duration::from_micros(5),
-                ..Default::default()
-            },
+            loopback,
             VehicleOptions::default(),
         ),
         (
             "loopback-like, 20% loss",
             LinkModel {
                 loss: 0.2,
-                latency: Duration::from_micros(40),
-                service: Duration::from_micros(5),
-                ..Default::default()
+                ..loopback
             },
             VehicleOptions::default(),
         ),

@@ -161,10 +161,11 @@ pub struct Upload {
     /// After a first timer resend of item `f - 1`: whether the timeout was spurious (the
     /// vehicle was only slow and holds the items after it in its queue) or the vehicle lacks
     /// them. Sending them all again at once, as TCP used to, has a slow vehicle reject every
-    /// copy (we measured a stalling vehicle sent 22 copies of each item); instead, when it asks
-    /// for `f`, one new item goes out: if it asks for more, the timeout was spurious and
-    /// nothing is resent; if it rejects that item, or asks for `f` again, the window goes back
-    /// to `f` at once (F-RTO, RFC 5682).
+    /// copy (on simulated time, a vehicle pausing 5 ms every 150 messages was sent 4.7 copies
+    /// of each item at window 16, 1.0 with this); instead, when it asks for `f`, one new item
+    /// goes out: if it asks for more, the timeout was spurious and nothing is resent; if it
+    /// rejects that item, or asks for `f` again, the window goes back to `f` at once (F-RTO,
+    /// RFC 5682).
     frto: Option<u16>,
     /// Share of recent steps of the window that needed recovery (exponentially weighted).
     loss: f64,
@@ -441,9 +442,9 @@ impl Upload {
                 // for one either (as the timer, see `arm`): a slow vehicle asks again with every
                 // rejection of its queue, and that queue holds our latest copy.
                 let quiet_since = self.sent_at[usize::from(seq)].map(|t| t.max(self.last_progress));
-                if self.frto == Some(w) || quiet_since.is_none_or(|t| now - t >= self.rto.current())
+                if self.lacks_items_after_timeout()
+                    || quiet_since.is_none_or(|t| now - t >= self.rto.current())
                 {
-                    self.frto = None;
                     self.go_back(now, out);
                 }
             }
@@ -497,6 +498,16 @@ impl Upload {
         }
     }
 
+    /// A rejection or a repeated request while F-RTO waits on the item after the one the timer
+    /// resent (see `frto`): the vehicle lacks the items after it. Ends the wait.
+    fn lacks_items_after_timeout(&mut self) -> bool {
+        let lacks = self.frto.is_some() && self.frto == self.wanted;
+        if lacks {
+            self.frto = None;
+        }
+        lacks
+    }
+
     /// A timer resend: the vehicle may be swamped (a slow autopilot, a radio with a full
     /// buffer), so the window closes to [`MIN_WINDOW`] and opens again by one item per item
     /// taken (TCP after a retransmit timeout).
@@ -526,10 +537,7 @@ impl Upload {
         if self.phase != Phase::Items {
             return;
         }
-        if self.frto.is_some() && self.frto == self.wanted {
-            // It rejects what follows the item it now wants: it lacks the items after the one
-            // the timer resent.
-            self.frto = None;
+        if self.lacks_items_after_timeout() {
             self.signals = 0;
             return self.go_back(now, out);
         }
@@ -990,7 +998,7 @@ mod tests {
             let report = run.result.unwrap();
             same_mission(&v.mission, &sim::mission(n));
             let sent = items_sent(&run.sent_by_gcs);
-            // Busy 90 ms, paused 6 × 5 ms: never more than half as long again.
+            // Busy 90 ms and paused about 30 ms: never more than half as long again.
             let busy = Duration::from_micros(90) * n as u32 + Duration::from_millis(35);
             assert!(
                 run.elapsed < busy * 3 / 2,
