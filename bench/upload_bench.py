@@ -197,17 +197,17 @@ def one(kind: str, n: int, loss: float, seed: int, tmp: Path, cap: float, repeat
     d = tmp / f"{kind}-{n}-{loss}"
     d.mkdir()
     write_mission(d / "B.waypoints", n)
-    ours, base = [], []
+    our_runs, base_runs = [], []
     for r in range(repeat):
         if baseline:
-            base.append(timed(kind, d, loss, seed + r, "sortie", cap, sortie=baseline))
-        ours.append(timed(kind, d, loss, seed + r, "sortie", cap))
-    theirs_base = median(base) if baseline else None
+            base_runs.append(timed(kind, d, loss, seed + r, "sortie", cap, sortie=baseline))
+        our_runs.append(timed(kind, d, loss, seed + r, "sortie", cap))
+    ours = median(our_runs)
+    base = median(base_runs) if baseline else None
     if not peer:
-        return median(ours), None, theirs_base
-    ours = median(ours)
+        return ours, None, base
     theirs = median([timed(kind, d, loss, seed + r, "mavproxy", cap) for r in range(1 if loss else repeat)])
-    return ours, theirs, theirs_base
+    return ours, theirs, base
 
 
 def fmt(s: float | None, cap: float | None = None) -> str:

@@ -156,7 +156,7 @@ pub struct Upload {
     /// round trips later, once the vehicle has worked through those copies (a slow vehicle
     /// answering them late must not make us resend again and again).
     last_recovery: Option<Duration>,
-    /// The wanted item at the last go-back on rejections.
+    /// The wanted item at the last go-back (on rejections, a repeated request or F-RTO).
     went_back_at: Option<u16>,
     /// After a first timer resend of item `f - 1`: whether the timeout was spurious (the
     /// vehicle was only slow and holds the items after it in its queue) or the vehicle lacks
@@ -363,6 +363,7 @@ impl Upload {
         self.fill(now, out);
         self.recovery = Some(Recovery::Rejections);
         self.last_recovery = Some(now);
+        self.went_back_at = Some(w);
     }
 
     /// The timer's resend. A vehicle that answered nothing for a timeout may be swamped (a
@@ -396,7 +397,8 @@ impl Upload {
                 self.send_copies(now, probe, out);
             }
             self.next = self.next.max(probe + 1);
-            self.frto = Some(w + 1);
+            // Nothing follows the last item: its ACK or a second timeout decides.
+            self.frto = (w + 1 < count).then_some(w + 1);
         }
         self.stale_until = now + self.rto.current() * 2;
         self.last_recovery = Some(now);
@@ -560,7 +562,6 @@ impl Upload {
                 .zip(self.wanted)
                 .is_none_or(|(b, w)| w > b);
         if settled && self.signals >= LOSS_SIGNALS + u32::from(self.lossy) {
-            self.went_back_at = self.wanted;
             tracing::debug!(t = now.as_secs_f64(), wanted = ?self.wanted, cwnd = self.cwnd, lossy = self.lossy, "go back on rejections");
             self.go_back(now, out);
         }
@@ -1168,16 +1169,28 @@ mod tests {
         up.on_message(Duration::from_millis(ms), &h, &hb, out);
     }
 
-    #[test]
-    fn a_vehicle_back_from_silence_with_its_sequence_restarted_has_rebooted() {
-        let items = sim::mission(40);
-        let mut up = Upload::new(VEHICLE, &items, Timing::default()).unwrap();
+    /// A 40-item upload whose first 20 items were asked for, one per millisecond, the vehicle's
+    /// MAVLink sequence numbers counting up from `first_mseq`.
+    fn twenty_items_in(first_mseq: u8) -> (Upload, Vec<MavMessage>) {
+        let mut up = Upload::new(VEHICLE, &sim::mission(40), Timing::default()).unwrap();
         let mut out = Vec::new();
         up.start(Duration::ZERO, &mut out);
         for k in 0..20u16 {
-            request(&mut up, 1 + u64::from(k), 100 + k as u8, k, &mut out);
+            request(
+                &mut up,
+                1 + u64::from(k),
+                first_mseq.wrapping_add(k as u8),
+                k,
+                &mut out,
+            );
         }
         out.clear();
+        (up, out)
+    }
+
+    #[test]
+    fn a_vehicle_back_from_silence_with_its_sequence_restarted_has_rebooted() {
+        let (mut up, mut out) = twenty_items_in(100);
         // 1.5 s of silence, then a heartbeat numbered from zero again.
         heartbeat(&mut up, 1520, 0, &mut out);
         assert!(
@@ -1186,19 +1199,9 @@ mod tests {
         );
         assert_eq!(up.reboots, vec![19]);
 
-        // A link that only dropped out comes back further on in the sequence: no reboot.
-        let mut up = Upload::new(VEHICLE, &items, Timing::default()).unwrap();
-        up.start(Duration::ZERO, &mut out);
-        for k in 0..20u16 {
-            request(
-                &mut up,
-                1 + u64::from(k),
-                250u8.wrapping_add(k as u8),
-                k,
-                &mut out,
-            );
-        }
-        out.clear();
+        // A link that only dropped out comes back further on in the sequence (here wrapped
+        // round from 250): no reboot.
+        let (mut up, mut out) = twenty_items_in(250);
         heartbeat(&mut up, 1520, 20, &mut out);
         assert!(out.is_empty(), "{out:?}");
         assert!(up.reboots.is_empty());
