@@ -19,7 +19,8 @@ fn main() {
     let seeds = args.get(1).copied().unwrap_or(20) as u64;
     let items = sim::mission(n);
     // A vehicle that takes time over each message and pauses now and then, as the Python mock
-    // does, and one like the fast vehicle over loopback.
+    // does, one like the fast vehicle over loopback, and the slow one as close as the mock is
+    // on loopback (its idle round trip is about 150 µs, most of it its own 85 µs).
     let slow = LinkModel {
         service: Duration::from_micros(90),
         stall: Some((150, Duration::from_millis(5))),
@@ -28,6 +29,12 @@ fn main() {
     let loopback = LinkModel {
         latency: Duration::from_micros(40),
         service: Duration::from_micros(5),
+        ..Default::default()
+    };
+    let mocklike = LinkModel {
+        latency: Duration::from_micros(30),
+        service: Duration::from_micros(85),
+        stall: Some((150, Duration::from_millis(5))),
         ..Default::default()
     };
     let links = [
@@ -86,6 +93,19 @@ fn main() {
             },
             VehicleOptions::default(),
         ),
+        (
+            "mock-like: 30 µs each way, 85 µs a message, 5 ms pause every 150",
+            mocklike,
+            VehicleOptions::default(),
+        ),
+        (
+            "mock-like, 20% loss",
+            LinkModel {
+                loss: 0.2,
+                ..mocklike
+            },
+            VehicleOptions::default(),
+        ),
     ];
     // UPLOAD_SIM_TRACE=LINK,WINDOW,SEED traces that one run (LINK is the row's index).
     if let Some(spec) = std::env::var_os("UPLOAD_SIM_TRACE") {
@@ -115,11 +135,16 @@ fn main() {
     let rows: Option<Vec<usize>> = std::env::var("UPLOAD_SIM_ROWS")
         .ok()
         .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect());
+    // UPLOAD_SIM_WINDOWS=2,3,8 tries those windows.
+    let windows: Vec<u16> = std::env::var("UPLOAD_SIM_WINDOWS")
+        .ok()
+        .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect())
+        .unwrap_or_else(|| vec![1, 4, 8, 16]);
     for (row, (name, link, vopts)) in links.into_iter().enumerate() {
         if rows.as_ref().is_some_and(|r| !r.contains(&row)) {
             continue;
         }
-        for window in [1u16, 4, 8, 16] {
+        for &window in &windows {
             let timing = Timing {
                 upload_window: window,
                 ..Timing::default()
@@ -128,7 +153,7 @@ fn main() {
             for seed in 0..seeds {
                 let mut v = [Vehicle::new(VEHICLE, vopts.clone())];
                 let up = match Upload::new(VEHICLE, &items, timing) {
-                    Ok(u) => u,
+                    Ok(u) => Capped::new(u, FLOOD * n),
                     Err(e) => panic!("{e}"),
                 };
                 let run = sim::run(up, &mut v, link, seed, Duration::from_secs(600));
@@ -156,6 +181,76 @@ fn main() {
                 sent as f64 / (n as f64 * seeds as f64)
             );
         }
+    }
+}
+
+/// Item copies per mission item after which a run counts as failed (flooded). A machine
+/// that floods a slow vehicle keeps thousands of copies in flight, and the simulated link,
+/// which scans them for every message, would take hours of real time to reach its limit.
+const FLOOD: usize = 50;
+
+/// Ends a run, failed, once the machine has sent `cap` item copies.
+pub struct Capped<T> {
+    inner: T,
+    cap: usize,
+    sent: usize,
+}
+
+impl<T> Capped<T> {
+    pub fn new(inner: T, cap: usize) -> Self {
+        Capped {
+            inner,
+            cap,
+            sent: 0,
+        }
+    }
+
+    fn count(&mut self, out: &[MavMessage]) {
+        self.sent += out
+            .iter()
+            .filter(|m| matches!(m, MavMessage::MISSION_ITEM_INT(_)))
+            .count();
+    }
+}
+
+impl<T: sortie::link::transfer::Transfer> sortie::link::transfer::Transfer for Capped<T> {
+    type Output = T::Output;
+    fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        self.inner.start(now, out);
+        self.count(out);
+    }
+    fn on_message(
+        &mut self,
+        now: Duration,
+        h: &mavlink::MavHeader,
+        msg: &MavMessage,
+        out: &mut Vec<MavMessage>,
+    ) {
+        let before = out.len();
+        self.inner.on_message(now, h, msg, out);
+        self.count(&out[before..]);
+    }
+    fn on_tick(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        let before = out.len();
+        self.inner.on_tick(now, out);
+        self.count(&out[before..]);
+    }
+    fn deadline(&self) -> Duration {
+        self.inner.deadline()
+    }
+    fn poll(&mut self) -> sortie::link::transfer::Status<T::Output> {
+        if self.sent > self.cap {
+            return sortie::link::transfer::Status::Done(Err(sortie::link::LinkError::Protocol(
+                format!("flooded: {} item copies sent", self.sent),
+            )));
+        }
+        self.inner.poll()
+    }
+    fn progress(&self) -> sortie::link::Progress {
+        self.inner.progress()
+    }
+    fn retries(&self) -> u32 {
+        self.inner.retries()
     }
 }
 
