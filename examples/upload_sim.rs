@@ -120,9 +120,10 @@ fn main() {
             ..Timing::default()
         };
         let mut veh = [Vehicle::new(VEHICLE, vopts)];
-        let up = Traced(
+        let up = Watched::new(
             Upload::new(VEHICLE, &items, timing).unwrap(),
-            Duration::ZERO,
+            usize::MAX,
+            true,
         );
         let run = sim::run(up, &mut veh, link, v[2], Duration::from_secs(600));
         eprintln!("{name}: {:?} in {:?}", run.result, run.elapsed);
@@ -153,7 +154,7 @@ fn main() {
             for seed in 0..seeds {
                 let mut v = [Vehicle::new(VEHICLE, vopts.clone())];
                 let up = match Upload::new(VEHICLE, &items, timing) {
-                    Ok(u) => Capped::new(u, FLOOD * n),
+                    Ok(u) => Watched::new(u, FLOOD * n, false),
                     Err(e) => panic!("{e}"),
                 };
                 let run = sim::run(up, &mut v, link, seed, Duration::from_secs(600));
@@ -189,35 +190,45 @@ fn main() {
 /// which scans them for every message, would take hours of real time to reach its limit.
 const FLOOD: usize = 50;
 
-/// Ends a run, failed, once the machine has sent `cap` item copies.
-pub struct Capped<T> {
+/// The machine under watch: ends the run, failed, once it has sent `cap` item copies, and
+/// with `trace` logs what it is fed and sends (UPLOAD_SIM_TRACE).
+pub struct Watched<T> {
     inner: T,
     cap: usize,
     sent: usize,
+    trace: bool,
+    last_fed: Duration,
 }
 
-impl<T> Capped<T> {
-    pub fn new(inner: T, cap: usize) -> Self {
-        Capped {
+impl<T> Watched<T> {
+    pub fn new(inner: T, cap: usize, trace: bool) -> Self {
+        Watched {
             inner,
             cap,
             sent: 0,
+            trace,
+            last_fed: Duration::ZERO,
         }
     }
 
-    fn count(&mut self, out: &[MavMessage]) {
-        self.sent += out
-            .iter()
-            .filter(|m| matches!(m, MavMessage::MISSION_ITEM_INT(_)))
-            .count();
+    /// Count (and trace) what the machine just sent.
+    fn sent(&mut self, now: Duration, out: &[MavMessage]) {
+        for m in out {
+            if matches!(m, MavMessage::MISSION_ITEM_INT(_)) {
+                self.sent += 1;
+            }
+            if self.trace {
+                eprintln!("{:.6}    -> {}", now.as_secs_f64(), short(m));
+            }
+        }
     }
 }
 
-impl<T: sortie::link::transfer::Transfer> sortie::link::transfer::Transfer for Capped<T> {
+impl<T: sortie::link::transfer::Transfer> sortie::link::transfer::Transfer for Watched<T> {
     type Output = T::Output;
     fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         self.inner.start(now, out);
-        self.count(out);
+        self.sent(now, out);
     }
     fn on_message(
         &mut self,
@@ -226,14 +237,24 @@ impl<T: sortie::link::transfer::Transfer> sortie::link::transfer::Transfer for C
         msg: &MavMessage,
         out: &mut Vec<MavMessage>,
     ) {
+        if self.trace {
+            if now - self.last_fed > Duration::from_millis(20) {
+                eprintln!("--- gap {:?}", now - self.last_fed);
+            }
+            eprintln!("{:.6} <- {}", now.as_secs_f64(), short(msg));
+        }
+        self.last_fed = now;
         let before = out.len();
         self.inner.on_message(now, h, msg, out);
-        self.count(&out[before..]);
+        self.sent(now, &out[before..]);
     }
     fn on_tick(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         let before = out.len();
         self.inner.on_tick(now, out);
-        self.count(&out[before..]);
+        if self.trace && out.len() > before {
+            eprintln!("{:.6} tick", now.as_secs_f64());
+        }
+        self.sent(now, &out[before..]);
     }
     fn deadline(&self) -> Duration {
         self.inner.deadline()
@@ -251,54 +272,6 @@ impl<T: sortie::link::transfer::Transfer> sortie::link::transfer::Transfer for C
     }
     fn retries(&self) -> u32 {
         self.inner.retries()
-    }
-}
-
-/// Logs what the machine is fed and sends (UPLOAD_SIM_TRACE=1), for one run.
-pub struct Traced<T>(pub T, pub Duration);
-
-impl<T: sortie::link::transfer::Transfer> sortie::link::transfer::Transfer for Traced<T> {
-    type Output = T::Output;
-    fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
-        self.0.start(now, out)
-    }
-    fn on_message(
-        &mut self,
-        now: Duration,
-        h: &mavlink::MavHeader,
-        msg: &MavMessage,
-        out: &mut Vec<MavMessage>,
-    ) {
-        if now - self.1 > Duration::from_millis(20) {
-            eprintln!("--- gap {:?}", now - self.1);
-        }
-        self.1 = now;
-        eprintln!("{:.6} <- {}", now.as_secs_f64(), short(msg));
-        self.0.on_message(now, h, msg, out);
-        for m in out.iter() {
-            eprintln!("{:.6}    -> {}", now.as_secs_f64(), short(m));
-        }
-    }
-    fn on_tick(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
-        self.0.on_tick(now, out);
-        if !out.is_empty() {
-            eprintln!("{:.6} tick", now.as_secs_f64());
-        }
-        for m in out.iter() {
-            eprintln!("{:.6}    -> {}", now.as_secs_f64(), short(m));
-        }
-    }
-    fn deadline(&self) -> Duration {
-        self.0.deadline()
-    }
-    fn poll(&mut self) -> sortie::link::transfer::Status<T::Output> {
-        self.0.poll()
-    }
-    fn progress(&self) -> sortie::link::Progress {
-        self.0.progress()
-    }
-    fn retries(&self) -> u32 {
-        self.0.retries()
     }
 }
 
