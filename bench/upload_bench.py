@@ -8,7 +8,8 @@ same run. Prints a table with the ratios.
 
 Both uploaders are timed the same way, on the vehicle's side: from the vehicle receiving
 MISSION_COUNT to it sending MISSION_ACK ACCEPTED (the vehicle stamps its log lines when the
-event happens). `--baseline OTHER/sortie` also times another build on the same seeds, each
+event happens). `--sortie BIN` times another build than target/release/sortie (or a script that
+runs one with other options, e.g. `--window 1`); `--baseline OTHER/sortie` also times another build on the same seeds, each
 run right before ours, to compare two builds on a machine whose speed drifts. Vehicles: the pymavlink mock of sitl/ (which bounds both uploaders: it is the
 slow side) and `fast_vehicle`, the Rust in-memory vehicle served over UDP, which is not.
 Loss is applied by the vehicle to each datagram in both directions (`--drop` on the mock).
@@ -123,7 +124,7 @@ class Vehicle:
 
 
 def sortie_upload(mission_dir: Path, vehicles: list[tuple[str, int]], timeout: float,
-                  sortie: Path = SORTIE) -> tuple[int, float, str]:
+                  sortie: Path) -> tuple[int, float, str]:
     fleet = mission_dir / "fleet.toml"
     fleet.write_text("".join(f'[[vehicle]]\nid = "{vid}"\nconnect = "udpin:127.0.0.1:{port}"\nsysid = {sysid}\n\n'
                              for sysid, (vid, port) in enumerate(vehicles, start=1)))
@@ -164,7 +165,7 @@ def mavproxy_upload(port: int, mission: Path, vehicle: Vehicle, cap: float) -> f
 
 
 def timed(kind: str, d: Path, loss: float, seed: int, gcs: str, cap: float,
-          sortie: Path = SORTIE) -> float | None:
+          sortie: Path) -> float | None:
     """One upload of d/B.waypoints by `gcs` ("sortie" or "mavproxy") to a fresh vehicle."""
     port = free_port()
     v = Vehicle(kind, 1, port, loss, seed)
@@ -189,7 +190,8 @@ def median(xs: list[float | None]) -> float | None:
 
 
 def one(kind: str, n: int, loss: float, seed: int, tmp: Path, cap: float, repeat: int,
-        peer: bool = True, baseline: Path | None = None) -> tuple[float | None, float | None, float | None]:
+        sortie: Path, peer: bool = True,
+        baseline: Path | None = None) -> tuple[float | None, float | None, float | None]:
     """Median of `repeat` sortie uploads (seeds seed, seed+1, ...), of the baseline build's
     (each seed right before ours: on a shared machine only pairs run back to back compare), and
     of MAVProxy's (once when lossy: it waits out the vehicle's 1 s re-requests and reaches the
@@ -201,12 +203,13 @@ def one(kind: str, n: int, loss: float, seed: int, tmp: Path, cap: float, repeat
     for r in range(repeat):
         if baseline:
             base_runs.append(timed(kind, d, loss, seed + r, "sortie", cap, sortie=baseline))
-        our_runs.append(timed(kind, d, loss, seed + r, "sortie", cap))
+        our_runs.append(timed(kind, d, loss, seed + r, "sortie", cap, sortie=sortie))
     ours = median(our_runs)
     base = median(base_runs) if baseline else None
     if not peer:
         return ours, None, base
-    theirs = median([timed(kind, d, loss, seed + r, "mavproxy", cap) for r in range(1 if loss else repeat)])
+    theirs = median([timed(kind, d, loss, seed + r, "mavproxy", cap, sortie=sortie)
+                     for r in range(1 if loss else repeat)])
     return ours, theirs, base
 
 
@@ -227,10 +230,12 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3, help="runs per cell (the median is shown)")
     ap.add_argument("--skip-mavproxy", action="store_true", help="time sortie only (quick iterations)")
     ap.add_argument("--kinds", nargs="+", default=["mock", "fast"], choices=["mock", "fast"])
+    ap.add_argument("--sortie", type=Path, default=SORTIE,
+                    help="the sortie binary timed (a script that runs one with other options will do)")
     ap.add_argument("--baseline", type=Path,
                     help="another sortie binary, timed on the same seeds, each run right before ours")
     a = ap.parse_args()
-    for f in (SORTIE, FAST, MOCK_PY) + (() if a.skip_mavproxy else (MAVPROXY,)) + ((a.baseline,) if a.baseline else ()):
+    for f in (a.sortie, FAST, MOCK_PY) + (() if a.skip_mavproxy else (MAVPROXY,)) + ((a.baseline,) if a.baseline else ()):
         if not f.exists():
             sys.exit(f"missing {f}: see the usage at the top of {__file__}")
 
@@ -244,7 +249,7 @@ def main() -> None:
         for kind in a.kinds:
             for loss in a.losses:
                 ours, theirs, base = one(kind, a.items, loss, a.seed, tmp, a.mavproxy_cap, a.repeat,
-                                         peer=not a.skip_mavproxy, baseline=a.baseline)
+                                         a.sortie, peer=not a.skip_mavproxy, baseline=a.baseline)
                 if loss == 0:
                     lossless[kind] = ours
                 theirs_cell = "skipped" if a.skip_mavproxy else fmt(theirs, a.mavproxy_cap)
@@ -291,7 +296,7 @@ def fleet_run(a, d: Path, gcs: str) -> float | None:
         time.sleep(max(3.0, a.vehicles * 0.08))
         wall = math.nan
         if gcs == "sortie":
-            code, wall, out = sortie_upload(d, entries, timeout=300)
+            code, wall, out = sortie_upload(d, entries, timeout=300, sortie=a.sortie)
             if code != 0:
                 print(out, file=sys.stderr)
         else:
