@@ -108,15 +108,20 @@ fn main() {
         ),
     ];
     // UPLOAD_SIM_TRACE=LINK,WINDOW,SEED traces that one run (LINK is the row's index).
-    if let Some(spec) = std::env::var_os("UPLOAD_SIM_TRACE") {
-        let v: Vec<u64> = spec
-            .to_string_lossy()
-            .split(',')
-            .filter_map(|x| x.parse().ok())
-            .collect();
-        let (name, link, vopts) = links[v[0] as usize].clone();
+    if let Some(spec) = env_list::<u64>("UPLOAD_SIM_TRACE") {
+        let (row, window, seed) = match spec[..] {
+            [row, window, seed] if (row as usize) < links.len() => (row as usize, window, seed),
+            _ => {
+                eprintln!(
+                    "UPLOAD_SIM_TRACE=ROW,WINDOW,SEED, ROW below {}",
+                    links.len()
+                );
+                std::process::exit(2);
+            }
+        };
+        let (name, link, vopts) = links[row].clone();
         let timing = Timing {
-            upload_window: v[1] as u16,
+            upload_window: window as u16,
             ..Timing::default()
         };
         let mut veh = [Vehicle::new(VEHICLE, vopts)];
@@ -125,7 +130,7 @@ fn main() {
             usize::MAX,
             true,
         );
-        let run = sim::run(up, &mut veh, link, v[2], Duration::from_secs(600));
+        let run = sim::run(up, &mut veh, link, seed, Duration::from_secs(600));
         eprintln!("{name}: {:?} in {:?}", run.result, run.elapsed);
         return;
     }
@@ -133,14 +138,9 @@ fn main() {
     println!("| link | window | median s | max s | items sent / item | restarts | failed |");
     println!("|---|---|---|---|---|---|---|");
     // UPLOAD_SIM_ROWS=4,5 runs only those rows.
-    let rows: Option<Vec<usize>> = std::env::var("UPLOAD_SIM_ROWS")
-        .ok()
-        .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect());
+    let rows = env_list::<usize>("UPLOAD_SIM_ROWS");
     // UPLOAD_SIM_WINDOWS=2,3,8 tries those windows.
-    let windows: Vec<u16> = std::env::var("UPLOAD_SIM_WINDOWS")
-        .ok()
-        .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect())
-        .unwrap_or_else(|| vec![1, 4, 8, 16]);
+    let windows = env_list::<u16>("UPLOAD_SIM_WINDOWS").unwrap_or_else(|| vec![1, 4, 8, 16]);
     for (row, (name, link, vopts)) in links.into_iter().enumerate() {
         if rows.as_ref().is_some_and(|r| !r.contains(&row)) {
             continue;
@@ -183,6 +183,13 @@ fn main() {
             );
         }
     }
+}
+
+/// A comma-separated list of numbers in an environment variable (what does not parse is
+/// skipped).
+fn env_list<T: std::str::FromStr>(name: &str) -> Option<Vec<T>> {
+    let v = std::env::var(name).ok()?;
+    Some(v.split(',').filter_map(|x| x.trim().parse().ok()).collect())
 }
 
 /// Item copies per mission item after which a run counts as failed (flooded). A machine
