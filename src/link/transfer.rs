@@ -75,9 +75,8 @@ const RECENT: usize = 8;
 /// slow (cold caches, a vehicle waking, the first window queued at once: 2 ms where later ones
 /// take 0.1 ms, measured on loopback), and the smoothed estimate took 22 samples to come back
 /// below 1 ms after nine at 2 ms (computed), every loss in that stretch waiting out a timeout
-/// several times too long. A window
-/// of recent samples forgets them after eight, and still follows a vehicle whose answers
-/// jitter (the slowest recent one sets the timeout).
+/// several times too long. A window of recent samples forgets them after eight, and still
+/// follows a vehicle whose answers jitter (the slowest recent one sets the timeout).
 #[derive(Debug, Clone)]
 pub(crate) struct Rto {
     srtt: Option<f64>,
