@@ -91,24 +91,45 @@ class Vehicle:
                 cmd += ["--drop", str(loss)]
         else:
             cmd = [str(FAST), str(sysid), link, str(loss), str(seed)]
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        # The log goes to a file, read by polling: a pipe read line by line costs this process a
+        # wake-up per line on the two cores the vehicle and the uploader need, and a full pipe
+        # blocks the vehicle (at 20 % loss the mock logs 3 500 lines in 0.2 s). Measured with
+        # one build, the two readers alternating, 9 seeds: medians 0.081 / 0.080 s lossless,
+        # 0.269 s through the pipe against 0.252 s from the file at 20 %, where the pipe also
+        # gave the three slowest runs (0.42-0.63 s).
+        self.log = tempfile.NamedTemporaryFile(prefix=f"{kind}-{sysid}-", suffix=".log")
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=self.log)
         self.count_at: float | None = None
         self.accepted_at: float | None = None
         self.done = threading.Event()
+        self._stop = threading.Event()
         threading.Thread(target=self._read, daemon=True).start()
 
     def _read(self) -> None:
-        assert self.proc.stderr is not None
-        for line in self.proc.stderr:
-            # The vehicle's own stamp of the event (a millisecond upload is shorter than this
-            # reader's scheduling delay on a busy machine); the arrival time if there is none.
-            m = STAMP.search(line)
-            now = float(m.group(1)) if m else time.time()
-            if " count " in line and "from 255/" in line and self.count_at is None:
-                self.count_at = now
-            elif " accepted " in line and self.accepted_at is None and self.count_at is not None:
-                self.accepted_at = now
-                self.done.set()
+        with open(self.log.name, encoding="utf-8", errors="replace") as f:
+            partial = ""
+            while not self.done.is_set():
+                chunk = f.read()
+                if not chunk:
+                    if self._stop.is_set():
+                        return
+                    time.sleep(0.01)
+                    continue
+                lines = (partial + chunk).split("\n")
+                partial = lines.pop()
+                for line in lines:
+                    self._line(line)
+
+    def _line(self, line: str) -> None:
+        # The vehicle's own stamp of the event (a millisecond upload is shorter than this
+        # reader's polling period); the time read if there is none.
+        m = STAMP.search(line)
+        now = float(m.group(1)) if m else time.time()
+        if " count " in line and "from 255/" in line and self.count_at is None:
+            self.count_at = now
+        elif " accepted " in line and self.accepted_at is None and self.count_at is not None:
+            self.accepted_at = now
+            self.done.set()
 
     def seconds(self) -> float | None:
         if self.count_at is None or self.accepted_at is None:
@@ -121,6 +142,9 @@ class Vehicle:
             self.proc.wait(5)
         except subprocess.TimeoutExpired:
             self.proc.kill()
+            self.proc.wait()
+        self._stop.set()
+        self.log.close()
 
 
 def sortie_upload(mission_dir: Path, vehicles: list[tuple[str, int]], timeout: float,
