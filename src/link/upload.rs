@@ -8,25 +8,28 @@
 //!   is the one they want next, requested or not, so on a lossless link each item is on its way
 //!   before it is asked for and the vehicle never waits a round trip. A lost request then costs
 //!   nothing (the next request says more), where stop-and-wait loses a retransmit timeout.
-//! - **Go-back on loss.** A vehicle drops every item after a missing one, answering each with
-//!   MISSION_ACK INVALID_SEQUENCE (never fatal here). [`LOSS_SIGNALS`] such rejections that
-//!   are not expected anyway (below) mean the item the vehicle wants was lost: the window is
-//!   sent again from it at once, as TCP's fast retransmit does, instead of waiting for a timer
-//!   of at least a millisecond (a lossless item takes about ten microseconds on loopback). One
-//!   rejection alone may be a duplicated datagram.
-//! - **Expected rejections.** A rejection carries no seq, so we count the ones our own copies
-//!   will cause: after a go-back, those of the copies sent before it; after a timer resend,
-//!   those of every copy sent again until they expire (the vehicle may hold them all: it may
-//!   only have been slow). Rejections count again only two round trips after the last
-//!   recovery, and once the vehicle took the item we went back for, so a slow vehicle
-//!   answering a burst of copies late cannot make us send the next burst.
-//!   Without this the copies of one go-back trigger the next and the upload resends
-//!   everything over and over (we measured that: a lossless upload to the Python mock went
-//!   from 0.08 s to 1.7 s).
+//! - **Go-back on loss, by copy numbers.** A vehicle drops every item after a missing one,
+//!   answering each with MISSION_ACK INVALID_SEQUENCE (never fatal here; PX4 and the Python
+//!   mock also ask for the item they want again). A rejection carries no seq, but the vehicle
+//!   answers the copies it gets in the order we sent them. So every copy we send is numbered
+//!   and logged, and we keep a lower bound on the copy the vehicle last took (the *pin*): its
+//!   n-th rejection since then is of a copy numbered at least pin + n. Once that is beyond the
+//!   latest copy of the item it wants, it got past that copy without taking it: the copy was
+//!   lost, and the window is sent again from it at once, as TCP's fast retransmit does,
+//!   instead of waiting for a timer of at least a millisecond (a lossless item takes about ten
+//!   microseconds on loopback). Every other rejection is of a copy sent before, and expected:
+//!   the queue behind a loss, the copies of a go-back or of a timer round that a slow vehicle
+//!   already held, the second copies of redundancy. This replaced counts of expected
+//!   rejections with expiry times and a wait of two round trips after each recovery, which
+//!   guessed how long a slow vehicle takes to work through its queue: when it took longer,
+//!   its rejections made us send the next burst, and on simulated time a vehicle like the
+//!   Python mock was sent 50 copies of every item (see `note_rejected`, and BENCHMARKS.md).
 //! - **A retransmit timer** (timeout estimated from the round trips, counted from the later of
 //!   the copy's sending and the window's last move) sends the wanted item again, and one
 //!   beyond the furthest sent (the vehicle may hold them all if every request was lost), when
-//!   neither requests nor rejections come; the window closes to two items and opens again by
+//!   neither requests nor rejections of copies sent after the wanted one's latest come (a
+//!   vehicle still rejecting older copies is working through its queue, and each of its
+//!   answers puts the timer off); the window closes to two items and opens again by
 //!   one per item taken. The items between go again only once the vehicle shows it lacks them
 //!   (see `frto`): a vehicle that only paused holds them. A second timeout in a row resends
 //!   the whole range.
@@ -62,9 +65,15 @@ use mavlink::dialects::common::{
 };
 use std::time::Duration;
 
-/// Unexpected rejections (INVALID_SEQUENCE) that make a go-back (one more with redundancy on,
-/// whose second copies are rejected as a matter of course).
-const LOSS_SIGNALS: u32 = 2;
+/// What a count carries in the log of copies (no item has this number).
+const COUNT_COPY: u16 = u16::MAX;
+
+/// On a link seen to reorder, answers overtake one another and the count of answers since the
+/// vehicle last took an item can include one to a copy before it: a go-back then asks for one
+/// answer more. (On simulated time with 10 % duplicates and 0.2 ms jitter: 0.304 s and 8.8
+/// copies of each item without, 0.473 s and 6.6 copies with one more, 0.679 s and 6.9 with two;
+/// the unit test with 2 ms jitter sends more than 6 copies of each item without.)
+const REORDER_MARGIN: u64 = 1;
 
 /// Redundancy: on a link that loses much, every item goes out twice, so that a single loss
 /// costs nothing instead of a go-back (a round trip, and the window sent again). Switched on
@@ -141,23 +150,23 @@ pub struct Upload {
     next: u16,
     /// One past the furthest item sent in this attempt.
     sent_end: u16,
-    /// Unexpected rejections since the window last moved or went back.
-    signals: u32,
-    /// Item copies sent so far, and the count when each item's latest copy went out.
+    /// Copies sent so far (items, and counts as [`COUNT_COPY`]), numbered from 1, what each
+    /// one carried, and the number of each item's latest copy.
     copies: u64,
+    copy_log: Vec<u16>,
     copy_no: Vec<u64>,
-    /// Rejections still expected for copies sent before the last go-back (or, after a
-    /// timer resend, for its own copies, which the vehicle may already hold), until `stale_until`.
-    stale: u64,
-    stale_until: Duration,
+    /// Where the vehicle is in that sequence (see [`Upload::note_rejected`]): no later than
+    /// the copy it last took, which it answered by asking for `wanted`.
+    pin: u64,
+    /// Answers since then to copies it did not take: rejections (MISSION_ACK
+    /// INVALID_SEQUENCE), and requests for `wanted` again (which PX4 and the Python mock send
+    /// with each rejection). Each is the answer to a distinct later copy.
+    rejected_acks: u64,
+    repeated_requests: u64,
+    /// The link was seen to reorder (a request overtaken by a later one).
+    reorders: bool,
     /// The last recovery, until the window next moves.
     recovery: Option<Recovery>,
-    /// When the window last went back or the timer resent: rejections count again only two
-    /// round trips later, once the vehicle has worked through those copies (a slow vehicle
-    /// answering them late must not make us resend again and again).
-    last_recovery: Option<Duration>,
-    /// The wanted item at the last go-back (on rejections, a repeated request or F-RTO).
-    went_back_at: Option<u16>,
     /// After a first timer resend of item `f - 1`: whether the timeout was spurious (the
     /// vehicle was only slow and holds the items after it in its queue) or the vehicle lacks
     /// them. Sending them all again at once, as TCP used to, has a slow vehicle reject every
@@ -234,14 +243,14 @@ impl Upload {
             wanted: None,
             next: 0,
             sent_end: 0,
-            signals: 0,
             copies: 0,
+            copy_log: Vec::new(),
             copy_no: vec![0; n],
-            stale: 0,
-            stale_until: Duration::ZERO,
+            pin: 0,
+            rejected_acks: 0,
+            repeated_requests: 0,
+            reorders: false,
             recovery: None,
-            last_recovery: None,
-            went_back_at: None,
             frto: None,
             loss: 0.0,
             lossy: false,
@@ -284,12 +293,16 @@ impl Upload {
         self.wanted = None;
         self.next = 0;
         self.sent_end = 0;
-        self.signals = 0;
         self.unanswered = 0;
         self.timer_rounds = 0;
-        self.went_back_at = None;
         self.frto = None;
         self.count_sent_at = now;
+        // The vehicle starts again from item 0: whatever it answers now is to this count or
+        // later.
+        self.pin = self.copies;
+        self.rejected_acks = 0;
+        self.repeated_requests = 0;
+        self.log_copy(COUNT_COPY);
         out.push(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
             count: self.count(),
             target_system: self.peer.system,
@@ -309,15 +322,17 @@ impl Upload {
         }
         if self.sends[i] > 0 {
             self.retries += 1;
-            if self.recovery == Some(Recovery::Timer) {
-                self.stale += 1;
-            }
         }
-        self.copies += 1;
+        self.log_copy(seq);
         self.copy_no[i] = self.copies;
         self.sent_at[i] = Some(now);
         self.sends[i] += 1;
         self.sent_end = self.sent_end.max(seq + 1);
+    }
+
+    fn log_copy(&mut self, carried: u16) {
+        self.copies += 1;
+        self.copy_log.push(carried);
     }
 
     /// An item once, or twice when the link loses much (see [`LOSSY_ON`]).
@@ -351,19 +366,18 @@ impl Upload {
     }
 
     /// Send the window again from the wanted item.
-    fn go_back(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+    fn go_back(&mut self, now: Duration, why: &'static str, out: &mut Vec<MavMessage>) {
         let Some(w) = self.wanted else { return };
-        // Every copy sent after the wanted one's latest is rejected by the vehicle (it lacks
-        // the wanted item); those rejections not yet heard are still on their way.
-        let after = self.copies - self.copy_no[usize::from(w)];
-        self.stale = after.saturating_sub(u64::from(self.signals));
-        self.stale_until = now + self.rto.current() * 2;
+        tracing::debug!(
+            t = now.as_secs_f64(),
+            wanted = w,
+            cwnd = self.cwnd,
+            lossy = self.lossy,
+            "go back: {why}"
+        );
         self.next = w;
-        self.signals = 0;
         self.fill(now, out);
         self.recovery = Some(Recovery::Rejections);
-        self.last_recovery = Some(now);
-        self.went_back_at = Some(w);
     }
 
     /// The timer's resend. A vehicle that answered nothing for a timeout may be swamped (a
@@ -376,13 +390,9 @@ impl Upload {
     fn timer_resend(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         let Some(w) = self.wanted else { return };
         let count = self.count();
-        self.signals = 0;
         self.shrink();
         let probe = self.sent_end.min(count - 1);
         self.timer_rounds += 1;
-        // The vehicle may hold every copy sent again from here until the window moves (lost
-        // requests or a slow vehicle brought us here; see `send_item`), on top of what earlier
-        // rounds left expected: a vehicle that stalled answers them all.
         self.recovery = Some(Recovery::Timer);
         if self.timer_rounds > 1 {
             self.frto = None;
@@ -400,8 +410,6 @@ impl Upload {
             // Nothing follows the last item: its ACK or a second timeout decides.
             self.frto = (w + 1 < count).then_some(w + 1);
         }
-        self.stale_until = now + self.rto.current() * 2;
-        self.last_recovery = Some(now);
         self.arm();
     }
 
@@ -439,21 +447,20 @@ impl Upload {
         }
         match self.wanted {
             Some(w) if seq == w => {
-                // Asked again (the vehicle's own re-request timer, or with a rejection): news
-                // only if our latest copy is older than a timeout, and the window has not moved
-                // for one either (as the timer, see `arm`): a slow vehicle asks again with every
-                // rejection of its queue, and that queue holds our latest copy.
-                let quiet_since = self.sent_at[usize::from(seq)].map(|t| t.max(self.last_progress));
-                if self.lacks_items_after_timeout()
-                    || quiet_since.is_none_or(|t| now - t >= self.rto.current())
-                {
-                    self.go_back(now, out);
+                // Asked again, with a rejection (PX4, the Python mock) or on the vehicle's own
+                // re-request timer (which fires long after ours).
+                if self.lacks_items_after_timeout() || self.sent_at[usize::from(seq)].is_none() {
+                    self.go_back(now, "repeated request", out);
+                } else {
+                    self.repeated_requests += 1;
+                    self.note_rejected(now, out);
                 }
             }
             Some(w) if seq < w => {
                 // A request overtaken by a later one: the link reorders, and every reordered
                 // item in a window costs a go-back. Keep few items in flight.
                 self.shrink();
+                self.reorders = true;
                 if self.sent_at[usize::from(seq)].is_none_or(|t| now - t >= self.rto.current()) {
                     self.send_item(now, seq, out);
                 }
@@ -469,18 +476,10 @@ impl Upload {
                 let taken = self.wanted.map_or(1, |w| seq - w);
                 self.cwnd =
                     (self.cwnd + f64::from(taken)).min(f64::from(self.timing.upload_window.max(1)));
+                self.advance_pin(self.wanted.unwrap_or(0), seq);
                 self.wanted = Some(seq);
-                self.signals = 0;
                 self.timer_rounds = 0;
-                // A go-back on rejections was needed (they showed the vehicle lacked the wanted
-                // item): once it takes the copy sent again, it wants the rest, and the
-                // rejections of older copies have come first (it answers in order). After a
-                // timer resend the vehicle may have held them all, so its copies' rejections
-                // stay expected until they expire.
                 let recovery = self.recovery.take();
-                if recovery == Some(Recovery::Rejections) {
-                    self.stale = 0;
-                }
                 self.note_loss(recovery.is_some());
                 match self.frto {
                     // The vehicle took the timer's copy (or the original) of the item before:
@@ -530,40 +529,82 @@ impl Upload {
     }
 
     /// An INVALID_SEQUENCE: the vehicle got an item it does not want now.
-    ///
-    /// A rejection carries no seq. Those expected anyway are not news: after a go-back, the
-    /// rejections of the copies sent before it; after a timer resend, of its own copies
-    /// (the vehicle may hold them all); with redundancy on, one per step for each item's
-    /// second copy. Beyond those, [`LOSS_SIGNALS`] rejections mean the wanted item was lost.
     fn on_rejection(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         if self.phase != Phase::Items {
             return;
         }
         if self.lacks_items_after_timeout() {
-            self.signals = 0;
-            return self.go_back(now, out);
+            return self.go_back(now, "F-RTO: lacks the items after the timer's", out);
         }
-        if self.stale > 0 && now < self.stale_until {
-            self.stale -= 1;
+        self.rejected_acks += 1;
+        self.note_rejected(now, out);
+    }
+
+    /// The vehicle took items `from .. to` (it asks for `to`): move the pin to the earliest
+    /// copy it can have taken `to - 1` from. Before it took `from` it rejected as many copies
+    /// after the pin as it answered so; then it took items in order: the first copy of `from`
+    /// after those, then the first copy of `from + 1` after that one, and so on. (Starting
+    /// from the pin itself, the walk found the first copies of items that a go-back had to
+    /// send again, as the vehicle had rejected them, and a go-back then needed a window's
+    /// worth of rejections more: on simulated time 20 % loss took 0.163 s instead of 0.110 s.
+    /// If the walk finds no copy, which cannot be, the pin stays: that only asks for more
+    /// evidence before a go-back.)
+    fn advance_pin(&mut self, from: u16, to: u16) {
+        let mut at = self.pin + self.rejected_acks.max(self.repeated_requests);
+        for item in from..to {
+            let start = usize::try_from(at).unwrap_or(usize::MAX);
+            match self
+                .copy_log
+                .get(start..)
+                .and_then(|rest| rest.iter().position(|&c| c == item))
+            {
+                Some(i) => at += i as u64 + 1,
+                None => return,
+            }
+        }
+        self.pin = at;
+        self.rejected_acks = 0;
+        self.repeated_requests = 0;
+    }
+
+    /// A rejection, or a request for the wanted item again: go back if it proves the latest
+    /// copy of the wanted item lost, or put the timer off while the vehicle is still working
+    /// through copies sent before it.
+    ///
+    /// The vehicle answers every copy it gets, in order, and a copy it does not take with a
+    /// rejection (ArduPilot) or a rejection and a request for what it wants (PX4, the mock;
+    /// counted once, as the larger of the two counts, so that losing one of the pair loses
+    /// nothing). So the n-th such answer since it took the copy at `pin` or later is to a copy
+    /// numbered `pin + n` or later. Once that is beyond the wanted item's latest copy and the
+    /// second copy that redundancy sends right after it, the vehicle got past both without
+    /// taking either. A lost answer only delays the proof; a duplicated datagram can make a
+    /// go-back that was not needed, which costs a window of copies but never a second one:
+    /// the go-back's copies are the latest now. (Asking for one answer more everywhere, against
+    /// duplicates, was slower on simulated time: 0.126 s against 0.110 s at 20 % loss; only a
+    /// link seen to reorder gets one more, see [`REORDER_MARGIN`].)
+    ///
+    /// While the answer may still be to a copy sent before the latest, the vehicle has not
+    /// reached that copy: the timer waits for it to fall silent. Without this, a vehicle that
+    /// paused for longer than the timeout came back to a queue of the timer's copies, and
+    /// while it worked through them the timer fired again and again and added more.
+    fn note_rejected(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        let Some(w) = self.wanted else { return };
+        let latest = self.copy_no[usize::from(w)];
+        if latest == 0 {
             return;
         }
-        self.signals += 1;
-        // The last go-back must be behind us: two round trips since, and the vehicle has
-        // taken the item it went back for. A vehicle that was only slow rejects every one of
-        // those copies, and taking its rejections for losses would resend them again and
-        // again. (Waiting until the window had moved a whole window on, as we did, left a
-        // second loss within it to the timer: on simulated time, a vehicle taking 90 µs a
-        // message at 20 % loss took 0.74 s instead of 0.35 s.)
-        let settled = self
-            .last_recovery
-            .is_none_or(|t| now - t >= self.rto.smoothed() * 2)
-            && self
-                .went_back_at
-                .zip(self.wanted)
-                .is_none_or(|(b, w)| w > b);
-        if settled && self.signals >= LOSS_SIGNALS + u32::from(self.lossy) {
-            tracing::debug!(t = now.as_secs_f64(), wanted = ?self.wanted, cwnd = self.cwnd, lossy = self.lossy, "go back on rejections");
-            self.go_back(now, out);
+        let doubled = self
+            .copy_log
+            .get(usize::try_from(latest).unwrap_or(usize::MAX)..)
+            .map_or(0, |rest| {
+                rest.iter().take_while(|&&c| c == w).count() as u64
+            });
+        let answers = self.rejected_acks.max(self.repeated_requests);
+        let margin = if self.reorders { REORDER_MARGIN } else { 0 };
+        if self.pin + answers > latest + doubled + margin {
+            self.go_back(now, "rejections", out);
+        } else if self.pin + answers <= latest {
+            self.deadline = self.deadline.max(now + self.rto.current());
         }
     }
 
@@ -697,6 +738,7 @@ impl Transfer for Upload {
     type Output = UploadReport;
 
     fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        tracing::debug!(t = now.as_secs_f64(), items = self.count(), "upload starts");
         self.last_progress = now;
         self.send_count(now, out);
         // The first count goes out three times: with no round trip measured yet, losing it
@@ -706,6 +748,8 @@ impl Transfer for Upload {
         if let Some(count) = out.last().cloned() {
             out.push(count.clone());
             out.push(count);
+            self.log_copy(COUNT_COPY);
+            self.log_copy(COUNT_COPY);
         }
     }
 
@@ -1007,6 +1051,76 @@ mod tests {
                 run.elapsed
             );
             assert!(sent < n * 5 / 4, "seed {seed}: {sent} items sent for {n}");
+        }
+    }
+
+    /// The Python mock on loopback: 30 µs away, 85 µs a message, a 5 ms pause every 150.
+    fn mock_like(loss: f64) -> LinkModel {
+        LinkModel {
+            latency: Duration::from_micros(30),
+            service: Duration::from_micros(85),
+            stall: Some((150, Duration::from_millis(5))),
+            loss,
+            ..Default::default()
+        }
+    }
+
+    fn upload_with_window(
+        n: usize,
+        link: LinkModel,
+        window: u16,
+        seed: u64,
+    ) -> (sim::Run<UploadReport>, Vehicle) {
+        let items = sim::mission(n);
+        let mut v = [Vehicle::new(VEHICLE, VehicleOptions::default())];
+        let timing = Timing {
+            upload_window: window,
+            ..Timing::default()
+        };
+        let up = Upload::new(VEHICLE, &items, timing).unwrap();
+        let run = sim::run(up, &mut v, link, seed, LIMIT);
+        let [v] = v;
+        (run, v)
+    }
+
+    #[test]
+    fn a_vehicle_close_by_that_pauses_is_not_flooded_at_any_window() {
+        // Its round trip when idle is mostly its own work, so the timeout is short, and each
+        // pause lasts many timeouts: the timer rounds queue copies behind it, and the
+        // vehicle's answers to them, long after, must neither fire the timer again nor count
+        // as losses. (At a window of 1 this once sent 50 copies of every item.)
+        let n = 400;
+        for window in [1, 2, 8] {
+            for seed in 0..3 {
+                let (run, v) = upload_with_window(n, mock_like(0.0), window, seed);
+                let report = run
+                    .result
+                    .unwrap_or_else(|e| panic!("window {window}: {e}"));
+                same_mission(&v.mission, &sim::mission(n));
+                let sent = items_sent(&run.sent_by_gcs);
+                assert!(
+                    sent < n * 5 / 4,
+                    "window {window}, seed {seed}: {sent} items sent for {n}, {report:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_vehicle_close_by_that_pauses_is_not_flooded_at_20_percent_loss() {
+        let n = 1000;
+        for seed in 0..10 {
+            let (run, v) = upload_with_window(n, mock_like(0.2), 8, seed);
+            let report = run.result.unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+            same_mission(&v.mission, &sim::mission(n));
+            // Twice over with redundancy, and the queue behind each double loss (3.6 copies
+            // of each item on 20 seeds); a flood sends dozens.
+            let sent = items_sent(&run.sent_by_gcs);
+            let attempts = report.restarts as usize + 1;
+            assert!(
+                sent < n * 6 * attempts,
+                "seed {seed}: {sent} items sent for {n}, {report:?}"
+            );
         }
     }
 
