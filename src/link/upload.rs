@@ -116,14 +116,6 @@ pub struct UploadReport {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Recovery {
-    /// Went back on rejections.
-    Rejections,
-    /// The timer resent.
-    Timer,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Phase {
     /// MISSION_COUNT sent, no item requested yet.
     Count,
@@ -165,8 +157,8 @@ pub struct Upload {
     repeated_requests: u64,
     /// The link was seen to reorder (a request overtaken by a later one).
     reorders: bool,
-    /// The last recovery, until the window next moves.
-    recovery: Option<Recovery>,
+    /// A go-back or a timer resend since the window last moved.
+    recovered: bool,
     /// After a first timer resend of item `f - 1`: whether the timeout was spurious (the
     /// vehicle was only slow and holds the items after it in its queue) or the vehicle lacks
     /// them. Sending them all again at once, as TCP used to, has a slow vehicle reject every
@@ -250,7 +242,7 @@ impl Upload {
             rejected_acks: 0,
             repeated_requests: 0,
             reorders: false,
-            recovery: None,
+            recovered: false,
             frto: None,
             loss: 0.0,
             lossy: false,
@@ -377,7 +369,7 @@ impl Upload {
         );
         self.next = w;
         self.fill(now, out);
-        self.recovery = Some(Recovery::Rejections);
+        self.recovered = true;
     }
 
     /// The timer's resend. A vehicle that answered nothing for a timeout may be swamped (a
@@ -393,7 +385,7 @@ impl Upload {
         self.shrink();
         let probe = self.sent_end.min(count - 1);
         self.timer_rounds += 1;
-        self.recovery = Some(Recovery::Timer);
+        self.recovered = true;
         if self.timer_rounds > 1 {
             self.frto = None;
             for seq in w..=probe {
@@ -479,8 +471,8 @@ impl Upload {
                 self.advance_pin(self.wanted.unwrap_or(0), seq);
                 self.wanted = Some(seq);
                 self.timer_rounds = 0;
-                let recovery = self.recovery.take();
-                self.note_loss(recovery.is_some());
+                let recovered = std::mem::take(&mut self.recovered);
+                self.note_loss(recovered);
                 match self.frto {
                     // The vehicle took the timer's copy (or the original) of the item before:
                     // one new item shows whether it holds those after.
