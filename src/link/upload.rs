@@ -559,6 +559,47 @@ impl Upload {
         self.repeated_requests = 0;
     }
 
+    /// Fail the upload once it has made no progress for the give-up bound, naming the step and
+    /// what was heard from the vehicle. Checked on the timer and on every rejection: a vehicle
+    /// that keeps rejecting would otherwise keep the upload alive, as its rejections put the
+    /// timer off and their go-backs arm it again.
+    fn give_up_if_stalled(&mut self, now: Duration, out: &mut Vec<MavMessage>) -> bool {
+        if now.saturating_sub(self.last_progress) < self.timing.give_up_after() {
+            return false;
+        }
+        let count = self.count();
+        let step = match (self.phase, self.wanted) {
+            (Phase::Items, Some(h)) if h + 1 == count => {
+                format!("no MISSION_ACK after the last of {count} items")
+            }
+            (Phase::Items, Some(h)) => {
+                format!("item {} of {count} was never requested", h + 1)
+            }
+            _ => format!("MISSION_COUNT ({count} items) was never answered"),
+        };
+        // Whether the vehicle went quiet altogether, was heard after it stopped asking (a
+        // heartbeat), or kept rejecting what it was sent tells an operator where to look.
+        let step = match (self.last_heard, self.last_answer) {
+            (_, Some(a)) if a > self.last_progress => {
+                format!("{step}; the vehicle still answers but rejects every item it is sent")
+            }
+            (Some((t, _)), _) if t > self.last_progress => {
+                format!("{step}; the vehicle is still heard, so it dropped the upload")
+            }
+            (Some((t, _)), _) => format!(
+                "{step}; nothing heard from the vehicle for {:.1} s",
+                (now - t).as_secs_f64()
+            ),
+            (None, _) => format!("{step}; nothing heard from the vehicle since the start"),
+        };
+        let e = LinkError::Timeout {
+            step,
+            retries: self.retries,
+        };
+        self.fail(e, true, out);
+        true
+    }
+
     /// A rejection, or a request for the wanted item again: go back if it proves the latest
     /// copy of the wanted item lost, or put the timer off while the vehicle is still working
     /// through copies sent before it.
@@ -580,6 +621,9 @@ impl Upload {
     /// paused for longer than the timeout came back to a queue of the timer's copies, and
     /// while it worked through them the timer fired again and again and added more.
     fn note_rejected(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        if self.give_up_if_stalled(now, out) {
+            return;
+        }
         let Some(w) = self.wanted else { return };
         let latest = self.copy_no[usize::from(w)];
         if latest == 0 {
@@ -788,35 +832,10 @@ impl Transfer for Upload {
         if self.phase == Phase::Done || now < self.deadline {
             return;
         }
-        let count = self.count();
-        if now.saturating_sub(self.last_progress) >= self.timing.give_up_after() {
-            let step = match (self.phase, self.wanted) {
-                (Phase::Items, Some(h)) if h + 1 == count => {
-                    format!("no MISSION_ACK after the last of {count} items")
-                }
-                (Phase::Items, Some(h)) => {
-                    format!("item {} of {count} was never requested", h + 1)
-                }
-                _ => format!("MISSION_COUNT ({count} items) was never answered"),
-            };
-            // Whether the vehicle went quiet altogether or was heard after it stopped asking
-            // (a heartbeat) tells an operator where to look.
-            let step = match self.last_heard {
-                Some((t, _)) if t > self.last_progress => {
-                    format!("{step}; the vehicle is still heard, so it dropped the upload")
-                }
-                Some((t, _)) => format!(
-                    "{step}; nothing heard from the vehicle for {:.1} s",
-                    (now - t).as_secs_f64()
-                ),
-                None => format!("{step}; nothing heard from the vehicle since the start"),
-            };
-            let e = LinkError::Timeout {
-                step,
-                retries: self.retries,
-            };
-            return self.fail(e, true, out);
+        if self.give_up_if_stalled(now, out) {
+            return;
         }
+        let count = self.count();
         match self.phase {
             Phase::Busy => self.send_count(now, out),
             Phase::Items => {
@@ -883,9 +902,23 @@ mod tests {
         link: LinkModel,
         seed: u64,
     ) -> (sim::Run<UploadReport>, Vehicle) {
+        upload_with_window(n, vopts, link, Timing::default().upload_window, seed)
+    }
+
+    fn upload_with_window(
+        n: usize,
+        vopts: VehicleOptions,
+        link: LinkModel,
+        window: u16,
+        seed: u64,
+    ) -> (sim::Run<UploadReport>, Vehicle) {
         let items = sim::mission(n);
         let mut v = [Vehicle::new(VEHICLE, vopts)];
-        let up = Upload::new(VEHICLE, &items, Timing::default()).unwrap();
+        let timing = Timing {
+            upload_window: window,
+            ..Timing::default()
+        };
+        let up = Upload::new(VEHICLE, &items, timing).unwrap();
         let run = sim::run(up, &mut v, link, seed, LIMIT);
         let [v] = v;
         (run, v)
@@ -1057,24 +1090,6 @@ mod tests {
         }
     }
 
-    fn upload_with_window(
-        n: usize,
-        link: LinkModel,
-        window: u16,
-        seed: u64,
-    ) -> (sim::Run<UploadReport>, Vehicle) {
-        let items = sim::mission(n);
-        let mut v = [Vehicle::new(VEHICLE, VehicleOptions::default())];
-        let timing = Timing {
-            upload_window: window,
-            ..Timing::default()
-        };
-        let up = Upload::new(VEHICLE, &items, timing).unwrap();
-        let run = sim::run(up, &mut v, link, seed, LIMIT);
-        let [v] = v;
-        (run, v)
-    }
-
     #[test]
     fn a_vehicle_close_by_that_pauses_is_not_flooded_at_any_window() {
         // Its round trip when idle is mostly its own work, so the timeout is short, and each
@@ -1084,7 +1099,8 @@ mod tests {
         let n = 400;
         for window in [1, 2, 8] {
             for seed in 0..3 {
-                let (run, v) = upload_with_window(n, mock_like(0.0), window, seed);
+                let (run, v) =
+                    upload_with_window(n, VehicleOptions::default(), mock_like(0.0), window, seed);
                 let report = run
                     .result
                     .unwrap_or_else(|e| panic!("window {window}: {e}"));
@@ -1102,7 +1118,8 @@ mod tests {
     fn a_vehicle_close_by_that_pauses_is_not_flooded_at_20_percent_loss() {
         let n = 1000;
         for seed in 0..10 {
-            let (run, v) = upload_with_window(n, mock_like(0.2), 8, seed);
+            let (run, v) =
+                upload_with_window(n, VehicleOptions::default(), mock_like(0.2), 8, seed);
             let report = run.result.unwrap_or_else(|e| panic!("seed {seed}: {e}"));
             same_mission(&v.mission, &sim::mission(n));
             // Twice over with redundancy, and the queue behind each double loss (3.6 copies
@@ -1331,6 +1348,53 @@ mod tests {
                 assert!(step.contains("rebooted 6 times"), "{step}")
             }
             other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_vehicle_that_rejects_every_item_is_given_up_on() {
+        // Rejections put the timer off while they may be of older copies, and prove losses
+        // that send the window again: neither may keep an upload that makes no progress
+        // alive past the give-up bound.
+        let timing = Timing::default();
+        let mut up = Upload::new(VEHICLE, &sim::mission(20), timing).unwrap();
+        let mut out = Vec::new();
+        up.start(Duration::ZERO, &mut out);
+        request(&mut up, 1, 0, 0, &mut out);
+        let h = MavHeader {
+            system_id: 7,
+            component_id: 1,
+            sequence: 0,
+        };
+        let rejection = MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+            target_system: 255,
+            target_component: 190,
+            mavtype: MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
+            ..Default::default()
+        });
+        let bound = timing.give_up_after();
+        let mut t = Duration::from_millis(2);
+        let status = loop {
+            match up.poll() {
+                Status::Busy if t < bound * 2 => {}
+                status => break status,
+            }
+            up.on_message(t, &h, &rejection, &mut out);
+            if t >= up.deadline() {
+                up.on_tick(t, &mut out);
+            }
+            t += Duration::from_micros(200);
+        };
+        match status {
+            Status::Done(Err(LinkError::Timeout { step, .. })) => {
+                assert!(step.contains("item 1 of 20"), "{step}");
+                assert!(step.contains("rejects every item"), "{step}");
+                assert!(
+                    t <= bound + Duration::from_millis(100),
+                    "gave up after {t:?}"
+                );
+            }
+            other => panic!("{other:?} after {t:?}"),
         }
     }
 
