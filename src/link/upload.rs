@@ -19,7 +19,8 @@
 //!   instead of waiting for a timer of at least a millisecond (a lossless item takes about ten
 //!   microseconds on loopback). Every other rejection is of a copy sent before, and expected:
 //!   the queue behind a loss, the copies of a go-back or of a timer round that a slow vehicle
-//!   already held, the second copies of redundancy. This replaced counts of expected
+//!   already held, the second copies of redundancy. (On a link seen to reorder, one answer
+//!   more is asked for.) This replaced counts of expected
 //!   rejections with expiry times and a wait of two round trips after each recovery, which
 //!   guessed how long a slow vehicle takes to work through its queue: when it took longer,
 //!   its rejections made us send the next burst, and on simulated time a vehicle like the
@@ -33,9 +34,9 @@
 //!   one per item taken. The items between go again only once the vehicle shows it lacks them
 //!   (see `frto`): a vehicle that only paused holds them. A second timeout in a row resends
 //!   the whole range.
-//! - A repeated request for the wanted item is news only when neither its copy nor the
-//!   window's last move is younger than a timeout: a slow vehicle repeats its request with
-//!   every rejection of its queue.
+//! - A repeated request for the wanted item is the answer to one more copy the vehicle did not
+//!   take (PX4 and the mock send one with each rejection), and counts by the same rule; the
+//!   vehicle's own re-request timer fires long after ours.
 //! - **Redundancy.** On a link that loses much (a go-back or timer in more than one step in
 //!   eight), every item goes out twice: one loss then costs nothing instead of a round trip.
 //! - A request overtaken by a later one shows a reordering link: the window closes to two.
