@@ -1283,6 +1283,27 @@ mod tests {
         up.on_message(Duration::from_millis(ms), &h, &r, out);
     }
 
+    /// Feed `up` a MISSION_ACK with `result` from the vehicle at `at`.
+    fn vehicle_ack(
+        up: &mut Upload,
+        at: Duration,
+        result: MavMissionResult,
+        out: &mut Vec<MavMessage>,
+    ) {
+        let h = MavHeader {
+            system_id: 7,
+            component_id: 1,
+            sequence: 0,
+        };
+        let ack = MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+            target_system: 255,
+            target_component: 190,
+            mavtype: result,
+            ..Default::default()
+        });
+        up.on_message(at, &h, &ack, out);
+    }
+
     fn heartbeat(up: &mut Upload, ms: u64, mseq: u8, out: &mut Vec<MavMessage>) {
         let h = MavHeader {
             system_id: 7,
@@ -1362,17 +1383,6 @@ mod tests {
         let mut out = Vec::new();
         up.start(Duration::ZERO, &mut out);
         request(&mut up, 1, 0, 0, &mut out);
-        let h = MavHeader {
-            system_id: 7,
-            component_id: 1,
-            sequence: 0,
-        };
-        let rejection = MavMessage::MISSION_ACK(MISSION_ACK_DATA {
-            target_system: 255,
-            target_component: 190,
-            mavtype: MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
-            ..Default::default()
-        });
         let bound = timing.give_up_after();
         let mut t = Duration::from_millis(2);
         let status = loop {
@@ -1380,7 +1390,8 @@ mod tests {
                 Status::Busy if t < bound * 2 => {}
                 status => break status,
             }
-            up.on_message(t, &h, &rejection, &mut out);
+            let rejected = MavMissionResult::MAV_MISSION_INVALID_SEQUENCE;
+            vehicle_ack(&mut up, t, rejected, &mut out);
             if t >= up.deadline() {
                 up.on_tick(t, &mut out);
             }
@@ -1405,18 +1416,8 @@ mod tests {
         let mut up = Upload::new(VEHICLE, &items, Timing::default()).unwrap();
         let mut out = Vec::new();
         up.start(Duration::ZERO, &mut out);
-        let h = MavHeader {
-            system_id: 7,
-            component_id: 1,
-            sequence: 0,
-        };
-        let accepted = MavMessage::MISSION_ACK(MISSION_ACK_DATA {
-            target_system: 255,
-            target_component: 190,
-            mavtype: MavMissionResult::MAV_MISSION_ACCEPTED,
-            ..Default::default()
-        });
-        up.on_message(Duration::from_millis(1), &h, &accepted, &mut out);
+        let accepted = MavMissionResult::MAV_MISSION_ACCEPTED;
+        vehicle_ack(&mut up, Duration::from_millis(1), accepted, &mut out);
         assert!(matches!(up.poll(), Status::Busy));
         let bad_seq = Upload::new(VEHICLE, &items[1..], Timing::default());
         assert!(matches!(bad_seq, Err(LinkError::InvalidMission(_))));
