@@ -7,6 +7,7 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::OnceLock;
+use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
 fn root() -> PathBuf {
@@ -25,11 +26,25 @@ fn setup() {
     });
 }
 
+/// A free UDP port for one mock, bound and released here and bound again a moment later by the
+/// mock or by sortie. Not from the kernel's ephemeral range (32768-60999): a port the kernel
+/// handed out for port 0 and got back is the next it may hand to another socket bound to port
+/// 0 (another test's, or a mock's own sending socket), and in CI two vehicles of one fleet
+/// were once given the same port so. Below that range, a counter shared by this process's
+/// tests hands each port out once, and the start depends on the process id so that two test
+/// processes rarely meet; a port someone else holds is skipped.
 fn free_port() -> u16 {
-    // Bound and released: the mock or sortie binds it a moment later. Ports come from the
-    // kernel's ephemeral range, so parallel tests do not collide.
-    let s = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind");
-    s.local_addr().expect("addr").port()
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    const FIRST: u32 = 20_000;
+    const SPAN: u32 = 12_000;
+    let start = std::process::id() % 1_200 * 10;
+    loop {
+        let n = NEXT.fetch_add(1, Ordering::Relaxed);
+        let port = u16::try_from(FIRST + (start + n) % SPAN).expect("below 32768");
+        if std::net::UdpSocket::bind(("127.0.0.1", port)).is_ok() {
+            return port;
+        }
+    }
 }
 
 struct Mock {
