@@ -69,6 +69,10 @@ use std::time::Duration;
 /// What a count carries in the log of copies (no item has this number).
 const COUNT_COPY: u16 = u16::MAX;
 
+/// Why a go-back happens when F-RTO (see `Upload::frto`) finds the vehicle lacks the items after
+/// the one the timer resent.
+const FRTO_LACKS: &str = "F-RTO: lacks the items after the timer's";
+
 /// On a link seen to reorder, answers overtake one another and the count of answers since the
 /// vehicle last took an item can include one to a copy before it: a go-back then asks for one
 /// answer more. (On simulated time with 10 % duplicates and 0.2 ms jitter: 0.304 s and 8.8
@@ -143,9 +147,8 @@ pub struct Upload {
     next: u16,
     /// One past the furthest item sent in this attempt.
     sent_end: u16,
-    /// Copies sent so far (items, and counts as [`COUNT_COPY`]), numbered from 1, what each
-    /// one carried, and the number of each item's latest copy.
-    copies: u64,
+    /// What each copy sent so far carried (items, and counts as [`COUNT_COPY`]); copies are
+    /// numbered from 1 in this order. And the number of each item's latest copy.
     copy_log: Vec<u16>,
     copy_no: Vec<u64>,
     /// Where the vehicle is in that sequence (see [`Upload::note_rejected`]): no later than
@@ -236,7 +239,6 @@ impl Upload {
             wanted: None,
             next: 0,
             sent_end: 0,
-            copies: 0,
             copy_log: Vec::new(),
             copy_no: vec![0; n],
             pin: 0,
@@ -292,7 +294,7 @@ impl Upload {
         self.count_sent_at = now;
         // The vehicle starts again from item 0: whatever it answers now is to this count or
         // later.
-        self.pin = self.copies;
+        self.pin = self.copies();
         self.rejected_acks = 0;
         self.repeated_requests = 0;
         self.log_copy(COUNT_COPY);
@@ -317,15 +319,19 @@ impl Upload {
             self.retries += 1;
         }
         self.log_copy(seq);
-        self.copy_no[i] = self.copies;
+        self.copy_no[i] = self.copies();
         self.sent_at[i] = Some(now);
         self.sends[i] += 1;
         self.sent_end = self.sent_end.max(seq + 1);
     }
 
     fn log_copy(&mut self, carried: u16) {
-        self.copies += 1;
         self.copy_log.push(carried);
+    }
+
+    /// Copies sent so far: the number of the latest.
+    fn copies(&self) -> u64 {
+        self.copy_log.len() as u64
     }
 
     /// An item once, or twice when the link loses much (see [`LOSSY_ON`]).
@@ -442,8 +448,8 @@ impl Upload {
             Some(w) if seq == w => {
                 // Asked again, with a rejection (PX4, the Python mock) or on the vehicle's own
                 // re-request timer (which fires long after ours).
-                if self.lacks_items_after_timeout() || self.sent_at[usize::from(seq)].is_none() {
-                    self.go_back(now, "repeated request", out);
+                if self.lacks_items_after_timeout() {
+                    self.go_back(now, FRTO_LACKS, out);
                 } else {
                     self.repeated_requests += 1;
                     self.note_rejected(now, out);
@@ -527,7 +533,7 @@ impl Upload {
             return;
         }
         if self.lacks_items_after_timeout() {
-            return self.go_back(now, "F-RTO: lacks the items after the timer's", out);
+            return self.go_back(now, FRTO_LACKS, out);
         }
         self.rejected_acks += 1;
         self.note_rejected(now, out);
@@ -626,10 +632,8 @@ impl Upload {
             return;
         }
         let Some(w) = self.wanted else { return };
+        // An item never sent has latest copy 0, before every answer: it goes out.
         let latest = self.copy_no[usize::from(w)];
-        if latest == 0 {
-            return;
-        }
         let doubled = self
             .copy_log
             .get(usize::try_from(latest).unwrap_or(usize::MAX)..)
