@@ -8,10 +8,12 @@ same run. Prints a table with the ratios.
 
 Both uploaders are timed the same way, on the vehicle's side: from the vehicle receiving
 MISSION_COUNT to it sending MISSION_ACK ACCEPTED (the vehicle stamps its log lines when the
-event happens). `--sortie BIN` times another build than target/release/sortie (or a script that
-runs one with other options, e.g. `--window 1`); `--baseline OTHER/sortie` also times another build on the same seeds, each
-run right before ours, to compare two builds on a machine whose speed drifts. Vehicles: the pymavlink mock of sitl/ (which bounds both uploaders: it is the
-slow side) and `fast_vehicle`, the Rust in-memory vehicle served over UDP, which is not.
+event happens). `--sortie BIN` times another build than target/release/sortie (or a script
+that runs one with other options, e.g. `--window 1`); `--baseline OTHER/sortie` also times
+another build on the same seeds, each run right before ours, to compare two builds on a
+machine whose speed drifts. Vehicles: the pymavlink mock of sitl/ (which bounds both
+uploaders: it is the slow side) and `fast_vehicle`, the Rust in-memory vehicle served over
+UDP, which is not.
 Loss is applied by the vehicle to each datagram in both directions (`--drop` on the mock).
 MAVProxy is given --mavproxy-cap seconds; beyond that its time is reported as "> cap".
 """
