@@ -51,7 +51,7 @@
 //! - **Reboots.** A vehicle that falls silent for a second and comes back with its MAVLink
 //!   sequence numbers started again from zero has rebooted and lost the upload: the upload
 //!   starts again at once from MISSION_COUNT, and the report says at which item.
-//! - The first MISSION_COUNT is sent three times (see `start`).
+//! - The first MISSION_COUNT is sent [`FIRST_COUNTS`] times (see `start`).
 //! - On a real error (a NACK, a request beyond the mission, giving up) we send
 //!   MISSION_ACK OPERATION_CANCELLED so the vehicle returns to idle.
 
@@ -72,6 +72,16 @@ const COUNT_COPY: u16 = u16::MAX;
 /// Why a go-back happens when F-RTO (see `Upload::frto`) finds the vehicle lacks the items after
 /// the one the timer resent.
 const FRTO_LACKS: &str = "F-RTO: lacks the items after the timer's";
+
+/// Copies of the first MISSION_COUNT, sent at once. With no round trip measured yet, a count
+/// round in which every count or every answer is lost costs the whole initial timeout (250 ms,
+/// twenty times a 1 000-item upload to a fast vehicle on loopback). Each copy gets through and
+/// back with (1 - p)², so all of k fail with (1 - (1 - p)²)^k: at 20 % loss each way 4.7 % of
+/// uploads with three copies, 0.6 % with five. Against the fast vehicle at 20 % loss, 30 seeds
+/// run in pairs: mean 63.5 → 40.9 ms, medians 28.7 and 29.4 ms (BENCHMARKS.md). A repeated
+/// count before any item restarts nothing (vehicles ask for item 0 again), and the extra
+/// requests for item 0 are counted as answers to these copies (see `pin`).
+const FIRST_COUNTS: usize = 5;
 
 /// On a link seen to reorder, answers overtake one another and the count of answers since the
 /// vehicle last took an item can include one to a copy before it: a go-back then asks for one
@@ -674,7 +684,7 @@ impl Upload {
                 }
             }
             MAV_MISSION_INVALID_SEQUENCE => self.on_rejection(now, out),
-            // Answers to the counts sent before the pause (the first goes out three times), and
+            // Answers to the counts sent before the pause (the first goes out [`FIRST_COUNTS`] times), and
             // refusals sooner after a count than any answer to it could come: a stale answer
             // to items sent before a restart.
             MAV_MISSION_NO_SPACE | MAV_MISSION_ERROR
@@ -782,15 +792,11 @@ impl Transfer for Upload {
         tracing::debug!(t = now.as_secs_f64(), items = self.count(), "upload starts");
         self.last_progress = now;
         self.send_count(now, out);
-        // The first count goes out three times: with no round trip measured yet, losing it
-        // would cost the whole initial timeout. A repeated count before any item restarts
-        // nothing (vehicles re-request item 0), and the repeated requests for item 0 are
-        // duplicates.
         if let Some(count) = out.last().cloned() {
-            out.push(count.clone());
-            out.push(count);
-            self.log_copy(COUNT_COPY);
-            self.log_copy(COUNT_COPY);
+            for _ in 1..FIRST_COUNTS {
+                out.push(count.clone());
+                self.log_copy(COUNT_COPY);
+            }
         }
     }
 
