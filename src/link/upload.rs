@@ -445,6 +445,14 @@ impl Upload {
             return self.fail(e, true, out);
         }
         if matches!(self.phase, Phase::Count | Phase::Busy) {
+            // A vehicle answers MISSION_COUNT with a request for item 0. Any other request
+            // now is of the upload before a restart, answered late by a vehicle working
+            // through its queue: taken for the answer, it set the wanted item there while the
+            // vehicle started again from 0, and the two never met again (simulated mock-like
+            // vehicle at 20 % loss, window 1: gave up after 9 s with the vehicle at item 26).
+            if seq != 0 {
+                return;
+            }
             // Timed from the latest MISSION_COUNT even when it was resent: if the answer was
             // to an earlier one the sample is too short, which only makes the next resend
             // early, and later items give clean samples. Without it item 0 would wait on the
@@ -851,10 +859,14 @@ impl Transfer for Upload {
             Phase::Busy => self.send_count(now, out),
             Phase::Items => {
                 // Resends unanswered although the vehicle asked for the last item (its final
-                // ACK was lost and it is idle), or although it is heard (it has no upload
-                // going any more): start again.
+                // ACK was lost and it is idle), or although it is heard and has asked for
+                // nothing for a whole timeout (it has no upload going any more, or it would
+                // have asked again on its own timer): start again. A heartbeat alone is no
+                // proof: a vehicle that pauses (the Python mock, every 150 messages or so)
+                // still sends them, and restarting it after three quick resends sent the
+                // whole mission again.
                 let heard_since_answer = match (self.last_heard, self.last_answer) {
-                    (Some((h, _)), Some(a)) => h > a,
+                    (Some((h, _)), Some(a)) => h > a && now - a >= self.timing.timeout,
                     (Some(_), None) => true,
                     _ => false,
                 };
@@ -1145,6 +1157,32 @@ mod tests {
     }
 
     #[test]
+    fn a_vehicle_that_pauses_is_only_restarted_once_it_has_finished() {
+        // A restart sends the whole mission again. The only good reason on this link is a
+        // lost final ACK, after which the vehicle holds the mission: so every restart must
+        // follow an upload the vehicle completed. (A pausing vehicle still sends heartbeats;
+        // taking those for an abandoned upload restarted it mid-way, and late answers to the
+        // abandoned upload then set the wanted item far from the vehicle's, which at window 1
+        // on seed 8 never recovered.)
+        let n = 1000;
+        for window in [1, 8] {
+            for seed in 0..12 {
+                let (run, v) =
+                    upload_with_window(n, VehicleOptions::default(), mock_like(0.2), window, seed);
+                let report = run
+                    .result
+                    .unwrap_or_else(|e| panic!("window {window} seed {seed}: {e}"));
+                same_mission(&v.mission, &sim::mission(n));
+                assert_eq!(
+                    v.uploads_completed,
+                    report.restarts + 1,
+                    "window {window} seed {seed}: restarted mid-upload, {report:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn a_link_too_lossy_fails_loudly_never_silently() {
         let link = LinkModel {
             loss: 0.85,
@@ -1341,6 +1379,24 @@ mod tests {
         }
         out.clear();
         (up, out)
+    }
+
+    #[test]
+    fn after_a_restart_late_answers_to_the_upload_before_are_ignored() {
+        let (mut up, mut out) = twenty_items_in(100);
+        heartbeat(&mut up, 1520, 0, &mut out);
+        assert!(matches!(out.as_slice(), [MavMessage::MISSION_COUNT(_)]));
+        out.clear();
+        // A request the vehicle sent before it rebooted, delivered late: the vehicle now
+        // starts from item 0, so it is no answer to the new count.
+        request(&mut up, 1521, 1, 20, &mut out);
+        assert_eq!(items_sent(&out), 0, "{out:?}");
+        assert_eq!(up.progress().done, 0);
+        request(&mut up, 1522, 2, 0, &mut out);
+        assert!(
+            matches!(out.first(), Some(MavMessage::MISSION_ITEM_INT(i)) if i.seq == 0),
+            "{out:?}"
+        );
     }
 
     #[test]
