@@ -253,7 +253,8 @@ def main() -> None:
     ap.add_argument("--fleet-items", type=int, default=100)
     ap.add_argument("--mavproxy-cap", type=float, default=30.0)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--repeat", type=int, default=3, help="runs per cell (the median is shown)")
+    ap.add_argument("--repeat", type=int, default=9,
+                    help="runs per cell (the median is shown: on a shared machine one run of a 10 ms upload says little)")
     ap.add_argument("--skip-mavproxy", action="store_true", help="time sortie only (quick iterations)")
     ap.add_argument("--kinds", nargs="+", default=["mock", "fast"], choices=["mock", "fast"])
     ap.add_argument("--sortie", type=Path, default=SORTIE,

@@ -692,9 +692,9 @@ impl Upload {
                 }
             }
             MAV_MISSION_INVALID_SEQUENCE => self.on_rejection(now, out),
-            // Answers to the counts sent before the pause (the first goes out [`FIRST_COUNTS`] times), and
-            // refusals sooner after a count than any answer to it could come: a stale answer
-            // to items sent before a restart.
+            // Answers to the counts sent before the pause (the first goes out [`FIRST_COUNTS`]
+            // times), and refusals sooner after a count than any answer to it could come: a
+            // stale answer to items sent before a restart.
             MAV_MISSION_NO_SPACE | MAV_MISSION_ERROR
                 if self.phase == Phase::Busy
                     || (self.phase == Phase::Count
