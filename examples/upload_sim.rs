@@ -26,17 +26,8 @@ fn main() {
         stall: Some((150, Duration::from_millis(5))),
         ..Default::default()
     };
-    let loopback = LinkModel {
-        latency: Duration::from_micros(40),
-        service: Duration::from_micros(5),
-        ..Default::default()
-    };
-    let mocklike = LinkModel {
-        latency: Duration::from_micros(30),
-        service: Duration::from_micros(85),
-        stall: Some((150, Duration::from_millis(5))),
-        ..Default::default()
-    };
+    let loopback = LinkModel::loopback_like(0.0);
+    let mocklike = LinkModel::mock_like(0.0);
     let links = [
         ("lossless", LinkModel::default(), VehicleOptions::default()),
         (

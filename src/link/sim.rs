@@ -235,6 +235,31 @@ pub struct LinkModel {
     pub stall: Option<(u32, Duration)>,
 }
 
+impl LinkModel {
+    /// Like the Python mock on loopback: 30 µs away, 85 µs of work a message, a 5 ms pause
+    /// every 150 (its idle round trip is about 150 µs, most of it its own).
+    pub fn mock_like(loss: f64) -> Self {
+        LinkModel {
+            latency: Duration::from_micros(30),
+            service: Duration::from_micros(85),
+            stall: Some((150, Duration::from_millis(5))),
+            loss,
+            ..Default::default()
+        }
+    }
+
+    /// Like the fast vehicle (`examples/fast_vehicle.rs`) over loopback: 40 µs each way, 5 µs
+    /// a message.
+    pub fn loopback_like(loss: f64) -> Self {
+        LinkModel {
+            latency: Duration::from_micros(40),
+            service: Duration::from_micros(5),
+            loss,
+            ..Default::default()
+        }
+    }
+}
+
 impl Default for LinkModel {
     fn default() -> Self {
         LinkModel {

@@ -1103,16 +1103,6 @@ mod tests {
     }
 
     /// The Python mock on loopback: 30 µs away, 85 µs a message, a 5 ms pause every 150.
-    fn mock_like(loss: f64) -> LinkModel {
-        LinkModel {
-            latency: Duration::from_micros(30),
-            service: Duration::from_micros(85),
-            stall: Some((150, Duration::from_millis(5))),
-            loss,
-            ..Default::default()
-        }
-    }
-
     #[test]
     fn a_vehicle_close_by_that_pauses_is_not_flooded_at_any_window() {
         // Its round trip when idle is mostly its own work, so the timeout is short, and each
@@ -1122,8 +1112,13 @@ mod tests {
         let n = 400;
         for window in [1, 2, 8] {
             for seed in 0..3 {
-                let (run, v) =
-                    upload_with_window(n, VehicleOptions::default(), mock_like(0.0), window, seed);
+                let (run, v) = upload_with_window(
+                    n,
+                    VehicleOptions::default(),
+                    LinkModel::mock_like(0.0),
+                    window,
+                    seed,
+                );
                 let report = run
                     .result
                     .unwrap_or_else(|e| panic!("window {window}: {e}"));
@@ -1141,8 +1136,13 @@ mod tests {
     fn a_vehicle_close_by_that_pauses_is_not_flooded_at_20_percent_loss() {
         let n = 1000;
         for seed in 0..10 {
-            let (run, v) =
-                upload_with_window(n, VehicleOptions::default(), mock_like(0.2), 8, seed);
+            let (run, v) = upload_with_window(
+                n,
+                VehicleOptions::default(),
+                LinkModel::mock_like(0.2),
+                8,
+                seed,
+            );
             let report = run.result.unwrap_or_else(|e| panic!("seed {seed}: {e}"));
             same_mission(&v.mission, &sim::mission(n));
             // Twice over with redundancy, and the queue behind each double loss (3.6 copies
@@ -1167,8 +1167,13 @@ mod tests {
         let n = 1000;
         for window in [1, 8] {
             for seed in 0..12 {
-                let (run, v) =
-                    upload_with_window(n, VehicleOptions::default(), mock_like(0.2), window, seed);
+                let (run, v) = upload_with_window(
+                    n,
+                    VehicleOptions::default(),
+                    LinkModel::mock_like(0.2),
+                    window,
+                    seed,
+                );
                 let report = run
                     .result
                     .unwrap_or_else(|e| panic!("window {window} seed {seed}: {e}"));
