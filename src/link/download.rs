@@ -1,7 +1,19 @@
 //! Download: MISSION_REQUEST_LIST, MISSION_COUNT back, then MISSION_REQUEST_INT for every item
 //! (a window of them outstanding at once, as MAVProxy does, so a download is not one round trip
 //! per item), and MISSION_ACK ACCEPTED once all are in. Items may arrive in any order and more
-//! than once; missing ones are asked for again after the retransmit timeout.
+//! than once.
+//!
+//! **Losses.** A vehicle answers requests one by one in the order they reach it, so every
+//! request is numbered, and an item that arrives is the answer to a request later than the one
+//! the previous arrival answered: the first request for that item after it (the *pin*). A
+//! missing item whose latest request is before the pin was lost, on the way there or back, and
+//! is asked for again at once, instead of waiting for a timer of at least a millisecond (an
+//! item takes about ten microseconds on loopback). On a link seen to reorder (an item arrives
+//! with no request for it after the pin) one answer more is asked for. The retransmit timer
+//! asks again for the missing item asked for longest ago, and only that one: its answer moves
+//! the pin past the others, and a vehicle that only paused is not sent a request for each
+//! of them every round (the simulated mock-like vehicle was sent 7.7 requests per item at 20 %
+//! loss, and took 0.64 s for 1 000 items against 0.15 s lossless).
 
 use super::LinkError;
 use super::transfer::{
@@ -12,7 +24,15 @@ use mavlink::dialects::common::{
     MISSION_ITEM_INT_DATA, MISSION_REQUEST_INT_DATA, MISSION_REQUEST_LIST_DATA, MavMessage,
     MavMissionResult, MavMissionType,
 };
+use std::collections::BTreeSet;
 use std::time::Duration;
+
+/// Copies of the first MISSION_REQUEST_LIST, sent at once.
+const FIRST_LISTS: usize = 5;
+
+/// Answers more, beyond the pin, asked for before a request counts as lost once the link has
+/// been seen to reorder.
+const REORDER_MARGIN: u64 = 1;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Phase {
@@ -29,6 +49,18 @@ pub struct Download {
     items: Vec<Option<MISSION_ITEM_INT_DATA>>,
     requested_at: Vec<Option<Duration>>,
     requests: Vec<u32>,
+    /// The seq and sending time of every request sent, in order: request number k (from 1) is
+    /// `request_log[k - 1]`.
+    request_log: Vec<(u16, Duration)>,
+    /// The shortest round trip seen: a request younger than half of it cannot have been answered.
+    min_rtt: Option<Duration>,
+    /// Each seq's latest request number (0: never requested).
+    latest: Vec<u64>,
+    /// A lower bound on the number of the request the vehicle answered last.
+    pin: u64,
+    reorders: bool,
+    /// Requested and not yet received.
+    missing: BTreeSet<u16>,
     /// Every seq below this has been requested at least once.
     next: u16,
     received: usize,
@@ -50,6 +82,12 @@ impl Download {
             items: Vec::new(),
             requested_at: Vec::new(),
             requests: Vec::new(),
+            request_log: Vec::new(),
+            min_rtt: None,
+            latest: Vec::new(),
+            pin: 0,
+            reorders: false,
+            missing: BTreeSet::new(),
             next: 0,
             received: 0,
             list_sent_at: Duration::ZERO,
@@ -61,16 +99,15 @@ impl Download {
         }
     }
 
-    fn send_list(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+    fn send_list(&mut self, now: Duration, copies: usize, out: &mut Vec<MavMessage>) {
         self.list_sent_at = now;
         self.list_sends += 1;
-        out.push(MavMessage::MISSION_REQUEST_LIST(
-            MISSION_REQUEST_LIST_DATA {
-                target_system: self.peer.system,
-                target_component: self.peer.component,
-                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-            },
-        ));
+        let list = MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+            target_system: self.peer.system,
+            target_component: self.peer.component,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        });
+        out.extend(std::iter::repeat_n(list, copies));
         self.deadline = now + self.rto.current();
     }
 
@@ -83,24 +120,48 @@ impl Download {
         }));
         self.requested_at[usize::from(seq)] = Some(now);
         self.requests[usize::from(seq)] += 1;
+        self.request_log.push((seq, now));
+        self.latest[usize::from(seq)] = self.request_log.len() as u64;
+        self.missing.insert(seq);
     }
 
-    fn outstanding(&self) -> usize {
-        usize::from(self.next)
-            - self.items[..usize::from(self.next)]
-                .iter()
-                .filter(|i| i.is_some())
-                .count()
+    /// Item `seq` arrived (for the first time): move the pin to the first request for it after
+    /// the pin, and ask again for every missing item whose latest request is before it.
+    fn on_arrival(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
+        let from = usize::try_from(self.pin).unwrap_or(usize::MAX);
+        // A request sent since the answer could have left the vehicle is not the one answered
+        // (on a reordering link, a re-request just made for this item would otherwise move the
+        // pin past requests whose answers are still on their way: 3 requests per item with
+        // 0.2 ms of jitter on a 0.3 ms link, no loss).
+        let answerable = now.saturating_sub(self.min_rtt.unwrap_or(Duration::ZERO) / 2);
+        match self
+            .request_log
+            .get(from..)
+            .and_then(|rest| rest.iter().position(|&(s, t)| s == seq && t <= answerable))
+        {
+            Some(i) => self.pin += i as u64 + 1,
+            // Answered before the request the pin stands on: the link reorders.
+            None => self.reorders = true,
+        }
+        let margin = if self.reorders { REORDER_MARGIN } else { 0 };
+        let lost: Vec<u16> = self
+            .missing
+            .iter()
+            .copied()
+            .filter(|&s| self.latest[usize::from(s)] + margin < self.pin)
+            .collect();
+        for s in lost {
+            self.retries += 1;
+            self.request(now, s, out);
+        }
     }
 
     fn fill_window(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
-        let mut outstanding = self.outstanding();
-        while outstanding < usize::from(self.timing.download_window.max(1))
+        while self.missing.len() < usize::from(self.timing.download_window.max(1))
             && usize::from(self.next) < self.items.len()
         {
             if self.items[usize::from(self.next)].is_none() {
                 self.request(now, self.next, out);
-                outstanding += 1;
             }
             self.next += 1;
         }
@@ -125,7 +186,10 @@ impl Transfer for Download {
 
     fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         self.last_progress = now;
-        self.send_list(now, out);
+        // As the upload's first count (see `upload::FIRST_COUNTS`): with no round trip known, a
+        // round whose copies or answers are all lost waits the initial 250 ms. The vehicle
+        // answers each with MISSION_COUNT; those after the first are ignored.
+        self.send_list(now, FIRST_LISTS, out);
     }
 
     fn on_message(
@@ -155,6 +219,7 @@ impl Transfer for Download {
                 self.items = vec![None; n];
                 self.requested_at = vec![None; n];
                 self.requests = vec![0; n];
+                self.latest = vec![0; n];
                 self.phase = Phase::Items;
                 self.fill_window(now, out);
             }
@@ -171,14 +236,17 @@ impl Transfer for Download {
                     && let Some(t) = self.requested_at[i]
                 {
                     self.rto.sample(now - t);
+                    self.min_rtt = Some(self.min_rtt.map_or(now - t, |m| m.min(now - t)));
                 }
                 self.rto.reset_backoff();
                 self.items[i] = Some(it.clone());
+                self.missing.remove(&it.seq);
                 self.received += 1;
                 self.last_progress = now;
                 if self.received == self.items.len() {
                     return self.finish(out);
                 }
+                self.on_arrival(now, it.seq, out);
                 self.fill_window(now, out);
             }
             MavMessage::MISSION_ACK(a)
@@ -232,12 +300,15 @@ impl Transfer for Download {
         self.retries += 1;
         self.rto.back_off();
         match self.phase {
-            Phase::List => self.send_list(now, out),
+            Phase::List => self.send_list(now, 1, out),
             _ => {
-                for seq in 0..self.next {
-                    if self.items[usize::from(seq)].is_none() {
-                        self.request(now, seq, out);
-                    }
+                let oldest = self
+                    .missing
+                    .iter()
+                    .copied()
+                    .min_by_key(|&s| self.latest[usize::from(s)]);
+                if let Some(s) = oldest {
+                    self.request(now, s, out);
                 }
                 self.deadline = now + self.rto.current();
             }
@@ -292,6 +363,89 @@ mod tests {
             );
             let got = run.result.unwrap();
             crate::link::verify::compare(&sim::mission(90), &got).unwrap();
+        }
+    }
+
+    /// Download `n` items over `link`: the run and the requests sent per item.
+    fn download(
+        n: usize,
+        link: LinkModel,
+        seed: u64,
+    ) -> (sim::Run<Vec<MISSION_ITEM_INT_DATA>>, f64) {
+        let mut v = [Vehicle::new(VEHICLE, VehicleOptions::default())];
+        v[0].mission = sim::mission(n);
+        let run = sim::run(
+            Download::new(VEHICLE, Timing::default()),
+            &mut v,
+            link,
+            seed,
+            Duration::from_secs(600),
+        );
+        let requests = run
+            .sent_by_gcs
+            .iter()
+            .filter(|m| matches!(m, MavMessage::MISSION_REQUEST_INT(_)))
+            .count();
+        let got = run
+            .result
+            .as_ref()
+            .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        crate::link::verify::compare(&sim::mission(n), got).unwrap();
+        (run, requests as f64 / n as f64)
+    }
+
+    #[test]
+    fn a_lost_item_is_asked_for_again_at_once_not_on_the_timer() {
+        // Lossless, 1 000 items take 0.076 s (a window of 8 on a 0.6 ms round trip). At 20 %
+        // loss each way a third of the requests get no answer; asked again only on the timer
+        // (with every other missing item), the download took 0.34 s, and 0.9 s when the first
+        // list request's round was lost.
+        let (lossless, _) = download(1000, LinkModel::default(), 1);
+        let link = LinkModel {
+            loss: 0.2,
+            ..Default::default()
+        };
+        for seed in 0..10 {
+            let (run, per_item) = download(1000, link, seed);
+            assert!(
+                run.elapsed < lossless.elapsed * 5 / 2,
+                "seed {seed}: {:?} against {:?} lossless",
+                run.elapsed,
+                lossless.elapsed
+            );
+            // Each request is answered with probability 0.64: 1.56 per item at best.
+            assert!(
+                per_item < 1.8,
+                "seed {seed}: {per_item:.2} requests per item"
+            );
+        }
+    }
+
+    #[test]
+    fn a_vehicle_that_pauses_or_reorders_is_not_flooded_with_requests() {
+        // The timer used to ask again for every missing item, each round, while the vehicle
+        // (like the Python mock) sat in a pause: 1.26 requests per item lossless, 7.7 at 20 %.
+        let (_, per_item) = download(1000, LinkModel::mock_like(0.0), 1);
+        assert!(per_item < 1.1, "{per_item:.2} requests per item");
+        for seed in 0..5 {
+            let (_, per_item) = download(1000, LinkModel::mock_like(0.2), seed);
+            assert!(
+                per_item < 2.0,
+                "seed {seed}: {per_item:.2} requests per item"
+            );
+        }
+        // Answers overtaking one another are not losses: 3.1 requests per item when a request
+        // just made again was taken for the one answered.
+        let jitter = LinkModel {
+            jitter: Duration::from_micros(200),
+            ..Default::default()
+        };
+        for seed in 0..5 {
+            let (_, per_item) = download(1000, jitter, seed);
+            assert!(
+                per_item < 1.5,
+                "seed {seed}: {per_item:.2} requests per item"
+            );
         }
     }
 
