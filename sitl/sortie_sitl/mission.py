@@ -170,19 +170,30 @@ class MissionServer:
         self.busy_until = now + busy_s
         self.changed = True
 
+    def _ardupilot_readback(self, mission_type: int) -> bool:
+        return mission_type == mav.MISSION_TYPE_MISSION and self.config.ardupilot_readback
+
+    def readback_count(self, mission_type: int) -> int:
+        n = len(self.mission(mission_type))
+        # ArduPilot's item 0 is its home, there even with no mission.
+        return max(n, 1) if self._ardupilot_readback(mission_type) else n
+
     def readback(self, mission_type: int) -> list[MissionItem]:
-        items = self.mission(mission_type)
-        if mission_type != mav.MISSION_TYPE_MISSION or not self.config.ardupilot_readback:
-            return list(items)
-        out = [self.home.as_item()]
-        for item in items[1:]:
-            frame = mav.READBACK_FRAME.get(item.frame, item.frame)
-            if item.command == mav.CMD_NAV_RTL:
-                item = replace(item, frame=MAV.MAV_FRAME_GLOBAL, x=0, y=0, z=0.0)
-            else:
-                item = replace(item, frame=frame)
-            out.append(item)
-        return out
+        return [self.readback_item(mission_type, seq)
+                for seq in range(self.readback_count(mission_type))]
+
+    def readback_item(self, mission_type: int, seq: int) -> MissionItem:
+        """Item `seq` (below `readback_count`) as a download reads it back. One item per
+        request, as an autopilot reads its storage: rewriting the whole mission for each
+        request made a 1 000-item download take 4 s on loopback."""
+        if not self._ardupilot_readback(mission_type):
+            return self.mission(mission_type)[seq]
+        if seq == 0:
+            return self.home.as_item()
+        item = self.mission(mission_type)[seq]
+        if item.command == mav.CMD_NAV_RTL:
+            return replace(item, frame=MAV.MAV_FRAME_GLOBAL, x=0, y=0, z=0.0)
+        return replace(item, frame=mav.READBACK_FRAME.get(item.frame, item.frame))
 
     # -- messages ----------------------------------------------------------
 
@@ -306,9 +317,9 @@ class MissionServer:
 
     def _on_request_list(self, msg, src, now) -> list:
         mtype = getattr(msg, "mission_type", 0)
-        items = self.readback(mtype)
-        self.log.add(f"download: count {len(items)} type {mtype}")
-        return [MAV.MAVLink_mission_count_message(src[0], src[1], len(items), mtype)]
+        count = self.readback_count(mtype)
+        self.log.add(f"download: count {count} type {mtype}")
+        return [MAV.MAVLink_mission_count_message(src[0], src[1], count, mtype)]
 
     def _on_request(self, msg, src, now) -> list:
         mtype = getattr(msg, "mission_type", 0)
@@ -317,11 +328,10 @@ class MissionServer:
             # A GCS requests only while downloading; mid-upload this is noise.
             self.log.add(f"ignored request {msg.seq} during upload")
             return []
-        items = self.readback(mtype)
-        if not 0 <= msg.seq < len(items):
+        if not 0 <= msg.seq < self.readback_count(mtype):
             self.log.add(f"download: request {msg.seq} out of range")
             return [self._ack(src, MAV.MAV_MISSION_INVALID_SEQUENCE, mtype)]
-        item = items[msg.seq]
+        item = self.readback_item(mtype, msg.seq)
         if msg.get_type() == "MISSION_REQUEST":
             # ArduPilot answers the deprecated request with the float item.
             return [item.to_item_float(src[0], src[1])]
