@@ -4,7 +4,7 @@ same run. Prints a table with the ratios.
 
     bench/setup_mavproxy.sh && sitl/setup.sh
     cargo build --release --bin sortie --example fast_vehicle
-    bench/.venv-mavproxy/bin/python bench/upload_bench.py [--items 1000] [--vehicles 50] [--fleet-items 100]
+    bench/.venv-mavproxy/bin/python bench/upload_bench.py [--items 1000] [--vehicles 50] [--fleet-items 100] [--download]
 
 Both uploaders are timed the same way, on the vehicle's side: from the vehicle receiving
 MISSION_COUNT to it sending MISSION_ACK ACCEPTED (the vehicle stamps its log lines when the
@@ -209,6 +209,32 @@ def timed(kind: str, d: Path, loss: float, seed: int, gcs: str, cap: float,
         v.stop()
 
 
+DOWNLOADED = re.compile(r"downloaded (\d+) items in ([0-9.]+) s")
+
+
+def timed_download(kind: str, d: Path, loss: float, seed: int, sortie: Path) -> float | None:
+    """Upload d/B.waypoints to a fresh vehicle, then time `sortie download` of it (its own
+    figure: first request to the last item, without the wait for a heartbeat)."""
+    port = free_port()
+    v = Vehicle(kind, 1, port, loss, seed)
+    try:
+        time.sleep(0.5 if kind == "fast" else 1.5)
+        code, _, out = sortie_upload(d, [("B", port)], timeout=120, sortie=sortie)
+        if code != 0:
+            print(f"  sortie upload failed ({kind}, loss {loss}):\n{out}", file=sys.stderr)
+            return None
+        r = subprocess.run([str(sortie), "download", "--connect", f"udpin:127.0.0.1:{port}",
+                            "--out", str(d / "read-back.waypoints")],
+                           capture_output=True, text=True, timeout=120)
+        m = DOWNLOADED.search(r.stdout)
+        if r.returncode != 0 or not m:
+            print(f"  sortie download failed ({kind}, loss {loss}):\n{r.stdout}{r.stderr}", file=sys.stderr)
+            return None
+        return float(m.group(2))
+    finally:
+        v.stop()
+
+
 def median(xs: list[float | None]) -> float | None:
     if not xs or any(x is None for x in xs):
         return None
@@ -259,6 +285,8 @@ def main() -> None:
     ap.add_argument("--kinds", nargs="+", default=["mock", "fast"], choices=["mock", "fast"])
     ap.add_argument("--sortie", type=Path, default=SORTIE,
                     help="the sortie binary timed (a script that runs one with other options will do)")
+    ap.add_argument("--download", action="store_true",
+                    help="also time `sortie download` (what --verify reads back) of the same mission")
     ap.add_argument("--baseline", type=Path,
                     help="another sortie binary, timed on the same seeds, each run right before ours")
     a = ap.parse_args()
@@ -293,6 +321,23 @@ def main() -> None:
                 print(f"| {kind} | {loss:.0%} | {fmt(ours)} | {theirs_cell} | {ratio} |{base_cells}", flush=True)
                 if loss > 0 and ours and lossless.get(kind):
                     print(f"|  | sortie at {loss:.0%} / lossless | {ours / lossless[kind]:.2f}x | | |", flush=True)
+
+        if a.download:
+            print(f"\n## Download of the same mission (`sortie download`, its own time from the first request, median of {a.repeat})\n")
+            print("| vehicle | loss | sortie download |" + (" baseline |" if a.baseline else ""))
+            print("|---|---|---|" + ("---|" if a.baseline else ""))
+            for kind in a.kinds:
+                d = tmp / f"download-{kind}"
+                d.mkdir()
+                write_mission(d / "B.waypoints", a.items)
+                for loss in a.losses:
+                    base_runs, our_runs = [], []
+                    for r in range(a.repeat):
+                        if a.baseline:
+                            base_runs.append(timed_download(kind, d, loss, a.seed + r, a.baseline))
+                        our_runs.append(timed_download(kind, d, loss, a.seed + r, a.sortie))
+                    base_cell = f" {fmt(median(base_runs))} |" if a.baseline else ""
+                    print(f"| {kind} | {loss:.0%} | {fmt(median(our_runs))} |{base_cell}", flush=True)
 
         if a.vehicles < 1:
             return

@@ -20,7 +20,7 @@ pub fn run(args: Args) -> Outcome {
     let opts = args.vehicle.options()?;
     let (connect, sysid) = (&args.vehicle.connect, args.vehicle.sysid);
     let rt = runtime().map_err(Failure::work)?;
-    let (items, retries) = rt
+    let got = rt
         .block_on(sortie::link::fleet::download(
             connect,
             sysid,
@@ -30,13 +30,14 @@ pub fn run(args: Args) -> Outcome {
         .map_err(|e| Failure::work(anyhow!("download from {}: {e}", connect)))?;
     // Write beside the target and rename, so a failure never leaves half a file.
     let tmp = args.out.with_extension("waypoints.partial");
-    std::fs::write(&tmp, wpl::write(&items))
+    std::fs::write(&tmp, wpl::write(&got.items))
         .and_then(|()| std::fs::rename(&tmp, &args.out))
         .map_err(|e| Failure::work(anyhow!("{}: {e}", args.out.display())))?;
     println!(
-        "downloaded {} items ({} retries) to {}",
-        items.len(),
-        retries,
+        "downloaded {} items in {:.2} s ({} retries) to {}",
+        got.items.len(),
+        got.seconds,
+        got.retries,
         args.out.display()
     );
     Ok(())

@@ -180,19 +180,32 @@ pub fn describe(s: &Summary) -> String {
     line
 }
 
+/// What a download read, the requests it had to repeat, and how long it took from the first
+/// request (not counting the wait for the vehicle's heartbeat).
+pub struct Downloaded {
+    pub items: Vec<MISSION_ITEM_INT_DATA>,
+    pub retries: u32,
+    pub seconds: f64,
+}
+
 /// Read the mission of the vehicle on `url`.
 pub async fn download(
     url: &str,
     sysid: Option<u8>,
     opts: &Options,
     on_progress: &mut (dyn FnMut(Progress) + Send),
-) -> Result<(Vec<MISSION_ITEM_INT_DATA>, u32), LinkError> {
+) -> Result<Downloaded, LinkError> {
     let mut link = Link::open(url, opts.key.as_ref()).await?;
     let peer = link.find_vehicle(sysid, opts.heartbeat_wait).await?;
-    let (r, n) = link
+    let started = std::time::Instant::now();
+    let (r, retries) = link
         .run(Download::new(peer, opts.timing), on_progress)
         .await;
-    r.map(|items| (items, n))
+    r.map(|items| Downloaded {
+        items,
+        retries,
+        seconds: started.elapsed().as_secs_f64(),
+    })
 }
 
 /// Clear the mission of the vehicle on `url`.
