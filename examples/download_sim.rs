@@ -4,10 +4,7 @@
 //!
 //!     cargo run --release --example download_sim [ITEMS [SEEDS]]
 
-use mavlink::dialects::common::MavMessage;
-use sortie::link::Timing;
-use sortie::link::download::Download;
-use sortie::link::sim::{self, LinkModel, VEHICLE, Vehicle, VehicleOptions};
+use sortie::link::sim::{self, LinkModel};
 use std::time::Duration;
 
 fn main() {
@@ -54,24 +51,12 @@ fn main() {
         let mut requests = 0usize;
         let mut failed = 0;
         for seed in 0..seeds {
-            let mut v = [Vehicle::new(VEHICLE, VehicleOptions::default())];
-            v[0].mission = sim::mission(n);
-            let run = sim::run(
-                Download::new(VEHICLE, Timing::default()),
-                &mut v,
-                link,
-                seed,
-                Duration::from_secs(600),
-            );
+            let run = sim::download_mission(n, link, seed, Duration::from_secs(600));
+            requests += run.requests_sent();
             match run.result {
                 Ok(items) if items.len() == n => times.push(run.elapsed.as_secs_f64()),
                 _ => failed += 1,
             }
-            requests += run
-                .sent_by_gcs
-                .iter()
-                .filter(|m| matches!(m, MavMessage::MISSION_REQUEST_INT(_)))
-                .count();
         }
         times.sort_by(f64::total_cmp);
         let median = times.get(times.len() / 2).copied().unwrap_or(f64::NAN);

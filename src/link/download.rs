@@ -352,15 +352,7 @@ mod tests {
             ..Default::default()
         };
         for seed in 0..20 {
-            let mut v = [Vehicle::new(VEHICLE, VehicleOptions::default())];
-            v[0].mission = sim::mission(90);
-            let run = sim::run(
-                Download::new(VEHICLE, Timing::default()),
-                &mut v,
-                link,
-                seed,
-                Duration::from_secs(60),
-            );
+            let run = sim::download_mission(90, link, seed, Duration::from_secs(60));
             let got = run.result.unwrap();
             crate::link::verify::compare(&sim::mission(90), &got).unwrap();
         }
@@ -372,26 +364,14 @@ mod tests {
         link: LinkModel,
         seed: u64,
     ) -> (sim::Run<Vec<MISSION_ITEM_INT_DATA>>, f64) {
-        let mut v = [Vehicle::new(VEHICLE, VehicleOptions::default())];
-        v[0].mission = sim::mission(n);
-        let run = sim::run(
-            Download::new(VEHICLE, Timing::default()),
-            &mut v,
-            link,
-            seed,
-            Duration::from_secs(600),
-        );
-        let requests = run
-            .sent_by_gcs
-            .iter()
-            .filter(|m| matches!(m, MavMessage::MISSION_REQUEST_INT(_)))
-            .count();
+        let run = sim::download_mission(n, link, seed, Duration::from_secs(600));
         let got = run
             .result
             .as_ref()
             .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
         crate::link::verify::compare(&sim::mission(n), got).unwrap();
-        (run, requests as f64 / n as f64)
+        let per_item = run.requests_sent() as f64 / n as f64;
+        (run, per_item)
     }
 
     #[test]

@@ -280,6 +280,29 @@ pub struct Run<T> {
     pub sent_by_gcs: Vec<MavMessage>,
 }
 
+impl<T> Run<T> {
+    /// The item requests the ground station sent: what a download costs the vehicle.
+    pub fn requests_sent(&self) -> usize {
+        self.sent_by_gcs
+            .iter()
+            .filter(|m| matches!(m, MavMessage::MISSION_REQUEST_INT(_)))
+            .count()
+    }
+}
+
+/// Download [`mission`]`(n)` over `link` from a vehicle that holds it.
+pub fn download_mission(
+    n: usize,
+    link: LinkModel,
+    seed: u64,
+    limit: Duration,
+) -> Run<Vec<MISSION_ITEM_INT_DATA>> {
+    let mut v = [Vehicle::new(VEHICLE, VehicleOptions::default())];
+    v[0].mission = mission(n);
+    let download = super::download::Download::new(VEHICLE, super::Timing::default());
+    run(download, &mut v, link, seed, limit)
+}
+
 /// Run `transfer` against `vehicles` (messages from all of them reach the transfer) until it
 /// ends, or fail once `limit` of simulated time has passed (a machine that never ends).
 pub fn run<T: Transfer>(
