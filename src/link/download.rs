@@ -47,7 +47,6 @@ pub struct Download {
     rto: Rto,
     phase: Phase,
     items: Vec<Option<MISSION_ITEM_INT_DATA>>,
-    requested_at: Vec<Option<Duration>>,
     requests: Vec<u32>,
     /// The seq and sending time of every request sent, in order: request number k (from 1) is
     /// `request_log[k - 1]`.
@@ -80,7 +79,6 @@ impl Download {
             rto: Rto::new(timing),
             phase: Phase::List,
             items: Vec::new(),
-            requested_at: Vec::new(),
             requests: Vec::new(),
             request_log: Vec::new(),
             min_rtt: None,
@@ -118,11 +116,15 @@ impl Download {
             target_component: self.peer.component,
             mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
         }));
-        self.requested_at[usize::from(seq)] = Some(now);
         self.requests[usize::from(seq)] += 1;
         self.request_log.push((seq, now));
         self.latest[usize::from(seq)] = self.request_log.len() as u64;
         self.missing.insert(seq);
+    }
+
+    fn latest_request_at(&self, seq: u16) -> Option<Duration> {
+        let k = usize::try_from(self.latest[usize::from(seq)]).ok()?;
+        self.request_log.get(k.checked_sub(1)?).map(|&(_, t)| t)
     }
 
     /// Item `seq` arrived (for the first time): move the pin to the first request for it after
@@ -217,7 +219,6 @@ impl Transfer for Download {
                     return self.finish(out);
                 }
                 self.items = vec![None; n];
-                self.requested_at = vec![None; n];
                 self.requests = vec![0; n];
                 self.latest = vec![0; n];
                 self.phase = Phase::Items;
@@ -233,7 +234,7 @@ impl Transfer for Download {
                     return;
                 }
                 if self.requests[i] == 1
-                    && let Some(t) = self.requested_at[i]
+                    && let Some(t) = self.latest_request_at(it.seq)
                 {
                     self.rto.sample(now - t);
                     self.min_rtt = Some(self.min_rtt.map_or(now - t, |m| m.min(now - t)));

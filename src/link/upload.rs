@@ -862,8 +862,8 @@ impl Transfer for Upload {
                 // ACK was lost and it is idle), or although it is heard and has asked for
                 // nothing for a whole timeout (it has no upload going any more, or it would
                 // have asked again on its own timer): start again. A heartbeat alone is no
-                // proof: a vehicle that pauses (the Python mock, every 150 messages or so)
-                // still sends them, and restarting it after three quick resends sent the
+                // proof: a vehicle that pauses (the Python mock collecting garbage) still
+                // sends them, and restarting it after three quick resends sent the
                 // whole mission again.
                 let heard_since_answer = match (self.last_heard, self.last_answer) {
                     (Some((h, _)), Some(a)) => h > a && now - a >= self.timing.timeout,
@@ -1102,7 +1102,6 @@ mod tests {
         }
     }
 
-    /// The Python mock on loopback: 30 µs away, 85 µs a message, a 5 ms pause every 150.
     #[test]
     fn a_vehicle_close_by_that_pauses_is_not_flooded_at_any_window() {
         // Its round trip when idle is mostly its own work, so the timeout is short, and each
