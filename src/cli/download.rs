@@ -34,7 +34,7 @@ pub fn run(args: Args) -> Outcome {
         .and_then(|()| std::fs::rename(&tmp, &args.out))
         .map_err(|e| Failure::work(anyhow!("{}: {e}", args.out.display())))?;
     println!(
-        "downloaded {} items in {:.2} s ({} retries) to {}",
+        "downloaded {} items in {:.3} s ({} retries) to {}",
         got.items.len(),
         got.seconds,
         got.retries,
