@@ -427,7 +427,9 @@ const FAIL_BOUND_S: f64 = 0.9 + 3.0;
 
 #[test]
 fn hopeless_loss_fails_explicitly_never_a_silent_partial_mission() {
-    let (run, dump) = failing_upload(&["--drop", "0.8", "--seed", "3"], 60);
+    // 90 % each way: one round trip in a hundred. 80 % is no longer hopeless: a clean-clone
+    // run uploaded these 60 items through it in 1.2 s, and a manual run 300 items in 5.8 s.
+    let (run, dump) = failing_upload(&["--drop", "0.9", "--seed", "7"], 60);
     assert!(
         run.stderr.contains("gave up") || run.stderr.contains("heartbeat"),
         "{}",
