@@ -608,6 +608,10 @@ impl Upload {
             (_, Some(a)) if a > self.last_progress => {
                 format!("{step}; the vehicle still answers but rejects every item it is sent")
             }
+            // Before any item, there was no upload of its to drop.
+            (Some((t, _)), _) if t > self.last_progress && self.phase != Phase::Items => {
+                format!("{step}; the vehicle is still heard but never answered the count")
+            }
             (Some((t, _)), _) if t > self.last_progress => {
                 format!("{step}; the vehicle is still heard, so it dropped the upload")
             }
@@ -1383,6 +1387,31 @@ mod tests {
         }
         out.clear();
         (up, out)
+    }
+
+    #[test]
+    fn a_vehicle_heard_that_never_answers_the_count_is_not_said_to_have_dropped_an_upload() {
+        let mut up = Upload::new(VEHICLE, &sim::mission(10), Timing::default()).unwrap();
+        let mut out = Vec::new();
+        up.start(Duration::ZERO, &mut out);
+        let mut result = None;
+        for ms in (0..20_000u64).step_by(50) {
+            if ms % 1000 == 500 {
+                heartbeat(&mut up, ms, (ms / 1000) as u8, &mut out);
+            }
+            up.on_tick(Duration::from_millis(ms), &mut out);
+            if let Status::Done(r) = up.poll() {
+                result = Some(r);
+                break;
+            }
+        }
+        match result {
+            Some(Err(LinkError::Timeout { step, .. })) => assert!(
+                step.starts_with("MISSION_COUNT (10 items) was never answered; the vehicle is still heard but never answered the count"),
+                "{step}"
+            ),
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]
