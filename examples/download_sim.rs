@@ -7,13 +7,10 @@
 use sortie::link::sim::{self, LinkModel};
 use std::time::Duration;
 
+mod common;
+
 fn main() {
-    let args: Vec<usize> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
-    let n = args.first().copied().unwrap_or(1000);
-    let seeds = args.get(1).copied().unwrap_or(20) as u64;
+    let (n, seeds) = common::items_and_seeds("download_sim");
     let lossy = |loss| LinkModel {
         loss,
         ..Default::default()

@@ -10,13 +10,10 @@ use sortie::link::sim::{self, LinkModel, VEHICLE, Vehicle, VehicleOptions};
 use sortie::link::upload::Upload;
 use std::time::Duration;
 
+mod common;
+
 fn main() {
-    let args: Vec<usize> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
-    let n = args.first().copied().unwrap_or(1000);
-    let seeds = args.get(1).copied().unwrap_or(20) as u64;
+    let (n, seeds) = common::items_and_seeds("upload_sim");
     let items = sim::mission(n);
     // A vehicle that takes time over each message and pauses now and then, as the Python mock
     // does, one like the fast vehicle over loopback, and the slow one as close as the mock is
