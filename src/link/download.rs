@@ -51,8 +51,6 @@ pub struct Download {
     /// The seq and sending time of every request sent, in order: request number k (from 1) is
     /// `request_log[k - 1]`.
     request_log: Vec<(u16, Duration)>,
-    /// The shortest round trip seen: a request younger than half of it cannot have been answered.
-    min_rtt: Option<Duration>,
     /// Each seq's latest request number (0: never requested).
     latest: Vec<u64>,
     /// A lower bound on the number of the request the vehicle answered last.
@@ -81,7 +79,6 @@ impl Download {
             items: Vec::new(),
             requests: Vec::new(),
             request_log: Vec::new(),
-            min_rtt: None,
             latest: Vec::new(),
             pin: 0,
             reorders: false,
@@ -135,7 +132,7 @@ impl Download {
         // (on a reordering link, a re-request just made for this item would otherwise move the
         // pin past requests whose answers are still on their way: 3 requests per item with
         // 0.2 ms of jitter on a 0.3 ms link, no loss).
-        let answerable = now.saturating_sub(self.min_rtt.unwrap_or(Duration::ZERO) / 2);
+        let answerable = now.saturating_sub(self.rto.shortest() / 2);
         match self
             .request_log
             .get(from..)
@@ -237,7 +234,6 @@ impl Transfer for Download {
                     && let Some(t) = self.latest_request_at(it.seq)
                 {
                     self.rto.sample(now - t);
-                    self.min_rtt = Some(self.min_rtt.map_or(now - t, |m| m.min(now - t)));
                 }
                 self.rto.reset_backoff();
                 self.items[i] = Some(it.clone());

@@ -80,6 +80,7 @@ const RECENT: usize = 8;
 #[derive(Debug, Clone)]
 pub(crate) struct Rto {
     srtt: Option<f64>,
+    shortest: Option<f64>,
     recent: [f64; RECENT],
     samples: usize,
     backoff: u32,
@@ -90,6 +91,7 @@ impl Rto {
     pub(crate) fn new(timing: Timing) -> Self {
         Rto {
             srtt: None,
+            shortest: None,
             recent: [0.0; RECENT],
             samples: 0,
             backoff: 0,
@@ -107,6 +109,7 @@ impl Rto {
             None => rtt.as_secs_f64(),
         };
         self.srtt = Some(self.srtt.map_or(r, |s| 0.875 * s + 0.125 * r));
+        self.shortest = Some(self.shortest.map_or(r, |s| s.min(r)));
         self.recent[self.samples % RECENT] = r;
         self.samples += 1;
         self.backoff = 0;
@@ -122,6 +125,12 @@ impl Rto {
     /// are single, and doubling at once would make every second loss cost several RTOs.
     pub(crate) fn back_off(&mut self) {
         self.backoff = (self.backoff + 1).min(24);
+    }
+
+    /// The shortest round trip sampled (zero before any): no answer comes back sooner.
+    pub(crate) fn shortest(&self) -> Duration {
+        self.shortest
+            .map_or(Duration::ZERO, Duration::from_secs_f64)
     }
 
     /// The smoothed round trip (the initial timeout before any sample).
