@@ -21,6 +21,7 @@ MAVProxy is given --mavproxy-cap seconds; beyond that its time is reported as ">
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import re
@@ -32,6 +33,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Iterator
 
 ROOT = Path(__file__).resolve().parent.parent
 MOCK_PY = ROOT / "sitl/.venv/bin/python"
@@ -190,13 +192,22 @@ def mavproxy_upload(port: int, mission: Path, vehicle: Vehicle, cap: float) -> f
     return vehicle.seconds()
 
 
-def timed(kind: str, d: Path, loss: float, seed: int, gcs: str, cap: float,
-          sortie: Path) -> float | None:
-    """One upload of d/B.waypoints by `gcs` ("sortie" or "mavproxy") to a fresh vehicle."""
+@contextlib.contextmanager
+def fresh_vehicle(kind: str, loss: float, seed: int) -> Iterator[tuple[int, Vehicle]]:
+    """A new vehicle (system 1) on a free port, up and heartbeating; stopped afterwards."""
     port = free_port()
     v = Vehicle(kind, 1, port, loss, seed)
     try:
         time.sleep(0.5 if kind == "fast" else 1.5)
+        yield port, v
+    finally:
+        v.stop()
+
+
+def timed(kind: str, d: Path, loss: float, seed: int, gcs: str, cap: float,
+          sortie: Path) -> float | None:
+    """One upload of d/B.waypoints by `gcs` ("sortie" or "mavproxy") to a fresh vehicle."""
+    with fresh_vehicle(kind, loss, seed) as (port, v):
         if gcs == "mavproxy":
             return mavproxy_upload(port, d / "B.waypoints", v, cap)
         code, _, out = sortie_upload(d, [("B", port)], timeout=120, sortie=sortie)
@@ -205,8 +216,6 @@ def timed(kind: str, d: Path, loss: float, seed: int, gcs: str, cap: float,
             print(f"  sortie failed ({kind}, loss {loss}):\n{out}", file=sys.stderr)
             return None
         return v.seconds()
-    finally:
-        v.stop()
 
 
 DOWNLOADED = re.compile(r"downloaded (\d+) items in ([0-9.]+) s")
@@ -215,10 +224,7 @@ DOWNLOADED = re.compile(r"downloaded (\d+) items in ([0-9.]+) s")
 def timed_download(kind: str, d: Path, loss: float, seed: int, sortie: Path) -> float | None:
     """Upload d/B.waypoints to a fresh vehicle, then time `sortie download` of it (its own
     figure: first request to the last item, without the wait for a heartbeat)."""
-    port = free_port()
-    v = Vehicle(kind, 1, port, loss, seed)
-    try:
-        time.sleep(0.5 if kind == "fast" else 1.5)
+    with fresh_vehicle(kind, loss, seed) as (port, _):
         code, _, out = sortie_upload(d, [("B", port)], timeout=120, sortie=sortie)
         if code != 0:
             print(f"  sortie upload failed ({kind}, loss {loss}):\n{out}", file=sys.stderr)
@@ -231,8 +237,6 @@ def timed_download(kind: str, d: Path, loss: float, seed: int, sortie: Path) -> 
             print(f"  sortie download failed ({kind}, loss {loss}):\n{r.stdout}{r.stderr}", file=sys.stderr)
             return None
         return float(m.group(2))
-    finally:
-        v.stop()
 
 
 def median(xs: list[float | None]) -> float | None:
