@@ -637,9 +637,9 @@ impl Upload {
     /// rejection (ArduPilot) or a rejection and a request for what it wants (PX4, the mock;
     /// counted once, as the larger of the two counts, so that losing one of the pair loses
     /// nothing). So the n-th such answer since it took the copy at `pin` or later is to a copy
-    /// numbered `pin + n` or later. Once that is beyond the wanted item's latest copy and the
-    /// second copy that redundancy sends right after it, the vehicle got past both without
-    /// taking either. A lost answer only delays the proof; a duplicated datagram can make a
+    /// numbered `pin + n` or later. Once that is beyond the wanted item's latest copy (with
+    /// redundancy, the second of the two sent together), the vehicle got past every copy of it
+    /// without taking one. A lost answer only delays the proof; a duplicated datagram can make a
     /// go-back that was not needed, which costs a window of copies but never a second one:
     /// the go-back's copies are the latest now. (Asking for one answer more everywhere, against
     /// duplicates, was slower on simulated time: 0.126 s against 0.110 s at 20 % loss; only a
@@ -656,15 +656,9 @@ impl Upload {
         let Some(w) = self.wanted else { return };
         // An item never sent has latest copy 0, before every answer: it goes out.
         let latest = self.copy_no[usize::from(w)];
-        let doubled = self
-            .copy_log
-            .get(usize::try_from(latest).unwrap_or(usize::MAX)..)
-            .map_or(0, |rest| {
-                rest.iter().take_while(|&&c| c == w).count() as u64
-            });
         let answers = self.rejected_acks.max(self.repeated_requests);
         let margin = if self.reorders { REORDER_MARGIN } else { 0 };
-        if self.pin + answers > latest + doubled + margin {
+        if self.pin + answers > latest + margin {
             self.go_back(now, "rejections", out);
         } else if self.pin + answers <= latest {
             self.deadline = self.deadline.max(now + self.rto.current());
