@@ -15,6 +15,8 @@ machine whose speed drifts. Vehicles: the pymavlink mock of sitl/ (which bounds 
 uploaders: it is the slow side) and `fast_vehicle`, the Rust in-memory vehicle served over
 UDP, which is not.
 Loss is applied by the vehicle to each datagram in both directions (`--drop` on the mock).
+sortie's runs at the different losses alternate seed by seed, and the loss ratio is printed
+with a bootstrap interval: single lossy uploads vary several-fold on a shared machine.
 MAVProxy is given --mavproxy-cap seconds; beyond that its time is reported as "> cap".
 """
 
@@ -24,6 +26,7 @@ import argparse
 import contextlib
 import math
 import os
+import random
 import re
 import socket
 import statistics
@@ -245,28 +248,44 @@ def median(xs: list[float | None]) -> float | None:
     return statistics.median(xs)  # type: ignore[arg-type]
 
 
-def one(kind: str, n: int, loss: float, seed: int, tmp: Path, cap: float, repeat: int,
-        sortie: Path, peer: bool = True,
-        baseline: Path | None = None) -> tuple[float | None, float | None, float | None]:
-    """Median of `repeat` sortie uploads (seeds seed, seed+1, ...), of the baseline build's
-    (each seed right before ours: on a shared machine only pairs run back to back compare), and
-    of MAVProxy's (once when lossy: it waits out the vehicle's 1 s re-requests and reaches the
-    cap)."""
-    d = tmp / f"{kind}-{n}-{loss}"
-    d.mkdir()
-    write_mission(d / "B.waypoints", n)
-    our_runs, base_runs = [], []
+def sortie_runs(kind: str, d: Path, losses: list[float], seed: int, cap: float, repeat: int,
+                sortie: Path, baseline: Path | None
+                ) -> tuple[dict[float, list[float | None]], dict[float, list[float | None]]]:
+    """`repeat` sortie uploads at each loss (seeds seed, seed+1, ...), the losses taken in turn
+    for each seed, and the baseline build's, each run right before ours. On a shared machine
+    only runs made back to back compare: with every lossless run first and every lossy one
+    after, a machine that slowed down in between moved the loss ratio."""
+    ours: dict[float, list[float | None]] = {loss: [] for loss in losses}
+    base: dict[float, list[float | None]] = {loss: [] for loss in losses}
     for r in range(repeat):
-        if baseline:
-            base_runs.append(timed(kind, d, loss, seed + r, "sortie", cap, sortie=baseline))
-        our_runs.append(timed(kind, d, loss, seed + r, "sortie", cap, sortie=sortie))
-    ours = median(our_runs)
-    base = median(base_runs) if baseline else None
-    if not peer:
-        return ours, None, base
-    theirs = median([timed(kind, d, loss, seed + r, "mavproxy", cap, sortie=sortie)
-                     for r in range(1 if loss else repeat)])
-    return ours, theirs, base
+        for loss in losses:
+            if baseline:
+                base[loss].append(timed(kind, d, loss, seed + r, "sortie", cap, sortie=baseline))
+            ours[loss].append(timed(kind, d, loss, seed + r, "sortie", cap, sortie=sortie))
+    return ours, base
+
+
+def mavproxy_median(kind: str, d: Path, loss: float, seed: int, cap: float, repeat: int,
+                    sortie: Path) -> float | None:
+    """MAVProxy's median (one run when lossy: it waits out the vehicle's 1 s re-requests and
+    reaches the cap)."""
+    return median([timed(kind, d, loss, seed + r, "mavproxy", cap, sortie=sortie)
+                   for r in range(1 if loss else repeat)])
+
+
+def ratio_interval(lossy: list[float], lossless: list[float], seed: int,
+                   rounds: int = 2000, level: float = 0.9) -> tuple[float, float]:
+    """Bootstrap interval of median(lossy) / median(lossless): both samples redrawn with
+    replacement, `rounds` times (seeded, so a table is reproducible from its runs). Single
+    uploads at 20 % loss vary by 4x on this machine, so one ratio of medians of 9 says little
+    on its own about a 3x target."""
+    rng = random.Random(seed)
+    ratios = sorted(
+        statistics.median(rng.choices(lossy, k=len(lossy)))
+        / statistics.median(rng.choices(lossless, k=len(lossless)))
+        for _ in range(rounds))
+    tail = (1 - level) / 2
+    return ratios[int(tail * rounds)], ratios[min(rounds - 1, int((1 - tail) * rounds))]
 
 
 def fmt(s: float | None, cap: float | None = None) -> str:
@@ -304,13 +323,17 @@ def main() -> None:
         extra = " baseline | baseline / sortie |" if a.baseline else ""
         print("| vehicle | loss | sortie | MAVProxy wp load | MAVProxy / sortie |" + extra)
         print("|---|---|---|---|---|" + ("---|---|" if a.baseline else ""))
-        lossless: dict[str, float | None] = {}
         for kind in a.kinds:
+            d = tmp / f"{kind}-{a.items}"
+            d.mkdir()
+            write_mission(d / "B.waypoints", a.items)
+            our_runs, base_runs = sortie_runs(kind, d, a.losses, a.seed, a.mavproxy_cap, a.repeat,
+                                              a.sortie, a.baseline)
             for loss in a.losses:
-                ours, theirs, base = one(kind, a.items, loss, a.seed, tmp, a.mavproxy_cap, a.repeat,
-                                         a.sortie, peer=not a.skip_mavproxy, baseline=a.baseline)
-                if loss == 0:
-                    lossless[kind] = ours
+                ours = median(our_runs[loss])
+                base = median(base_runs[loss]) if a.baseline else None
+                theirs = None if a.skip_mavproxy else mavproxy_median(
+                    kind, d, loss, a.seed, a.mavproxy_cap, a.repeat, a.sortie)
                 theirs_cell = "skipped" if a.skip_mavproxy else fmt(theirs, a.mavproxy_cap)
                 if a.skip_mavproxy or not ours:
                     ratio = "-"
@@ -323,8 +346,11 @@ def main() -> None:
                     base_ratio = f"{base / ours:.2f}x" if base and ours else "-"
                     base_cells = f" {fmt(base)} | {base_ratio} |"
                 print(f"| {kind} | {loss:.0%} | {fmt(ours)} | {theirs_cell} | {ratio} |{base_cells}", flush=True)
-                if loss > 0 and ours and lossless.get(kind):
-                    print(f"|  | sortie at {loss:.0%} / lossless | {ours / lossless[kind]:.2f}x | | |", flush=True)
+                lossless = median(our_runs.get(0.0, []))
+                if loss > 0 and ours and lossless:
+                    lo, hi = ratio_interval(our_runs[loss], our_runs[0.0], a.seed)  # type: ignore[arg-type]
+                    print(f"|  | sortie at {loss:.0%} / lossless | {ours / lossless:.2f}x "
+                          f"(90 % bootstrap interval {lo:.2f}-{hi:.2f}x) | | |", flush=True)
 
         if a.download:
             print(f"\n## Download of the same mission (`sortie download`, its own time from the first request, median of {a.repeat})\n")
