@@ -400,8 +400,21 @@ impl Upload {
         let Some(w) = self.wanted else { return };
         let count = self.count();
         self.shrink();
-        let probe = self.sent_end.min(count - 1);
         self.timer_rounds += 1;
+        // One beyond the furthest sent, but no further beyond the wanted item than a window and
+        // one item per round since the window last moved: the furthest a vehicle whose every
+        // request was lost can be. Without the bound, probes sent before the window last moved
+        // stayed ahead of it, on a link that loses most answers rounds came faster than the
+        // window moved, and the range a second round resends grew by an item a round (80 %
+        // loss, 300 items to the mock: 157 557 copies in 94 s before it gave up).
+        let reach = u16::try_from(self.timer_rounds).unwrap_or(u16::MAX);
+        let probe = self
+            .sent_end
+            .min(
+                w.saturating_add(self.timing.upload_window.max(1))
+                    .saturating_add(reach),
+            )
+            .min(count - 1);
         self.recovered = true;
         if self.timer_rounds > 1 {
             self.frto = None;
@@ -1211,6 +1224,26 @@ mod tests {
             }
         }
         assert!(failures > 0);
+    }
+
+    #[test]
+    fn a_link_that_loses_most_messages_is_not_flooded() {
+        // Each timer round moved the probe one item further, so on a link losing most answers
+        // the range that a second round resends grew by an item a round and every round sent
+        // all of it: 300 items at 60 % loss took up to 69 copies of each (20 715 in all), and at
+        // 80 % to the Python mock 157 557 copies in 94 s. Bounded, at most 31 here.
+        let link = LinkModel {
+            loss: 0.6,
+            ..Default::default()
+        };
+        for seed in 0..4 {
+            let (run, _) = upload(300, VehicleOptions::default(), link, seed);
+            let copies = items_sent(&run.sent_by_gcs);
+            assert!(
+                copies <= 45 * 300,
+                "seed {seed}: {copies} copies of 300 items"
+            );
+        }
     }
 
     #[test]
