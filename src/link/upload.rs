@@ -27,7 +27,8 @@
 //!   Python mock was sent 50 copies of every item (see `note_rejected`, and BENCHMARKS.md).
 //! - **A retransmit timer** (timeout estimated from the round trips, counted from the later of
 //!   the copy's sending and the window's last move) sends the wanted item again, and one
-//!   beyond the furthest sent (the vehicle may hold them all if every request was lost), when
+//!   beyond the furthest sent (the vehicle may hold them all if every request was lost; but
+//!   never more than a window and one item per round past the wanted one), when
 //!   neither requests nor rejections of copies sent after the wanted one's latest come (a
 //!   vehicle still rejecting older copies is working through its queue, and each of its
 //!   answers puts the timer off); the window closes to two items and opens again by
@@ -395,7 +396,7 @@ impl Upload {
     /// every request for the window was lost the vehicle holds it all and waits for that one,
     /// which nothing else would send (ArduPilot asks again only after a second). The window
     /// closes to two items and opens again as the vehicle takes items. A second timeout in a
-    /// row resends every item from the wanted one to the furthest sent.
+    /// row resends every item from the wanted one to that probe.
     fn timer_resend(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         let Some(w) = self.wanted else { return };
         let count = self.count();
