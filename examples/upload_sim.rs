@@ -147,11 +147,7 @@ fn main() {
                 };
                 let run = sim::run(up, &mut v, link, seed, Duration::from_secs(600));
                 times.push(run.elapsed.as_secs_f64());
-                sent += run
-                    .sent_by_gcs
-                    .iter()
-                    .filter(|m| matches!(m, MavMessage::MISSION_ITEM_INT(_)))
-                    .count();
+                sent += run.items_sent();
                 match run.result {
                     Ok(r) => restarts += r.restarts,
                     Err(e) => {

@@ -280,7 +280,19 @@ pub struct Run<T> {
     pub sent_by_gcs: Vec<MavMessage>,
 }
 
+/// The MISSION_ITEM_INT copies among `msgs`: what an upload costs the vehicle.
+pub fn items_in(msgs: &[MavMessage]) -> usize {
+    msgs.iter()
+        .filter(|m| matches!(m, MavMessage::MISSION_ITEM_INT(_)))
+        .count()
+}
+
 impl<T> Run<T> {
+    /// The item copies the ground station sent.
+    pub fn items_sent(&self) -> usize {
+        items_in(&self.sent_by_gcs)
+    }
+
     /// The item requests the ground station sent: what a download costs the vehicle.
     pub fn requests_sent(&self) -> usize {
         self.sent_by_gcs

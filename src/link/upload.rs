@@ -622,7 +622,7 @@ impl Upload {
             (_, Some(a)) if a > self.last_progress => {
                 format!("{step}; the vehicle still answers but rejects every item it is sent")
             }
-            // Before any item, there was no upload of its to drop.
+            // Before any item there was no upload for the vehicle to drop.
             (Some((t, _)), _) if t > self.last_progress && self.phase != Phase::Items => {
                 format!("{step}; the vehicle is still heard but never answered the count")
             }
@@ -959,12 +959,6 @@ mod tests {
         (run, v)
     }
 
-    fn items_sent(sent: &[MavMessage]) -> usize {
-        sent.iter()
-            .filter(|m| matches!(m, MavMessage::MISSION_ITEM_INT(_)))
-            .count()
-    }
-
     fn same_mission(a: &[MISSION_ITEM_INT_DATA], b: &[MISSION_ITEM_INT_DATA]) {
         assert_eq!(a.len(), b.len());
         crate::link::verify::compare(a, b).unwrap();
@@ -976,7 +970,7 @@ mod tests {
         let report = run.result.unwrap();
         assert_eq!((report.items, report.retries, report.restarts), (60, 0, 0));
         same_mission(&v.mission, &sim::mission(60));
-        assert_eq!(items_sent(&run.sent_by_gcs), 60);
+        assert_eq!(sim::items_in(&run.sent_by_gcs), 60);
     }
 
     #[test]
@@ -1010,7 +1004,7 @@ mod tests {
                 run.elapsed
             );
             // Duplicates must not snowball into resending everything many times over.
-            let items_sent = items_sent(&run.sent_by_gcs);
+            let items_sent = sim::items_in(&run.sent_by_gcs);
             // Each item goes out twice once the link is seen to be lossy, and every reordered
             // or lost item sends the window again; here the jitter is seven times the
             // latency, so nearly every datagram overtakes another. A lost final ACK costs a
@@ -1102,7 +1096,7 @@ mod tests {
             let (run, v) = upload(n, VehicleOptions::default(), link, seed);
             let report = run.result.unwrap();
             same_mission(&v.mission, &sim::mission(n));
-            let sent = items_sent(&run.sent_by_gcs);
+            let sent = sim::items_in(&run.sent_by_gcs);
             // Busy 90 ms and paused about 30 ms: never more than half as long again.
             let busy = Duration::from_micros(90) * n as u32 + Duration::from_millis(35);
             assert!(
@@ -1134,7 +1128,7 @@ mod tests {
                     .result
                     .unwrap_or_else(|e| panic!("window {window}: {e}"));
                 same_mission(&v.mission, &sim::mission(n));
-                let sent = items_sent(&run.sent_by_gcs);
+                let sent = sim::items_in(&run.sent_by_gcs);
                 assert!(
                     sent < n * 5 / 4,
                     "window {window}, seed {seed}: {sent} items sent for {n}, {report:?}"
@@ -1158,7 +1152,7 @@ mod tests {
             same_mission(&v.mission, &sim::mission(n));
             // Twice over with redundancy, and the queue behind each double loss (3.6 copies
             // of each item on 20 seeds); a flood sends dozens.
-            let sent = items_sent(&run.sent_by_gcs);
+            let sent = sim::items_in(&run.sent_by_gcs);
             let attempts = report.restarts as usize + 1;
             assert!(
                 sent < n * 6 * attempts,
@@ -1239,7 +1233,7 @@ mod tests {
         };
         for seed in 0..4 {
             let (run, _) = upload(300, VehicleOptions::default(), link, seed);
-            let copies = items_sent(&run.sent_by_gcs);
+            let copies = sim::items_in(&run.sent_by_gcs);
             assert!(
                 copies <= 45 * 300,
                 "seed {seed}: {copies} copies of 300 items"
@@ -1342,12 +1336,7 @@ mod tests {
         assert_eq!(run.result.unwrap().retries, 0);
         same_mission(&v[0].mission, &items);
         // The other vehicle's requests and acks were not answered: one copy of each item.
-        let items_sent = run
-            .sent_by_gcs
-            .iter()
-            .filter(|m| matches!(m, MavMessage::MISSION_ITEM_INT(_)))
-            .count();
-        assert_eq!(items_sent, 15);
+        assert_eq!(sim::items_in(&run.sent_by_gcs), 15);
     }
 
     /// Feed `up` a request for `seq` at `ms` from a vehicle whose MAVLink sequence is `mseq`.
@@ -1451,7 +1440,7 @@ mod tests {
         // A request the vehicle sent before it rebooted, delivered late: the vehicle now
         // starts from item 0, so it is no answer to the new count.
         request(&mut up, 1521, 1, 20, &mut out);
-        assert_eq!(items_sent(&out), 0, "{out:?}");
+        assert_eq!(sim::items_in(&out), 0, "{out:?}");
         assert_eq!(up.progress().done, 0);
         request(&mut up, 1522, 2, 0, &mut out);
         assert!(
