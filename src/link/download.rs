@@ -17,7 +17,7 @@
 
 use super::LinkError;
 use super::transfer::{
-    Peer, Progress, Rto, Status, Timing, Transfer, ack, for_us, from_peer, is_mission,
+    FIRST_COPIES, Peer, Progress, Rto, Status, Timing, Transfer, ack, for_us, from_peer, is_mission,
 };
 use mavlink::MavHeader;
 use mavlink::dialects::common::{
@@ -26,9 +26,6 @@ use mavlink::dialects::common::{
 };
 use std::collections::BTreeSet;
 use std::time::Duration;
-
-/// Copies of the first MISSION_REQUEST_LIST, sent at once.
-const FIRST_LISTS: usize = 5;
 
 /// Answers more, beyond the pin, asked for before a request counts as lost once the link has
 /// been seen to reorder.
@@ -185,10 +182,8 @@ impl Transfer for Download {
 
     fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         self.last_progress = now;
-        // As the upload's first count (see `upload::FIRST_COUNTS`): with no round trip known, a
-        // round whose copies or answers are all lost waits the initial 250 ms. The vehicle
-        // answers each with MISSION_COUNT; those after the first are ignored.
-        self.send_list(now, FIRST_LISTS, out);
+        // The vehicle answers each copy with MISSION_COUNT; those after the first are ignored.
+        self.send_list(now, FIRST_COPIES, out);
     }
 
     fn on_message(

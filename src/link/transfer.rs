@@ -62,6 +62,14 @@ impl Timing {
     }
 }
 
+/// Copies of a transfer's first message (MISSION_COUNT, MISSION_REQUEST_LIST), sent at once.
+/// With no round trip measured yet, a first round in which every copy or every answer is lost
+/// costs the whole initial timeout (250 ms, twenty times a 1 000-item upload to a fast vehicle
+/// on loopback). Each copy gets through and back with (1 - p)², so all of k fail with
+/// (1 - (1 - p)²)^k: at 20 % loss each way 4.7 % of transfers with three copies, 0.6 % with
+/// five. The vehicle answers each copy; the answers after the first change nothing.
+pub(crate) const FIRST_COPIES: usize = 5;
+
 /// Resends at the plain estimate before the timeout starts doubling.
 const FREE_RESENDS: u32 = 2;
 

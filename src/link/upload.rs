@@ -58,7 +58,7 @@
 
 use super::LinkError;
 use super::transfer::{
-    Peer, Progress, Rto, Status, Timing, Transfer, ack, for_us, from_peer, is_mission,
+    FIRST_COPIES, Peer, Progress, Rto, Status, Timing, Transfer, ack, for_us, from_peer, is_mission,
 };
 use mavlink::MavHeader;
 use mavlink::dialects::common::{
@@ -74,15 +74,12 @@ const COUNT_COPY: u16 = u16::MAX;
 /// the one the timer resent.
 const FRTO_LACKS: &str = "F-RTO: lacks the items after the timer's";
 
-/// Copies of the first MISSION_COUNT, sent at once. With no round trip measured yet, a count
-/// round in which every count or every answer is lost costs the whole initial timeout (250 ms,
-/// twenty times a 1 000-item upload to a fast vehicle on loopback). Each copy gets through and
-/// back with (1 - p)², so all of k fail with (1 - (1 - p)²)^k: at 20 % loss each way 4.7 % of
-/// uploads with three copies, 0.6 % with five. Against the fast vehicle at 20 % loss, 30 seeds
-/// run in pairs: mean 63.5 → 40.9 ms, medians 28.7 and 29.4 ms (BENCHMARKS.md). A repeated
-/// count before any item restarts nothing (vehicles ask for item 0 again), and the extra
-/// requests for item 0 are counted as answers to these copies (see `pin`).
-const FIRST_COUNTS: usize = 5;
+/// Copies of the first MISSION_COUNT ([`FIRST_COPIES`]). Five against three, against the fast
+/// vehicle at 20 % loss, 30 seeds run in pairs: mean 63.5 → 40.9 ms, medians 28.7 and 29.4 ms
+/// (BENCHMARKS.md). A repeated count before any item restarts nothing (vehicles ask for item 0
+/// again), and the extra requests for item 0 are counted as answers to these copies (see
+/// `pin`).
+const FIRST_COUNTS: usize = FIRST_COPIES;
 
 /// On a link seen to reorder, answers overtake one another and the count of answers since the
 /// vehicle last took an item can include one to a copy before it: a go-back then asks for one
