@@ -10,7 +10,7 @@ from typing import Optional
 
 from . import mav
 from .link import LinkError, PipeFaults, parse_url
-from .mission import Home, Nack, ProtocolConfig
+from .mission import WRONG_SEQ_ARDUPILOT, WRONG_SEQ_MODES, Home, Nack, ProtocolConfig
 
 DEFAULT_HOME = "-35.363262,149.165237,584"
 
@@ -124,6 +124,10 @@ def build_parser() -> argparse.ArgumentParser:
     g = p.add_argument_group("mission protocol")
     g.add_argument("--old-requests", action="store_true",
                    help="request items with the deprecated MISSION_REQUEST (as ArduPilot does)")
+    g.add_argument("--wrong-seq", choices=WRONG_SEQ_MODES, default=WRONG_SEQ_ARDUPILOT,
+                   help="answer to an item with the wrong seq: 'ardupilot' MISSION_ACK "
+                        "INVALID_SEQUENCE only (default), 'rerequest' that and a request for "
+                        "the expected item, 'ignore' nothing (PX4)")
     g.add_argument("--rerequest-ms", type=_positive, default=1000.0,
                    help="re-request the expected item after this much silence (default 1000)")
     g.add_argument("--upload-timeout-ms", type=_positive, default=8000.0,
@@ -213,6 +217,7 @@ def parse_args(argv: Optional[list[str]] = None) -> Config:
             rerequest_s=a.rerequest_ms / 1000.0,
             upload_timeout_s=a.upload_timeout_ms / 1000.0,
             old_requests=a.old_requests,
+            wrong_seq=a.wrong_seq,
             max_items=a.max_items,
             ardupilot_readback=not a.exact_readback,
         ),

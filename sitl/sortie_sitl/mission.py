@@ -4,7 +4,8 @@
 time, and returns the messages to send; `tick` drives its timers. It knows no
 sockets and no clock. Behaviour imitated from ArduPilot's
 MissionItemProtocol: re-request the expected item after a second of silence,
-cancel after 8 s, INVALID_SEQUENCE for a wrong seq (not fatal), DENIED for a
+cancel after 8 s without an accepted item, INVALID_SEQUENCE (and nothing else) for a
+wrong seq (not fatal), DENIED for a
 MISSION_COUNT from a second partner during an upload, NO_SPACE beyond the
 storage, a mission replaced only when a whole upload was accepted, and on
 read-back the vehicle's home in seq 0 and plain frames for the "_INT" ones.
@@ -97,6 +98,12 @@ class Home:
                            self.alt_amsl, mav.MISSION_TYPE_MISSION)
 
 
+WRONG_SEQ_ARDUPILOT = "ardupilot"
+WRONG_SEQ_REREQUEST = "rerequest"
+WRONG_SEQ_IGNORE = "ignore"
+WRONG_SEQ_MODES = (WRONG_SEQ_ARDUPILOT, WRONG_SEQ_REREQUEST, WRONG_SEQ_IGNORE)
+
+
 @dataclass
 class ProtocolConfig:
     rerequest_s: float = 1.0
@@ -108,6 +115,14 @@ class ProtocolConfig:
     # How long after an accepted upload a repeated last item is answered
     # with the ACK again (the GCS lost our ACK).
     reack_window_s: float = 5.0
+    # An item with the wrong seq: WRONG_SEQ_ARDUPILOT answers MISSION_ACK
+    # INVALID_SEQUENCE only and, as ArduPilot's handle_mission_item, does not
+    # count it as activity for the upload timeout; WRONG_SEQ_REREQUEST also
+    # requests the expected item at once (what this mock did before: it made
+    # every rejection two messages); WRONG_SEQ_IGNORE answers nothing, as PX4's
+    # mavlink_mission.cpp ("don't send request here, it will be performed in
+    # eventloop after timeout"), and counts it as activity.
+    wrong_seq: str = WRONG_SEQ_ARDUPILOT
 
 
 @dataclass
@@ -277,7 +292,6 @@ class MissionServer:
                 return [self._ack(src, MAV.MAV_MISSION_ACCEPTED, mtype)]
             self.log.add(f"ignored item {msg.seq}: no upload from {src[0]}/{src[1]} type {mtype}")
             return []
-        up.last_receive = now
         if msg.get_type() == "MISSION_ITEM":
             item = MissionItem.from_item_float(msg)
             self.log.add(f"item {msg.seq} (MISSION_ITEM, converted)")
@@ -285,9 +299,19 @@ class MissionServer:
             item = MissionItem.from_item_int(msg)
             self.log.add(f"item {msg.seq}")
         if item.seq != up.expected:
+            mode = self.config.wrong_seq
+            if mode == WRONG_SEQ_IGNORE:
+                up.last_receive = now
+                self.log.add(f"ignored: got {item.seq}, want {up.expected}")
+                return []
             self.log.add(f"invalid_sequence: got {item.seq}, want {up.expected}")
             self.log.count("invalid_sequence_sent")
-            return [self._ack(src, MAV.MAV_MISSION_INVALID_SEQUENCE, mtype), self._request(up, now)]
+            ack = self._ack(src, MAV.MAV_MISSION_INVALID_SEQUENCE, mtype)
+            if mode == WRONG_SEQ_REREQUEST:
+                up.last_receive = now
+                return [ack, self._request(up, now)]
+            return [ack]
+        up.last_receive = now
         for nack in self.nacks:
             if nack.seq == item.seq and (nack.times is None or nack.times > 0):
                 if nack.times is not None:

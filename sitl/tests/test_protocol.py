@@ -102,21 +102,45 @@ def test_count_zero_is_a_clear(start_mock):
     assert mock.stop()["mission"] == []
 
 
-def test_wrong_seq_gets_invalid_sequence_and_the_upload_goes_on(start_mock):
-    mock, gcs = start_mock()
+def _wrong_seq_then_go_on(mock, gcs) -> list:
+    """Item 1 where 0 is wanted, then items 0, 1, 2 each after the request before it.
+    Returns what came between the wrong item and the request for item 1."""
     items = waypoints(2)
     conn = gcs.conn
     conn.mav.mission_count_send(mock.sysid, 1, 3, 0)
     assert gcs.recv(["MISSION_REQUEST_INT"], 2).seq == 0
     items[1].send(conn, mock.sysid)  # out of order
-    ack = gcs.recv(["MISSION_ACK"], 2)
-    assert ack.type == M.MAV_MISSION_INVALID_SEQUENCE
-    assert gcs.recv(["MISSION_REQUEST_INT"], 2).seq == 0  # re-requested at once
-    for seq in range(3):
-        if seq:
-            assert gcs.recv(["MISSION_REQUEST_INT"], 2).seq == seq
+    # Sent at once, as a GCS that did not wait for the answer: the mock answers the wrong
+    # item before it takes item 0, so whatever it said about the wrong one comes first.
+    items[0].send(conn, mock.sysid)
+    between = []
+    while True:
+        m = gcs.recv(["MISSION_REQUEST_INT", "MISSION_ACK"], 2)
+        assert m is not None, f"no request for item 1 after {between}"
+        if m.get_type() == "MISSION_REQUEST_INT" and m.seq == 1:
+            break
+        between.append((m.get_type(), m.type if m.get_type() == "MISSION_ACK" else m.seq))
+    for seq in (1, 2):
+        if seq == 2:
+            assert gcs.recv(["MISSION_REQUEST_INT"], 2).seq == 2
         items[seq].send(conn, mock.sysid)
     assert gcs.recv(["MISSION_ACK"], 2).type == M.MAV_MISSION_ACCEPTED
+    assert len(mock.stop()["mission"]) == 3
+    return between
+
+
+def test_wrong_seq_gets_invalid_sequence_only_and_the_upload_goes_on(start_mock):
+    # ArduPilot's handle_mission_item: MISSION_ACK INVALID_SEQUENCE and nothing else.
+    mock, gcs = start_mock()
+    assert _wrong_seq_then_go_on(mock, gcs) == [("MISSION_ACK", M.MAV_MISSION_INVALID_SEQUENCE)]
+
+
+def test_wrong_seq_answers_can_be_set_to_rerequest_or_to_nothing(start_mock):
+    mock, gcs = start_mock("--wrong-seq", "rerequest")
+    assert _wrong_seq_then_go_on(mock, gcs) == [("MISSION_ACK", M.MAV_MISSION_INVALID_SEQUENCE),
+                                                ("MISSION_REQUEST_INT", 0)]
+    mock, gcs = start_mock("--wrong-seq", "ignore")
+    assert _wrong_seq_then_go_on(mock, gcs) == []
 
 
 def test_rerequest_after_silence_then_cancel_after_timeout(start_mock):
