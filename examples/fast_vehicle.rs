@@ -50,7 +50,15 @@ async fn main() {
         component_id: 1,
         sequence: 0,
     };
-    let mut vehicle = Vehicle::new(me, VehicleOptions::default());
+    // As the Python mock: an item with the wrong seq gets INVALID_SEQUENCE and nothing else,
+    // as ArduPilot answers it.
+    let mut vehicle = Vehicle::new(
+        me,
+        VehicleOptions {
+            quiet_invalid_sequence: true,
+            ..VehicleOptions::default()
+        },
+    );
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let origin = Instant::now();
     let mut tick = interval(Duration::from_millis(10));

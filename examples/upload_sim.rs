@@ -25,6 +25,13 @@ fn main() {
     };
     let loopback = LinkModel::loopback_like(0.0);
     let mocklike = LinkModel::mock_like(0.0);
+    // ArduPilot answers a wrong seq with INVALID_SEQUENCE only and asks with MISSION_REQUEST.
+    let ardupilot = VehicleOptions {
+        quiet_invalid_sequence: true,
+        old_requests: true,
+        nack_idle_items: true,
+        ..Default::default()
+    };
     let links = [
         ("lossless", LinkModel::default(), VehicleOptions::default()),
         (
@@ -41,12 +48,7 @@ fn main() {
                 loss: 0.2,
                 ..Default::default()
             },
-            VehicleOptions {
-                quiet_invalid_sequence: true,
-                old_requests: true,
-                nack_idle_items: true,
-                ..Default::default()
-            },
+            ardupilot.clone(),
         ),
         (
             "20% loss, 10% dup, 0.2 ms jitter",
@@ -93,6 +95,19 @@ fn main() {
                 ..mocklike
             },
             VehicleOptions::default(),
+        ),
+        (
+            "mock-like, 20% loss, ArduPilot (as the mock now)",
+            LinkModel {
+                loss: 0.2,
+                ..mocklike
+            },
+            ardupilot.clone(),
+        ),
+        (
+            "slow vehicle, 20% loss, ArduPilot",
+            LinkModel { loss: 0.2, ..slow },
+            ardupilot.clone(),
         ),
     ];
     // UPLOAD_SIM_TRACE=LINK,WINDOW,SEED traces that one run (LINK is the row's index).
