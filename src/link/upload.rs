@@ -8,9 +8,11 @@
 //!   is the one they want next, requested or not, so on a lossless link each item is on its way
 //!   before it is asked for and the vehicle never waits a round trip. A lost request then costs
 //!   nothing (the next request says more), where stop-and-wait loses a retransmit timeout.
-//! - **Go-back on loss, by copy numbers.** A vehicle drops every item after a missing one,
-//!   answering each with MISSION_ACK INVALID_SEQUENCE (never fatal here; PX4 and the Python
-//!   mock also ask for the item they want again). A rejection carries no seq, but the vehicle
+//! - **Go-back on loss, by copy numbers.** A vehicle drops every item after a missing one.
+//!   ArduPilot (and the Python mock) answers each with MISSION_ACK INVALID_SEQUENCE and nothing
+//!   else (never fatal here); some vehicles also ask for the item they want again (the mock's
+//!   `--wrong-seq rerequest`); PX4 answers nothing and asks again on its own 250 ms timer,
+//!   which leaves our timer to find losses. A rejection carries no seq, but the vehicle
 //!   answers the copies it gets in the order we sent them. So every copy we send is numbered
 //!   and logged, and we keep a lower bound on the copy the vehicle last took (the *pin*): its
 //!   n-th rejection since then is of a copy numbered at least pin + n. Once that is beyond the
@@ -36,7 +38,7 @@
 //!   (see `frto`): a vehicle that only paused holds them. A second timeout in a row resends
 //!   the whole range.
 //! - A repeated request for the wanted item is the answer to one more copy the vehicle did not
-//!   take (PX4 and the mock send one with each rejection), and counts by the same rule; the
+//!   take (from a vehicle that asks again with each rejection), and counts by the same rule; the
 //!   vehicle's own re-request timer fires long after ours.
 //! - **Redundancy.** On a link that loses much (a go-back or timer in more than one step in
 //!   eight), every item goes out twice: one loss then costs nothing instead of a round trip.
@@ -94,8 +96,16 @@ const REORDER_MARGIN: u64 = 1;
 /// when fewer than [`LOSSY_OFF`] did with items doubled (roughly the square of the loss).
 const LOSSY_ON: f64 = 0.12;
 const LOSSY_OFF: f64 = 0.005;
-/// Weight of the latest step in that estimate.
+/// Weight of the latest step in that estimate: 0.05 while items go once, 0.01 while they go
+/// twice. With items doubled at 20 % loss about one step in 25 needs recovery, and at 0.05 the
+/// estimate fell below [`LOSSY_OFF`] after 40 to 60 clean steps, a run that follows one
+/// recovery in ten (0.96^56): redundancy went off several times an upload, single copies were
+/// then lost at 20 %, and timer waits followed until it came back on (the mock's log, seed 5:
+/// 8 timer resends between items 142 and 156, 48 ms of a 0.3 s upload). At 0.01 it takes about
+/// 230 clean steps (0.96^230 < 0.01 %), and a link that became clean sends about 300 items
+/// twice before they go once again.
 const LOSS_WEIGHT: f64 = 0.05;
+const LOSS_WEIGHT_LOSSY: f64 = 0.01;
 
 /// The window never shrinks below this: with two items in flight a lost request costs
 /// nothing, and ArduPilot (which answers a wrong item with INVALID_SEQUENCE only) never waits
@@ -163,8 +173,8 @@ pub struct Upload {
     /// the copy it last took, which it answered by asking for `wanted`.
     pin: u64,
     /// Answers since then to copies it did not take: rejections (MISSION_ACK
-    /// INVALID_SEQUENCE), and requests for `wanted` again (which PX4 and the Python mock send
-    /// with each rejection). Each is the answer to a distinct later copy.
+    /// INVALID_SEQUENCE), and requests for `wanted` again (which some vehicles send with each
+    /// rejection). Each is the answer to a distinct later copy.
     rejected_acks: u64,
     repeated_requests: u64,
     /// The link was seen to reorder (a request overtaken by a later one).
@@ -475,8 +485,8 @@ impl Upload {
         }
         match self.wanted {
             Some(w) if seq == w => {
-                // Asked again, with a rejection (PX4, the Python mock) or on the vehicle's own
-                // re-request timer (which fires long after ours).
+                // Asked again, with a rejection (`--wrong-seq rerequest` on the mock) or on the
+                // vehicle's own re-request timer (which fires long after ours).
                 if self.lacks_items_after_timeout() {
                     self.go_back(now, FRTO_LACKS, out);
                 } else {
@@ -548,7 +558,12 @@ impl Upload {
     /// a timer resend), and switch redundancy on or off.
     fn note_loss(&mut self, recovered: bool) {
         let x = if recovered { 1.0 } else { 0.0 };
-        self.loss += LOSS_WEIGHT * (x - self.loss);
+        let weight = if self.lossy {
+            LOSS_WEIGHT_LOSSY
+        } else {
+            LOSS_WEIGHT
+        };
+        self.loss += weight * (x - self.loss);
         if !self.lossy && self.loss > LOSSY_ON {
             self.lossy = true;
         } else if self.lossy && self.loss < LOSSY_OFF {
@@ -645,7 +660,7 @@ impl Upload {
     /// through copies sent before it.
     ///
     /// The vehicle answers every copy it gets, in order, and a copy it does not take with a
-    /// rejection (ArduPilot) or a rejection and a request for what it wants (PX4, the mock;
+    /// rejection (ArduPilot) or a rejection and a request for what it wants (some vehicles;
     /// counted once, as the larger of the two counts, so that losing one of the pair loses
     /// nothing). So the n-th such answer since it took the copy at `pin` or later is to a copy
     /// numbered `pin + n` or later. Once that is beyond the wanted item's latest copy (with
@@ -1235,6 +1250,82 @@ mod tests {
                 copies <= 45 * 300,
                 "seed {seed}: {copies} copies of 300 items"
             );
+        }
+    }
+
+    /// An upload that counts how often redundancy went off after it had been on.
+    struct OffWatch {
+        up: Upload,
+        was_lossy: bool,
+        offs: u32,
+    }
+
+    impl OffWatch {
+        fn watch(&mut self) {
+            if self.was_lossy && !self.up.lossy {
+                self.offs += 1;
+            }
+            self.was_lossy = self.up.lossy;
+        }
+    }
+
+    impl Transfer for OffWatch {
+        type Output = (UploadReport, u32);
+        fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+            self.up.start(now, out);
+        }
+        fn on_message(
+            &mut self,
+            now: Duration,
+            header: &MavHeader,
+            msg: &MavMessage,
+            out: &mut Vec<MavMessage>,
+        ) {
+            self.up.on_message(now, header, msg, out);
+            self.watch();
+        }
+        fn on_tick(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+            self.up.on_tick(now, out);
+            self.watch();
+        }
+        fn deadline(&self) -> Duration {
+            self.up.deadline()
+        }
+        fn poll(&mut self) -> Status<Self::Output> {
+            match self.up.poll() {
+                Status::Done(r) => Status::Done(r.map(|r| (r, self.offs))),
+                Status::Busy => Status::Busy,
+            }
+        }
+        fn progress(&self) -> Progress {
+            self.up.progress()
+        }
+        fn retries(&self) -> u32 {
+            self.up.retries()
+        }
+    }
+
+    #[test]
+    fn redundancy_stays_on_while_the_link_stays_lossy() {
+        // With items doubled at 20 % loss about one step in 25 needs recovery; an estimate with
+        // a short memory fell below the switch-off level after a clean run of 40 to 60 steps
+        // and sent single copies into the loss until it came back on (off 2 to 4 times per
+        // upload on these seeds with a weight of 0.05).
+        let items = sim::mission(1000);
+        let link = LinkModel {
+            loss: 0.2,
+            ..Default::default()
+        };
+        for seed in 0..6 {
+            let mut v = [Vehicle::new(VEHICLE, VehicleOptions::default())];
+            let watch = OffWatch {
+                up: Upload::new(VEHICLE, &items, Timing::default()).unwrap(),
+                was_lossy: false,
+                offs: 0,
+            };
+            let run = sim::run(watch, &mut v, link, seed, LIMIT);
+            let (_, offs) = run.result.expect("uploads");
+            assert_eq!(offs, 0, "seed {seed}: redundancy went off {offs} times");
         }
     }
 
