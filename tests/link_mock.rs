@@ -356,11 +356,16 @@ fn twenty_percent_loss_with_duplicates_and_reordering_still_verifies() {
     let dir = tempfile::tempdir().unwrap();
     let mut mocks = Vec::new();
     let mut entries = Vec::new();
-    // One asks with MISSION_REQUEST as ArduPilot does, one listens (the other layout).
-    for (k, (sysid, old, listens)) in [(31u8, false, true), (32, true, false)]
-        .into_iter()
-        .enumerate()
-    {
+    // One asks with MISSION_REQUEST as ArduPilot does, one listens (the other layout); one
+    // also asks for the item it wants with each rejection, and one answers a wrong item with
+    // nothing and asks again on its own timer, as PX4 does (250 ms).
+    let vehicles = [
+        (31u8, false, true, "ardupilot"),
+        (32, true, false, "ardupilot"),
+        (33, false, false, "rerequest"),
+        (34, false, false, "ignore"),
+    ];
+    for (k, (sysid, old, listens, wrong_seq)) in vehicles.into_iter().enumerate() {
         let seed = sysid.to_string();
         let mut args = vec![
             "--drop",
@@ -371,9 +376,14 @@ fn twenty_percent_loss_with_duplicates_and_reordering_still_verifies() {
             "0.1",
             "--seed",
             &seed,
+            "--wrong-seq",
+            wrong_seq,
         ];
         if old {
             args.push("--old-requests");
+        }
+        if wrong_seq == "ignore" {
+            args.extend(["--rerequest-ms", "250"]);
         }
         let (mock, url) = Mock::start(sysid, listens, &args);
         let items = mission(80, k as i32);
