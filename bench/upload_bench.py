@@ -302,8 +302,12 @@ def main() -> None:
     ap.add_argument("--fleet-items", type=int, default=100)
     ap.add_argument("--mavproxy-cap", type=float, default=30.0)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--repeat", type=int, default=9,
-                    help="runs per cell (the median is shown: on a shared machine one run of a 10 ms upload says little)")
+    ap.add_argument("--repeat", type=int, default=21,
+                    help="sortie's runs per cell (the median is shown: on a shared machine one run of a 10 ms upload says "
+                         "little, and single uploads at 20 %% loss vary several-fold: with 9 the ratio's 90 %% interval "
+                         "spanned 1.8-4.1x)")
+    ap.add_argument("--mavproxy-repeat", type=int, default=5,
+                    help="MAVProxy's lossless runs per cell (each starts a MAVProxy; lossy, one run reaches the cap)")
     ap.add_argument("--skip-mavproxy", action="store_true", help="time sortie only (quick iterations)")
     ap.add_argument("--kinds", nargs="+", default=["mock", "fast"], choices=["mock", "fast"])
     ap.add_argument("--sortie", type=Path, default=SORTIE,
@@ -319,7 +323,8 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
-        print(f"## {a.items}-item mission, one vehicle (vehicle-side time COUNT -> ACK ACCEPTED, median of {a.repeat})\n")
+        print(f"## {a.items}-item mission, one vehicle (vehicle-side time COUNT -> ACK ACCEPTED, median of {a.repeat}"
+              f" for sortie, {a.mavproxy_repeat} for MAVProxy)\n")
         extra = " baseline | baseline / sortie |" if a.baseline else ""
         print("| vehicle | loss | sortie | MAVProxy wp load | MAVProxy / sortie |" + extra)
         print("|---|---|---|---|---|" + ("---|---|" if a.baseline else ""))
@@ -333,7 +338,7 @@ def main() -> None:
                 ours = median(our_runs[loss])
                 base = median(base_runs[loss]) if a.baseline else None
                 theirs = None if a.skip_mavproxy else mavproxy_median(
-                    kind, d, loss, a.seed, a.mavproxy_cap, a.repeat, a.sortie)
+                    kind, d, loss, a.seed, a.mavproxy_cap, a.mavproxy_repeat, a.sortie)
                 theirs_cell = "skipped" if a.skip_mavproxy else fmt(theirs, a.mavproxy_cap)
                 if a.skip_mavproxy or not ours:
                     ratio = "-"
