@@ -4,11 +4,11 @@
 time, and returns the messages to send; `tick` drives its timers. It knows no
 sockets and no clock. Behaviour imitated from ArduPilot's
 MissionItemProtocol: re-request the expected item after a second of silence,
-cancel after 8 s without an accepted item, INVALID_SEQUENCE (and nothing else) for a
-wrong seq (not fatal), DENIED for a
-MISSION_COUNT from a second partner during an upload, NO_SPACE beyond the
-storage, a mission replaced only when a whole upload was accepted, and on
-read-back the vehicle's home in seq 0 and plain frames for the "_INT" ones.
+cancel after 8 s without an accepted item, INVALID_SEQUENCE and nothing else for
+a wrong seq (not fatal), DENIED for a MISSION_COUNT from a second partner during
+an upload, NO_SPACE beyond the storage, a mission replaced only when a whole
+upload was accepted, and on read-back the vehicle's home in seq 0 and plain
+frames for the "_INT" ones.
 """
 
 from __future__ import annotations
