@@ -1253,56 +1253,30 @@ mod tests {
         }
     }
 
-    /// An upload that counts how often redundancy went off after it had been on.
-    struct OffWatch {
-        up: Upload,
-        was_lossy: bool,
-        offs: u32,
-    }
-
-    impl OffWatch {
-        fn watch(&mut self) {
-            if self.was_lossy && !self.up.lossy {
-                self.offs += 1;
+    /// How often redundancy went off after it had been on, as the vehicle's link saw it: every
+    /// item's first transmission goes through `send_copies`, two copies back to back while
+    /// redundancy is on, one while it is off.
+    fn redundancy_offs(sent: &[MavMessage]) -> u32 {
+        let seqs: Vec<u16> = sent
+            .iter()
+            .filter_map(|m| match m {
+                MavMessage::MISSION_ITEM_INT(it) => Some(it.seq),
+                _ => None,
+            })
+            .collect();
+        let mut first_sent = std::collections::HashSet::new();
+        let (mut was_doubled, mut offs) = (false, 0);
+        for (k, &seq) in seqs.iter().enumerate() {
+            if !first_sent.insert(seq) {
+                continue;
             }
-            self.was_lossy = self.up.lossy;
-        }
-    }
-
-    impl Transfer for OffWatch {
-        type Output = (UploadReport, u32);
-        fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
-            self.up.start(now, out);
-        }
-        fn on_message(
-            &mut self,
-            now: Duration,
-            header: &MavHeader,
-            msg: &MavMessage,
-            out: &mut Vec<MavMessage>,
-        ) {
-            self.up.on_message(now, header, msg, out);
-            self.watch();
-        }
-        fn on_tick(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
-            self.up.on_tick(now, out);
-            self.watch();
-        }
-        fn deadline(&self) -> Duration {
-            self.up.deadline()
-        }
-        fn poll(&mut self) -> Status<Self::Output> {
-            match self.up.poll() {
-                Status::Done(r) => Status::Done(r.map(|r| (r, self.offs))),
-                Status::Busy => Status::Busy,
+            let doubled = seqs.get(k + 1) == Some(&seq);
+            if was_doubled && !doubled {
+                offs += 1;
             }
+            was_doubled = doubled;
         }
-        fn progress(&self) -> Progress {
-            self.up.progress()
-        }
-        fn retries(&self) -> u32 {
-            self.up.retries()
-        }
+        offs
     }
 
     #[test]
@@ -1311,20 +1285,14 @@ mod tests {
         // a short memory fell below the switch-off level after a clean run of 40 to 60 steps
         // and sent single copies into the loss until it came back on (off 2 to 4 times per
         // upload on these seeds with a weight of 0.05).
-        let items = sim::mission(1000);
         let link = LinkModel {
             loss: 0.2,
             ..Default::default()
         };
         for seed in 0..6 {
-            let mut v = [Vehicle::new(VEHICLE, VehicleOptions::default())];
-            let watch = OffWatch {
-                up: Upload::new(VEHICLE, &items, Timing::default()).unwrap(),
-                was_lossy: false,
-                offs: 0,
-            };
-            let run = sim::run(watch, &mut v, link, seed, LIMIT);
-            let (_, offs) = run.result.expect("uploads");
+            let (run, _) = upload(1000, VehicleOptions::default(), link, seed);
+            assert!(run.result.is_ok(), "seed {seed}: {:?}", run.result);
+            let offs = redundancy_offs(&run.sent_by_gcs);
             assert_eq!(offs, 0, "seed {seed}: redundancy went off {offs} times");
         }
     }
