@@ -6,8 +6,8 @@
 
 use mavlink::dialects::common::MavMessage;
 use sortie::link::Timing;
+use sortie::link::pipelined::upload::Upload;
 use sortie::link::sim::{self, LinkModel, VEHICLE, Vehicle, VehicleOptions};
-use sortie::link::upload::Upload;
 use std::time::Duration;
 
 mod common;

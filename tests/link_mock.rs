@@ -345,7 +345,7 @@ fn a_fleet_uploads_at_once_verifies_and_keeps_missions_apart() {
     );
     assert_eq!(run.code, 0, "{}", run.stderr);
     let got = sortie::formats::wpl::parse(&std::fs::read_to_string(&back).unwrap()).unwrap();
-    sortie::link::verify::compare(&items, &got).unwrap();
+    sortie::link::verify::compare(&items, &got, sortie::link::Autopilot::ArduPilot).unwrap();
     let run = sortie(&["clear", "--connect", &url], LIMIT);
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert_eq!(mock.finish()["mission"].as_array().map(Vec::len), Some(0));

@@ -2,7 +2,7 @@
 
 use anyhow::Context;
 use sortie::link::fleet::Options;
-use sortie::link::{SigningKey, Timing};
+use sortie::link::{SigningKey, Strategy, Timing};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -49,6 +49,23 @@ pub struct LinkArgs {
     #[arg(long, default_value_t = 8, value_name = "N",
           value_parser = clap::value_parser!(u16).range(1..=64))]
     pub window: u16,
+    /// How to talk to each vehicle: `spec` is the protocol as written (one message in flight,
+    /// the vehicle asks for each item), `pipelined` keeps --window items and requests in flight
+    /// (ArduPilot takes that), `auto` pipelines to ArduPilot, with a fall-back to `spec` if the
+    /// vehicle does not take it, and uses `spec` for every other autopilot.
+    #[arg(long, default_value = "auto", value_name = "STRATEGY", value_parser = parse_strategy)]
+    pub strategy: Strategy,
+}
+
+fn parse_strategy(s: &str) -> Result<Strategy, String> {
+    match s {
+        "auto" => Ok(Strategy::Auto),
+        "spec" => Ok(Strategy::Spec),
+        "pipelined" => Ok(Strategy::Pipelined),
+        other => Err(format!(
+            "`{other}` is not a strategy: auto, spec or pipelined"
+        )),
+    }
 }
 
 impl LinkArgs {
@@ -75,6 +92,7 @@ impl LinkArgs {
             verify,
             key,
             heartbeat_wait: Duration::from_secs_f64(self.heartbeat_s),
+            strategy: self.strategy,
         })
     }
 }

@@ -162,28 +162,30 @@ pub fn run(args: Args) -> Outcome {
 
     let width = ids.iter().map(|s| s.len()).max().unwrap_or(7).max(7);
     println!(
-        "{:width$}  {:>5}  {:>5}  {:>7}  {:>7}  result",
-        "vehicle", "sysid", "items", "retries", "seconds"
+        "{:width$}  {:>5}  {:9}  {:9}  {:>5}  {:>7}  {:>7}  result",
+        "vehicle", "sysid", "autopilot", "transfer", "items", "retries", "seconds"
     );
     let mut failed = Vec::new();
     for o in &outcomes {
         let sysid = o.sysid.map_or("-".to_owned(), |s| s.to_string());
-        let result = match &o.result {
-            Ok(s) => sortie::link::fleet::describe(s),
+        let autopilot = o.autopilot.map_or("-".to_owned(), |a| a.name());
+        let (carried, result) = match &o.result {
+            Ok(s) => (s.carried.describe(), sortie::link::fleet::describe(s)),
             Err(e) => {
                 failed.push(format!("{}: {e}", o.id));
-                format!("FAILED: {e}")
+                ("-".to_owned(), format!("FAILED: {e}"))
             }
         };
         println!(
-            "{:width$}  {sysid:>5}  {:>5}  {:>7}  {:>7.2}  {result}",
+            "{:width$}  {sysid:>5}  {autopilot:9}  {carried:9}  {:>5}  {:>7}  {:>7.2}  {result}",
             o.id, o.items, o.retries, o.seconds
         );
         if let Ok(s) = &o.result
             && let Some(v) = &s.verified
-            && let Some(note) = &v.home_replaced
         {
-            println!("{:width$}  note: {note}", "");
+            for note in &v.notes {
+                println!("{:width$}  note: {note}", "");
+            }
         }
     }
     if failed.is_empty() {

@@ -3,6 +3,7 @@
 //! deadlines. All protocol decisions live in the transfer machines.
 
 use super::LinkError;
+use super::autopilot::Autopilot;
 use super::signing::SigningKey;
 use super::timer::DeadlineTimer;
 use super::transfer::{GCS, Peer, Progress, Status, Transfer};
@@ -14,6 +15,13 @@ use std::time::Duration;
 use tokio::time::{Instant, sleep_until};
 
 const HEARTBEAT_PERIOD: Duration = Duration::from_secs(1);
+
+/// A vehicle found by its heartbeat.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Found {
+    pub peer: Peer,
+    pub autopilot: Autopilot,
+}
 
 pub struct Link {
     conn: mavlink::AsyncConnection<MavMessage>,
@@ -86,12 +94,12 @@ impl Link {
 
     /// Wait for the autopilot's heartbeat: from `sysid` if given, else from the first vehicle
     /// heard. Our own heartbeat goes out meanwhile, so a vehicle listening on `udpin` learns
-    /// where we are.
+    /// where we are. The heartbeat says which autopilot it is.
     pub async fn find_vehicle(
         &mut self,
         sysid: Option<u8>,
         within: Duration,
-    ) -> Result<Peer, LinkError> {
+    ) -> Result<Found, LinkError> {
         let give_up = Instant::now() + within;
         let mut others: Vec<u32> = Vec::new();
         loop {
@@ -104,12 +112,14 @@ impl Link {
                         && hb.mavtype != MavType::MAV_TYPE_GCS
                         && hb.autopilot != MavAutopilot::MAV_AUTOPILOT_INVALID
                     {
+                        let autopilot = Autopilot::from_heartbeat(hb.autopilot);
                         match sysid {
                             None => if let (Ok(system), c) = (u8::try_from(h.system_id), h.component_id) {
-                                return Ok(Peer { system, component: c });
+                                return Ok(Found { peer: Peer { system, component: c }, autopilot });
                             },
                             Some(s) if h.system_id == u32::from(s) => {
-                                return Ok(Peer { system: s, component: h.component_id });
+                                let peer = Peer { system: s, component: h.component_id };
+                                return Ok(Found { peer, autopilot });
                             }
                             Some(_) => if !others.contains(&h.system_id) {
                                 others.push(h.system_id);

@@ -23,6 +23,10 @@ pub enum LinkError {
     Denied,
     #[error("the vehicle cancelled the transfer during {during} (MAV_MISSION_OPERATION_CANCELLED)")]
     Cancelled { during: String },
+    /// The vehicle does not take pipelined transfers (it answered with an error, or stopped
+    /// answering requests while still heard): the transfer goes again as the spec has it.
+    #[error("the vehicle does not take pipelined transfers ({0})")]
+    NotPipelined(String),
     #[error("protocol error: {0}")]
     Protocol(String),
     #[error("the mission to send is invalid: {0}")]

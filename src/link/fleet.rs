@@ -1,13 +1,18 @@
 //! The whole fleet at once: one tokio task and one connection per vehicle, each finding its
 //! vehicle by heartbeat, uploading, and (if asked) reading the mission back to compare.
 //! Progress goes to a callback (the CLI draws it); results come back in the order given.
+//!
+//! Each vehicle is talked to with the strategy its autopilot takes ([`Strategy`]): pipelined
+//! for ArduPilot, the spec's one-at-a-time for everything else. A pipelined transfer that
+//! finds the vehicle does not take it ([`LinkError::NotPipelined`]) goes again as the spec has
+//! it, unless pipelining was asked for by name.
 
-use super::conn::Link;
-use super::download::Download;
+use super::autopilot::{Autopilot, Strategy};
+use super::conn::{Found, Link};
+use super::pipelined::upload::UploadReport;
 use super::signing::SigningKey;
-use super::upload::{Upload, UploadReport};
 use super::verify::{self, VerifyReport};
-use super::{LinkError, Progress, Timing};
+use super::{LinkError, Progress, Timing, pipelined, spec};
 use mavlink::dialects::common::MISSION_ITEM_INT_DATA;
 use std::sync::Arc;
 use std::time::Duration;
@@ -32,6 +37,7 @@ pub struct Options {
     pub key: Option<SigningKey>,
     /// How long to wait for the first heartbeat.
     pub heartbeat_wait: Duration,
+    pub strategy: Strategy,
 }
 
 impl Default for Options {
@@ -41,6 +47,7 @@ impl Default for Options {
             verify: false,
             key: None,
             heartbeat_wait: Duration::from_secs(10),
+            strategy: Strategy::Auto,
         }
     }
 }
@@ -52,6 +59,16 @@ pub enum Stage {
     Verifying,
 }
 
+impl Stage {
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Connecting => "connect",
+            Stage::Uploading => "upload",
+            Stage::Verifying => "verify",
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub enum Event {
     Stage(Stage),
@@ -61,65 +78,208 @@ pub enum Event {
 
 pub type Events = Arc<dyn Fn(usize, Event) + Send + Sync>;
 
+/// How a transfer was carried: the strategy, and why it changed if it did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Carried {
+    pub strategy: Strategy,
+    /// Set when a pipelined transfer found the vehicle does not take it and went again as the
+    /// spec has it.
+    pub fell_back: Option<String>,
+}
+
+impl Carried {
+    pub fn describe(&self) -> String {
+        match &self.fell_back {
+            None => self.strategy.name().to_owned(),
+            Some(_) => format!("{} (after pipelined)", self.strategy.name()),
+        }
+    }
+}
+
 #[derive(Debug)]
 pub struct Summary {
+    pub autopilot: Autopilot,
     pub upload: UploadReport,
+    pub carried: Carried,
     pub verified: Option<VerifyReport>,
+}
+
+/// A vehicle that failed: the step, the cause, and whether the vehicle had already accepted the
+/// upload (a read-back that failed after it did leaves the new mission on the vehicle).
+#[derive(Debug)]
+pub struct Failed {
+    pub stage: Stage,
+    pub error: LinkError,
+    pub accepted: Option<UploadReport>,
+}
+
+impl std::fmt::Display for Failed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.accepted.is_some() {
+            write!(
+                f,
+                "uploaded (accepted by the vehicle), {} failed: {}",
+                self.stage.name(),
+                self.error
+            )
+        } else {
+            write!(f, "{} failed: {}", self.stage.name(), self.error)
+        }
+    }
 }
 
 #[derive(Debug)]
 pub struct Outcome {
     pub id: String,
     pub sysid: Option<u8>,
+    pub autopilot: Option<Autopilot>,
     pub items: usize,
-    pub result: Result<Summary, LinkError>,
+    pub result: Result<Summary, Failed>,
     pub retries: u32,
     /// The transfer's time (upload and verify), from the first message after the vehicle's
     /// heartbeat was heard to the end.
     pub seconds: f64,
 }
 
-/// The vehicle's sysid, the result, the resends, and when the transfer began (after the
-/// heartbeat was heard).
+/// Upload `mission` to a vehicle found on `link`, with the strategy it takes.
+pub async fn upload_to(
+    link: &mut Link,
+    found: Found,
+    mission: &[MISSION_ITEM_INT_DATA],
+    opts: &Options,
+    on_progress: &mut (dyn FnMut(Progress) + Send),
+) -> (Result<(UploadReport, Carried), LinkError>, u32) {
+    let strategy = found.autopilot.strategy(opts.strategy);
+    let spec = async |link: &mut Link, on_progress: &mut (dyn FnMut(Progress) + Send)| {
+        match spec::upload::Upload::new(found.peer, mission, opts.timing) {
+            Ok(up) => link.run(up, on_progress).await,
+            Err(e) => (Err(e), 0),
+        }
+    };
+    if strategy == Strategy::Spec {
+        let (r, n) = spec(link, on_progress).await;
+        return (r.map(|u| (u, carried(Strategy::Spec, None))), n);
+    }
+    let up = match pipelined::upload::Upload::new(found.peer, mission, opts.timing) {
+        Ok(up) => up,
+        Err(e) => return (Err(e), 0),
+    };
+    let (r, n) = link.run(up, on_progress).await;
+    match r {
+        Err(LinkError::NotPipelined(why)) if opts.strategy == Strategy::Auto => {
+            tracing::info!(
+                system = found.peer.system,
+                "upload goes again as the spec has it: {why}"
+            );
+            let (r, m) = spec(link, on_progress).await;
+            (r.map(|u| (u, carried(Strategy::Spec, Some(why)))), n + m)
+        }
+        r => (r.map(|u| (u, carried(Strategy::Pipelined, None))), n),
+    }
+}
+
+/// Read the mission of a vehicle found on `link`, with the strategy it takes.
+pub async fn download_from(
+    link: &mut Link,
+    found: Found,
+    opts: &Options,
+    on_progress: &mut (dyn FnMut(Progress) + Send),
+) -> (
+    Result<(Vec<MISSION_ITEM_INT_DATA>, Carried), LinkError>,
+    u32,
+) {
+    let strategy = found.autopilot.strategy(opts.strategy);
+    let spec = spec::download::Download::new(found.peer, found.autopilot, opts.timing);
+    if strategy == Strategy::Spec {
+        let (r, n) = link.run(spec, on_progress).await;
+        return (r.map(|d| (d, carried(Strategy::Spec, None))), n);
+    }
+    let (r, n) = link
+        .run(
+            pipelined::download::Download::new(found.peer, opts.timing),
+            on_progress,
+        )
+        .await;
+    match r {
+        Err(LinkError::NotPipelined(why)) if opts.strategy == Strategy::Auto => {
+            tracing::info!(
+                system = found.peer.system,
+                "download goes again as the spec has it: {why}"
+            );
+            let (r, m) = link.run(spec, on_progress).await;
+            (r.map(|d| (d, carried(Strategy::Spec, Some(why)))), n + m)
+        }
+        r => (r.map(|d| (d, carried(Strategy::Pipelined, None))), n),
+    }
+}
+
+fn carried(strategy: Strategy, fell_back: Option<String>) -> Carried {
+    Carried {
+        strategy,
+        fell_back,
+    }
+}
+
+struct Attempt {
+    sysid: Option<u8>,
+    autopilot: Option<Autopilot>,
+    retries: u32,
+    began: Option<Instant>,
+}
+
 async fn upload_one(
     index: usize,
     job: &Job,
     opts: &Options,
     events: &Events,
-) -> (Option<u8>, Result<Summary, LinkError>, u32, Option<Instant>) {
-    let mut retries = 0;
-    let mut sysid = job.sysid;
-    let mut began = None;
-    let r = async {
-        events(index, Event::Stage(Stage::Connecting));
-        let mut link = Link::open(&job.url, opts.key.as_ref()).await?;
-        let peer = link.find_vehicle(job.sysid, opts.heartbeat_wait).await?;
-        sysid = Some(peer.system);
-        began = Some(Instant::now());
-        let upload = Upload::new(peer, &job.mission, opts.timing)?;
-        events(index, Event::Stage(Stage::Uploading));
-        let mut on_up = |p| events(index, Event::Progress(Stage::Uploading, p));
-        let (r, n) = link.run(upload, &mut on_up).await;
-        retries += n;
-        let report = r?;
-        let verified = if opts.verify {
-            events(index, Event::Stage(Stage::Verifying));
-            let mut on_down = |p| events(index, Event::Progress(Stage::Verifying, p));
-            let (r, n) = link
-                .run(Download::new(peer, opts.timing), &mut on_down)
-                .await;
-            retries += n;
-            Some(verify::compare(&job.mission, &r?)?)
-        } else {
-            None
-        };
-        Ok(Summary {
-            upload: report,
-            verified,
-        })
-    }
-    .await;
-    (sysid, r, retries, began)
+    at: &mut Attempt,
+) -> Result<Summary, Failed> {
+    let failed = |stage, error| Failed {
+        stage,
+        error,
+        accepted: None,
+    };
+    events(index, Event::Stage(Stage::Connecting));
+    let mut link = Link::open(&job.url, opts.key.as_ref())
+        .await
+        .map_err(|e| failed(Stage::Connecting, e))?;
+    let found = link
+        .find_vehicle(job.sysid, opts.heartbeat_wait)
+        .await
+        .map_err(|e| failed(Stage::Connecting, e))?;
+    at.sysid = Some(found.peer.system);
+    at.autopilot = Some(found.autopilot);
+    at.began = Some(Instant::now());
+    events(index, Event::Stage(Stage::Uploading));
+    let mut on_up = |p| events(index, Event::Progress(Stage::Uploading, p));
+    let (r, n) = upload_to(&mut link, found, &job.mission, opts, &mut on_up).await;
+    at.retries += n;
+    let (upload, carried) = r.map_err(|e| failed(Stage::Uploading, e))?;
+    let verified = if opts.verify {
+        events(index, Event::Stage(Stage::Verifying));
+        let mut on_down = |p| events(index, Event::Progress(Stage::Verifying, p));
+        let (r, n) = download_from(&mut link, found, opts, &mut on_down).await;
+        at.retries += n;
+        let checked = r.and_then(|(got, _)| verify::compare(&job.mission, &got, found.autopilot));
+        match checked {
+            Ok(v) => Some(v),
+            Err(error) => {
+                return Err(Failed {
+                    stage: Stage::Verifying,
+                    error,
+                    accepted: Some(upload),
+                });
+            }
+        }
+    } else {
+        None
+    };
+    Ok(Summary {
+        autopilot: found.autopilot,
+        upload,
+        carried,
+        verified,
+    })
 }
 
 /// Upload every job concurrently; one outcome per job, in the same order.
@@ -130,7 +290,13 @@ pub async fn upload_all(jobs: Vec<Job>, opts: Options, events: Events) -> Vec<Ou
         let opts = Arc::clone(&opts);
         let events = Arc::clone(&events);
         handles.push(tokio::spawn(async move {
-            let (sysid, result, retries, began) = upload_one(index, &job, &opts, &events).await;
+            let mut at = Attempt {
+                sysid: job.sysid,
+                autopilot: None,
+                retries: 0,
+                began: None,
+            };
+            let result = upload_one(index, &job, &opts, &events, &mut at).await;
             let finished = match &result {
                 Ok(s) => Ok(describe(s)),
                 Err(e) => Err(e.to_string()),
@@ -138,11 +304,12 @@ pub async fn upload_all(jobs: Vec<Job>, opts: Options, events: Events) -> Vec<Ou
             events(index, Event::Finished(finished));
             Outcome {
                 id: job.id,
-                sysid,
+                sysid: at.sysid,
+                autopilot: at.autopilot,
                 items: job.mission.len(),
                 result,
-                retries,
-                seconds: began.map_or(0.0, |t| t.elapsed().as_secs_f64()),
+                retries: at.retries,
+                seconds: at.began.map_or(0.0, |t| t.elapsed().as_secs_f64()),
             }
         }));
     }
@@ -161,10 +328,8 @@ pub async fn upload_all(jobs: Vec<Job>, opts: Options, events: Events) -> Vec<Ou
 pub fn describe(s: &Summary) -> String {
     let mut line = match &s.verified {
         None => "uploaded".to_owned(),
-        Some(v) if v.home_replaced.is_some() => {
-            "uploaded, verified (home replaced by the vehicle's)".to_owned()
-        }
-        Some(_) => "uploaded, verified".to_owned(),
+        Some(v) if v.notes.is_empty() => "uploaded, verified".to_owned(),
+        Some(v) => format!("uploaded, verified ({} notes)", v.notes.len()),
     };
     for at in &s.upload.reboots {
         line.push_str(&format!(
@@ -177,6 +342,9 @@ pub fn describe(s: &Summary) -> String {
             "; restarted {other}x (final ACK lost or upload dropped by the vehicle)"
         ));
     }
+    if let Some(why) = &s.carried.fell_back {
+        line.push_str(&format!("; pipelined upload not taken ({why})"));
+    }
     line
 }
 
@@ -184,6 +352,8 @@ pub fn describe(s: &Summary) -> String {
 /// request (not counting the wait for the vehicle's heartbeat).
 pub struct Downloaded {
     pub items: Vec<MISSION_ITEM_INT_DATA>,
+    pub autopilot: Autopilot,
+    pub carried: Carried,
     pub retries: u32,
     pub seconds: f64,
 }
@@ -196,13 +366,13 @@ pub async fn download(
     on_progress: &mut (dyn FnMut(Progress) + Send),
 ) -> Result<Downloaded, LinkError> {
     let mut link = Link::open(url, opts.key.as_ref()).await?;
-    let peer = link.find_vehicle(sysid, opts.heartbeat_wait).await?;
+    let found = link.find_vehicle(sysid, opts.heartbeat_wait).await?;
     let started = std::time::Instant::now();
-    let (r, retries) = link
-        .run(Download::new(peer, opts.timing), on_progress)
-        .await;
-    r.map(|items| Downloaded {
+    let (r, retries) = download_from(&mut link, found, opts, on_progress).await;
+    r.map(|(items, carried)| Downloaded {
         items,
+        autopilot: found.autopilot,
+        carried,
         retries,
         seconds: started.elapsed().as_secs_f64(),
     })
@@ -211,9 +381,12 @@ pub async fn download(
 /// Clear the mission of the vehicle on `url`.
 pub async fn clear(url: &str, sysid: Option<u8>, opts: &Options) -> Result<u32, LinkError> {
     let mut link = Link::open(url, opts.key.as_ref()).await?;
-    let peer = link.find_vehicle(sysid, opts.heartbeat_wait).await?;
+    let found = link.find_vehicle(sysid, opts.heartbeat_wait).await?;
     let (r, n) = link
-        .run(super::clear::Clear::new(peer, opts.timing), &mut |_| {})
+        .run(
+            super::clear::Clear::new(found.peer, opts.timing),
+            &mut |_| {},
+        )
         .await;
     r.map(|()| n)
 }

@@ -6,18 +6,20 @@
 //! connection; [`fleet`] runs one task per vehicle; [`verify`] compares a read-back mission;
 //! [`sim`] is an in-memory vehicle and lossy link for tests and benchmarks.
 
+pub mod autopilot;
 pub mod clear;
 pub mod conn;
-pub mod download;
 mod error;
 pub mod fleet;
+pub mod pipelined;
 pub mod signing;
 pub mod sim;
+pub mod spec;
 mod timer;
 pub mod transfer;
-pub mod upload;
 pub mod verify;
 
+pub use autopilot::{Autopilot, Strategy};
 pub use error::{LinkError, result_name};
 pub use signing::SigningKey;
 pub use transfer::{Peer, Progress, Timing};

@@ -14,8 +14,28 @@ pub const VEHICLE: Peer = Peer {
     component: 1,
 };
 
+/// Whose vehicle side the simulated vehicle plays, as their source has it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Kind {
+    /// ArduPilot's `MissionItemProtocol` (with the options below): any download request in any
+    /// order, INVALID_SEQUENCE for a wrong upload seq, a re-request after a second.
+    #[default]
+    ArduPilot,
+    /// PX4's `mavlink_mission.cpp`: a download served strictly in order and aborted (ACK ERROR)
+    /// on any other request; busy until a GCS ACK or 5 s after the last item; a wrong upload
+    /// seq ignored and the wanted item asked for again every 250 ms; a repeat of the last item
+    /// after an upload answered ACCEPTED again.
+    Px4,
+    /// MAVSDK's `MavlinkMissionTransferServer`: a download cursor that a request for an older
+    /// item moves back and a later one leaves (ignored), a transfer given up silently on the
+    /// sixth request for one item or after five 0.5 s timeouts; an upload item asked for every
+    /// 0.5 s, five times, then given up silently.
+    Mavsdk,
+}
+
 #[derive(Clone, Default)]
 pub struct VehicleOptions {
+    pub kind: Kind,
     pub max_items: Option<u16>,
     pub nack: Option<(u16, MavMissionResult)>,
     pub silent_after: Option<u16>,
@@ -28,22 +48,76 @@ pub struct VehicleOptions {
     pub busy_for: Duration,
 }
 
+/// An upload the vehicle receives.
+struct Receiving {
+    count: u16,
+    expected: u16,
+    items: Vec<MISSION_ITEM_INT_DATA>,
+    /// Requests sent for `expected` (MAVSDK gives up after five).
+    requests: u32,
+    last_request: Duration,
+}
+
+/// A download the vehicle serves (PX4 and MAVSDK keep one; ArduPilot is stateless).
+struct Sending {
+    /// The next item it expects to be asked for.
+    next: u16,
+    /// Sends of the current item, and timeouts (MAVSDK counts both against five).
+    sends: u32,
+    last_activity: Duration,
+}
+
 pub struct Vehicle {
     pub peer: Peer,
     pub opts: VehicleOptions,
     pub mission: Vec<MISSION_ITEM_INT_DATA>,
-    receiving: Option<(u16, u16, Vec<MISSION_ITEM_INT_DATA>)>,
+    receiving: Option<Receiving>,
+    sending: Option<Sending>,
+    /// The number of items of the last upload it accepted, while a repeat of its last item may
+    /// still be answered ACCEPTED (PX4).
+    finished: Option<u16>,
     last_activity: Duration,
     silent: bool,
     pub uploads_completed: u32,
+    /// Downloads the vehicle aborted or gave up on.
+    pub downloads_aborted: u32,
     /// Who replies go to: the sender of the last message.
     partner: Peer,
     next_heartbeat: Duration,
 }
 
-const REREQUEST: Duration = Duration::from_millis(1000);
 const HEARTBEAT: Duration = Duration::from_millis(1000);
-const UPLOAD_TIMEOUT: Duration = Duration::from_millis(8000);
+
+impl Kind {
+    /// How long the vehicle waits for an upload item before asking again.
+    fn rerequest(self) -> Duration {
+        match self {
+            Kind::ArduPilot => Duration::from_millis(1000),
+            Kind::Px4 => Duration::from_millis(250),
+            Kind::Mavsdk => Duration::from_millis(500),
+        }
+    }
+
+    /// Silence after which a transfer is dropped.
+    fn transfer_timeout(self) -> Duration {
+        match self {
+            Kind::ArduPilot => Duration::from_millis(8000),
+            Kind::Px4 => Duration::from_millis(5000),
+            Kind::Mavsdk => Duration::from_millis(2500),
+        }
+    }
+
+    fn autopilot(self) -> MavAutopilot {
+        match self {
+            Kind::ArduPilot => MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+            Kind::Px4 => MavAutopilot::MAV_AUTOPILOT_PX4,
+            Kind::Mavsdk => MavAutopilot::MAV_AUTOPILOT_GENERIC,
+        }
+    }
+}
+
+/// MAVSDK's `retries`: sends of one item (or timeouts) before a transfer is given up.
+const MAVSDK_RETRIES: u32 = 5;
 
 impl Vehicle {
     pub fn new(peer: Peer, opts: VehicleOptions) -> Self {
@@ -52,12 +126,19 @@ impl Vehicle {
             opts,
             mission: Vec::new(),
             receiving: None,
+            sending: None,
+            finished: None,
             last_activity: Duration::ZERO,
             silent: false,
             uploads_completed: 0,
+            downloads_aborted: 0,
             partner: GCS,
             next_heartbeat: Duration::ZERO,
         }
+    }
+
+    fn kind(&self) -> Kind {
+        self.opts.kind
     }
 
     fn ack(&self, r: MavMissionResult) -> MavMessage {
@@ -90,6 +171,26 @@ impl Vehicle {
         }
     }
 
+    fn item(&self, seq: u16) -> Option<MavMessage> {
+        self.mission.get(usize::from(seq)).map(|it| {
+            MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+                target_system: self.partner.system,
+                target_component: self.partner.component,
+                ..it.clone()
+            })
+        })
+    }
+
+    /// Ask for the item the upload wants (and count the request).
+    fn ask(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        if let Some(r) = self.receiving.as_mut() {
+            r.requests += 1;
+            r.last_request = now;
+            let e = r.expected;
+            out.push(self.request(e));
+        }
+    }
+
     /// A message from `from`; replies are addressed to it.
     pub fn on_message_from(
         &mut self,
@@ -107,86 +208,178 @@ impl Vehicle {
             return;
         }
         self.last_activity = now;
+        #[allow(deprecated)]
         match msg {
-            MavMessage::MISSION_COUNT(c) => {
-                if now < self.opts.busy_for {
-                    return out.push(self.ack(MavMissionResult::MAV_MISSION_NO_SPACE));
-                }
-                if self.opts.max_items.is_some_and(|m| c.count > m) {
-                    return out.push(self.ack(MavMissionResult::MAV_MISSION_NO_SPACE));
-                }
-                if c.count == 0 {
-                    self.mission.clear();
-                    return out.push(self.ack(MavMissionResult::MAV_MISSION_ACCEPTED));
-                }
-                self.receiving = Some((c.count, 0, Vec::new()));
-                out.push(self.request(0));
-            }
-            MavMessage::MISSION_ITEM_INT(it) => {
-                let Some((count, expected, items)) = self.receiving.as_mut() else {
-                    if self.opts.nack_idle_items {
-                        out.push(self.ack(MavMissionResult::MAV_MISSION_ERROR));
-                    }
-                    return;
-                };
-                if it.seq != *expected {
-                    let e = *expected;
-                    out.push(self.ack(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE));
-                    if self.opts.quiet_invalid_sequence {
-                        return;
-                    }
-                    return out.push(self.request(e));
-                }
-                if let Some((seq, r)) = self.opts.nack
-                    && seq == it.seq
-                {
-                    self.receiving = None;
-                    return out.push(self.ack(r));
-                }
-                items.push(it.clone());
-                *expected += 1;
-                if self.opts.silent_after.is_some_and(|s| it.seq >= s) {
-                    self.silent = true;
-                    return;
-                }
-                if *expected == *count {
-                    self.mission = std::mem::take(items);
-                    self.receiving = None;
-                    self.uploads_completed += 1;
-                    return out.push(self.ack(MavMissionResult::MAV_MISSION_ACCEPTED));
-                }
-                let e = *expected;
-                out.push(self.request(e));
-            }
-            MavMessage::MISSION_REQUEST_LIST(_) => {
-                out.push(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
-                    count: self.mission.len() as u16,
-                    target_system: self.partner.system,
-                    target_component: self.partner.component,
-                    mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-                    opaque_id: 0,
-                }))
-            }
-            MavMessage::MISSION_REQUEST_INT(r) => {
-                if let Some(it) = self.mission.get(usize::from(r.seq)) {
-                    out.push(MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
-                        target_system: self.partner.system,
-                        target_component: self.partner.component,
-                        ..it.clone()
-                    }))
-                }
-            }
+            MavMessage::MISSION_COUNT(c) => self.on_count(now, c.count, out),
+            MavMessage::MISSION_ITEM_INT(it) => self.on_item(now, it, out),
+            MavMessage::MISSION_REQUEST_LIST(_) => self.on_list(now, out),
+            MavMessage::MISSION_REQUEST_INT(r) => self.on_request(now, r.seq, out),
+            MavMessage::MISSION_REQUEST(r) => self.on_request(now, r.seq, out),
             MavMessage::MISSION_CLEAR_ALL(_) => {
+                if self.kind() == Kind::Px4 && self.sending.is_some() {
+                    // `handle_mission_clear_all`: busy, a STATUSTEXT and no ACK.
+                    return;
+                }
                 self.mission.clear();
                 out.push(self.ack(MavMissionResult::MAV_MISSION_ACCEPTED));
             }
-            MavMessage::MISSION_ACK(a)
-                if a.mavtype == MavMissionResult::MAV_MISSION_OPERATION_CANCELLED =>
-            {
-                self.receiving = None;
+            MavMessage::MISSION_ACK(a) => {
+                // Any GCS ACK ends a download on PX4 and MAVSDK.
+                self.sending = None;
+                if a.mavtype == MavMissionResult::MAV_MISSION_OPERATION_CANCELLED {
+                    self.receiving = None;
+                }
             }
             _ => {}
         }
+    }
+
+    fn on_count(&mut self, now: Duration, count: u16, out: &mut Vec<MavMessage>) {
+        if now < self.opts.busy_for {
+            return out.push(self.ack(MavMissionResult::MAV_MISSION_NO_SPACE));
+        }
+        if self.kind() == Kind::Px4 && self.sending.is_some() {
+            // `handle_mission_count` outside IDLE and GETLIST: "IGN MISSION_COUNT: Busy".
+            return out.push(self.ack(MavMissionResult::MAV_MISSION_ERROR));
+        }
+        if let Some(r) = &self.receiving {
+            match self.kind() {
+                // Before item 0 PX4 asks for it again; after, busy and the upload goes on.
+                Kind::Px4 if r.expected == 0 => return self.ask(now, out),
+                Kind::Px4 => return out.push(self.ack(MavMissionResult::MAV_MISSION_ERROR)),
+                // A "busy" callback to the app; nothing is sent.
+                Kind::Mavsdk => return,
+                Kind::ArduPilot => {}
+            }
+        }
+        if self.opts.max_items.is_some_and(|m| count > m) {
+            return out.push(self.ack(MavMissionResult::MAV_MISSION_NO_SPACE));
+        }
+        self.finished = None;
+        if count == 0 {
+            self.mission.clear();
+            return out.push(self.ack(MavMissionResult::MAV_MISSION_ACCEPTED));
+        }
+        self.receiving = Some(Receiving {
+            count,
+            expected: 0,
+            items: Vec::new(),
+            requests: 0,
+            last_request: now,
+        });
+        self.ask(now, out);
+    }
+
+    fn on_item(&mut self, now: Duration, it: &MISSION_ITEM_INT_DATA, out: &mut Vec<MavMessage>) {
+        let kind = self.kind();
+        let Some(r) = self.receiving.as_mut() else {
+            match (kind, self.finished) {
+                // `handle_mission_item_both` in IDLE: a repeat of the last item is answered
+                // ACCEPTED again, anything else ERROR.
+                (Kind::Px4, Some(n)) if it.seq + 1 == n => {
+                    out.push(self.ack(MavMissionResult::MAV_MISSION_ACCEPTED))
+                }
+                (Kind::Px4, _) => out.push(self.ack(MavMissionResult::MAV_MISSION_ERROR)),
+                (Kind::ArduPilot, _) if self.opts.nack_idle_items => {
+                    out.push(self.ack(MavMissionResult::MAV_MISSION_ERROR))
+                }
+                _ => {}
+            }
+            return;
+        };
+        if it.seq != r.expected {
+            if kind != Kind::ArduPilot {
+                return;
+            }
+            out.push(self.ack(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE));
+            if !self.opts.quiet_invalid_sequence {
+                self.ask(now, out);
+            }
+            return;
+        }
+        if let Some((seq, result)) = self.opts.nack
+            && seq == it.seq
+        {
+            self.receiving = None;
+            return out.push(self.ack(result));
+        }
+        r.items.push(it.clone());
+        r.expected += 1;
+        r.requests = 0;
+        if self.opts.silent_after.is_some_and(|s| it.seq >= s) {
+            self.silent = true;
+            return;
+        }
+        if r.expected == r.count {
+            let count = r.count;
+            self.mission = std::mem::take(&mut r.items);
+            self.receiving = None;
+            self.finished = Some(count);
+            self.uploads_completed += 1;
+            return out.push(self.ack(MavMissionResult::MAV_MISSION_ACCEPTED));
+        }
+        self.ask(now, out);
+    }
+
+    fn on_list(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        if self.kind() != Kind::ArduPilot {
+            self.sending = Some(Sending {
+                next: 0,
+                sends: 1,
+                last_activity: now,
+            });
+        }
+        out.push(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: self.mission.len() as u16,
+            target_system: self.partner.system,
+            target_component: self.partner.component,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            opaque_id: 0,
+        }));
+        if self.mission.is_empty() {
+            self.sending = None;
+        }
+    }
+
+    fn on_request(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
+        let kind = self.kind();
+        if kind == Kind::ArduPilot {
+            return out.extend(self.item(seq));
+        }
+        let Some(s) = self.sending.as_mut() else {
+            return;
+        };
+        s.last_activity = now;
+        match kind {
+            Kind::Px4 => {
+                if seq == s.next && usize::from(seq) < self.mission.len() {
+                    s.next += 1;
+                } else if seq + 1 != s.next {
+                    // "Req. WP was unexpected": abort.
+                    self.sending = None;
+                    self.downloads_aborted += 1;
+                    return out.push(self.ack(MavMissionResult::MAV_MISSION_ERROR));
+                }
+            }
+            Kind::Mavsdk => {
+                if seq > s.next {
+                    return; // "sequence incorrect"
+                }
+                if seq < s.next {
+                    if s.sends >= MAVSDK_RETRIES {
+                        self.sending = None;
+                        self.downloads_aborted += 1;
+                        return; // "retries exceeded": given up silently
+                    }
+                } else {
+                    s.sends = 0;
+                }
+                s.sends += 1;
+                s.next = seq + 1;
+            }
+            Kind::ArduPilot => {}
+        }
+        out.extend(self.item(seq));
     }
 
     pub fn on_tick(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
@@ -198,21 +391,43 @@ impl Vehicle {
             out.push(MavMessage::HEARTBEAT(HEARTBEAT_DATA {
                 custom_mode: 0,
                 mavtype: MavType::MAV_TYPE_FIXED_WING,
-                autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+                autopilot: self.kind().autopilot(),
                 base_mode: MavModeFlag::empty(),
                 system_status: MavState::MAV_STATE_STANDBY,
                 mavlink_version: 3,
             }));
         }
-        if let Some((_, expected, _)) = &self.receiving {
+        let kind = self.kind();
+        if let Some(s) = self.sending.as_mut() {
+            let idle = now - s.last_activity;
+            match kind {
+                Kind::Mavsdk if idle >= Duration::from_millis(500) => {
+                    s.sends += 1;
+                    s.last_activity = now;
+                    if s.sends > MAVSDK_RETRIES {
+                        self.sending = None;
+                        self.downloads_aborted += 1;
+                    }
+                }
+                Kind::Px4 if idle >= kind.transfer_timeout() => self.sending = None,
+                _ => {}
+            }
+        }
+        if let Some(r) = &self.receiving {
             let idle = now - self.last_activity;
-            if idle >= UPLOAD_TIMEOUT {
+            let since_request = now - r.last_request;
+            if idle >= kind.transfer_timeout() {
                 self.receiving = None;
-                out.push(self.ack(MavMissionResult::MAV_MISSION_OPERATION_CANCELLED));
-            } else if idle >= REREQUEST {
-                let e = *expected;
-                self.last_activity = now;
-                out.push(self.request(e));
+                if kind == Kind::ArduPilot {
+                    out.push(self.ack(MavMissionResult::MAV_MISSION_OPERATION_CANCELLED));
+                }
+            } else if since_request >= kind.rerequest() {
+                if kind == Kind::Mavsdk && r.requests >= MAVSDK_RETRIES {
+                    // `ReceiveIncomingMission::process_timeout`: given up, nothing sent.
+                    self.receiving = None;
+                    return;
+                }
+                self.ask(now, out);
             }
         }
     }
@@ -311,7 +526,7 @@ pub fn download_mission(
 ) -> Run<Vec<MISSION_ITEM_INT_DATA>> {
     let mut v = [Vehicle::new(VEHICLE, VehicleOptions::default())];
     v[0].mission = mission(n);
-    let download = super::download::Download::new(VEHICLE, super::Timing::default());
+    let download = super::pipelined::download::Download::new(VEHICLE, super::Timing::default());
     run(download, &mut v, link, seed, limit)
 }
 

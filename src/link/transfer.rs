@@ -7,7 +7,7 @@
 
 use super::LinkError;
 use mavlink::MavHeader;
-use mavlink::dialects::common::{MavMessage, MavMissionType};
+use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavMessage, MavMissionType};
 use std::time::Duration;
 
 /// The system and component a transfer talks to (the vehicle's autopilot), and ours.
@@ -159,6 +159,38 @@ impl Rto {
     }
 }
 
+/// When the vehicle was last heard, and whether a message shows it booted again: its MAVLink
+/// sequence numbers start from zero at boot. A vehicle silent at least [`REBOOT_SILENCE`], then
+/// heard with a sequence number below [`REBOOT_SEQ`] that does not continue the one heard before,
+/// has rebooted (a link that dropped out comes back a few messages further on, and a sequence
+/// that wrapped round is such a continuation).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Heard {
+    last: Option<(Duration, u8)>,
+}
+
+const REBOOT_SILENCE: Duration = Duration::from_millis(1000);
+const REBOOT_SEQ: u8 = 16;
+const CONTINUATION: u8 = 64;
+
+impl Heard {
+    /// Note a message from the vehicle; true when it shows a reboot.
+    pub(crate) fn note(&mut self, now: Duration, sequence: u8) -> bool {
+        let rebooted = self.last.is_some_and(|(t, before)| {
+            now - t >= REBOOT_SILENCE
+                && sequence < REBOOT_SEQ
+                && sequence.wrapping_sub(before) > CONTINUATION
+        });
+        self.last = Some((now, sequence));
+        rebooted
+    }
+
+    /// When the vehicle was last heard.
+    pub(crate) fn at(&self) -> Option<Duration> {
+        self.last.map(|(t, _)| t)
+    }
+}
+
 /// The outcome of feeding a machine.
 #[derive(Debug)]
 pub enum Status<T> {
@@ -211,6 +243,38 @@ pub(crate) fn for_us(target_system: u8, target_component: u8) -> bool {
 
 pub(crate) fn is_mission(t: MavMissionType) -> bool {
     t == MavMissionType::MAV_MISSION_TYPE_MISSION
+}
+
+/// `items` addressed to `peer` as mission items, checked to be numbered 0, 1, 2 … and to fit
+/// a 16-bit sequence number.
+pub(crate) fn addressed_items(
+    peer: Peer,
+    items: &[MISSION_ITEM_INT_DATA],
+) -> Result<Vec<MISSION_ITEM_INT_DATA>, LinkError> {
+    if items.len() > usize::from(u16::MAX) {
+        return Err(LinkError::InvalidMission(format!(
+            "{} items do not fit a 16-bit sequence number",
+            items.len()
+        )));
+    }
+    items
+        .iter()
+        .enumerate()
+        .map(|(i, it)| {
+            if usize::from(it.seq) != i {
+                return Err(LinkError::InvalidMission(format!(
+                    "item {i} carries sequence number {}",
+                    it.seq
+                )));
+            }
+            Ok(MISSION_ITEM_INT_DATA {
+                target_system: peer.system,
+                target_component: peer.component,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                ..*it
+            })
+        })
+        .collect()
 }
 
 /// A MISSION_ACK from us to the vehicle.

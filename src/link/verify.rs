@@ -1,24 +1,79 @@
-//! Compare a mission read back from a vehicle with the one uploaded, item by item.
+//! Compare a mission read back from a vehicle with the one uploaded, item by item, by what the
+//! items mean to the vehicle rather than by their bytes.
 //!
-//! What counts as equal is what survives the wire and ArduPilot's storage unchanged:
-//! command and autocontinue exactly; x/y exactly (integers, degE7 in global frames); params and
-//! z as f32 within a few ulps; the frame exactly, except the rewrites ArduPilot makes on
-//! read-back (the `_INT` frames 5/6/11 come back as 0/3/10; RTL and non-positional items in
-//! MAV_FRAME_MISSION come back in frame 0). A NaN param reads back as NaN or 0 (ArduPilot does
-//! not store "unset"). `current` is not compared: the vehicle owns it.
-//! Item 0 is the home position on ArduPilot, which the vehicle replaces with its own: it is
-//! compared on its own and a difference is reported as a note, never as a failure.
+//! Equal for every vehicle: command and autocontinue exactly; x/y exactly (integers, degE7 in
+//! global frames); params and z as f32 within a few ulps, a NaN param as NaN or 0 (ArduPilot
+//! and PX4 store no "unset"); the frame, with a global frame and its `_INT` twin taken as one
+//! (0 ≡ 5, 3 ≡ 6, 10 ≡ 11: PX4 answers MISSION_REQUEST_INT in the `_INT` frames, ArduPilot in
+//! the plain ones). `current` is not compared: the vehicle owns it.
+//! What a given autopilot is known not to keep ([`Autopilot::rewrite`], item 0 on ArduPilot,
+//! frame 2 read back as 0 on ArduPilot) is listed as a note; every other difference fails.
 
 use super::LinkError;
-use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavCmd, MavFrame};
+use super::autopilot::{Autopilot, Field};
+use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavFrame};
 use num_traits::ToPrimitive;
 
-/// What verification found beyond "equal".
+/// What verification found beyond "equal": the fields the vehicle rewrote in a way its
+/// autopilot is known to (the home it keeps in item 0, a field it does not store).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct VerifyReport {
     pub items: usize,
-    /// Set when item 0 came back different from what was sent (the vehicle's own home).
-    pub home_replaced: Option<String>,
+    pub notes: Vec<Note>,
+}
+
+/// One kind of known rewrite, and the items it was seen on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Note {
+    /// What was rewritten, e.g. "NAV_LOITER_TIME param3".
+    pub what: String,
+    /// An example: sent, read back.
+    pub sent: String,
+    pub got: String,
+    pub why: &'static str,
+    pub items: Vec<u16>,
+}
+
+impl std::fmt::Display for Note {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let n = self.items.len();
+        let first = self.items.first().copied().unwrap_or_default();
+        let at = if n == 1 {
+            format!("item {first}")
+        } else {
+            format!("{n} items from {first}")
+        };
+        write!(
+            f,
+            "{} ({at}): sent {}, read back {}: {}",
+            self.what, self.sent, self.got, self.why
+        )
+    }
+}
+
+/// Notes gathered by what was rewritten.
+#[derive(Default)]
+struct Notes(Vec<Note>);
+
+impl Notes {
+    fn add(&mut self, seq: u16, what: String, sent: String, got: String, why: &'static str) {
+        match self.0.iter_mut().find(|n| n.what == what) {
+            Some(n) => n.items.push(seq),
+            None => self.0.push(Note {
+                what,
+                sent,
+                got,
+                why,
+                items: vec![seq],
+            }),
+        }
+    }
+}
+
+/// A command's name without the enum's prefix.
+fn command_name(item: &MISSION_ITEM_INT_DATA) -> String {
+    let name = format!("{:?}", item.command);
+    name.strip_prefix("MAV_CMD_").unwrap_or(&name).to_owned()
 }
 
 fn close(sent: f32, got: f32) -> bool {
@@ -32,15 +87,14 @@ fn close(sent: f32, got: f32) -> bool {
     (sent - got).abs() <= 4.0 * f32::EPSILON * scale
 }
 
-fn frame_matches(sent: &MISSION_ITEM_INT_DATA, got: MavFrame) -> bool {
-    let (s, g) = (sent.frame.to_u8(), got.to_u8());
-    if s == g {
-        return true;
+/// The plain frame a global `_INT` frame stands for.
+fn plain(frame: MavFrame) -> Option<u8> {
+    match frame.to_u8()? {
+        5 => Some(0),
+        6 => Some(3),
+        11 => Some(10),
+        f => Some(f),
     }
-    matches!(
-        (s, g),
-        (Some(5), Some(0)) | (Some(6), Some(3)) | (Some(11), Some(10))
-    ) || (g == Some(0) && (s == Some(2) || sent.command == MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH))
 }
 
 fn mismatch(seq: u16, field: &'static str, sent: String, got: String) -> LinkError {
@@ -52,8 +106,14 @@ fn mismatch(seq: u16, field: &'static str, sent: String, got: String) -> LinkErr
     }
 }
 
-/// The first difference between one sent and one read-back item.
-fn compare_item(s: &MISSION_ITEM_INT_DATA, g: &MISSION_ITEM_INT_DATA) -> Result<(), LinkError> {
+/// The first real difference between one sent and one read-back item; known rewrites go to
+/// `notes`.
+fn compare_item(
+    s: &MISSION_ITEM_INT_DATA,
+    g: &MISSION_ITEM_INT_DATA,
+    autopilot: Autopilot,
+    notes: &mut Notes,
+) -> Result<(), LinkError> {
     let seq = s.seq;
     if s.command != g.command {
         return Err(mismatch(
@@ -63,25 +123,49 @@ fn compare_item(s: &MISSION_ITEM_INT_DATA, g: &MISSION_ITEM_INT_DATA) -> Result<
             format!("{:?}", g.command),
         ));
     }
-    if !frame_matches(s, g.frame) {
-        return Err(mismatch(
-            seq,
-            "frame",
-            format!("{:?}", s.frame),
-            format!("{:?}", g.frame),
-        ));
-    }
-    let floats = [
-        ("param1", s.param1, g.param1),
-        ("param2", s.param2, g.param2),
-        ("param3", s.param3, g.param3),
-        ("param4", s.param4, g.param4),
-        ("z", s.z, g.z),
-    ];
-    for (field, a, b) in floats {
-        if !close(a, b) {
-            return Err(mismatch(seq, field, a.to_string(), b.to_string()));
+    if plain(s.frame) != plain(g.frame) {
+        let ardupilot_plain = autopilot == Autopilot::ArduPilot
+            && s.frame == MavFrame::MAV_FRAME_MISSION
+            && g.frame == MavFrame::MAV_FRAME_GLOBAL;
+        if !ardupilot_plain {
+            return Err(mismatch(
+                seq,
+                "frame",
+                format!("{:?}", s.frame),
+                format!("{:?}", g.frame),
+            ));
         }
+        notes.add(
+            seq,
+            format!("{} frame", command_name(s)),
+            "MISSION (2)".into(),
+            "GLOBAL (0)".into(),
+            "ArduPilot reads items without a position back in frame 0",
+        );
+    }
+    let params = [
+        (Field::Param1, s.param1, g.param1),
+        (Field::Param2, s.param2, g.param2),
+        (Field::Param3, s.param3, g.param3),
+        (Field::Param4, s.param4, g.param4),
+    ];
+    for (field, a, b) in params {
+        if close(a, b) {
+            continue;
+        }
+        match autopilot.rewrite(s, field, a, b) {
+            Some(why) => notes.add(
+                seq,
+                format!("{} {}", command_name(s), field.name()),
+                a.to_string(),
+                b.to_string(),
+                why,
+            ),
+            None => return Err(mismatch(seq, field.name(), a.to_string(), b.to_string())),
+        }
+    }
+    if !close(s.z, g.z) {
+        return Err(mismatch(seq, "z", s.z.to_string(), g.z.to_string()));
     }
     if s.x != g.x {
         return Err(mismatch(seq, "x", s.x.to_string(), g.x.to_string()));
@@ -100,10 +184,11 @@ fn compare_item(s: &MISSION_ITEM_INT_DATA, g: &MISSION_ITEM_INT_DATA) -> Result<
     Ok(())
 }
 
-/// Check that `got` (read back, in seq order) holds `sent`.
+/// Check that `got` (read back, in seq order) holds `sent` (as uploaded to that vehicle).
 pub fn compare(
     sent: &[MISSION_ITEM_INT_DATA],
     got: &[MISSION_ITEM_INT_DATA],
+    autopilot: Autopilot,
 ) -> Result<VerifyReport, LinkError> {
     if sent.len() != got.len() {
         return Err(LinkError::VerifyCount {
@@ -119,29 +204,41 @@ pub fn compare(
             )));
         }
     }
-    let mut report = VerifyReport {
-        items: sent.len(),
-        home_replaced: None,
-    };
-    if let (Some(s), Some(g)) = (sent.first(), got.first())
-        && compare_item(s, g).is_err()
+    let mut notes = Notes::default();
+    let mut items = sent.iter().zip(got);
+    if autopilot.replaces_home()
+        && let Some((s, g)) = items.next()
+        && compare_item(s, g, autopilot, &mut Notes::default()).is_err()
     {
-        report.home_replaced = Some(format!(
-            "item 0 (home) read back as the vehicle's own home {:.7}, {:.7}, {} m (ArduPilot replaces it; not compared)",
-            f64::from(g.x) / 1e7,
-            f64::from(g.y) / 1e7,
-            g.z
-        ));
+        let at = |i: &MISSION_ITEM_INT_DATA| {
+            format!(
+                "{:.7}, {:.7}, {} m",
+                f64::from(i.x) / 1e7,
+                f64::from(i.y) / 1e7,
+                i.z
+            )
+        };
+        notes.add(
+            0,
+            "home (item 0)".into(),
+            at(s),
+            at(g),
+            "ArduPilot keeps its own home in item 0 (not compared)",
+        );
     }
-    for (s, g) in sent.iter().zip(got).skip(1) {
-        compare_item(s, g)?;
+    for (s, g) in items {
+        compare_item(s, g, autopilot, &mut notes)?;
     }
-    Ok(report)
+    Ok(VerifyReport {
+        items: sent.len(),
+        notes: notes.0,
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use mavlink::dialects::common::MavCmd;
 
     fn wp(seq: u16, frame: MavFrame, command: MavCmd, x: i32) -> MISSION_ITEM_INT_DATA {
         MISSION_ITEM_INT_DATA {
@@ -188,16 +285,37 @@ mod tests {
     }
 
     #[test]
+    #[allow(deprecated)] // the _INT frames, which PX4 still answers in
     fn identical_and_ardupilot_rewritten_missions_verify() {
         let sent = mission();
-        assert_eq!(compare(&sent, &sent).unwrap().home_replaced, None);
+        let ap = Autopilot::ArduPilot;
+        assert!(compare(&sent, &sent, ap).unwrap().notes.is_empty());
         let mut got = sent.clone();
         got[0].x += 12_345; // the vehicle's own home
         got[3].frame = MavFrame::MAV_FRAME_GLOBAL; // RTL reads back in frame 0
         got[2].param4 = 0.0; // NaN stored as 0
         got[2].z = f32::from_bits(sent[2].z.to_bits() + 1); // one ulp off
-        let report = compare(&sent, &got).unwrap();
-        assert!(report.home_replaced.unwrap().contains("-35.3620275"));
+        let report = compare(&sent, &got, ap).unwrap();
+        assert_eq!(report.notes.len(), 2, "{:?}", report.notes);
+        assert!(
+            report.notes[0].got.contains("-35.3620275"),
+            "{}",
+            report.notes[0]
+        );
+        assert!(report.notes[1].what.contains("RETURN_TO_LAUNCH frame"));
+        // Elsewhere the home is a mission item like any other, and frame 2 stays 2.
+        let generic =
+            Autopilot::Other(mavlink::dialects::common::MavAutopilot::MAV_AUTOPILOT_GENERIC);
+        assert!(compare(&sent, &got, generic).is_err());
+        let mut px4 = sent.clone();
+        px4[1].frame = MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT;
+        px4[0].frame = MavFrame::MAV_FRAME_GLOBAL_INT;
+        assert!(
+            compare(&sent, &px4, Autopilot::Px4)
+                .unwrap()
+                .notes
+                .is_empty()
+        );
     }
 
     #[test]
@@ -214,7 +332,7 @@ mod tests {
         for (field, change) in cases {
             let mut got = sent.clone();
             change(&mut got[2]);
-            match compare(&sent, &got) {
+            match compare(&sent, &got, Autopilot::ArduPilot) {
                 Err(LinkError::VerifyMismatch {
                     seq: 2, field: f, ..
                 }) => assert_eq!(f, field),
@@ -222,7 +340,7 @@ mod tests {
             }
         }
         assert!(matches!(
-            compare(&sent, &sent[..3]),
+            compare(&sent, &sent[..3], Autopilot::ArduPilot),
             Err(LinkError::VerifyCount { sent: 4, got: 3 })
         ));
     }

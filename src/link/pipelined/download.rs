@@ -15,8 +15,9 @@
 //! of them every round (the simulated mock-like vehicle was sent 7.7 requests per item at 20 %
 //! loss, and took 0.64 s for 1 000 items against 0.15 s lossless).
 
-use super::LinkError;
-use super::transfer::{
+use crate::link::LinkError;
+use crate::link::spec::download::FINAL_ACKS;
+use crate::link::transfer::{
     FIRST_COPIES, Peer, Progress, Rto, Status, Timing, Transfer, ack, for_us, from_peer, is_mission,
 };
 use mavlink::MavHeader;
@@ -30,6 +31,12 @@ use std::time::Duration;
 /// Answers more, beyond the pin, asked for before a request counts as lost once the link has
 /// been seen to reorder.
 const REORDER_MARGIN: u64 = 1;
+
+/// Timer rounds without an item, the vehicle heard meanwhile, that show a vehicle ignoring
+/// requests it does not expect (MAVSDK ignores a request for a later item than its next). At
+/// 20 % loss each way five rounds in a row fail with 0.36⁵ = 0.6 %, and then the download only
+/// goes on as the spec has it.
+const SILENT_ROUNDS: u32 = 5;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Phase {
@@ -60,6 +67,11 @@ pub struct Download {
     received: usize,
     list_sent_at: Duration,
     list_sends: u32,
+    /// Refusals of the list request since it was last answered (see `on_refusal`).
+    refusals: u32,
+    /// Timer rounds since an item last arrived, and whether the vehicle was heard since.
+    silent_rounds: u32,
+    heard_since_item: bool,
     last_progress: Duration,
     deadline: Duration,
     retries: u32,
@@ -84,6 +96,9 @@ impl Download {
             received: 0,
             list_sent_at: Duration::ZERO,
             list_sends: 0,
+            refusals: 0,
+            silent_rounds: 0,
+            heard_since_item: false,
             last_progress: Duration::ZERO,
             deadline: Duration::ZERO,
             retries: 0,
@@ -164,8 +179,46 @@ impl Download {
         self.deadline = now + self.rto.current();
     }
 
+    /// A MISSION_ACK error. Before the count it is most likely stale — ArduPilot's answer to a
+    /// late copy of the last item of the upload just before — so the list request goes again
+    /// on the timer, and only refusals of every request end the download. During the items, an
+    /// error is a vehicle that does not take requests out of order (PX4 aborts so): the
+    /// download goes again as the spec has it.
+    fn on_refusal(&mut self, result: MavMissionResult, out: &mut Vec<MavMessage>) {
+        match (self.phase, result) {
+            (Phase::Items, MavMissionResult::MAV_MISSION_OPERATION_CANCELLED) => {
+                self.fail(LinkError::Cancelled {
+                    during: "the download".into(),
+                })
+            }
+            (Phase::Items, result) => {
+                out.push(ack(
+                    self.peer,
+                    MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+                ));
+                self.fail(LinkError::NotPipelined(format!(
+                    "it answered a download request with {result:?}"
+                )))
+            }
+            (Phase::List, result) => {
+                self.refusals += 1;
+                if self.refusals > self.timing.retries {
+                    self.fail(match result {
+                        MavMissionResult::MAV_MISSION_DENIED => LinkError::Denied,
+                        result => LinkError::Nack {
+                            what: format!("the download, {} times", self.refusals),
+                            result,
+                        },
+                    })
+                }
+            }
+            (Phase::Done, _) => {}
+        }
+    }
+
     fn finish(&mut self, out: &mut Vec<MavMessage>) {
-        out.push(ack(self.peer, MavMissionResult::MAV_MISSION_ACCEPTED));
+        let done = ack(self.peer, MavMissionResult::MAV_MISSION_ACCEPTED);
+        out.extend(std::iter::repeat_n(done, FINAL_ACKS));
         self.phase = Phase::Done;
         let items = self.items.iter().flatten().cloned().collect();
         self.result = Some(Ok(items));
@@ -196,6 +249,7 @@ impl Transfer for Download {
         if self.phase == Phase::Done || !from_peer(header, self.peer) {
             return;
         }
+        self.heard_since_item = true;
         match msg {
             MavMessage::MISSION_COUNT(c)
                 if self.phase == Phase::List
@@ -231,6 +285,8 @@ impl Transfer for Download {
                     self.rto.sample(now - t);
                 }
                 self.rto.reset_backoff();
+                self.silent_rounds = 0;
+                self.heard_since_item = false;
                 self.items[i] = Some(it.clone());
                 self.missing.remove(&it.seq);
                 self.received += 1;
@@ -247,17 +303,7 @@ impl Transfer for Download {
                     && a.mavtype != MavMissionResult::MAV_MISSION_ACCEPTED
                     && a.mavtype != MavMissionResult::MAV_MISSION_INVALID_SEQUENCE =>
             {
-                let e = match a.mavtype {
-                    MavMissionResult::MAV_MISSION_OPERATION_CANCELLED => LinkError::Cancelled {
-                        during: "the download".into(),
-                    },
-                    MavMissionResult::MAV_MISSION_DENIED => LinkError::Denied,
-                    result => LinkError::Nack {
-                        what: "the download".into(),
-                        result,
-                    },
-                };
-                self.fail(e)
+                self.on_refusal(a.mavtype, out)
             }
             _ => {}
         }
@@ -294,6 +340,17 @@ impl Transfer for Download {
         match self.phase {
             Phase::List => self.send_list(now, 1, out),
             _ => {
+                self.silent_rounds += 1;
+                if self.silent_rounds > SILENT_ROUNDS && self.heard_since_item {
+                    out.push(ack(
+                        self.peer,
+                        MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+                    ));
+                    return self.fail(LinkError::NotPipelined(format!(
+                        "{} requests in a row unanswered while the vehicle is heard",
+                        self.silent_rounds
+                    )));
+                }
                 let oldest = self
                     .missing
                     .iter()
@@ -333,6 +390,7 @@ impl Transfer for Download {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::link::Autopilot;
     use crate::link::sim::{self, LinkModel, VEHICLE, Vehicle, VehicleOptions};
 
     #[test]
@@ -346,7 +404,7 @@ mod tests {
         for seed in 0..20 {
             let run = sim::download_mission(90, link, seed, Duration::from_secs(60));
             let got = run.result.unwrap();
-            crate::link::verify::compare(&sim::mission(90), &got).unwrap();
+            crate::link::verify::compare(&sim::mission(90), &got, Autopilot::ArduPilot).unwrap();
         }
     }
 
@@ -361,7 +419,7 @@ mod tests {
             .result
             .as_ref()
             .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
-        crate::link::verify::compare(&sim::mission(n), got).unwrap();
+        crate::link::verify::compare(&sim::mission(n), got, Autopilot::ArduPilot).unwrap();
         let per_item = run.requests_sent() as f64 / n as f64;
         (run, per_item)
     }

@@ -58,9 +58,10 @@
 //! - On a real error (a NACK, a request beyond the mission, giving up) we send
 //!   MISSION_ACK OPERATION_CANCELLED so the vehicle returns to idle.
 
-use super::LinkError;
-use super::transfer::{
-    FIRST_COPIES, Peer, Progress, Rto, Status, Timing, Transfer, ack, for_us, from_peer, is_mission,
+use crate::link::LinkError;
+use crate::link::transfer::{
+    FIRST_COPIES, Heard, Peer, Progress, Rto, Status, Timing, Transfer, ack, addressed_items,
+    for_us, from_peer, is_mission,
 };
 use mavlink::MavHeader;
 use mavlink::dialects::common::{
@@ -115,14 +116,6 @@ const MIN_WINDOW: f64 = 2.0;
 /// Timer resends that the vehicle, though heard, leaves unanswered before the upload is
 /// started again from MISSION_COUNT.
 const UNANSWERED_RESENDS: u32 = 3;
-
-/// A reboot: the vehicle silent at least this long, then heard with a MAVLink sequence number
-/// below [`REBOOT_SEQ`] that does not continue the one heard before (a link that dropped out
-/// comes back a few messages further on, and a sequence that wrapped round is such a
-/// continuation).
-const REBOOT_SILENCE: Duration = Duration::from_millis(1000);
-const REBOOT_SEQ: u8 = 16;
-const CONTINUATION: u8 = 64;
 
 /// What a successful upload reports.
 #[derive(Debug, Clone, PartialEq)]
@@ -208,8 +201,8 @@ pub struct Upload {
     unanswered: u32,
     /// Timer resends since the window last moved.
     timer_rounds: u32,
-    /// When the vehicle was last heard (any message), and the MAVLink sequence number then.
-    last_heard: Option<(Duration, u8)>,
+    /// When the vehicle was last heard (any message), and whether it rebooted.
+    heard: Heard,
     /// When the vehicle last sent a mission message (request or ack).
     last_answer: Option<Duration>,
     result: Option<Result<UploadReport, LinkError>>,
@@ -223,27 +216,7 @@ impl Upload {
         items: &[MISSION_ITEM_INT_DATA],
         timing: Timing,
     ) -> Result<Self, LinkError> {
-        if items.len() > usize::from(u16::MAX) {
-            return Err(LinkError::InvalidMission(format!(
-                "{} items do not fit a 16-bit sequence number",
-                items.len()
-            )));
-        }
-        let mut addressed = Vec::with_capacity(items.len());
-        for (i, it) in items.iter().enumerate() {
-            if usize::from(it.seq) != i {
-                return Err(LinkError::InvalidMission(format!(
-                    "item {i} carries sequence number {}",
-                    it.seq
-                )));
-            }
-            addressed.push(MISSION_ITEM_INT_DATA {
-                target_system: peer.system,
-                target_component: peer.component,
-                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-                ..*it
-            });
-        }
+        let addressed = addressed_items(peer, items)?;
         let n = addressed.len();
         Ok(Upload {
             peer,
@@ -277,7 +250,7 @@ impl Upload {
             busy_retries_left: 1,
             unanswered: 0,
             timer_rounds: 0,
-            last_heard: None,
+            heard: Heard::default(),
             last_answer: None,
             result: None,
         })
@@ -352,10 +325,13 @@ impl Upload {
         self.copy_log.len() as u64
     }
 
-    /// An item once, or twice when the link loses much (see [`LOSSY_ON`]).
+    /// An item once, or twice when the link loses much (see [`LOSSY_ON`]). The last item goes
+    /// once: a second copy that arrives after the vehicle accepted the upload is an item
+    /// outside an upload, which ArduPilot answers with MISSION_ACK ERROR, and a read-back
+    /// started just then took that for its own refusal.
     fn send_copies(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
         self.send_item(now, seq, out);
-        if self.lossy {
+        if self.lossy && seq + 1 < self.count() {
             self.send_item(now, seq, out);
         }
     }
@@ -503,6 +479,10 @@ impl Upload {
                     self.send_item(now, seq, out);
                 }
             }
+            // A request for an item after one not yet sent in this attempt: the vehicle
+            // cannot hold it, so the request is of an attempt before a restart, delivered late
+            // (taken as progress, it ended a restarted upload with a vehicle at item 0).
+            _ if seq > self.sent_end => {}
             _ => {
                 // Karn: time only items sent once, so a sample is never of a resend.
                 if seq > 0
@@ -630,18 +610,18 @@ impl Upload {
         };
         // Whether the vehicle went quiet altogether, was heard after it stopped asking (a
         // heartbeat), or kept rejecting what it was sent tells an operator where to look.
-        let step = match (self.last_heard, self.last_answer) {
+        let step = match (self.heard.at(), self.last_answer) {
             (_, Some(a)) if a > self.last_progress => {
                 format!("{step}; the vehicle still answers but rejects every item it is sent")
             }
             // Before any item there was no upload for the vehicle to drop.
-            (Some((t, _)), _) if t > self.last_progress && self.phase != Phase::Items => {
+            (Some(t), _) if t > self.last_progress && self.phase != Phase::Items => {
                 format!("{step}; the vehicle is still heard but never answered the count")
             }
-            (Some((t, _)), _) if t > self.last_progress => {
+            (Some(t), _) if t > self.last_progress => {
                 format!("{step}; the vehicle is still heard, so it dropped the upload")
             }
-            (Some((t, _)), _) => format!(
+            (Some(t), _) => format!(
                 "{step}; nothing heard from the vehicle for {:.1} s",
                 (now - t).as_secs_f64()
             ),
@@ -749,6 +729,16 @@ impl Upload {
                 // of the last items: start again rather than guess.
                 self.restart(now, out);
             }
+            // Not a refusal of the mission (that names a field or the space): a vehicle that
+            // does not take items sent ahead of its requests. The upload goes again as the spec
+            // has it.
+            MAV_MISSION_ERROR if self.phase == Phase::Items => {
+                let at = self.wanted.unwrap_or(0);
+                let e = LinkError::NotPipelined(format!(
+                    "it answered MAV_MISSION_ERROR at item {at} of {count}"
+                ));
+                self.fail(e, true, out)
+            }
             result => {
                 let what = match (self.phase, self.wanted) {
                     (Phase::Items, Some(h)) => format!("item {h} of {count}"),
@@ -756,19 +746,6 @@ impl Upload {
                 };
                 self.fail(LinkError::Nack { what, result }, true, out)
             }
-        }
-    }
-
-    /// Whether this message, after a silence, shows the vehicle booted again: its MAVLink
-    /// sequence numbers start from zero at boot.
-    fn rebooted(&self, now: Duration, sequence: u8) -> bool {
-        match self.last_heard {
-            Some((t, before)) => {
-                now - t >= REBOOT_SILENCE
-                    && sequence < REBOOT_SEQ
-                    && sequence.wrapping_sub(before) > CONTINUATION
-            }
-            None => false,
         }
     }
 
@@ -842,9 +819,7 @@ impl Transfer for Upload {
         if self.phase == Phase::Done || !from_peer(header, self.peer) {
             return;
         }
-        let rebooted = self.rebooted(now, header.sequence);
-        self.last_heard = Some((now, header.sequence));
-        if rebooted {
+        if self.heard.note(now, header.sequence) {
             return self.on_reboot(now, out);
         }
         #[allow(deprecated)] // MISSION_REQUEST is what ArduPilot sends
@@ -889,8 +864,8 @@ impl Transfer for Upload {
                 // proof: a vehicle that pauses (the Python mock collecting garbage) still
                 // sends them, and restarting it after three quick resends sent the
                 // whole mission again.
-                let heard_since_answer = match (self.last_heard, self.last_answer) {
-                    (Some((h, _)), Some(a)) => h > a && now - a >= self.timing.timeout,
+                let heard_since_answer = match (self.heard.at(), self.last_answer) {
+                    (Some(h), Some(a)) => h > a && now - a >= self.timing.timeout,
                     (Some(_), None) => true,
                     _ => false,
                 };
@@ -973,7 +948,7 @@ mod tests {
 
     fn same_mission(a: &[MISSION_ITEM_INT_DATA], b: &[MISSION_ITEM_INT_DATA]) {
         assert_eq!(a.len(), b.len());
-        crate::link::verify::compare(a, b).unwrap();
+        crate::link::verify::compare(a, b, crate::link::Autopilot::ArduPilot).unwrap();
     }
 
     #[test]
@@ -1264,10 +1239,12 @@ mod tests {
                 _ => None,
             })
             .collect();
+        let last = seqs.iter().copied().max().unwrap_or(0);
         let mut first_sent = std::collections::HashSet::new();
         let (mut was_doubled, mut offs) = (false, 0);
         for (k, &seq) in seqs.iter().enumerate() {
-            if !first_sent.insert(seq) {
+            // The last item always goes once (see `send_copies`).
+            if !first_sent.insert(seq) || seq == last {
                 continue;
             }
             let doubled = seqs.get(k + 1) == Some(&seq);

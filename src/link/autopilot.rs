@@ -1,0 +1,279 @@
+//! What sortie knows about each kind of autopilot: how to talk to it (which transfer strategy),
+//! what it keeps of a mission item and what it gives back in its place, and the parameters
+//! that say whether it will fly a mission as planned.
+//!
+//! Read from the autopilots' own source (and, for ArduPilot, seen on ArduPlane SITL):
+//! - PX4 `src/modules/mavlink/mavlink_mission.cpp`: `parse_mavlink_mission_item` keeps, per
+//!   command, only the fields its `mission_item_s` has, and `format_mavlink_mission_item` writes
+//!   the rest back as 0 (or as the flags it stored: `force_heading`, `loiter_exit_xtrack`);
+//!   global items read back in the `_INT` frames when asked with MISSION_REQUEST_INT.
+//! - ArduPilot `libraries/AP_Mission/AP_Mission.cpp` (`mavlink_int_to_mission_cmd`,
+//!   `mission_cmd_to_mavlink_int`): item 0 is the vehicle's home; NAV_LOITER_TIME keeps only the
+//!   direction of its radius (param3 reads back as ±1, the radius is the vehicle's
+//!   WP_LOITER_RAD); items without a position read back in frame 0.
+//! - Anything else (MAVSDK's `MissionRawServer`, other vehicles): nothing is assumed, every field
+//!   must come back as sent.
+
+use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavAutopilot, MavCmd};
+
+/// How the mission transfers talk to a vehicle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Strategy {
+    /// [`Strategy::Pipelined`] for ArduPilot, [`Strategy::Spec`] for everything else.
+    #[default]
+    Auto,
+    /// The protocol as written: one message in flight, the vehicle asks for each item, and
+    /// only the message that went unanswered is sent again.
+    Spec,
+    /// Items sent ahead of the vehicle's requests and several download requests in flight:
+    /// ArduPilot takes any item whose seq is the one it wants next and answers any request in
+    /// any order, so a transfer does not cost one round trip per item.
+    Pipelined,
+}
+
+impl Strategy {
+    /// The name used on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Strategy::Auto => "auto",
+            Strategy::Spec => "spec",
+            Strategy::Pipelined => "pipelined",
+        }
+    }
+}
+
+/// The autopilot a HEARTBEAT names.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Autopilot {
+    ArduPilot,
+    Px4,
+    /// Any other (MAVSDK's vehicle side says MAV_AUTOPILOT_GENERIC).
+    Other(MavAutopilot),
+}
+
+/// A field of a mission item, as named in a verify report.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Field {
+    Param1,
+    Param2,
+    Param3,
+    Param4,
+}
+
+impl Field {
+    pub fn name(self) -> &'static str {
+        match self {
+            Field::Param1 => "param1",
+            Field::Param2 => "param2",
+            Field::Param3 => "param3",
+            Field::Param4 => "param4",
+        }
+    }
+}
+
+/// One vehicle parameter that decides whether a mission is flown as planned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LimitParam {
+    /// The names to ask for, newest first (ArduPlane renamed several in 4.5).
+    pub names: &'static [&'static str],
+    pub limit: Limit,
+    /// What one unit of the parameter is in the limit's unit (cm/s → m/s is 0.01).
+    pub scale: f64,
+}
+
+/// What a limit parameter bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Limit {
+    /// The highest airspeed the autopilot will fly, m/s (a faster DO_CHANGE_SPEED is ignored).
+    AirspeedMax,
+    /// The airspeed it cruises at when a mission sets none, m/s.
+    AirspeedCruise,
+    /// The bank it will not exceed, degrees: with the speed, the tightest turn it flies.
+    BankMax,
+    /// How close counts as reaching a waypoint, m.
+    WaypointRadius,
+}
+
+const ARDUPLANE_LIMITS: &[LimitParam] = &[
+    LimitParam {
+        names: &["AIRSPEED_MAX", "ARSPD_FBW_MAX"],
+        limit: Limit::AirspeedMax,
+        scale: 1.0,
+    },
+    LimitParam {
+        names: &["AIRSPEED_CRUISE"],
+        limit: Limit::AirspeedCruise,
+        scale: 1.0,
+    },
+    LimitParam {
+        names: &["TRIM_ARSPD_CM"],
+        limit: Limit::AirspeedCruise,
+        scale: 0.01,
+    },
+    LimitParam {
+        names: &["ROLL_LIMIT_DEG"],
+        limit: Limit::BankMax,
+        scale: 1.0,
+    },
+    LimitParam {
+        names: &["LIM_ROLL_CD"],
+        limit: Limit::BankMax,
+        scale: 0.01,
+    },
+    LimitParam {
+        names: &["WP_RADIUS"],
+        limit: Limit::WaypointRadius,
+        scale: 1.0,
+    },
+];
+
+const PX4_FW_LIMITS: &[LimitParam] = &[
+    LimitParam {
+        names: &["FW_AIRSPD_MAX"],
+        limit: Limit::AirspeedMax,
+        scale: 1.0,
+    },
+    LimitParam {
+        names: &["FW_AIRSPD_TRIM"],
+        limit: Limit::AirspeedCruise,
+        scale: 1.0,
+    },
+    LimitParam {
+        names: &["FW_R_LIM"],
+        limit: Limit::BankMax,
+        scale: 1.0,
+    },
+    LimitParam {
+        names: &["NAV_ACC_RAD"],
+        limit: Limit::WaypointRadius,
+        scale: 1.0,
+    },
+];
+
+impl Autopilot {
+    pub fn from_heartbeat(a: MavAutopilot) -> Self {
+        match a {
+            MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA => Autopilot::ArduPilot,
+            MavAutopilot::MAV_AUTOPILOT_PX4 => Autopilot::Px4,
+            other => Autopilot::Other(other),
+        }
+    }
+
+    pub fn name(self) -> String {
+        match self {
+            Autopilot::ArduPilot => "ArduPilot".into(),
+            Autopilot::Px4 => "PX4".into(),
+            Autopilot::Other(a) => format!("{a:?}"),
+        }
+    }
+
+    /// The strategy `Auto` means for this autopilot.
+    pub fn strategy(self, asked: Strategy) -> Strategy {
+        match (asked, self) {
+            (Strategy::Auto, Autopilot::ArduPilot) => Strategy::Pipelined,
+            (Strategy::Auto, _) => Strategy::Spec,
+            (s, _) => s,
+        }
+    }
+
+    /// Whether item 0 is the vehicle's own home, which it fills in itself.
+    pub fn replaces_home(self) -> bool {
+        self == Autopilot::ArduPilot
+    }
+
+    /// Whether a download request for an item before the next one moves the vehicle's cursor
+    /// back there, so that it then serves only the item after. MAVSDK does
+    /// (`SendOutgoingMission::process_mission_request_int`), and so is every vehicle nothing is
+    /// known of taken to (walking on from an older item is safe on any that answers it); PX4
+    /// aborts instead and ArduPilot answers any request in any order.
+    pub fn goes_back_on_older_requests(self) -> bool {
+        matches!(self, Autopilot::Other(_))
+    }
+
+    /// The limit parameters this autopilot has (none known for others).
+    pub fn limit_params(self) -> &'static [LimitParam] {
+        match self {
+            Autopilot::ArduPilot => ARDUPLANE_LIMITS,
+            Autopilot::Px4 => PX4_FW_LIMITS,
+            Autopilot::Other(_) => &[],
+        }
+    }
+
+    /// Why `got` may stand for `sent` in `field` of `item` on this autopilot: it does not keep
+    /// that field of that command, and reads back what it does keep in its place. `None` when
+    /// the difference is a real one.
+    pub fn rewrite(
+        self,
+        item: &MISSION_ITEM_INT_DATA,
+        field: Field,
+        sent: f32,
+        got: f32,
+    ) -> Option<&'static str> {
+        use Field::*;
+        use MavCmd::*;
+        let zero = got == 0.0;
+        let flag = got == f32::from(u8::from(sent > 0.0));
+        match (self, item.command, field) {
+            // AP_Mission stores the loiter radius' sign as the direction and flies
+            // WP_LOITER_RAD.
+            (Autopilot::ArduPilot, MAV_CMD_NAV_LOITER_TIME, Param3)
+                if got.abs() == 1.0 && (got < 0.0) == (sent < 0.0) =>
+            {
+                Some(
+                    "ArduPilot keeps only the loiter direction (param3 ±1) and flies WP_LOITER_RAD",
+                )
+            }
+            (Autopilot::Px4, MAV_CMD_NAV_WAYPOINT, Param3) if zero => {
+                Some("PX4 does not keep a waypoint's pass radius (param3)")
+            }
+            (Autopilot::Px4, MAV_CMD_NAV_TAKEOFF, Param1 | Param2 | Param3) if zero => {
+                Some("PX4 keeps only the take-off yaw (param4)")
+            }
+            (Autopilot::Px4, MAV_CMD_NAV_LAND, Param1 | Param3) if zero => {
+                Some("PX4 keeps only NAV_LAND's precision mode and yaw")
+            }
+            (Autopilot::Px4, MAV_CMD_NAV_LOITER_TIME, Param2 | Param4) if flag => {
+                Some("PX4 keeps loiter heading and exit flags as 0/1")
+            }
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn auto_pipelines_only_to_ardupilot() {
+        assert_eq!(
+            Autopilot::ArduPilot.strategy(Strategy::Auto),
+            Strategy::Pipelined
+        );
+        assert_eq!(Autopilot::Px4.strategy(Strategy::Auto), Strategy::Spec);
+        let generic = Autopilot::from_heartbeat(MavAutopilot::MAV_AUTOPILOT_GENERIC);
+        assert_eq!(generic.strategy(Strategy::Auto), Strategy::Spec);
+        assert_eq!(generic.strategy(Strategy::Pipelined), Strategy::Pipelined);
+    }
+
+    #[test]
+    fn only_known_rewrites_are_excused() {
+        let loiter = MISSION_ITEM_INT_DATA {
+            command: MavCmd::MAV_CMD_NAV_LOITER_TIME,
+            ..Default::default()
+        };
+        let ap = Autopilot::ArduPilot;
+        assert!(ap.rewrite(&loiter, Field::Param3, 70.0, 1.0).is_some());
+        assert!(ap.rewrite(&loiter, Field::Param3, -70.0, -1.0).is_some());
+        // The direction must survive.
+        assert!(ap.rewrite(&loiter, Field::Param3, 70.0, -1.0).is_none());
+        assert!(ap.rewrite(&loiter, Field::Param1, 60.0, 0.0).is_none());
+        // PX4 stores the exit flag: 0.5 reads back as 1, 0 as 0, nothing else.
+        let px4 = Autopilot::Px4;
+        assert!(px4.rewrite(&loiter, Field::Param4, 0.5, 1.0).is_some());
+        assert!(px4.rewrite(&loiter, Field::Param4, 0.5, 0.0).is_none());
+        // A vehicle nothing is known of keeps everything.
+        let other = Autopilot::Other(MavAutopilot::MAV_AUTOPILOT_GENERIC);
+        assert!(other.rewrite(&loiter, Field::Param3, 70.0, 1.0).is_none());
+    }
+}

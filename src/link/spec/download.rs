@@ -1,0 +1,404 @@
+//! Download as the protocol is written: MISSION_REQUEST_LIST, MISSION_COUNT back, then one
+//! MISSION_REQUEST_INT at a time, in order, each sent once the item before has arrived, and
+//! MISSION_ACK ACCEPTED at the end.
+//!
+//! Why in order and one at a time: PX4 serves a download strictly in sequence and aborts it
+//! (MISSION_ACK ERROR, "Req. WP was unexpected") on a request for anything but the next item or
+//! a repeat of the last one (`MavlinkMissionManager::handle_mission_request_both`); MAVSDK's
+//! vehicle side ignores a request for a later item ("sequence incorrect") and goes back to an
+//! earlier one if asked (`MavlinkMissionTransferServer::SendOutgoingMission::
+//! process_mission_request_int`).
+//!
+//! What the spec leaves open, and how it is read here:
+//! - **Re-requests.** Only the wanted item is asked for again, after the retransmit timeout
+//!   measured on the link (doubling while unanswered, never past the spec's 250 ms for items).
+//! - **Aborted passes.** MAVSDK gives up silently on the sixth request of one item (its
+//!   retries, five sends), and PX4 aborts on a stale request that a link duplicated and
+//!   delayed. Either way the vehicle no longer answers: the download starts a new pass (a
+//!   MISSION_ACK OPERATION_CANCELLED to end what the vehicle may still hold open, then
+//!   MISSION_REQUEST_LIST) and walks the items from 0 again, as both vehicles require, keeping
+//!   what arrived. A pass is taken as aborted on an ERROR answer, or when the wanted item was
+//!   asked for [`PASS_REQUESTS`] times without an answer while the vehicle is heard.
+//! - **An item the vehicle resends unasked** (MAVSDK moves its cursor back to any older
+//!   request, so a stale request that a link delayed makes it send an earlier item and wait
+//!   for the one after): on a vehicle that does so (see
+//!   [`Autopilot::goes_back_on_older_requests`]) the next request is for the item after it.
+//! - **Only answers to our requests.** A count is taken only in answer to a list request; an
+//!   item only if it is the one wanted (or, as above, moves the cursor). A MISSION_ACK error
+//!   before the count is most likely stale — ArduPilot's answer to a late copy of the last item
+//!   of the upload just before — and the list request goes again on the timer; refusals to
+//!   several requests in a row end the download.
+//! - **The final ACK** goes [`FINAL_ACKS`] times: PX4 stays busy for 5 s after a download
+//!   unless it gets one, and then refuses a clear or an upload.
+
+use crate::link::LinkError;
+use crate::link::autopilot::Autopilot;
+use crate::link::transfer::{
+    Heard, Peer, Progress, Rto, Status, Timing, Transfer, ack, for_us, from_peer, is_mission,
+};
+use mavlink::MavHeader;
+use mavlink::dialects::common::{
+    MISSION_ITEM_INT_DATA, MISSION_REQUEST_INT_DATA, MISSION_REQUEST_LIST_DATA, MavMessage,
+    MavMissionResult, MavMissionType,
+};
+use std::time::Duration;
+
+/// Requests of one item without an answer, the vehicle still heard, before a new pass. MAVSDK
+/// gives up silently on the sixth that reaches it, and silence is all that shows it; a pass
+/// started for nothing walks every item again, while one more request costs at most the spec's
+/// 250 ms. At 20 % loss each way twelve round trips in a row fail with 0.36¹² = 5·10⁻⁶.
+const PASS_REQUESTS: u32 = 12;
+
+/// Copies of the final MISSION_ACK: at 20 % loss all three are lost with 0.8 %.
+pub(crate) const FINAL_ACKS: usize = 3;
+
+/// The spec's timeout for items while actively requesting them.
+const ITEM_TIMEOUT: Duration = Duration::from_millis(250);
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    List,
+    Items,
+    Done,
+}
+
+pub struct Download {
+    peer: Peer,
+    autopilot: Autopilot,
+    timing: Timing,
+    rto: Rto,
+    phase: Phase,
+    items: Vec<Option<MISSION_ITEM_INT_DATA>>,
+    /// The item asked for now, its requests and when the latest went out.
+    wanted: u16,
+    requests: u32,
+    sent_at: Duration,
+    /// Passes started after the first.
+    passes: u32,
+    /// Refusals of the list request since the last answer.
+    refusals: u32,
+    last_refusal: Option<MavMissionResult>,
+    last_progress: Duration,
+    deadline: Duration,
+    retries: u32,
+    heard: Heard,
+    result: Option<Result<Vec<MISSION_ITEM_INT_DATA>, LinkError>>,
+}
+
+impl Download {
+    pub fn new(peer: Peer, autopilot: Autopilot, timing: Timing) -> Self {
+        Download {
+            peer,
+            autopilot,
+            timing,
+            rto: Rto::new(timing),
+            phase: Phase::List,
+            items: Vec::new(),
+            wanted: 0,
+            requests: 0,
+            sent_at: Duration::ZERO,
+            passes: 0,
+            refusals: 0,
+            last_refusal: None,
+            last_progress: Duration::ZERO,
+            deadline: Duration::ZERO,
+            retries: 0,
+            heard: Heard::default(),
+            result: None,
+        }
+    }
+
+    /// Passes the download needed beyond the first.
+    pub fn passes(&self) -> u32 {
+        self.passes
+    }
+
+    fn send_list(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        self.phase = Phase::List;
+        if self.requests > 0 {
+            self.retries += 1;
+        }
+        self.requests += 1;
+        self.sent_at = now;
+        out.push(MavMessage::MISSION_REQUEST_LIST(
+            MISSION_REQUEST_LIST_DATA {
+                target_system: self.peer.system,
+                target_component: self.peer.component,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            },
+        ));
+        self.deadline = now + self.rto.current().min(self.timing.timeout);
+    }
+
+    fn request(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
+        if seq != self.wanted || self.phase != Phase::Items {
+            self.requests = 0;
+        }
+        if self.requests > 0 {
+            self.retries += 1;
+        }
+        self.phase = Phase::Items;
+        self.wanted = seq;
+        self.requests += 1;
+        self.sent_at = now;
+        out.push(MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+            seq,
+            target_system: self.peer.system,
+            target_component: self.peer.component,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        }));
+        self.deadline = now + self.rto.current().min(ITEM_TIMEOUT);
+    }
+
+    /// End what the vehicle may still hold open and start again from the list.
+    fn new_pass(&mut self, now: Duration, why: &str, out: &mut Vec<MavMessage>) {
+        if self.passes >= self.timing.retries {
+            let received = self.items.iter().flatten().count();
+            let e = LinkError::Timeout {
+                step: format!(
+                    "the download was aborted {} times (last: {why}; {received} of {} items received)",
+                    self.passes + 1,
+                    self.items.len()
+                ),
+                retries: self.retries,
+            };
+            out.push(ack(
+                self.peer,
+                MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+            ));
+            return self.fail(e);
+        }
+        tracing::debug!(
+            t = now.as_secs_f64(),
+            wanted = self.wanted,
+            "new download pass: {why}"
+        );
+        self.passes += 1;
+        self.last_progress = now;
+        self.rto.reset_backoff();
+        out.push(ack(
+            self.peer,
+            MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+        ));
+        // The list request follows on the timer, not with the ACK: sent together, a link that
+        // reorders delivered the list first, and the ACK then ended the new pass (PX4 and MAVSDK
+        // end a download on any GCS ACK).
+        self.phase = Phase::List;
+        self.requests = 0;
+        self.deadline = now + self.rto.current();
+    }
+
+    fn finish(&mut self, out: &mut Vec<MavMessage>) {
+        let done = ack(self.peer, MavMissionResult::MAV_MISSION_ACCEPTED);
+        out.extend(std::iter::repeat_n(done, FINAL_ACKS));
+        self.phase = Phase::Done;
+        let items = self.items.iter().flatten().cloned().collect();
+        self.result = Some(Ok(items));
+    }
+
+    fn fail(&mut self, error: LinkError) {
+        self.phase = Phase::Done;
+        self.result = Some(Err(error));
+    }
+
+    fn on_count(&mut self, now: Duration, count: u16, out: &mut Vec<MavMessage>) {
+        if self.requests == 1 {
+            self.rto.sample(now - self.sent_at);
+        }
+        self.last_progress = now;
+        self.refusals = 0;
+        let n = usize::from(count);
+        if self.items.len() != n {
+            // A first pass, or the mission changed between passes: nothing kept applies.
+            self.items = vec![None; n];
+        }
+        if n == 0 {
+            return self.finish(out);
+        }
+        self.request(now, 0, out);
+    }
+
+    fn on_item(&mut self, now: Duration, it: &MISSION_ITEM_INT_DATA, out: &mut Vec<MavMessage>) {
+        let seq = it.seq;
+        let i = usize::from(seq);
+        if i >= self.items.len() {
+            return;
+        }
+        if seq == self.wanted {
+            if self.requests == 1 {
+                self.rto.sample(now - self.sent_at);
+            }
+            self.rto.reset_backoff();
+            self.last_progress = now;
+            self.items[i] = Some(it.clone());
+            if i + 1 == self.items.len() {
+                if self.items.iter().all(Option::is_some) {
+                    return self.finish(out);
+                }
+                // Cannot be: every item before was wanted and arrived in this pass or one before.
+                return self.new_pass(now, "items missing at the end", out);
+            }
+            return self.request(now, seq + 1, out);
+        }
+        if seq < self.wanted && self.autopilot.goes_back_on_older_requests() {
+            // The vehicle went back to an older item (a stale request of ours reached it): it
+            // now waits for the one after.
+            if self.items[i].is_none() {
+                self.items[i] = Some(it.clone());
+            }
+            self.request(now, seq + 1, out);
+        }
+    }
+
+    fn on_refusal(&mut self, now: Duration, result: MavMissionResult, out: &mut Vec<MavMessage>) {
+        match self.phase {
+            // Possibly stale: ask again on the timer; several refusals in a row are real.
+            Phase::List => {
+                self.refusals += 1;
+                self.last_refusal = Some(result);
+                if self.refusals > self.timing.retries {
+                    let e = match result {
+                        MavMissionResult::MAV_MISSION_DENIED => LinkError::Denied,
+                        result => LinkError::Nack {
+                            what: format!("the download, {} times", self.refusals),
+                            result,
+                        },
+                    };
+                    self.fail(e);
+                }
+            }
+            Phase::Items => self.new_pass(now, &format!("{result:?} at item {}", self.wanted), out),
+            Phase::Done => {}
+        }
+    }
+
+    fn give_up(&mut self, out: &mut Vec<MavMessage>) {
+        let step = match self.phase {
+            Phase::List => match self.last_refusal {
+                Some(r) => format!("MISSION_REQUEST_LIST was refused ({r:?})"),
+                None => "MISSION_REQUEST_LIST was never answered".to_owned(),
+            },
+            _ => {
+                let received = self.items.iter().flatten().count();
+                format!(
+                    "item {} of {} never arrived ({received} of {} received)",
+                    self.wanted,
+                    self.items.len(),
+                    self.items.len()
+                )
+            }
+        };
+        out.push(ack(
+            self.peer,
+            MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+        ));
+        self.fail(LinkError::Timeout {
+            step,
+            retries: self.retries,
+        });
+    }
+}
+
+impl Transfer for Download {
+    type Output = Vec<MISSION_ITEM_INT_DATA>;
+
+    fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        self.last_progress = now;
+        self.send_list(now, out);
+    }
+
+    fn on_message(
+        &mut self,
+        now: Duration,
+        header: &MavHeader,
+        msg: &MavMessage,
+        out: &mut Vec<MavMessage>,
+    ) {
+        if self.phase == Phase::Done || !from_peer(header, self.peer) {
+            return;
+        }
+        // A vehicle that rebooted mid-download answers nothing of this pass any more.
+        if self.heard.note(now, header.sequence) && self.phase == Phase::Items {
+            return self.new_pass(now, "the vehicle rebooted", out);
+        }
+        match msg {
+            MavMessage::MISSION_COUNT(c)
+                if self.phase == Phase::List
+                    && for_us(c.target_system, c.target_component)
+                    && is_mission(c.mission_type) =>
+            {
+                self.on_count(now, c.count, out)
+            }
+            MavMessage::MISSION_ITEM_INT(it)
+                if self.phase == Phase::Items
+                    && for_us(it.target_system, it.target_component)
+                    && is_mission(it.mission_type) =>
+            {
+                self.on_item(now, it, out)
+            }
+            MavMessage::MISSION_ACK(a)
+                if for_us(a.target_system, a.target_component)
+                    && is_mission(a.mission_type)
+                    && a.mavtype != MavMissionResult::MAV_MISSION_ACCEPTED
+                    && a.mavtype != MavMissionResult::MAV_MISSION_INVALID_SEQUENCE =>
+            {
+                if a.mavtype == MavMissionResult::MAV_MISSION_OPERATION_CANCELLED
+                    && self.phase == Phase::Items
+                {
+                    return self.fail(LinkError::Cancelled {
+                        during: format!("the download (item {})", self.wanted),
+                    });
+                }
+                self.on_refusal(now, a.mavtype, out)
+            }
+            _ => {}
+        }
+    }
+
+    fn on_tick(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        if self.phase == Phase::Done || now < self.deadline {
+            return;
+        }
+        if now.saturating_sub(self.last_progress) >= self.timing.give_up_after() {
+            return self.give_up(out);
+        }
+        self.rto.back_off();
+        match self.phase {
+            Phase::List => self.send_list(now, out),
+            Phase::Items => {
+                let heard = self.heard.at().is_some_and(|h| h > self.sent_at);
+                if self.requests >= PASS_REQUESTS && heard {
+                    return self.new_pass(
+                        now,
+                        &format!("item {} asked for {} times", self.wanted, self.requests),
+                        out,
+                    );
+                }
+                self.request(now, self.wanted, out)
+            }
+            Phase::Done => {}
+        }
+    }
+
+    fn deadline(&self) -> Duration {
+        self.deadline
+    }
+
+    fn poll(&mut self) -> Status<Self::Output> {
+        match self.result.take() {
+            Some(r) => Status::Done(r),
+            None => Status::Busy,
+        }
+    }
+
+    fn progress(&self) -> Progress {
+        Progress {
+            done: self.items.iter().flatten().count(),
+            total: self.items.len(),
+        }
+    }
+
+    fn retries(&self) -> u32 {
+        self.retries
+    }
+}

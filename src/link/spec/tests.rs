@@ -1,0 +1,305 @@
+//! The spec transfers against the three vehicle sides of [`sim::Kind`], on simulated time,
+//! lossless and over lossy, duplicating, reordering links, many seeds each.
+
+use super::download::Download;
+use super::upload::Upload;
+use crate::link::sim::{self, Kind, LinkModel, VEHICLE, Vehicle, VehicleOptions};
+use crate::link::transfer::Timing;
+use crate::link::{Autopilot, LinkError, verify};
+use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavAutopilot, MavMessage};
+use std::time::Duration;
+
+const KINDS: [Kind; 3] = [Kind::ArduPilot, Kind::Px4, Kind::Mavsdk];
+const LIMIT: Duration = Duration::from_secs(600);
+
+fn autopilot(kind: Kind) -> Autopilot {
+    match kind {
+        Kind::ArduPilot => Autopilot::ArduPilot,
+        Kind::Px4 => Autopilot::Px4,
+        Kind::Mavsdk => Autopilot::Other(MavAutopilot::MAV_AUTOPILOT_GENERIC),
+    }
+}
+
+fn vehicle(kind: Kind) -> Vehicle {
+    Vehicle::new(
+        VEHICLE,
+        VehicleOptions {
+            kind,
+            quiet_invalid_sequence: true,
+            nack_idle_items: true,
+            old_requests: kind == Kind::ArduPilot,
+            ..Default::default()
+        },
+    )
+}
+
+fn lossy(loss: f64) -> LinkModel {
+    LinkModel {
+        loss,
+        duplicate: 0.1,
+        jitter: Duration::from_micros(400),
+        ..Default::default()
+    }
+}
+
+fn upload(kind: Kind, n: usize, link: LinkModel, seed: u64) -> (sim::Run<()>, Vehicle) {
+    let items = sim::mission(n);
+    let mut v = [vehicle(kind)];
+    let up = Upload::new(VEHICLE, &items, Timing::default()).unwrap();
+    let run = sim::run(up, &mut v, link, seed, LIMIT);
+    let [v] = v;
+    let run = sim::Run {
+        result: run.result.map(|_| ()),
+        elapsed: run.elapsed,
+        sent_by_gcs: run.sent_by_gcs,
+    };
+    (run, v)
+}
+
+fn download(
+    kind: Kind,
+    n: usize,
+    link: LinkModel,
+    seed: u64,
+) -> (sim::Run<Vec<MISSION_ITEM_INT_DATA>>, Vehicle) {
+    let mut v = [vehicle(kind)];
+    v[0].mission = sim::mission(n);
+    let down = Download::new(VEHICLE, autopilot(kind), Timing::default());
+    let run = sim::run(down, &mut v, link, seed, LIMIT);
+    let [v] = v;
+    (run, v)
+}
+
+fn count(sent: &[MavMessage], pick: fn(&MavMessage) -> bool) -> usize {
+    sent.iter().filter(|m| pick(m)).count()
+}
+
+#[test]
+fn lossless_transfers_send_every_message_once() {
+    for kind in KINDS {
+        let (run, v) = upload(kind, 100, LinkModel::default(), 1);
+        assert!(run.result.is_ok(), "{kind:?}: {:?}", run.result);
+        verify::compare(&sim::mission(100), &v.mission, autopilot(kind)).unwrap();
+        let counts = count(&run.sent_by_gcs, |m| {
+            matches!(m, MavMessage::MISSION_COUNT(_))
+        });
+        assert_eq!((counts, run.items_sent()), (1, 100), "{kind:?}");
+
+        let (run, _) = download(kind, 100, LinkModel::default(), 1);
+        let got = run.result.as_ref().unwrap();
+        verify::compare(&sim::mission(100), got, autopilot(kind)).unwrap();
+        let lists = count(&run.sent_by_gcs, |m| {
+            matches!(m, MavMessage::MISSION_REQUEST_LIST(_))
+        });
+        assert_eq!((lists, run.requests_sent()), (1, 100), "{kind:?}");
+    }
+}
+
+#[test]
+fn every_vehicle_side_takes_a_mission_through_a_lossy_duplicating_reordering_link() {
+    for kind in KINDS {
+        for seed in 0..12 {
+            let (run, v) = upload(kind, 200, lossy(0.2), seed);
+            run.result
+                .unwrap_or_else(|e| panic!("{kind:?} seed {seed}: {e}"));
+            verify::compare(&sim::mission(200), &v.mission, autopilot(kind))
+                .unwrap_or_else(|e| panic!("{kind:?} seed {seed}: {e}"));
+        }
+    }
+}
+
+#[test]
+fn every_vehicle_side_is_read_back_whole_through_a_lossy_link() {
+    let mut passes = 0;
+    for kind in KINDS {
+        for seed in 0..12 {
+            let (run, _) = download(kind, 200, lossy(0.2), seed);
+            let got = run
+                .result
+                .as_ref()
+                .unwrap_or_else(|e| panic!("{kind:?} seed {seed}: {e}"));
+            verify::compare(&sim::mission(200), got, autopilot(kind))
+                .unwrap_or_else(|e| panic!("{kind:?} seed {seed}: {e}"));
+            passes += usize::from(run.requests_sent() > 2 * 200);
+        }
+    }
+    // Aborted passes happen (PX4 on a delayed duplicate request, MAVSDK after five sends) but
+    // are the exception.
+    assert!(
+        passes < 12,
+        "{passes} of 36 downloads took more than two requests per item"
+    );
+}
+
+#[test]
+fn a_download_mavsdk_gives_up_on_is_started_again() {
+    // At 30 % loss each way five answers to one item are lost in a row often enough (0.24 % of
+    // items) that MAVSDK's vehicle side gives up on some downloads; each is started again.
+    let mut aborted = 0;
+    for seed in 0..8 {
+        let (run, v) = download(Kind::Mavsdk, 150, lossy(0.3), seed);
+        let got = run.result.unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        verify::compare(&sim::mission(150), &got, autopilot(Kind::Mavsdk)).unwrap();
+        aborted += v.downloads_aborted;
+    }
+    assert!(
+        aborted > 0,
+        "no download was given up on: the test proves nothing"
+    );
+}
+
+#[test]
+fn a_px4_download_aborted_by_a_stale_request_is_started_again() {
+    let link = LinkModel {
+        duplicate: 0.3,
+        jitter: Duration::from_millis(2),
+        ..Default::default()
+    };
+    let mut aborted = 0;
+    for seed in 0..6 {
+        let (run, v) = download(Kind::Px4, 60, link, seed);
+        let got = run.result.unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        verify::compare(&sim::mission(60), &got, Autopilot::Px4).unwrap();
+        aborted += v.downloads_aborted;
+    }
+    assert!(
+        aborted > 0,
+        "no download was aborted: the test proves nothing"
+    );
+}
+
+#[test]
+fn a_lost_final_ack_is_recovered_on_every_vehicle_side() {
+    for kind in KINDS {
+        let link = LinkModel {
+            drop_accepted: 1,
+            ..Default::default()
+        };
+        let (run, v) = upload(kind, 20, link, 3);
+        run.result.unwrap_or_else(|e| panic!("{kind:?}: {e}"));
+        verify::compare(&sim::mission(20), &v.mission, autopilot(kind)).unwrap();
+    }
+}
+
+#[test]
+fn a_vehicle_that_ignores_the_count_fails_naming_the_step() {
+    let items = sim::mission(5);
+    let up = Upload::new(VEHICLE, &items, Timing::default()).unwrap();
+    let run = sim::run(up, &mut [], LinkModel::default(), 1, LIMIT);
+    match run.result {
+        Err(LinkError::Timeout { step, .. }) => {
+            assert!(
+                step.contains("MISSION_COUNT (5 items) was never answered"),
+                "{step}"
+            )
+        }
+        other => panic!("{:?}", other.map(|_| ())),
+    }
+}
+
+#[test]
+fn a_pipelined_transfer_to_a_vehicle_that_does_not_take_it_hands_over_within_a_second() {
+    use crate::link::pipelined;
+    // PX4 aborts a download on the first request out of order; its answer is an ERROR, and
+    // the pipelined download says so at once rather than after the give-up bound.
+    let mut handed_over = 0;
+    for seed in 0..10 {
+        let mut v = [vehicle(Kind::Px4)];
+        v[0].mission = sim::mission(200);
+        let down = pipelined::download::Download::new(VEHICLE, Timing::default());
+        let run = sim::run(down, &mut v, lossy(0.2), seed, LIMIT);
+        match run.result {
+            Ok(got) => verify::compare(&sim::mission(200), &got, Autopilot::Px4)
+                .map(|_| ())
+                .unwrap(),
+            Err(LinkError::NotPipelined(_)) => {
+                handed_over += 1;
+                assert!(
+                    run.elapsed < Duration::from_secs(1),
+                    "seed {seed}: {:?}",
+                    run.elapsed
+                );
+            }
+            Err(e) => panic!("seed {seed}: {e}"),
+        }
+    }
+    assert!(handed_over > 0);
+}
+
+#[test]
+fn a_stale_error_after_an_upload_does_not_fail_the_read_back() {
+    // ArduPilot answers an item that arrives after the upload ended with MISSION_ACK ERROR. A
+    // read-back starting just then sees that answer before the vehicle's count.
+    for pipelined in [false, true] {
+        let mut v = [vehicle(Kind::ArduPilot)];
+        v[0].mission = sim::mission(30);
+        let link = LinkModel::default();
+        let stale = crate::link::transfer::ack(
+            crate::link::transfer::GCS,
+            mavlink::dialects::common::MavMissionResult::MAV_MISSION_ERROR,
+        );
+        let got = if pipelined {
+            let down = crate::link::pipelined::download::Download::new(VEHICLE, Timing::default());
+            sim::run(Stale::new(down, stale), &mut v, link, 1, LIMIT).result
+        } else {
+            let down = Download::new(VEHICLE, Autopilot::ArduPilot, Timing::default());
+            sim::run(Stale::new(down, stale), &mut v, link, 1, LIMIT).result
+        };
+        let got = got.unwrap_or_else(|e| panic!("pipelined {pipelined}: {e}"));
+        verify::compare(&sim::mission(30), &got, Autopilot::ArduPilot).unwrap();
+    }
+}
+
+/// A transfer that is fed one stale vehicle answer right after it starts.
+struct Stale<T> {
+    inner: T,
+    stale: Option<MavMessage>,
+}
+
+impl<T> Stale<T> {
+    fn new(inner: T, stale: MavMessage) -> Self {
+        Stale {
+            inner,
+            stale: Some(stale),
+        }
+    }
+}
+
+impl<T: crate::link::transfer::Transfer> crate::link::transfer::Transfer for Stale<T> {
+    type Output = T::Output;
+    fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        self.inner.start(now, out);
+        if let Some(m) = self.stale.take() {
+            let header = mavlink::MavHeader {
+                system_id: u32::from(VEHICLE.system),
+                component_id: VEHICLE.component,
+                sequence: 0,
+            };
+            self.inner.on_message(now, &header, &m, out);
+        }
+    }
+    fn on_message(
+        &mut self,
+        now: Duration,
+        header: &mavlink::MavHeader,
+        msg: &MavMessage,
+        out: &mut Vec<MavMessage>,
+    ) {
+        self.inner.on_message(now, header, msg, out)
+    }
+    fn on_tick(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        self.inner.on_tick(now, out)
+    }
+    fn deadline(&self) -> Duration {
+        self.inner.deadline()
+    }
+    fn poll(&mut self) -> crate::link::transfer::Status<Self::Output> {
+        self.inner.poll()
+    }
+    fn progress(&self) -> crate::link::Progress {
+        self.inner.progress()
+    }
+    fn retries(&self) -> u32 {
+        self.inner.retries()
+    }
+}
