@@ -33,6 +33,9 @@ pub fn run(args: Args) -> Outcome {
     std::fs::write(&tmp, wpl::write(&got.items))
         .and_then(|()| std::fs::rename(&tmp, &args.out))
         .map_err(|e| Failure::work(anyhow!("{}: {e}", args.out.display())))?;
+    if let Some(note) = &got.home_note {
+        println!("note: {note}");
+    }
     println!(
         "downloaded {} items in {:.3} s ({} retries) to {}",
         got.items.len(),

@@ -93,6 +93,7 @@ impl LinkArgs {
             key,
             heartbeat_wait: Duration::from_secs_f64(self.heartbeat_s),
             strategy: self.strategy,
+            checks: Default::default(),
         })
     }
 }

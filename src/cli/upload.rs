@@ -1,19 +1,29 @@
 //! `sortie upload DIR --fleet FLEET.toml [--verify]`: fly each vehicle's mission
 //! (`DIR/<id>.waypoints`) onto it, all vehicles at once, and print a table of the results.
+//!
+//! DIR's plan.json is the manifest: only the sorties it lists are sent, a fleet entry for any
+//! other id is refused, and a sortie no vehicle is given is named. Before anything goes to a
+//! vehicle every mission passes the checks `sortie validate` runs (endurance with reserve on
+//! the flown length, the turn at every item), and each vehicle is asked where it stands and
+//! what it can fly (`link::probe`, `flight::vehicle`). A failed check sends nothing to that
+//! vehicle; `--no-checks` sends anyway and says so in the table.
 
 use super::link_args::{LinkArgs, runtime};
 use super::{Failure, Outcome};
 use anyhow::anyhow;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
-use sortie::formats::{fleet, wpl};
-use sortie::link::fleet::{Event, Events, Job, Stage, upload_all};
+use sortie::flight::{FlightOptions, endurance};
+use sortie::formats::{self, fleet, flight_files::file_stem, wpl};
+use sortie::link::fleet::{Checks, Event, Events, Job, Stage, upload_all};
+use sortie::plan::Plan;
+use sortie::units::Metres;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The plan's output directory, holding `<id>.waypoints` per vehicle.
+    /// The plan's output directory: its plan.json and one `<sortie>.waypoints` per sortie.
     dir: PathBuf,
     /// The fleet file (TOML): vehicle ids, endpoints and system ids.
     #[arg(long, value_name = "FLEET.toml")]
@@ -24,6 +34,13 @@ pub struct Args {
     /// Read every mission back after the upload and compare it item by item.
     #[arg(long)]
     verify: bool,
+    /// Send even when a pre-takeoff check fails (endurance, turns, the vehicle's position and
+    /// limits). The failures are printed and the table marks every such vehicle.
+    #[arg(long)]
+    no_checks: bool,
+    /// How far from its mission's take-off a vehicle may stand, in metres.
+    #[arg(long, default_value_t = 500.0, value_name = "M")]
+    home_tolerance_m: f64,
     #[command(flatten)]
     link: LinkArgs,
 }
@@ -73,12 +90,11 @@ fn mission(
     dir: &Path,
     id: &str,
 ) -> anyhow::Result<Vec<mavlink::dialects::common::MISSION_ITEM_INT_DATA>> {
-    let path = dir.join(format!("{id}.waypoints"));
+    let path = dir.join(format!("{}.waypoints", file_stem(id)));
     let text = std::fs::read_to_string(&path).map_err(|e| {
         anyhow!(
-            "{}: {e} (is `{id}` a flying sortie of the plan in {}?)",
+            "{}: {e} (plan.json lists sortie `{id}`; write the plan again with `sortie plan` or `sortie export`)",
             path.display(),
-            dir.display()
         )
     })?;
     let items = wpl::parse(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
@@ -86,6 +102,50 @@ fn mission(
         return Err(anyhow!("{}: the mission has no items", path.display()));
     }
     Ok(items)
+}
+
+/// The plan of DIR, which says what may be sent.
+fn manifest(dir: &Path) -> anyhow::Result<Plan> {
+    let path = dir.join("plan.json");
+    if !path.is_file() {
+        return Err(anyhow!(
+            "{}: no plan.json: upload sends the sorties of a plan written by `sortie plan` (check a lone mission with `sortie validate FILE`)",
+            dir.display()
+        ));
+    }
+    Ok(formats::read_plan(&path)?)
+}
+
+/// The fleet's vehicles, each matched to a sortie of the plan; a vehicle for anything else is
+/// refused. Returns the sorties no vehicle is given too.
+fn match_fleet<'p>(
+    plan: &'p Plan,
+    dir: &Path,
+    targets: &[Target],
+) -> anyhow::Result<(Vec<&'p sortie::plan::Sortie>, Vec<String>)> {
+    let mut matched = Vec::new();
+    for t in targets {
+        match plan.sorties.iter().find(|s| s.id == t.id) {
+            Some(s) => matched.push(s),
+            None => {
+                let ids: Vec<&str> = plan.sorties.iter().map(|s| s.id.as_str()).collect();
+                return Err(anyhow!(
+                    "vehicle `{}`: {} has no sortie `{}` (its sorties: {})",
+                    t.id,
+                    dir.join("plan.json").display(),
+                    t.id,
+                    ids.join(", ")
+                ));
+            }
+        }
+    }
+    let left: Vec<String> = plan
+        .sorties
+        .iter()
+        .filter(|s| !targets.iter().any(|t| t.id == s.id))
+        .map(|s| s.id.clone())
+        .collect();
+    Ok((matched, left))
 }
 
 /// Progress on stderr: bars on a terminal, one line per stage change otherwise.
@@ -136,6 +196,7 @@ fn progress(ids: &[String]) -> (Events, Option<MultiProgress>) {
 fn stage(s: Stage) -> &'static str {
     match s {
         Stage::Connecting => "waiting for heartbeat",
+        Stage::Checking => "asking the vehicle where it is and what it can fly",
         Stage::Uploading => "uploading",
         Stage::Verifying => "verifying (reading back)",
     }
@@ -143,15 +204,65 @@ fn stage(s: Stage) -> &'static str {
 
 pub fn run(args: Args) -> Outcome {
     let targets = targets(&args).map_err(Failure::input)?;
-    let opts = args.link.options(args.verify).map_err(Failure::input)?;
+    let mut opts = args.link.options(args.verify).map_err(Failure::input)?;
+    if !(args.home_tolerance_m.is_finite() && args.home_tolerance_m > 0.0) {
+        return Err(Failure::input(anyhow!(
+            "--home-tolerance-m {}: it must be a positive number of metres",
+            args.home_tolerance_m
+        )));
+    }
+    opts.checks = Checks {
+        enforce: !args.no_checks,
+        home_tolerance: Metres(args.home_tolerance_m),
+    };
+    let plan = manifest(&args.dir).map_err(Failure::input)?;
+    let (sorties, left) = match_fleet(&plan, &args.dir, &targets).map_err(Failure::input)?;
+    for id in &left {
+        eprintln!("warning: sortie `{id}` of the plan has no vehicle in the fleet: it is not sent");
+    }
+    let mut missions = Vec::with_capacity(targets.len());
+    for s in &sorties {
+        missions.push((
+            s.id.clone(),
+            mission(&args.dir, &s.id).map_err(Failure::input)?,
+        ));
+    }
+    // The checks of `sortie validate`, on the files as they are now.
+    let report = endurance::check_plan(&plan, &missions, &FlightOptions::default());
+    let failing: Vec<String> = report.failures().map(|m| m.sortie.clone()).collect();
+    if !report.passes() {
+        let table = report.table(false);
+        if args.no_checks {
+            eprintln!(
+                "warning: --no-checks: sending missions that fail their pre-takeoff checks:\n{table}"
+            );
+        } else {
+            return Err(Failure::work(anyhow!(
+                "{} of {} missions fail their pre-takeoff checks; nothing was sent:\n{table}",
+                failing.len(),
+                report.missions.len()
+            )));
+        }
+    }
+    if args.no_checks {
+        eprintln!(
+            "warning: --no-checks: the vehicles' position and limits are checked but do not stop an upload"
+        );
+    }
     let mut jobs = Vec::with_capacity(targets.len());
-    for t in targets {
-        let mission = mission(&args.dir, &t.id).map_err(Failure::input)?;
+    for ((t, s), (_, mission)) in targets.into_iter().zip(&sorties).zip(missions) {
+        let turn_radius = plan
+            .scenario
+            .airframes
+            .iter()
+            .find(|a| a.name == s.airframe_type)
+            .map(|a| a.turn_radius);
         jobs.push(Job {
             id: t.id,
             url: t.url,
             sysid: t.sysid,
             mission,
+            turn_radius,
         });
     }
     let ids: Vec<String> = jobs.iter().map(|j| j.id.clone()).collect();
@@ -162,29 +273,39 @@ pub fn run(args: Args) -> Outcome {
 
     let width = ids.iter().map(|s| s.len()).max().unwrap_or(7).max(7);
     println!(
-        "{:width$}  {:>5}  {:9}  {:9}  {:>5}  {:>7}  {:>7}  result",
-        "vehicle", "sysid", "autopilot", "transfer", "items", "retries", "seconds"
+        "{:width$}  {:>5}  {:9}  {:9}  {:6}  {:>5}  {:>7}  {:>7}  result",
+        "vehicle", "sysid", "autopilot", "transfer", "checks", "items", "retries", "seconds"
     );
     let mut failed = Vec::new();
     for o in &outcomes {
         let sysid = o.sysid.map_or("-".to_owned(), |s| s.to_string());
         let autopilot = o.autopilot.map_or("-".to_owned(), |a| a.name());
+        let mut checks = if args.no_checks { "OFF" } else { "pass" }.to_owned();
+        if failing.contains(&o.id) {
+            checks = "FAILED".into();
+        }
         let (carried, result) = match &o.result {
             Ok(s) => (s.carried.describe(), sortie::link::fleet::describe(s)),
             Err(e) => {
+                if e.stage == Stage::Checking {
+                    checks = "FAILED".into();
+                }
                 failed.push(format!("{}: {e}", o.id));
                 ("-".to_owned(), format!("FAILED: {e}"))
             }
         };
         println!(
-            "{:width$}  {sysid:>5}  {autopilot:9}  {carried:9}  {:>5}  {:>7}  {:>7.2}  {result}",
+            "{:width$}  {sysid:>5}  {autopilot:9}  {carried:9}  {checks:6}  {:>5}  {:>7}  {:>7.2}  {result}",
             o.id, o.items, o.retries, o.seconds
         );
-        if let Ok(s) = &o.result
-            && let Some(v) = &s.verified
-        {
-            for note in &v.notes {
-                println!("{:width$}  note: {note}", "");
+        if let Ok(s) = &o.result {
+            for w in &s.warnings {
+                println!("{:width$}  warning: {w}", "");
+            }
+            if let Some(v) = &s.verified {
+                for note in &v.notes {
+                    println!("{:width$}  note: {note}", "");
+                }
             }
         }
     }

@@ -34,6 +34,7 @@ pub mod dubins;
 pub mod endurance;
 pub mod headings;
 pub mod mission;
+pub mod vehicle;
 
 use crate::plan::{Plan, Sortie};
 use crate::scenario::{AirframeType, Scenario, SensorKind};

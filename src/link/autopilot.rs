@@ -181,6 +181,30 @@ impl Autopilot {
         self == Autopilot::ArduPilot
     }
 
+    /// The mission as this autopilot takes it. A `.waypoints` file (and sortie's missions) put
+    /// the home in item 0, as ArduPilot keeps it; PX4 and every other vehicle take item 0 as
+    /// the first item to fly, so for them it is left out and the rest renumbered, as
+    /// QGroundControl does (its firmware plugins send a home item to ArduPilot only). DO_JUMP
+    /// targets move with the items.
+    pub fn mission_for(self, items: &[MISSION_ITEM_INT_DATA]) -> Vec<MISSION_ITEM_INT_DATA> {
+        if self.replaces_home() || items.is_empty() {
+            return items.to_vec();
+        }
+        items[1..]
+            .iter()
+            .enumerate()
+            .map(|(i, it)| {
+                let mut it = it.clone();
+                it.seq = i as u16;
+                if it.command == MavCmd::MAV_CMD_DO_JUMP && it.param1 >= 1.0 {
+                    it.param1 -= 1.0;
+                }
+                it.current = u8::from(i == 0);
+                it
+            })
+            .collect()
+    }
+
     /// Whether a download request for an item before the next one moves the vehicle's cursor
     /// back there, so that it then serves only the item after. MAVSDK does
     /// (`SendOutgoingMission::process_mission_request_int`), and so is every vehicle nothing is
@@ -254,6 +278,29 @@ mod tests {
         let generic = Autopilot::from_heartbeat(MavAutopilot::MAV_AUTOPILOT_GENERIC);
         assert_eq!(generic.strategy(Strategy::Auto), Strategy::Spec);
         assert_eq!(generic.strategy(Strategy::Pipelined), Strategy::Pipelined);
+    }
+
+    #[test]
+    fn only_ardupilot_gets_the_home_item() {
+        let items: Vec<MISSION_ITEM_INT_DATA> = (0..4)
+            .map(|i| MISSION_ITEM_INT_DATA {
+                seq: i,
+                command: if i == 3 {
+                    MavCmd::MAV_CMD_DO_JUMP
+                } else {
+                    MavCmd::MAV_CMD_NAV_WAYPOINT
+                },
+                param1: if i == 3 { 2.0 } else { 0.0 },
+                x: i32::from(i),
+                ..Default::default()
+            })
+            .collect();
+        assert_eq!(Autopilot::ArduPilot.mission_for(&items), items);
+        let px4 = Autopilot::Px4.mission_for(&items);
+        assert_eq!(px4.len(), 3);
+        assert_eq!((px4[0].seq, px4[0].x, px4[0].current), (0, 1, 1));
+        // The jump to old item 2 now goes to item 1, the same waypoint.
+        assert_eq!((px4[2].param1, px4[1].x), (1.0, 2));
     }
 
     #[test]

@@ -1,5 +1,10 @@
 //! Clear: MISSION_CLEAR_ALL for the flight plan (fence and rally are left alone), resent until
 //! MISSION_ACK comes back. Clearing twice is harmless, so resending is always safe.
+//!
+//! A busy vehicle is waited for: PX4 ignores a clear while a transfer is open (it stays so for
+//! up to 5 s after a download that missed its final ACK, `handle_mission_clear_all`), which
+//! the resends outlast, and ArduPilot answers ERROR during an upload: an ERROR is tried again
+//! after the spec's timeout, `retries` times.
 
 use super::LinkError;
 use super::transfer::{
@@ -18,6 +23,7 @@ pub struct Clear {
     started: Duration,
     deadline: Duration,
     retries: u32,
+    busy: u32,
     done: bool,
     result: Option<Result<(), LinkError>>,
 }
@@ -31,6 +37,7 @@ impl Clear {
             started: Duration::ZERO,
             deadline: Duration::ZERO,
             retries: 0,
+            busy: 0,
             done: false,
             result: None,
         }
@@ -61,7 +68,7 @@ impl Transfer for Clear {
 
     fn on_message(
         &mut self,
-        _now: Duration,
+        now: Duration,
         header: &MavHeader,
         msg: &MavMessage,
         _out: &mut Vec<MavMessage>,
@@ -77,6 +84,11 @@ impl Transfer for Clear {
                 MavMissionResult::MAV_MISSION_ACCEPTED => self.end(Ok(())),
                 MavMissionResult::MAV_MISSION_INVALID_SEQUENCE => {}
                 MavMissionResult::MAV_MISSION_DENIED => self.end(Err(LinkError::Denied)),
+                MavMissionResult::MAV_MISSION_ERROR if self.busy < self.timing.retries => {
+                    self.busy += 1;
+                    self.started = now;
+                    self.deadline = now + self.timing.timeout;
+                }
                 result => self.end(Err(LinkError::Nack {
                     what: "MISSION_CLEAR_ALL".into(),
                     result,

@@ -27,6 +27,9 @@ pub enum LinkError {
     /// answering requests while still heard): the transfer goes again as the spec has it.
     #[error("the vehicle does not take pipelined transfers ({0})")]
     NotPipelined(String),
+    /// A pre-takeoff check failed: nothing was sent.
+    #[error("not sent: {0}")]
+    Refused(String),
     #[error("protocol error: {0}")]
     Protocol(String),
     #[error("the mission to send is invalid: {0}")]

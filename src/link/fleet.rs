@@ -7,12 +7,15 @@
 //! finds the vehicle does not take it ([`LinkError::NotPipelined`]) goes again as the spec has
 //! it, unless pipelining was asked for by name.
 
-use super::autopilot::{Autopilot, Strategy};
+use super::autopilot::{Autopilot, Limit, Strategy};
 use super::conn::{Found, Link};
 use super::pipelined::upload::UploadReport;
+use super::probe::{Facts, Probe, Source};
 use super::signing::SigningKey;
 use super::verify::{self, VerifyReport};
 use super::{LinkError, Progress, Timing, pipelined, spec};
+use crate::flight::vehicle::{self, VehicleFacts};
+use crate::units::{LatLon, Metres};
 use mavlink::dialects::common::MISSION_ITEM_INT_DATA;
 use std::sync::Arc;
 use std::time::Duration;
@@ -28,6 +31,27 @@ pub struct Job {
     /// The vehicle's system id; `None` takes the first vehicle heard.
     pub sysid: Option<u8>,
     pub mission: Vec<MISSION_ITEM_INT_DATA>,
+    /// The radius the mission's arcs were drawn at (the airframe's turn radius), for the check
+    /// against the vehicle's bank limit.
+    pub turn_radius: Option<Metres>,
+}
+
+/// The pre-takeoff checks against what the vehicle reports ([`crate::flight::vehicle`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Checks {
+    /// Refuse to send on a failed check; when false (`--no-checks`) the failures are warnings.
+    pub enforce: bool,
+    /// How far from the mission's take-off the vehicle may stand.
+    pub home_tolerance: Metres,
+}
+
+impl Default for Checks {
+    fn default() -> Self {
+        Checks {
+            enforce: true,
+            home_tolerance: Metres(500.0),
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -38,6 +62,7 @@ pub struct Options {
     /// How long to wait for the first heartbeat.
     pub heartbeat_wait: Duration,
     pub strategy: Strategy,
+    pub checks: Checks,
 }
 
 impl Default for Options {
@@ -48,6 +73,7 @@ impl Default for Options {
             key: None,
             heartbeat_wait: Duration::from_secs(10),
             strategy: Strategy::Auto,
+            checks: Checks::default(),
         }
     }
 }
@@ -55,6 +81,7 @@ impl Default for Options {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {
     Connecting,
+    Checking,
     Uploading,
     Verifying,
 }
@@ -63,6 +90,7 @@ impl Stage {
     pub fn name(self) -> &'static str {
         match self {
             Stage::Connecting => "connect",
+            Stage::Checking => "pre-takeoff check",
             Stage::Uploading => "upload",
             Stage::Verifying => "verify",
         }
@@ -102,6 +130,11 @@ pub struct Summary {
     pub upload: UploadReport,
     pub carried: Carried,
     pub verified: Option<VerifyReport>,
+    /// What the vehicle reported before the upload.
+    pub facts: VehicleFacts,
+    /// Checks that failed but did not stop the upload (`--no-checks`), and what the vehicle does
+    /// with item 0.
+    pub warnings: Vec<String>,
 }
 
 /// A vehicle that failed: the step, the cause, and whether the vehicle had already accepted the
@@ -250,9 +283,60 @@ async fn upload_one(
     at.sysid = Some(found.peer.system);
     at.autopilot = Some(found.autopilot);
     at.began = Some(Instant::now());
+    events(index, Event::Stage(Stage::Checking));
+    let (r, n) = link
+        .run(
+            Probe::new(found.peer, found.autopilot, opts.timing),
+            &mut |_| {},
+        )
+        .await;
+    at.retries += n;
+    let reported = r.map_err(|e| failed(Stage::Checking, e))?;
+    let facts = vehicle_facts(&reported);
+    let mut warnings = Vec::new();
+    let findings = vehicle::check(
+        &job.mission,
+        &facts,
+        opts.checks.home_tolerance,
+        job.turn_radius,
+    );
+    let refusals: Vec<String> = findings
+        .iter()
+        .filter(|f| f.refuse)
+        .map(|f| f.text.clone())
+        .collect();
+    if !refusals.is_empty() && opts.checks.enforce {
+        return Err(failed(
+            Stage::Checking,
+            LinkError::Refused(refusals.join("; ")),
+        ));
+    }
+    warnings.extend(findings.into_iter().map(|f| f.text));
+    if !reported.unanswered.is_empty() {
+        tracing::debug!(
+            system = found.peer.system,
+            "parameters not answered: {:?}",
+            reported.unanswered
+        );
+    }
+    if !found.autopilot.replaces_home() {
+        warnings.push(format!(
+            "item 0 (home) not sent: {} takes item 0 as the first to fly; the vehicle uses its own home",
+            found.autopilot.name()
+        ));
+    }
+    // The transfers start from the round trips the probe measured.
+    let opts = &Options {
+        timing: Timing {
+            measured_rtt: reported.round_trip,
+            ..opts.timing
+        },
+        ..opts.clone()
+    };
+    let mission = found.autopilot.mission_for(&job.mission);
     events(index, Event::Stage(Stage::Uploading));
     let mut on_up = |p| events(index, Event::Progress(Stage::Uploading, p));
-    let (r, n) = upload_to(&mut link, found, &job.mission, opts, &mut on_up).await;
+    let (r, n) = upload_to(&mut link, found, &mission, opts, &mut on_up).await;
     at.retries += n;
     let (upload, carried) = r.map_err(|e| failed(Stage::Uploading, e))?;
     let verified = if opts.verify {
@@ -260,7 +344,7 @@ async fn upload_one(
         let mut on_down = |p| events(index, Event::Progress(Stage::Verifying, p));
         let (r, n) = download_from(&mut link, found, opts, &mut on_down).await;
         at.retries += n;
-        let checked = r.and_then(|(got, _)| verify::compare(&job.mission, &got, found.autopilot));
+        let checked = r.and_then(|(got, _)| verify::compare(&mission, &got, found.autopilot));
         match checked {
             Ok(v) => Some(v),
             Err(error) => {
@@ -279,7 +363,26 @@ async fn upload_one(
         upload,
         carried,
         verified,
+        facts,
+        warnings,
     })
+}
+
+/// The probe's answers as the pre-takeoff checks take them.
+pub fn vehicle_facts(f: &Facts) -> VehicleFacts {
+    let limit = |l| f.limit(l).map(|(name, v)| (name.to_owned(), v));
+    VehicleFacts {
+        position: f.position.map(|(p, source)| {
+            let what = match source {
+                Source::Home => "home",
+                Source::Position => "position",
+            };
+            (LatLon::new(p.lat_deg, p.lon_deg), Metres(p.alt_m), what)
+        }),
+        airspeed_max: limit(Limit::AirspeedMax),
+        airspeed_cruise: limit(Limit::AirspeedCruise),
+        bank_max: limit(Limit::BankMax),
+    }
 }
 
 /// Upload every job concurrently; one outcome per job, in the same order.
@@ -351,14 +454,37 @@ pub fn describe(s: &Summary) -> String {
 /// What a download read, the requests it had to repeat, and how long it took from the first
 /// request (not counting the wait for the vehicle's heartbeat).
 pub struct Downloaded {
+    /// The mission with its home in item 0, as a `.waypoints` file holds it.
     pub items: Vec<MISSION_ITEM_INT_DATA>,
     pub autopilot: Autopilot,
     pub carried: Carried,
     pub retries: u32,
     pub seconds: f64,
+    /// Where item 0 came from, when the vehicle does not keep a home item of its own.
+    pub home_note: Option<String>,
 }
 
-/// Read the mission of the vehicle on `url`.
+/// A home item (item 0 of a `.waypoints` file) at a reported position.
+fn home_item(at: Option<(LatLon, Metres, &'static str)>) -> MISSION_ITEM_INT_DATA {
+    let (ll, alt) = at.map_or((LatLon::new(0.0, 0.0), Metres(0.0)), |(ll, alt, _)| {
+        (ll, alt)
+    });
+    MISSION_ITEM_INT_DATA {
+        seq: 0,
+        frame: mavlink::dialects::common::MavFrame::MAV_FRAME_GLOBAL,
+        command: mavlink::dialects::common::MavCmd::MAV_CMD_NAV_WAYPOINT,
+        current: 1,
+        autocontinue: 1,
+        x: (ll.lat_deg * 1e7).round() as i32,
+        y: (ll.lon_deg * 1e7).round() as i32,
+        z: alt.0 as f32,
+        mission_type: mavlink::dialects::common::MavMissionType::MAV_MISSION_TYPE_MISSION,
+        ..Default::default()
+    }
+}
+
+/// Read the mission of the vehicle on `url`. A vehicle that keeps no home item (all but
+/// ArduPilot) gets its reported home put in item 0, as QGroundControl does on a download.
 pub async fn download(
     url: &str,
     sysid: Option<u8>,
@@ -368,13 +494,47 @@ pub async fn download(
     let mut link = Link::open(url, opts.key.as_ref()).await?;
     let found = link.find_vehicle(sysid, opts.heartbeat_wait).await?;
     let started = std::time::Instant::now();
+    let mut probe_retries = 0;
+    let home = if found.autopilot.replaces_home() {
+        None
+    } else {
+        let (r, n) = link
+            .run(
+                Probe::new(found.peer, found.autopilot, opts.timing),
+                &mut |_| {},
+            )
+            .await;
+        probe_retries = n;
+        Some(vehicle_facts(&r?).position)
+    };
     let (r, retries) = download_from(&mut link, found, opts, on_progress).await;
-    r.map(|(items, carried)| Downloaded {
+    let (mut items, carried) = r?;
+    let home_note = home.map(|at| {
+        items.insert(0, home_item(at));
+        for (i, it) in items.iter_mut().enumerate() {
+            it.seq = i as u16;
+        }
+        match at {
+            Some((ll, alt, what)) => format!(
+                "item 0 is the vehicle's reported {what} {:.7}, {:.7}, {:.1} m ({} keeps no home item)",
+                ll.lat_deg,
+                ll.lon_deg,
+                alt.0,
+                found.autopilot.name()
+            ),
+            None => format!(
+                "item 0 is a placeholder at 0, 0: {} keeps no home item and did not report its home",
+                found.autopilot.name()
+            ),
+        }
+    });
+    Ok(Downloaded {
         items,
         autopilot: found.autopilot,
         carried,
-        retries,
+        retries: retries + probe_retries,
         seconds: started.elapsed().as_secs_f64(),
+        home_note,
     })
 }
 

@@ -12,6 +12,7 @@ pub mod conn;
 mod error;
 pub mod fleet;
 pub mod pipelined;
+pub mod probe;
 pub mod signing;
 pub mod sim;
 pub mod spec;

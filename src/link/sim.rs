@@ -46,6 +46,10 @@ pub struct VehicleOptions {
     pub nack_idle_items: bool,
     /// Answer MISSION_COUNT with NO_SPACE for this long from the start (busy at boot).
     pub busy_for: Duration,
+    /// Home (degE7, degE7, mm AMSL), sent on MAV_CMD_REQUEST_MESSAGE for HOME_POSITION.
+    pub home: Option<(i32, i32, i32)>,
+    /// Parameters answered to PARAM_REQUEST_READ by name; others get no answer.
+    pub params: Vec<(&'static str, f32)>,
 }
 
 /// An upload the vehicle receives.
@@ -222,6 +226,40 @@ impl Vehicle {
                 }
                 self.mission.clear();
                 out.push(self.ack(MavMissionResult::MAV_MISSION_ACCEPTED));
+            }
+            MavMessage::COMMAND_LONG(c) if c.command == MavCmd::MAV_CMD_REQUEST_MESSAGE => {
+                let result = if self.opts.home.is_some() && c.param1 == 242.0 {
+                    MavResult::MAV_RESULT_ACCEPTED
+                } else {
+                    MavResult::MAV_RESULT_UNSUPPORTED
+                };
+                out.push(MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+                    command: c.command,
+                    result,
+                    target_system: self.partner.system,
+                    target_component: self.partner.component,
+                    ..Default::default()
+                }));
+                if let Some((lat, lon, alt)) = self.opts.home {
+                    out.push(MavMessage::HOME_POSITION(HOME_POSITION_DATA {
+                        latitude: lat,
+                        longitude: lon,
+                        altitude: alt,
+                        ..Default::default()
+                    }));
+                }
+            }
+            MavMessage::PARAM_REQUEST_READ(r) => {
+                let name = r.param_id.to_str().unwrap_or_default();
+                if let Some(&(n, v)) = self.opts.params.iter().find(|(n, _)| *n == name) {
+                    out.push(MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
+                        param_value: v,
+                        param_count: self.opts.params.len() as u16,
+                        param_index: 0,
+                        param_id: n.into(),
+                        param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+                    }));
+                }
             }
             MavMessage::MISSION_ACK(a) => {
                 // Any GCS ACK ends a download on PX4 and MAVSDK.

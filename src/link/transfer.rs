@@ -40,6 +40,9 @@ pub struct Timing {
     pub download_window: u16,
     /// Items sent ahead of the vehicle's requests while uploading.
     pub upload_window: u16,
+    /// A round trip measured before the transfer (by the probe), which its timers start from
+    /// instead of `initial_rto`.
+    pub measured_rtt: Option<Duration>,
 }
 
 impl Default for Timing {
@@ -51,6 +54,7 @@ impl Default for Timing {
             min_rto: Duration::from_micros(300),
             download_window: 8,
             upload_window: 8,
+            measured_rtt: None,
         }
     }
 }
@@ -97,14 +101,18 @@ pub(crate) struct Rto {
 
 impl Rto {
     pub(crate) fn new(timing: Timing) -> Self {
-        Rto {
+        let mut rto = Rto {
             srtt: None,
             shortest: None,
             recent: [0.0; RECENT],
             samples: 0,
             backoff: 0,
             timing,
+        };
+        if let Some(rtt) = timing.measured_rtt {
+            rto.sample(rtt);
         }
+        rto
     }
 
     /// A round trip. Clamped to four times the smoothed one: an answer that came that late
