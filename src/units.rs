@@ -67,6 +67,10 @@ quantity!(
     /// A speed in kilometres per hour.
     KmPerHour
 );
+quantity!(
+    /// An angle in degrees (bank angles, as people and autopilot parameters state them).
+    Degrees
+);
 
 impl Km {
     pub fn to_metres(self) -> Metres {
@@ -98,6 +102,12 @@ impl Mul<Hours> for KmPerHour {
     type Output = Km;
     fn mul(self, rhs: Hours) -> Km {
         Km(self.0 * rhs.0)
+    }
+}
+
+impl Degrees {
+    pub fn to_radians(self) -> f64 {
+        self.0.to_radians()
     }
 }
 

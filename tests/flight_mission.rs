@@ -5,12 +5,21 @@
 mod common;
 
 use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavCmd, MavFrame};
-use sortie::flight::endurance::{allowed_turn, check_mission, check_plan};
+use sortie::flight::endurance::{CheckOptions, allowed_turn, check_mission, check_plan};
 use sortie::flight::{FlightOptions, PointKind, fly_plan, fly_sortie};
 use sortie::units::{Hours, Point2};
 
 fn opts() -> FlightOptions {
     FlightOptions::default()
+}
+
+/// The checks at a 10 % reserve and `o`'s climb angle.
+fn checks(o: &FlightOptions) -> CheckOptions {
+    CheckOptions {
+        reserve_fraction: 0.1,
+        strict: false,
+        climb_angle_deg: o.climb_angle_deg,
+    }
 }
 
 #[test]
@@ -178,7 +187,13 @@ fn no_item_demands_a_turn_tighter_than_the_radius() {
             );
             // And the check on the items (WGS84) agrees: nothing too tight.
             let af = plan.scenario.airframe("FY-1").unwrap();
-            let c = check_mission(&f.sortie_id, &f.airframe_id, af, &f.items, 0.1, &o);
+            let c = check_mission(
+                &f.sortie_id,
+                &f.airframe_id,
+                &af.into(),
+                &f.items,
+                &checks(&o),
+            );
             assert!(c.tight_turns.is_empty(), "{:?}", c.tight_turns);
         }
     }
@@ -196,7 +211,13 @@ fn a_sharp_corner_is_reported_at_its_item() {
         .unwrap();
     items[k].x += 4000; // 4000e-7° latitude ≈ 44 m north
     let af = plan.scenario.airframe("FY-1").unwrap();
-    let c = check_mission(&f.sortie_id, &f.airframe_id, af, &items, 0.1, &opts());
+    let c = check_mission(
+        &f.sortie_id,
+        &f.airframe_id,
+        &af.into(),
+        &items,
+        &checks(&opts()),
+    );
     assert!(!c.passes());
     assert!(
         c.tight_turns.iter().any(|t| t.seq == k as u16),
@@ -284,7 +305,7 @@ fn far_from_the_origin_turns_hold_and_length_is_measured_on_wgs84() {
     );
     let f = fly_sortie(&plan.scenario, &s, &opts()).unwrap();
     let af = plan.scenario.airframe("FY-1").unwrap();
-    let c = check_mission("FAR", "x", af, &f.items, 0.1, &opts());
+    let c = check_mission("FAR", "x", &af.into(), &f.items, &checks(&opts()));
     assert!(c.tight_turns.is_empty(), "{:?}", c.tight_turns);
     let plane: f64 = f
         .points
@@ -336,14 +357,14 @@ fn timetable_waits_become_loiters_counted_in_endurance() {
     let at = frame.to_latlon(p(20.0, 0.0));
     assert_eq!(loiters[0].x, (at.lat_deg * 1e7).round() as i32);
     let af = plan.scenario.airframe("FY-1").unwrap();
-    let with = check_mission("R1", "x", af, &f.items, 0.1, &opts());
+    let with = check_mission("R1", "x", &af.into(), &f.items, &checks(&opts()));
     let without: Vec<_> = f
         .items
         .iter()
         .filter(|i| i.command != MavCmd::MAV_CMD_NAV_LOITER_TIME)
         .cloned()
         .collect();
-    let plain = check_mission("R1", "x", af, &without, 0.1, &opts());
+    let plain = check_mission("R1", "x", &af.into(), &without, &checks(&opts()));
     assert!((with.required.0 - plain.required.0 - 0.25).abs() < 1e-9);
     assert!(with.passes(), "{:?}", with);
 }
@@ -410,7 +431,13 @@ fn relay_sorties_fly_their_timetable() {
     let af = sc.airframe("FY-2").unwrap().clone();
     for r in &relays.sorties {
         let f = fly_sortie(sc, r, &opts()).unwrap();
-        let c = check_mission(&r.id, &r.airframe_id, &af, &f.items, 0.1, &opts());
+        let c = check_mission(
+            &r.id,
+            &r.airframe_id,
+            &(&af).into(),
+            &f.items,
+            &checks(&opts()),
+        );
         assert!(c.passes(), "{}", r.id);
         let flying = c.required.0 - c.climb.0 / 300.0;
         let planned = r.landing_h.0 - r.takeoff_h.0;

@@ -404,3 +404,291 @@ fn mixed_position_frames_are_refused() {
     ));
     has(&err, &["targets[0] \"T3\"", "either x_km and y_km"]);
 }
+
+/// Check `text` and expect it accepted; returns stderr (where warnings go).
+fn accepted(text: &str) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("doubt.toml");
+    std::fs::write(&path, text).unwrap();
+    let out = run(&["check", path.to_str().unwrap()]);
+    assert_eq!(out.code, 0, "expected exit 0; stderr: {}", out.stderr);
+    assert!(out.stdout.contains(": ok"), "{}", out.stdout);
+    out.stderr
+}
+
+fn without(text: &str, from: &str) -> String {
+    assert!(text.contains(from), "test edit `{from}` does not apply");
+    text.replacen(from, "", 1)
+}
+
+#[test]
+fn a_scenario_without_sensors_is_refused() {
+    let text = without(
+        &without(
+            SMALL,
+            "[[sensors]]\nname = \"S-1\"\nkind = \"side-looking\"\nside = \"right\"\nswath_km = 2.0\n",
+        ),
+        "[[sensors]]\nname = \"S-2\"\nkind = \"optical\"\nrange_km = 7.5\n",
+    );
+    let text = without(&text, "[requirements]\nobserve_with = [\"S-1\", \"S-2\"]\n");
+    let err = refused(&text);
+    has(
+        &err,
+        &["bad.toml:sensors: is required", "no target can be observed"],
+    );
+}
+
+#[test]
+fn an_empty_sensor_requirement_is_refused_at_its_line() {
+    let text = edit("observe_with = [\"S-1\", \"S-2\"]", "observe_with = []");
+    let err = refused(&text);
+    has(
+        &err,
+        &[
+            &format!("bad.toml:{}:", line_of(&text, "observe_with")),
+            "requirements: observe_with: is empty",
+        ],
+    );
+}
+
+#[test]
+fn a_scenario_without_a_reconnaissance_airframe_type_is_refused() {
+    let text = edit(
+        "role = \"recon\"",
+        "role = \"relay\"\nrelay_range_km = 50.0",
+    );
+    let err = refused(&text);
+    has(
+        &err,
+        &[
+            &format!("bad.toml:{}:", line_of(&text, "role = \"relay\"")),
+            "airframes[0] \"FY-1\": role: no airframe type has role = \"recon\"",
+        ],
+    );
+}
+
+#[test]
+fn bases_that_own_no_reconnaissance_airframe_are_refused() {
+    // Every fleet empty, then only relays owned: neither can observe anything.
+    for (p01, p02) in [("{}", "{}"), ("{ FY-2 = 1 }", "{ FY-1 = 0 }")] {
+        let text = edit("fleet = { FY-1 = 2, FY-2 = 1 }", &format!("fleet = {p01}")).replacen(
+            "fleet = { FY-1 = 1 }",
+            &format!("fleet = {p02}"),
+            1,
+        );
+        let err = refused(&text);
+        has(
+            &err,
+            &[
+                &format!("bad.toml:{}:", line_of(&text, "fleet = ")),
+                "bases[0] \"P01\": fleet: no base owns a reconnaissance airframe (FY-1)",
+            ],
+        );
+    }
+}
+
+#[test]
+fn values_beyond_physical_sense_are_refused_with_their_line() {
+    for (from, to, item, message) in [
+        (
+            "endurance_h = 10.0",
+            "endurance_h = 1e308",
+            "airframes[0] \"FY-1\": endurance_h",
+            "must be at most 1000 h (longer than any airframe stays aloft), found 1e308",
+        ),
+        (
+            "speed_kmh = 200.0",
+            "speed_kmh = 20000.0",
+            "airframes[0] \"FY-1\": speed_kmh",
+            "must be at most 3000 km/h",
+        ),
+        (
+            "altitude_m = 1500.0",
+            "altitude_m = 150000.0",
+            "airframes[0] \"FY-1\": altitude_m",
+            "must be at most 30000 m",
+        ),
+        (
+            "turn_radius_m = 70.0\n\n[[airframes]]",
+            "turn_radius_m = 0.07\n\n[[airframes]]",
+            "airframes[0] \"FY-1\": turn_radius_m",
+            "must be within 1..20000 m (a fixed wing's turn), found 0.07",
+        ),
+        (
+            "turn_radius_m = 70.0\n\n[[airframes]]",
+            "turn_radius_m = 70000.0\n\n[[airframes]]",
+            "airframes[0] \"FY-1\": turn_radius_m",
+            "must be within 1..20000 m",
+        ),
+        (
+            "turn_radius_m = 70.0\n\n[[airframes]]",
+            "turn_radius_m = 70.0\nmax_bank_deg = 90.0\n\n[[airframes]]",
+            "airframes[0] \"FY-1\": max_bank_deg",
+            "must be at most 85 degrees",
+        ),
+        (
+            "turn_radius_m = 70.0\n\n[[airframes]]",
+            "turn_radius_m = 70.0\nmax_bank_deg = 0.0\n\n[[airframes]]",
+            "airframes[0] \"FY-1\": max_bank_deg",
+            "must be greater than 0",
+        ),
+        (
+            "relay_range_km = 50.0",
+            "relay_range_km = 50000.0",
+            "airframes[1] \"FY-2\": relay_range_km",
+            "must be at most 1000 km",
+        ),
+        (
+            "radius_km = 70.0 }\ntargets = [\n",
+            "radius_km = 7000.0 }\ntargets = [\n",
+            "groups[0] \"A01\" radar: radius_km",
+            "must be at most 1000 km",
+        ),
+        (
+            "fleet = { FY-1 = 1 }",
+            "fleet = { FY-1 = 2000000 }",
+            "bases[1] \"P02\": fleet.FY-1",
+            "the bases own 2000003 airframes in all; at most 10000",
+        ),
+        (
+            "alt_m = 584.0",
+            "alt_m = 58400.0",
+            "origin: alt_m",
+            "must be within -500..9000 m",
+        ),
+        (
+            "x_km = 101.0, y_km = 203.0",
+            "x_km = 7101.0, y_km = 203.0",
+            "targets[0] \"T1\"",
+            "is 7103.9 km from the origin; positions must lie within 5000 km",
+        ),
+    ] {
+        let text = edit(from, to);
+        let changed = to.lines().find(|l| !from.contains(l)).unwrap_or(to);
+        let err = refused(&text);
+        has(
+            &err,
+            &[
+                &format!("bad.toml:{}:", line_of(&text, changed)),
+                item,
+                message,
+            ],
+        );
+        assert!(err.len() < 2000, "a number printed in full? {err}");
+    }
+}
+
+#[test]
+fn a_target_beyond_its_radars_range_is_a_warning_with_the_distance() {
+    let text = edit(
+        "{ name = \"T1\", x_km = 101.0, y_km = 203.0 }",
+        "{ name = \"T1\", x_km = 900.0, y_km = 200.0 }",
+    );
+    let err = accepted(&text);
+    has(
+        &err,
+        &[
+            "warning: ",
+            &format!("doubt.toml:{}:", line_of(&text, "x_km = 900.0")),
+            "groups[0] \"A01\" targets[0] \"T1\"",
+            "target \"T1\" is 800.0 km from the radar of group \"A01\", beyond its 70 km range",
+        ],
+    );
+    // Only that target is doubtful (the bank warnings are about the airframes).
+    let about_targets = err.lines().filter(|l| l.contains("targets[")).count();
+    assert_eq!(about_targets, 1, "{err}");
+}
+
+#[test]
+fn a_turn_the_airframe_cannot_bank_for_is_a_warning_at_its_line() {
+    let err = accepted(SMALL);
+    has(
+        &err,
+        &[
+            &format!("doubt.toml:{}:", line_of(SMALL, "turn_radius_m = 70.0")),
+            "airframes[0] \"FY-1\": turn_radius_m: at cruise speed: 70 m at 55.6 m/s needs a 77.5° bank (4.6 g); max_bank_deg is 45: the airframe turns no tighter than 315 m",
+        ],
+    );
+    // A turn radius the bank allows (FY-1), or a bank the turn allows (FY-2 at 84.4°), says
+    // nothing.
+    let wider = edit(
+        "turn_radius_m = 70.0\n\n[[airframes]]",
+        "turn_radius_m = 320.0\n\n[[airframes]]",
+    );
+    let err = accepted(&wider);
+    assert!(!err.contains("FY-1") && err.contains("FY-2"), "{err}");
+    let steeper = wider.replace(
+        "turn_radius_m = 70.0\nrelay_range_km",
+        "turn_radius_m = 70.0\nmax_bank_deg = 85.0\nrelay_range_km",
+    );
+    assert!(!accepted(&steeper).contains("warning"));
+}
+
+#[test]
+fn no_relay_airframe_is_a_warning_naming_no_relays() {
+    let text = edit("fleet = { FY-1 = 2, FY-2 = 1 }", "fleet = { FY-1 = 2 }");
+    let err = accepted(&text);
+    has(
+        &err,
+        &[
+            &format!("doubt.toml:{}:", line_of(&text, "fleet = { FY-1 = 2 }")),
+            "no base owns a relay airframe (FY-2)",
+            "--no-relays",
+        ],
+    );
+}
+
+#[test]
+fn plan_loads_through_the_same_validation() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, edit("endurance_h = 10.0", "endurance_h = 1e308")).unwrap();
+    let out = dir.path().join("out");
+    let run = run(&[
+        "plan",
+        path.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    has(&run.stderr, &["bad.toml:", "endurance_h", "at most 1000 h"]);
+    assert!(!out.exists());
+}
+
+/// The README's "A taste" scenario, as README.md shows it.
+fn readme_taste() -> String {
+    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    let from = readme.find("A taste").expect("README has \"A taste\"");
+    let rest = &readme[from..];
+    let start = rest
+        .find("```toml\n")
+        .expect("a toml block after \"A taste\"")
+        + 8;
+    let end = rest[start..].find("```").unwrap();
+    rest[start..start + end].to_owned()
+}
+
+#[test]
+fn the_readmes_taste_is_a_complete_scenario_that_checks_and_plans() {
+    let taste = readme_taste();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("taste.toml");
+    std::fs::write(&path, &taste).unwrap();
+    let check = run(&["check", path.to_str().unwrap()]);
+    assert_eq!(check.code, 0, "{}", check.stderr);
+    assert!(!check.stderr.contains("warning"), "{}", check.stderr);
+    let out = dir.path().join("out");
+    let plan = run(&[
+        "plan",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(plan.code, 0, "{}", plan.stderr);
+    assert!(!plan.stderr.contains("warning"), "{}", plan.stderr);
+    let summary: serde_json::Value = serde_json::from_str(&plan.stdout).unwrap();
+    assert!(summary["sorties"].as_u64().unwrap() >= 2, "{summary}");
+    assert!(summary["totals"]["distance_km"].as_f64().unwrap() > 0.0);
+}

@@ -1,10 +1,11 @@
-//! `sortie check SCENARIO`: load and validate a scenario, print a summary.
+//! `sortie check SCENARIO`: load and validate a scenario, print a summary, and warn (on
+//! stderr, exit 0) about what is doubtful but plannable.
 
 use super::{Failure, Outcome};
 use serde::Serialize;
-use sortie::scenario::{self, Scenario};
+use sortie::scenario::{self, Scenario, Warning};
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Validate a scenario file and summarise it (bases, fleet, groups, targets, extent).
 #[derive(clap::Args)]
@@ -79,8 +80,17 @@ fn summarise(s: &Scenario) -> Summary {
     }
 }
 
+/// Print a scenario's warnings on stderr, as `warning: FILE:LINE:COL: item: field: what`.
+pub fn print_warnings<'a>(path: &Path, warnings: impl IntoIterator<Item = &'a Warning>) {
+    for w in warnings {
+        eprintln!("warning: {}:{w}", path.display());
+    }
+}
+
 pub fn run(args: Args) -> Outcome {
-    let scenario = scenario::load(&args.scenario).map_err(Failure::input)?;
+    let loaded = scenario::load_with_warnings(&args.scenario).map_err(Failure::input)?;
+    print_warnings(&args.scenario, &loaded.warnings);
+    let scenario = loaded.scenario;
     let s = summarise(&scenario);
     if args.json {
         let text = serde_json::to_string_pretty(&s).map_err(Failure::work)?;

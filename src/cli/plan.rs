@@ -64,7 +64,16 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Outcome {
-    let scenario = sortie::scenario::load(&args.scenario).map_err(Failure::input)?;
+    let loaded = sortie::scenario::load_with_warnings(&args.scenario).map_err(Failure::input)?;
+    // The bank warning comes back per sortie from the mission checks, at the speed each flies.
+    super::check::print_warnings(
+        &args.scenario,
+        loaded
+            .warnings
+            .iter()
+            .filter(|w| w.kind != sortie::scenario::WarningKind::Bank),
+    );
+    let scenario = loaded.scenario;
     let opts = PlanOptions {
         seed: args.seed,
         clusters: args.clusters,

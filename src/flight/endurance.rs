@@ -14,6 +14,16 @@
 //! - at the speed the mission sets (its DO_CHANGE_SPEED; else the airframe's cruise speed);
 //! - against the airframe's endurance × (1 − reserve) (scenario option `reserve_fraction`).
 //!
+//! Bank: the turn radius the mission is drawn at must be one the airframe can fly at the
+//! mission's speed within its bank limit ([`super::bank`]); a turn that needs more is a warning,
+//! and a failure when the scenario's options say `strict = true`.
+//!
+//! Missions read back from a vehicle come in the vehicle's own dialect, and are checked the
+//! same: frames 5 and 6 (GLOBAL_INT, GLOBAL_RELATIVE_ALT_INT) are frames 0 and 3 with integer
+//! coordinates; ArduPilot keeps only a loiter's direction and returns NAV_LOITER_TIME's radius
+//! (param3) as ±1, so a radius of 1 m or less is a direction, not a radius; and home (item 0)
+//! is wherever the vehicle put it.
+//!
 //! Turns: at every waypoint between two legs, the turning angle θ must not exceed what a
 //! polygon inscribed in a circle of the turn radius R turns with legs of the same mean length
 //! m: 2·asin(m / 2R). Chord sampling needs a small allowance on top — where a chord meets a
@@ -22,11 +32,13 @@
 //! the angle that 1e−7° rounding of both ends can make, ±2.5 cm over the shorter leg.
 
 use super::FlightOptions;
+use super::bank::{self, Bank};
 use crate::geo::LocalFrame;
 use crate::plan::Plan;
-use crate::scenario::{AirframeType, Scenario};
-use crate::units::{Hours, Km, KmPerHour, LatLon, Metres};
+use crate::scenario::{AirframeType, Options, Scenario};
+use crate::units::{Degrees, Hours, Km, KmPerHour, LatLon, Metres};
 use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavCmd, MavFrame};
+use num_traits::ToPrimitive;
 use std::fmt::Write;
 
 /// Relative excess over the inscribed-polygon turn that chord sampling may need.
@@ -42,6 +54,83 @@ pub struct TightTurn {
     pub allowed_deg: f64,
     /// The radius this turn implies, m / (2 sin(θ/2)).
     pub implied_radius: Metres,
+}
+
+/// What the checks need to know of the airframe that flies a mission.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AirframeLimits {
+    /// The airframe type, for messages.
+    pub airframe_type: String,
+    /// The speed flown where the mission sets none (no DO_CHANGE_SPEED).
+    pub cruise: KmPerHour,
+    /// Flight time available on one sortie, before the reserve.
+    pub endurance: Hours,
+    /// The tightest turn the mission may fly: its turns and loiters are checked against it.
+    pub turn_radius: Metres,
+    /// The steepest bank the airframe flies.
+    pub max_bank: Degrees,
+}
+
+impl From<&AirframeType> for AirframeLimits {
+    fn from(a: &AirframeType) -> Self {
+        AirframeLimits {
+            airframe_type: a.name.clone(),
+            cruise: a.speed,
+            endurance: a.endurance,
+            turn_radius: a.turn_radius,
+            max_bank: a.max_bank,
+        }
+    }
+}
+
+/// How strictly missions are checked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckOptions {
+    /// Share of endurance kept in reserve (0.1 = 10 %).
+    pub reserve_fraction: f64,
+    /// A turn that needs more bank than the airframe's limit fails the mission (else it is a
+    /// warning).
+    pub strict: bool,
+    /// Climb and descent angle, degrees, for the climb counted against endurance.
+    pub climb_angle_deg: f64,
+}
+
+impl CheckOptions {
+    /// The checks a scenario's options ask for, at `flight`'s climb angle.
+    pub fn of(options: &Options, flight: &FlightOptions) -> Self {
+        CheckOptions {
+            reserve_fraction: options.reserve_fraction,
+            strict: options.strict,
+            climb_angle_deg: flight.climb_angle_deg,
+        }
+    }
+}
+
+impl Default for CheckOptions {
+    fn default() -> Self {
+        CheckOptions::of(&Options::default(), &FlightOptions::default())
+    }
+}
+
+/// The bank a mission's turns need: at its turn radius and the fastest speed it flies.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BankCheck {
+    pub radius: Metres,
+    pub speed: KmPerHour,
+    pub need: Bank,
+    pub max_bank: Degrees,
+}
+
+impl BankCheck {
+    pub fn exceeded(&self) -> bool {
+        self.need.angle > self.max_bank
+    }
+
+    /// "70 m at 55.6 m/s needs a 77.5° bank (4.6 g); max_bank_deg is 45: ..." when exceeded.
+    pub fn shortfall(&self) -> Option<String> {
+        self.exceeded()
+            .then(|| bank::shortfall(self.radius, self.speed, self.need, self.max_bank))
+    }
 }
 
 /// The check of one mission.
@@ -63,13 +152,58 @@ pub struct MissionCheck {
     pub endurance: Hours,
     pub turn_radius: Metres,
     pub tight_turns: Vec<TightTurn>,
+    /// The bank the turns need; `None` when there is no airframe to ask.
+    pub bank: Option<BankCheck>,
+    /// Whether a bank beyond the limit fails the mission.
+    pub strict: bool,
     /// What makes the mission unreadable as a flight (no home, no take-off, ...).
     pub problems: Vec<String>,
 }
 
 impl MissionCheck {
     pub fn passes(&self) -> bool {
-        self.required <= self.available && self.tight_turns.is_empty() && self.problems.is_empty()
+        self.required <= self.available
+            && self.tight_turns.is_empty()
+            && self.problems.is_empty()
+            && !(self.strict && self.bank_exceeded())
+    }
+
+    pub fn bank_exceeded(&self) -> bool {
+        self.bank.as_ref().is_some_and(BankCheck::exceeded)
+    }
+
+    /// Why the mission fails, one reason a line (empty when it passes); `reserve_fraction` for
+    /// the wording of an endurance shortfall.
+    pub fn reasons(&self, reserve_fraction: f64) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.required > self.available {
+            out.push(format!(
+                "needs {:.3} h, has {:.3} h ({:.3} h endurance less {:.0} % reserve)",
+                self.required.0,
+                self.available.0,
+                self.endurance.0,
+                reserve_fraction * 100.0
+            ));
+        }
+        for t in self.tight_turns.iter().take(3) {
+            out.push(format!(
+                "item {}: turns {:.1}° where {:.1}° is allowed (radius {:.1} m < {:.1} m)",
+                t.seq, t.angle_deg, t.allowed_deg, t.implied_radius.0, self.turn_radius.0
+            ));
+        }
+        if self.tight_turns.len() > 3 {
+            out.push(format!(
+                "and {} more tight turns",
+                self.tight_turns.len() - 3
+            ));
+        }
+        if self.strict
+            && let Some(s) = self.bank.as_ref().and_then(BankCheck::shortfall)
+        {
+            out.push(format!("{s} (strict = true)"));
+        }
+        out.extend(self.problems.iter().cloned());
+        out
     }
 }
 
@@ -89,6 +223,35 @@ impl Report {
         self.missions.iter().filter(|m| !m.passes())
     }
 
+    /// One line per bank shortfall that does not fail its mission (not strict), naming the
+    /// sorties that share it, e.g. "sorties FY1-01, FY1-02 (FY-1): 70 m at 55.6 m/s needs ...".
+    pub fn warnings(&self) -> Vec<String> {
+        let mut grouped: Vec<(String, String, Vec<&str>)> = Vec::new();
+        for m in self.missions.iter().filter(|m| !m.strict) {
+            let Some(s) = m.bank.as_ref().and_then(BankCheck::shortfall) else {
+                continue;
+            };
+            match grouped
+                .iter_mut()
+                .find(|g| g.0 == s && g.1 == m.airframe_type)
+            {
+                Some(g) => g.2.push(&m.sortie),
+                None => grouped.push((s, m.airframe_type.clone(), vec![&m.sortie])),
+            }
+        }
+        grouped
+            .into_iter()
+            .map(|(s, ty, sorties)| {
+                let which = if sorties.len() == 1 {
+                    "sortie"
+                } else {
+                    "sorties"
+                };
+                format!("{which} {} ({ty}): {s}", sorties.join(", "))
+            })
+            .collect()
+    }
+
     /// A table of every mission (`all`) or of the failing ones.
     pub fn table(&self, all: bool) -> String {
         let mut out = String::new();
@@ -98,26 +261,7 @@ impl Report {
             "sortie", "airframe", "id", "path km", "required h", "available h"
         );
         for m in self.missions.iter().filter(|m| all || !m.passes()) {
-            let mut verdict = Vec::new();
-            if m.required > m.available {
-                verdict.push(format!(
-                    "needs {:.3} h, has {:.3} h ({:.3} h endurance less {:.0} % reserve)",
-                    m.required.0,
-                    m.available.0,
-                    m.endurance.0,
-                    self.reserve_fraction * 100.0
-                ));
-            }
-            for t in m.tight_turns.iter().take(3) {
-                verdict.push(format!(
-                    "item {}: turns {:.1}° where {:.1}° is allowed (radius {:.1} m < {:.1} m)",
-                    t.seq, t.angle_deg, t.allowed_deg, t.implied_radius.0, m.turn_radius.0
-                ));
-            }
-            if m.tight_turns.len() > 3 {
-                verdict.push(format!("and {} more tight turns", m.tight_turns.len() - 3));
-            }
-            verdict.extend(m.problems.iter().cloned());
+            let mut verdict = m.reasons(self.reserve_fraction);
             if verdict.is_empty() {
                 verdict.push("ok".into());
             }
@@ -141,6 +285,20 @@ fn latlon(it: &MISSION_ITEM_INT_DATA) -> LatLon {
     LatLon::new(it.x as f64 / 1e7, it.y as f64 / 1e7)
 }
 
+/// Frame 0, or 5 (GLOBAL_INT, deprecated as a synonym but still sent by vehicles).
+fn is_global_amsl(frame: MavFrame) -> bool {
+    matches!(frame.to_u8(), Some(0 | 5))
+}
+
+/// Frame 3, or 6 (GLOBAL_RELATIVE_ALT_INT, the same).
+fn is_relative(frame: MavFrame) -> bool {
+    matches!(frame.to_u8(), Some(3 | 6))
+}
+
+/// A NAV_LOITER_TIME param3 at or under this is a direction (±1, as ArduPilot returns it),
+/// not a radius.
+const DIRECTION_ONLY_M: f64 = 1.0;
+
 fn is_nav_position(it: &MISSION_ITEM_INT_DATA) -> bool {
     matches!(
         it.command,
@@ -153,22 +311,39 @@ fn is_nav_position(it: &MISSION_ITEM_INT_DATA) -> bool {
     ) && crate::formats::wpl::is_global(it.frame)
 }
 
-/// Check one mission (`items`, seq 0 = home) flown by an airframe of type `airframe`.
+/// Check one mission before it flies: can an airframe with `limits` fly `items` as they stand?
+///
+/// `items` is the whole mission as MAVLink numbers it, seq 0 being home (ArduPilot's
+/// convention; a mission read back from a vehicle qualifies as it comes). `sortie` and
+/// `airframe_id` only label the result. Pure: no I/O, nothing but the arguments consulted.
+///
+/// The result says, with the figures (see the module doc for what is measured):
+/// - `required` against `available` hours: the flown WGS84 path, climb and descent at
+///   `opts.climb_angle_deg`, and loiters, at the mission's DO_CHANGE_SPEED (else
+///   `limits.cruise`), against `limits.endurance × (1 − opts.reserve_fraction)`;
+/// - `tight_turns`: waypoints turning tighter than `limits.turn_radius` allows, and loiter
+///   radii under it (in `problems`);
+/// - `bank`: the bank `limits.turn_radius` needs at the fastest speed the mission sets,
+///   against `limits.max_bank`; exceeding it fails the mission only when `opts.strict`;
+/// - `problems`: what makes the items unreadable as a flight (no home in frame 0/5, no
+///   NAV_TAKEOFF, no items).
+///
+/// [`MissionCheck::passes`] is the verdict; [`MissionCheck::reasons`] says why not. The home's
+/// position is not compared with any base here (the caller knows which base, if any).
 pub fn check_mission(
     sortie: &str,
     airframe_id: &str,
-    airframe: &AirframeType,
+    limits: &AirframeLimits,
     items: &[MISSION_ITEM_INT_DATA],
-    reserve_fraction: f64,
-    opts: &FlightOptions,
+    opts: &CheckOptions,
 ) -> MissionCheck {
     let mut problems = Vec::new();
     let home = items.first();
     let home_alt = match home {
-        Some(h) if h.frame == MavFrame::MAV_FRAME_GLOBAL => h.z as f64,
+        Some(h) if is_global_amsl(h.frame) => h.z as f64,
         Some(h) => {
             problems.push(format!(
-                "item 0 (home) is in frame {:?}, not GLOBAL (0)",
+                "item 0 (home) is in frame {:?}, not GLOBAL (0 or 5)",
                 h.frame
             ));
             h.z as f64
@@ -183,7 +358,8 @@ pub fn check_mission(
     if let Some(h) = home {
         track.push((0, latlon(h), home_alt));
     }
-    let mut speed = airframe.speed;
+    let mut speed = limits.cruise;
+    let mut fastest: Option<KmPerHour> = None;
     let mut climb_alt: Option<f64> = None;
     let mut rtl = false;
     let mut loiter_s = 0.0;
@@ -192,15 +368,16 @@ pub fn check_mission(
             MavCmd::MAV_CMD_NAV_LOITER_TIME => {
                 loiter_s += f64::from(it.param1.max(0.0));
                 let r = f64::from(it.param3.abs());
-                if r > 0.0 && r < airframe.turn_radius.0 - 1e-3 {
+                if r > DIRECTION_ONLY_M && r < limits.turn_radius.0 - 1e-3 {
                     problems.push(format!(
                         "item {}: loiter radius {r:.1} m is tighter than the turn radius {:.1} m",
-                        it.seq, airframe.turn_radius.0
+                        it.seq, limits.turn_radius.0
                     ));
                 }
             }
             MavCmd::MAV_CMD_DO_CHANGE_SPEED if it.param2 > 0.0 => {
                 speed = KmPerHour(it.param2 as f64 * 3.6);
+                fastest = Some(fastest.map_or(speed, |f| if speed > f { speed } else { f }));
             }
             MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH => rtl = true,
             _ => {}
@@ -208,7 +385,7 @@ pub fn check_mission(
         if !is_nav_position(it) {
             continue;
         }
-        let relative = it.frame == MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT;
+        let relative = is_relative(it.frame);
         let h = if relative {
             home_alt + it.z as f64
         } else {
@@ -240,15 +417,19 @@ pub fn check_mission(
         let h = w[1].2.max(w[0].2);
         path += LocalFrame::chord(w[0].1, Metres(h), w[1].1, Metres(h)).0;
     }
-    let alt = climb_alt.unwrap_or(airframe.altitude.0).max(0.0);
+    // Without a take-off (already a problem) the climb is to the highest point flown.
+    let highest = track.iter().map(|t| t.2 - home_alt).fold(0.0, f64::max);
+    let alt = climb_alt.unwrap_or(highest).max(0.0);
     let climb = 2.0 * alt / opts.climb_angle_deg.to_radians().sin() / 1000.0;
     let loiter = Hours(loiter_s / 3600.0);
     let required = Km(path + climb) / speed + loiter;
-    let available = airframe.endurance * (1.0 - reserve_fraction);
-    let tight_turns = tight_turns(&track, airframe.turn_radius.0);
+    let available = limits.endurance * (1.0 - opts.reserve_fraction);
+    let tight_turns = tight_turns(&track, limits.turn_radius.0);
+    // The turn radius is the same all mission long; the bank it needs grows with speed.
+    let bank_speed = fastest.unwrap_or(limits.cruise);
     MissionCheck {
         sortie: sortie.to_owned(),
-        airframe_type: airframe.name.clone(),
+        airframe_type: limits.airframe_type.clone(),
         airframe_id: airframe_id.to_owned(),
         path: Km(path),
         climb: Km(climb),
@@ -256,9 +437,16 @@ pub fn check_mission(
         loiter,
         required,
         available,
-        endurance: airframe.endurance,
-        turn_radius: airframe.turn_radius,
+        endurance: limits.endurance,
+        turn_radius: limits.turn_radius,
         tight_turns,
+        bank: Some(BankCheck {
+            radius: limits.turn_radius,
+            speed: bank_speed,
+            need: bank::bank_for_turn(limits.turn_radius, bank_speed),
+            max_bank: limits.max_bank,
+        }),
+        strict: opts.strict,
         problems,
     }
 }
@@ -320,17 +508,18 @@ fn check_missions(
     missions: &[(String, Vec<MISSION_ITEM_INT_DATA>)],
     opts: &FlightOptions,
 ) -> Report {
-    let reserve = scenario.options.reserve_fraction;
+    let check_opts = CheckOptions::of(&scenario.options, opts);
     let mut report = Report {
         missions: Vec::new(),
-        reserve_fraction: reserve,
+        reserve_fraction: check_opts.reserve_fraction,
     };
     for (id, items) in missions {
         let sortie = plan.sorties.iter().find(|s| &s.id == id);
         let af = sortie.and_then(|s| scenario.airframe(&s.airframe_type));
         match (sortie, af) {
             (Some(s), Some(af)) => {
-                let mut check = check_mission(id, &s.airframe_id, af, items, reserve, opts);
+                let limits = AirframeLimits::from(af);
+                let mut check = check_mission(id, &s.airframe_id, &limits, items, &check_opts);
                 // A mission whose home is not the sortie's base is the wrong file.
                 if let (Some(base), Some(home)) = (scenario.base(&s.base), items.first()) {
                     let at = scenario.frame().to_latlon(base.position);
@@ -358,6 +547,8 @@ fn check_missions(
                 endurance: Hours(0.0),
                 turn_radius: Metres(0.0),
                 tight_turns: Vec::new(),
+                bank: None,
+                strict: check_opts.strict,
                 problems: vec![if sortie.is_none() {
                     "no sortie of this id in the plan".into()
                 } else {

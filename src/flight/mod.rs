@@ -30,6 +30,7 @@
 //!   points never are): coordinates are rounded to 1e−7° (≈ 1 cm), and a leg of centimetres
 //!   would make the turn at its ends meaningless.
 
+pub mod bank;
 pub mod dubins;
 pub mod endurance;
 pub mod headings;

@@ -29,6 +29,31 @@ impl fmt::Display for Problem {
     }
 }
 
+/// What a warning is about, so that a command which reports the same thing its own way (`plan`
+/// names the sorties whose turns need too much bank) can leave the scenario's version out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WarningKind {
+    /// A target farther from its group's radar than the radar sees.
+    OutsideRadar,
+    /// No relay airframe to plan relays with.
+    NoRelay,
+    /// A turn radius tighter than the airframe turns at cruise speed within its bank limit.
+    Bank,
+}
+
+/// Something doubtful in a scenario that does not stop it being planned.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Warning {
+    pub kind: WarningKind,
+    pub at: Problem,
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.at.fmt(f)
+    }
+}
+
 #[derive(Debug, Error)]
 pub enum ScenarioError {
     #[error("cannot read scenario {}", path.display())]

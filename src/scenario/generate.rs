@@ -203,19 +203,20 @@ pub fn to_toml(sc: &Scenario) -> String {
     );
     let _ = writeln!(
         s,
-        "[options]\nseed = {}\nturnaround_h = {}\nreserve_fraction = {}\nrelay_coverage = {}\n",
+        "[options]\nseed = {}\nturnaround_h = {}\nreserve_fraction = {}\nrelay_coverage = {}\nstrict = {}\n",
         sc.options.seed,
         sc.options.turnaround.0,
         sc.options.reserve_fraction,
         q(match sc.options.relay_coverage {
             super::RelayCoverage::InRadar => "in-radar",
             super::RelayCoverage::Always => "always",
-        })
+        }),
+        sc.options.strict
     );
     for a in &sc.airframes {
         let _ = writeln!(
             s,
-            "[[airframes]]\nname = {}\nrole = {}\nspeed_kmh = {}\nendurance_h = {}\naltitude_m = {}\nturn_radius_m = {}",
+            "[[airframes]]\nname = {}\nrole = {}\nspeed_kmh = {}\nendurance_h = {}\naltitude_m = {}\nturn_radius_m = {}\nmax_bank_deg = {}",
             q(&a.name),
             q(match a.role {
                 Role::Recon => "recon",
@@ -224,7 +225,8 @@ pub fn to_toml(sc: &Scenario) -> String {
             a.speed.0,
             a.endurance.0,
             a.altitude.0,
-            a.turn_radius.0
+            a.turn_radius.0,
+            a.max_bank.0
         );
         if let Some(r) = a.relay_range {
             let _ = writeln!(s, "relay_range_km = {}", r.0);

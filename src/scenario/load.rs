@@ -5,11 +5,12 @@
 //! "P03"`) and the key. The document is parsed once into toml's spanned tree; each item is
 //! deserialised from its own subtree, which keeps the spans of the original text.
 
-use super::error::{Problem, ScenarioError};
+use super::error::{Problem, ScenarioError, Warning, WarningKind};
 use super::model::*;
 use super::raw::*;
+use crate::flight::bank;
 use crate::geo::LocalFrame;
-use crate::units::{Hours, Km, KmPerHour, LatLon, Metres, Point2};
+use crate::units::{Degrees, Hours, Km, KmPerHour, LatLon, Metres, Point2};
 use serde::de::DeserializeOwned;
 use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
@@ -17,20 +18,69 @@ use std::path::Path;
 use toml::Spanned;
 use toml::de::{DeTable, DeValue, ValueDeserializer};
 
-/// Load and validate the scenario at `path`.
+/// Physical limits: a value beyond these is a typing error or a unit mix-up, not an airframe.
+/// Every check of the loader that refuses a number names its limit and why.
+pub mod limits {
+    /// km/h: faster than any UAV flies (the fastest jets fly about 3 500 km/h).
+    pub const SPEED_KMH: f64 = 3000.0;
+    /// Hours aloft on one sortie: solar and high-altitude airframes fly weeks, not months.
+    pub const ENDURANCE_H: f64 = 1000.0;
+    /// Cruise altitude above home, metres: above 30 km no wing finds air to fly on.
+    pub const ALTITUDE_M: f64 = 30_000.0;
+    /// Turn radius, metres: under a metre is no fixed wing; over 20 km is no manoeuvre.
+    pub const TURN_RADIUS_M: (f64, f64) = (1.0, 20_000.0);
+    /// Radar detection radius, km: the longest-range air-defence radars see about 600 km.
+    pub const RADAR_RADIUS_KM: f64 = 1000.0;
+    /// Relay range, km: line of sight between two airframes at 10 km is about 700 km.
+    pub const RELAY_RANGE_KM: f64 = 1000.0;
+    /// Sensor swath and range, km.
+    pub const SENSOR_KM: f64 = 500.0;
+    /// Airframes owned by all bases together.
+    pub const FLEET: u64 = 10_000;
+    /// Ground altitude of the origin, metres above mean sea level (Dead Sea shore to Everest).
+    pub const ORIGIN_ALT_M: (f64, f64) = (-500.0, 9000.0);
+    /// Distance of any position from the origin in the local plane, km: the plane is an
+    /// orthographic projection, which ends at the Earth's radius and under-states surface
+    /// distances by 15 % at 5 000 km.
+    pub const PLANE_KM: f64 = 5000.0;
+    /// Ground time between sorties, hours.
+    pub const TURNAROUND_H: f64 = 1000.0;
+}
+
+/// A scenario and the doubtful things found in it.
+#[derive(Clone, Debug)]
+pub struct Loaded {
+    pub scenario: Scenario,
+    /// In file order; each names the line, the item and what is doubtful.
+    pub warnings: Vec<Warning>,
+}
+
+/// Load and validate the scenario at `path`; its warnings are dropped (commands show them
+/// through [`load_with_warnings`]).
 pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+    load_with_warnings(path).map(|l| l.scenario)
+}
+
+/// Load and validate the scenario at `path`, with its warnings.
+pub fn load_with_warnings(path: &Path) -> Result<Loaded, ScenarioError> {
     let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
         path: path.to_owned(),
         source,
     })?;
-    parse(&text, path)
+    parse_with_warnings(&text, path)
 }
 
 /// Validate scenario `text`; `path` names it in messages and gives the default name.
 pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
+    parse_with_warnings(text, path).map(|l| l.scenario)
+}
+
+/// [`parse`], with the scenario's warnings.
+pub fn parse_with_warnings(text: &str, path: &Path) -> Result<Loaded, ScenarioError> {
     let mut cx = Cx {
         text,
         problems: Vec::new(),
+        warnings: Vec::new(),
     };
     let scenario = match DeTable::parse_recoverable(text) {
         (_, errors) if !errors.is_empty() => {
@@ -47,7 +97,14 @@ pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
         (doc, _) => build(&mut cx, doc.get_ref(), path),
     };
     match scenario {
-        Some(s) if cx.problems.is_empty() => Ok(s),
+        Some(s) if cx.problems.is_empty() => {
+            let mut warnings = cx.warnings;
+            warnings.sort_by_key(|w| (w.at.line.unwrap_or(usize::MAX), w.at.column.unwrap_or(0)));
+            Ok(Loaded {
+                scenario: s,
+                warnings,
+            })
+        }
         _ => {
             let mut problems = cx.problems;
             problems.sort_by_key(|p| (p.line.unwrap_or(usize::MAX), p.column.unwrap_or(0)));
@@ -64,6 +121,7 @@ type Value<'i> = Spanned<DeValue<'i>>;
 struct Cx<'t> {
     text: &'t str,
     problems: Vec<Problem>,
+    warnings: Vec<Warning>,
 }
 
 /// An item of the file being checked: its label for messages and its subtree for spans.
@@ -98,13 +156,13 @@ impl Cx<'_> {
         (line, col)
     }
 
-    fn push(
-        &mut self,
+    fn problem(
+        &self,
         span: Option<Range<usize>>,
         item: String,
         field: Option<String>,
         message: String,
-    ) {
+    ) -> Problem {
         let (line, column) = match span {
             Some(s) => {
                 let (l, c) = self.line_col(s.start);
@@ -112,13 +170,38 @@ impl Cx<'_> {
             }
             None => (None, None),
         };
-        self.problems.push(Problem {
+        Problem {
             line,
             column,
             item,
             field,
             message,
-        });
+        }
+    }
+
+    fn push(
+        &mut self,
+        span: Option<Range<usize>>,
+        item: String,
+        field: Option<String>,
+        message: String,
+    ) {
+        let p = self.problem(span, item, field, message);
+        self.problems.push(p);
+    }
+
+    /// A warning about `field` of `item`: doubtful, not wrong.
+    fn warn(
+        &mut self,
+        kind: WarningKind,
+        item: &Item<'_, '_>,
+        field: &[&str],
+        message: impl Into<String>,
+    ) {
+        let span = item.span_of(field);
+        let field = (!field.is_empty()).then(|| field.join("."));
+        let at = self.problem(Some(span), item.label.clone(), field, message.into());
+        self.warnings.push(Warning { kind, at });
     }
 
     /// A problem with `field` (a key path inside `item`).
@@ -162,13 +245,90 @@ impl Cx<'_> {
     /// A strictly positive finite number.
     fn positive(&mut self, item: &Item<'_, '_>, field: &str, v: f64) -> f64 {
         if self.finite(item, field, v) && v <= 0.0 {
-            self.bad(item, &[field], format!("must be greater than 0, found {v}"));
+            self.bad(
+                item,
+                &[field],
+                format!("must be greater than 0, found {}", show(v)),
+            );
+        }
+        v
+    }
+
+    /// A number greater than 0 and at most `max` (`unit` and `why` explain the limit).
+    fn positive_to(
+        &mut self,
+        item: &Item<'_, '_>,
+        field: &str,
+        v: f64,
+        max: f64,
+        unit: &str,
+        why: &str,
+    ) -> f64 {
+        if v.is_finite() && v > max {
+            self.bad(
+                item,
+                &[field],
+                format!(
+                    "must be at most {} {unit} ({why}), found {}",
+                    show(max),
+                    show(v)
+                ),
+            );
+            return v;
+        }
+        self.positive(item, field, v)
+    }
+
+    /// A finite number within `lo..=hi`.
+    fn within(
+        &mut self,
+        item: &Item<'_, '_>,
+        field: &str,
+        v: f64,
+        (lo, hi): (f64, f64),
+        unit: &str,
+        why: &str,
+    ) -> f64 {
+        if self.finite(item, field, v) && !(lo..=hi).contains(&v) {
+            self.bad(
+                item,
+                &[field],
+                format!(
+                    "must be within {}..{} {unit} ({why}), found {}",
+                    show(lo),
+                    show(hi),
+                    show(v)
+                ),
+            );
         }
         v
     }
 
     /// Resolve a position given in either frame; `frame` is None when the origin is unusable.
     fn position(
+        &mut self,
+        item: &Item<'_, '_>,
+        p: RawPosition,
+        frame: Option<&LocalFrame>,
+    ) -> Option<Point2> {
+        let at = self.resolve(item, p, frame)?;
+        let r = at.distance(Point2::new(0.0, 0.0)).0;
+        if r > limits::PLANE_KM {
+            self.bad(
+                item,
+                &[],
+                format!(
+                    "is {} km from the origin; positions must lie within {} km of it (the local plane, an orthographic projection, ends at the Earth's radius and distorts distances long before)",
+                    show_km(r),
+                    show(limits::PLANE_KM)
+                ),
+            );
+            return None;
+        }
+        Some(at)
+    }
+
+    fn resolve(
         &mut self,
         item: &Item<'_, '_>,
         p: RawPosition,
@@ -233,6 +393,24 @@ impl Cx<'_> {
             return false;
         }
         true
+    }
+}
+
+/// A number as a person reads it: 1e308, not 309 digits.
+fn show(v: f64) -> String {
+    if v != 0.0 && !(1e-3..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// A distance in km to a tenth, or in exponent form when enormous.
+fn show_km(v: f64) -> String {
+    if v.abs() < 1e6 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:e}")
     }
 }
 
@@ -307,6 +485,7 @@ const AIRFRAME_KEYS: &[&str] = &[
     "endurance_h",
     "altitude_m",
     "turn_radius_m",
+    "max_bank_deg",
     "relay_range_km",
 ];
 const SENSOR_KEYS: &[&str] = &["name", "kind", "side", "swath_km", "range_km"];
@@ -409,9 +588,17 @@ fn build(cx: &mut Cx<'_>, doc: &DeTable<'_>, path: &Path) -> Option<Scenario> {
             let item = Item::new("origin".into(), v);
             cx.de::<RawOrigin>(&item, &["lat_deg", "lon_deg", "alt_m"])
                 .and_then(|o| {
+                    let alt = cx.within(
+                        &item,
+                        "alt_m",
+                        o.alt_m,
+                        limits::ORIGIN_ALT_M,
+                        "m",
+                        "ground altitude above mean sea level",
+                    );
                     let ok = cx.latitude(&item, "lat_deg", o.lat_deg)
                         & cx.longitude(&item, "lon_deg", o.lon_deg)
-                        & cx.finite(&item, "alt_m", o.alt_m);
+                        & (limits::ORIGIN_ALT_M.0..=limits::ORIGIN_ALT_M.1).contains(&alt);
                     ok.then_some(Origin {
                         position: LatLon::new(o.lat_deg, o.lon_deg),
                         alt: Metres(o.alt_m),
@@ -431,11 +618,13 @@ fn build(cx: &mut Cx<'_>, doc: &DeTable<'_>, path: &Path) -> Option<Scenario> {
     };
     let (airframe_names, sensor_names) = (declared("airframes"), declared("sensors"));
     let options = options(cx, doc.get("options"));
-    let airframes = airframes(cx, doc);
+    let strict = options.as_ref().is_some_and(|o| o.strict);
+    let airframes = airframes(cx, doc, strict);
     let sensors = sensors(cx, doc);
     let required_sensors = requirements(cx, doc.get("requirements"), &sensors, &sensor_names);
     let bases = bases(cx, doc, frame.as_ref(), &airframe_names);
     let groups = groups(cx, doc, frame.as_ref());
+    plannable(cx, doc, &airframes, &bases);
 
     Some(Scenario {
         name,
@@ -450,22 +639,129 @@ fn build(cx: &mut Cx<'_>, doc: &DeTable<'_>, path: &Path) -> Option<Scenario> {
     })
 }
 
+/// What the planner cannot do without: a sensor, a reconnaissance airframe type and a base that
+/// owns one; and what it plans only with `--no-relays` when missing: a relay airframe.
+fn plannable(cx: &mut Cx<'_>, doc: &DeTable<'_>, airframes: &[AirframeType], bases: &[Base]) {
+    let no_sensors = doc
+        .get("sensors")
+        .is_none_or(|v| v.get_ref().as_array().is_some_and(|a| a.is_empty()));
+    if no_sensors {
+        cx.push(
+            None,
+            "sensors".into(),
+            None,
+            "is required: add at least one [[sensors]] table (name, kind = \"side-looking\" or \"optical\", ...); without a sensor no target can be observed".into(),
+        );
+    }
+    let airframe_items = items_of(doc, "airframes");
+    let base_items = items_of(doc, "bases");
+    // Only judged once every airframe type and base was read: a type that failed to parse may
+    // be the recon type, a base that failed may own it.
+    let all_airframes = airframes.len() == airframe_items.len();
+    let all_bases = bases.len() == base_items.len();
+    let recon: Vec<&str> = airframes
+        .iter()
+        .filter(|a| a.role == Role::Recon)
+        .map(|a| a.name.as_str())
+        .collect();
+    if all_airframes && recon.is_empty() {
+        if let Some(first) = airframe_items.first() {
+            cx.bad(
+                first,
+                &["role"],
+                "no airframe type has role = \"recon\": nothing would observe the targets",
+            );
+        }
+        return;
+    }
+    let owned = |names: &[&str]| -> u32 {
+        bases
+            .iter()
+            .map(|b| names.iter().map(|t| b.owns(t)).sum::<u32>())
+            .sum()
+    };
+    if all_airframes && all_bases && owned(&recon) == 0 {
+        if let Some(first) = base_items.first() {
+            cx.bad(
+                first,
+                &["fleet"],
+                format!(
+                    "no base owns a reconnaissance airframe ({}): nothing would fly; add one to a fleet, e.g. fleet = {{ {} = 2 }}",
+                    recon.join(", "),
+                    recon[0]
+                ),
+            );
+        }
+        return;
+    }
+    let relay: Vec<&str> = airframes
+        .iter()
+        .filter(|a| a.role == Role::Relay)
+        .map(|a| a.name.as_str())
+        .collect();
+    if all_airframes && all_bases {
+        let why = "reconnaissance sorties inside radar range need one, so plan only succeeds with --no-relays";
+        if relay.is_empty() {
+            if let Some(first) = airframe_items.first() {
+                cx.warn(
+                    WarningKind::NoRelay,
+                    first,
+                    &["role"],
+                    format!("no airframe type has role = \"relay\": {why}"),
+                );
+            }
+        } else if owned(&relay) == 0
+            && let Some(first) = base_items.first()
+        {
+            cx.warn(
+                WarningKind::NoRelay,
+                first,
+                &["fleet"],
+                format!(
+                    "no base owns a relay airframe ({}): {why}",
+                    relay.join(", ")
+                ),
+            );
+        }
+    }
+}
+
+/// The tables of a top-level array, labelled as the loader labels them.
+fn items_of<'a, 'i>(doc: &'a DeTable<'i>, key: &str) -> Vec<Item<'a, 'i>> {
+    doc.get(key)
+        .and_then(|v| v.get_ref().as_array())
+        .map(|a| {
+            a.iter()
+                .enumerate()
+                .map(|(i, v)| Item::new(label(key, i, v), v))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 fn options(cx: &mut Cx<'_>, v: Option<&Value<'_>>) -> Option<Options> {
     let defaults = Options::default();
     let Some(v) = v else { return Some(defaults) };
     let item = Item::new("options".into(), v);
     let raw: RawOptions = cx.de(
         &item,
-        &["seed", "turnaround_h", "reserve_fraction", "relay_coverage"],
+        &[
+            "seed",
+            "turnaround_h",
+            "reserve_fraction",
+            "relay_coverage",
+            "strict",
+        ],
     )?;
     let turnaround = raw.turnaround_h.unwrap_or(defaults.turnaround.0);
-    if cx.finite(&item, "turnaround_h", turnaround) && turnaround < 0.0 {
-        cx.bad(
-            &item,
-            &["turnaround_h"],
-            format!("must be 0 or more, found {turnaround}"),
-        );
-    }
+    cx.within(
+        &item,
+        "turnaround_h",
+        turnaround,
+        (0.0, limits::TURNAROUND_H),
+        "h",
+        "ground time between sorties",
+    );
     let reserve = raw.reserve_fraction.unwrap_or(defaults.reserve_fraction);
     if cx.finite(&item, "reserve_fraction", reserve) && !(0.0..1.0).contains(&reserve) {
         cx.bad(
@@ -479,10 +775,11 @@ fn options(cx: &mut Cx<'_>, v: Option<&Value<'_>>) -> Option<Options> {
         turnaround: Hours(turnaround),
         reserve_fraction: reserve,
         relay_coverage: raw.relay_coverage.unwrap_or(defaults.relay_coverage),
+        strict: raw.strict.unwrap_or(defaults.strict),
     })
 }
 
-fn airframes(cx: &mut Cx<'_>, doc: &DeTable<'_>) -> Vec<AirframeType> {
+fn airframes(cx: &mut Cx<'_>, doc: &DeTable<'_>, strict: bool) -> Vec<AirframeType> {
     let mut out = Vec::new();
     let mut names = Vec::new();
     let elems = array(cx, doc, "airframes", true);
@@ -495,12 +792,88 @@ fn airframes(cx: &mut Cx<'_>, doc: &DeTable<'_>) -> Vec<AirframeType> {
         let Some(a) = cx.de::<RawAirframe>(item, AIRFRAME_KEYS) else {
             continue;
         };
-        let speed = cx.positive(item, "speed_kmh", a.speed_kmh);
-        let endurance = cx.positive(item, "endurance_h", a.endurance_h);
-        let altitude = cx.positive(item, "altitude_m", a.altitude_m);
+        let speed = cx.positive_to(
+            item,
+            "speed_kmh",
+            a.speed_kmh,
+            limits::SPEED_KMH,
+            "km/h",
+            "faster than any UAV flies",
+        );
+        let endurance = cx.positive_to(
+            item,
+            "endurance_h",
+            a.endurance_h,
+            limits::ENDURANCE_H,
+            "h",
+            "longer than any airframe stays aloft",
+        );
+        let altitude = cx.positive_to(
+            item,
+            "altitude_m",
+            a.altitude_m,
+            limits::ALTITUDE_M,
+            "m",
+            "above where wings find air",
+        );
         let radius = cx.positive(item, "turn_radius_m", a.turn_radius_m);
+        if radius > 0.0 {
+            cx.within(
+                item,
+                "turn_radius_m",
+                radius,
+                limits::TURN_RADIUS_M,
+                "m",
+                "a fixed wing's turn",
+            );
+        }
+        let max_bank = match a.max_bank_deg {
+            Some(b) => cx.positive_to(
+                item,
+                "max_bank_deg",
+                b,
+                bank::MAX_BANK_LIMIT.0,
+                "degrees",
+                "no fixed wing holds a steeper level turn",
+            ),
+            None => bank::DEFAULT_MAX_BANK.0,
+        };
+        let flyable = |v: f64, (lo, hi): (f64, f64)| v.is_finite() && lo < v && v <= hi;
+        if flyable(speed, (0.0, limits::SPEED_KMH))
+            && flyable(
+                radius,
+                (limits::TURN_RADIUS_M.0 - 1e-9, limits::TURN_RADIUS_M.1),
+            )
+            && flyable(max_bank, (0.0, bank::MAX_BANK_LIMIT.0))
+        {
+            let (speed, radius, max_bank) = (KmPerHour(speed), Metres(radius), Degrees(max_bank));
+            let need = bank::bank_for_turn(radius, speed);
+            if need.angle > max_bank {
+                let strictly = if strict {
+                    "; strict = true: plan and validate refuse missions that fly it"
+                } else {
+                    ""
+                };
+                cx.warn(
+                    WarningKind::Bank,
+                    item,
+                    &["turn_radius_m"],
+                    format!(
+                        "at cruise speed: {} (raise turn_radius_m, or max_bank_deg if the airframe banks steeper){strictly}",
+                        bank::shortfall(radius, speed, need, max_bank)
+                    ),
+                );
+            }
+        }
         let range = match (a.role, a.relay_range_km) {
-            (Role::Relay, Some(r)) => Some(Km(cx.positive(item, "relay_range_km", r))),
+            (Role::Relay, Some(r)) => Some(Km(cx.positive_to(
+                item,
+                "relay_range_km",
+                r,
+                limits::RELAY_RANGE_KM,
+                "km",
+                "beyond line of sight between airframes",
+            ))),
             (Role::Relay, None) => {
                 cx.bad(
                     item,
@@ -530,6 +903,7 @@ fn airframes(cx: &mut Cx<'_>, doc: &DeTable<'_>) -> Vec<AirframeType> {
             endurance: Hours(endurance),
             altitude: Metres(altitude),
             turn_radius: Metres(radius),
+            max_bank: Degrees(max_bank),
             relay_range: range,
         });
     }
@@ -562,7 +936,14 @@ fn sensors(cx: &mut Cx<'_>, doc: &DeTable<'_>) -> Vec<Sensor> {
                 match (s.side, s.swath_km) {
                     (Some(side), Some(w)) => Some(SensorKind::SideLooking {
                         side,
-                        swath: Km(cx.positive(item, "swath_km", w)),
+                        swath: Km(cx.positive_to(
+                            item,
+                            "swath_km",
+                            w,
+                            limits::SENSOR_KM,
+                            "km",
+                            "wider than any imaging strip",
+                        )),
                     }),
                     _ => {
                         cx.bad(
@@ -580,7 +961,14 @@ fn sensors(cx: &mut Cx<'_>, doc: &DeTable<'_>) -> Vec<Sensor> {
                 }
                 match s.range_km {
                     Some(r) => Some(SensorKind::Optical {
-                        range: Km(cx.positive(item, "range_km", r)),
+                        range: Km(cx.positive_to(
+                            item,
+                            "range_km",
+                            r,
+                            limits::SENSOR_KM,
+                            "km",
+                            "farther than any camera sees",
+                        )),
                     }),
                     None => {
                         cx.bad(item, &[], "an optical sensor needs range_km");
@@ -611,6 +999,13 @@ fn requirements(
     let Some(r) = cx.de::<RawRequirements>(&item, &["observe_with"]) else {
         return vec![];
     };
+    if r.observe_with.is_empty() {
+        cx.bad(
+            &item,
+            &["observe_with"],
+            "is empty: name the sensors every target must be observed with, e.g. observe_with = [\"S-1\", \"S-2\"]",
+        );
+    }
     let mut out: Vec<String> = Vec::new();
     for name in r.observe_with {
         if !declared.contains(&name) {
@@ -660,7 +1055,9 @@ fn bases(
         .collect();
     let keys: Vec<&str> = ["name", "fleet"].into_iter().chain(POS).collect();
     let defined: Vec<&str> = airframes.iter().map(String::as_str).collect();
-    for item in &items {
+    // (count, airframe type, base item index) of every fleet entry, for the total's limit.
+    let mut owned: Vec<(u64, String, usize)> = Vec::new();
+    for (bi, item) in items.iter().enumerate() {
         let Some(b) = cx.de::<RawBase>(item, &keys) else {
             continue;
         };
@@ -677,6 +1074,9 @@ fn bases(
                 );
             }
         }
+        for (ty, n) in &b.fleet {
+            owned.push((u64::from(*n), ty.clone(), bi));
+        }
         names.push((b.name.clone(), item));
         let fleet: BTreeMap<String, u32> = b.fleet.into_iter().filter(|(_, n)| *n > 0).collect();
         if let Some(position) = position {
@@ -688,6 +1088,19 @@ fn bases(
         }
     }
     unique(cx, "base", &names);
+    let total: u64 = owned.iter().map(|o| o.0).sum();
+    if total > limits::FLEET
+        && let Some((n, ty, i)) = owned.iter().max_by_key(|o| o.0)
+    {
+        cx.bad(
+            &items[*i],
+            &["fleet", ty],
+            format!(
+                "{n} × {ty}: the bases own {total} airframes in all; at most {} are planned for",
+                limits::FLEET
+            ),
+        );
+    }
     out
 }
 
@@ -742,7 +1155,14 @@ fn groups(cx: &mut Cx<'_>, doc: &DeTable<'_>, frame: Option<&LocalFrame>) -> Vec
             Some(rv) => {
                 let ritem = Item::new(format!("{} radar", item.label), rv);
                 cx.de::<RawRadar>(&ritem, &radar_keys).and_then(|r| {
-                    let radius = cx.positive(&ritem, "radius_km", r.radius_km);
+                    let radius = cx.positive_to(
+                        &ritem,
+                        "radius_km",
+                        r.radius_km,
+                        limits::RADAR_RADIUS_KM,
+                        "km",
+                        "farther than any air-defence radar sees",
+                    );
                     cx.position(&ritem, r.position(), frame)
                         .map(|position| Radar {
                             position,
@@ -799,6 +1219,22 @@ fn groups(cx: &mut Cx<'_>, doc: &DeTable<'_>, frame: Option<&LocalFrame>) -> Vec
             continue;
         };
         let position = cx.position(titem, t.position(), frame);
+        if let (Some(at), (Some(group), Some(radar))) = (position, &heads[*gi]) {
+            let d = at.distance(radar.position).0;
+            if d > radar.radius.0 {
+                cx.warn(
+                    WarningKind::OutsideRadar,
+                    titem,
+                    &[],
+                    format!(
+                        "target \"{}\" is {} km from the radar of group \"{group}\", beyond its {} km range: is it in the right group, or the radar's radius_km right?",
+                        t.name,
+                        show_km(d),
+                        radar.radius.0
+                    ),
+                );
+            }
+        }
         target_names.push((t.name.clone(), titem));
         if let Some(position) = position {
             targets[*gi].push(Target {

@@ -4,7 +4,7 @@
 //! range, every name unique and every reference resolved. Only [`super::load`] builds one from
 //! a file; tests and generators build them directly.
 
-use crate::units::{Hours, Km, KmPerHour, LatLon, Metres, Point2};
+use crate::units::{Degrees, Hours, Km, KmPerHour, LatLon, Metres, Point2};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -50,8 +50,17 @@ pub struct AirframeType {
     /// Cruise altitude above home (the base), as MAVLink's relative-altitude frame takes it.
     pub altitude: Metres,
     pub turn_radius: Metres,
+    /// The steepest bank the airframe flies (scenario key `max_bank_deg`): with the speed it
+    /// sets the tightest turn it can fly ([`crate::flight::bank`]). Plans saved before the key
+    /// existed read as the default.
+    #[serde(default = "default_max_bank")]
+    pub max_bank: Degrees,
     /// Communication range to a reconnaissance UAV; relays only.
     pub relay_range: Option<Km>,
+}
+
+fn default_max_bank() -> Degrees {
+    crate::flight::bank::DEFAULT_MAX_BANK
 }
 
 impl AirframeType {
@@ -64,6 +73,7 @@ impl AirframeType {
             endurance: Hours(10.0),
             altitude: Metres(1500.0),
             turn_radius: Metres(70.0),
+            max_bank: default_max_bank(),
             relay_range: None,
         }
     }
@@ -77,6 +87,7 @@ impl AirframeType {
             endurance: Hours(8.0),
             altitude: Metres(5000.0),
             turn_radius: Metres(70.0),
+            max_bank: default_max_bank(),
             relay_range: Some(Km(50.0)),
         }
     }
@@ -179,6 +190,10 @@ pub struct Options {
     /// Share of endurance kept in reserve by pre-takeoff checks (0.1 = 10 %).
     pub reserve_fraction: f64,
     pub relay_coverage: RelayCoverage,
+    /// Refuse missions whose turns need more bank than their airframe's `max_bank` (instead of
+    /// warning about them).
+    #[serde(default)]
+    pub strict: bool,
 }
 
 impl Default for Options {
@@ -188,6 +203,7 @@ impl Default for Options {
             turnaround: Hours(1.0),
             reserve_fraction: 0.10,
             relay_coverage: RelayCoverage::InRadar,
+            strict: false,
         }
     }
 }

@@ -34,6 +34,7 @@ pub struct RawOptions {
     pub turnaround_h: Option<f64>,
     pub reserve_fraction: Option<f64>,
     pub relay_coverage: Option<RelayCoverage>,
+    pub strict: Option<bool>,
 }
 
 #[derive(Deserialize)]
@@ -45,6 +46,7 @@ pub struct RawAirframe {
     pub endurance_h: f64,
     pub altitude_m: f64,
     pub turn_radius_m: f64,
+    pub max_bank_deg: Option<f64>,
     pub relay_range_km: Option<f64>,
 }
 

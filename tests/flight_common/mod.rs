@@ -23,6 +23,7 @@ pub fn scenario() -> Scenario {
             endurance: Hours(10.0),
             altitude: Metres(300.0),
             turn_radius: Metres(70.0),
+            max_bank: sortie::flight::bank::DEFAULT_MAX_BANK,
             relay_range: None,
         }],
         sensors: vec![Sensor::paper_s1(), Sensor::paper_s2()],
