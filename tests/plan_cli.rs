@@ -182,3 +182,251 @@ fn every_planned_sortie_passes_the_pre_takeoff_check_as_flown() {
         String::from_utf8_lossy(&run.stderr)
     );
 }
+
+/// `sortie plan SCENARIO --out OUT --quiet` with `extra` flags.
+fn plan_into(scenario: &str, out: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    sortie()
+        .args(["plan", scenario, "--quiet", "--out"])
+        .arg(out)
+        .args(extra)
+        .output()
+        .expect("runs")
+}
+
+/// The names in `dir`, sorted.
+fn listing(dir: &std::path::Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .expect("ls")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+/// The files a plan directory holds for `plan.json`: four of its own, two per sortie.
+fn files_of(dir: &std::path::Path) -> Vec<String> {
+    let text = std::fs::read_to_string(dir.join("plan.json")).expect("plan.json");
+    let plan: sortie::plan::Plan = serde_json::from_str(&text).expect("a plan");
+    let mut names: Vec<String> = ["plan.json", "report.md", "map.svg", "plan.geojson"]
+        .map(String::from)
+        .into();
+    for s in &plan.sorties {
+        let stem = sortie::formats::flight_files::file_stem(&s.id);
+        names.push(format!("{stem}.waypoints"));
+        names.push(format!("{stem}.plan"));
+    }
+    names.sort();
+    names
+}
+
+#[test]
+fn planning_twice_into_one_directory_leaves_only_the_second_plan() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let first = plan_into(&paper_toml(), &out, &["--clusters", "3"]);
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let before = listing(&out);
+    assert_eq!(before, files_of(&out));
+    let second = plan_into(&paper_toml(), &out, &[]);
+    assert!(
+        second.status.success(),
+        "{}",
+        String::from_utf8_lossy(&second.stderr)
+    );
+    let after = listing(&out);
+    assert_eq!(after, files_of(&out), "only the second plan's files");
+    assert!(
+        before.iter().any(|f| !after.contains(f)),
+        "the two plans share every file name; the test proves nothing"
+    );
+    // What is there is the second plan: every mission of its plan.json validates.
+    let run = sortie().arg("validate").arg(&out).output().expect("runs");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+}
+
+#[test]
+fn a_directory_holding_files_sortie_did_not_write_is_refused_untouched() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let first = plan_into(&paper_toml(), &out, &["--clusters", "3"]);
+    assert!(first.status.success());
+    // A stray .waypoints no sortie of the previous plan names, and a note.
+    std::fs::write(out.join("edited-by-hand.waypoints"), "QGC WPL 110\n").expect("write");
+    std::fs::write(out.join("notes.txt"), "mine").expect("write");
+    let snapshot = |d: &std::path::Path| -> Vec<(String, Vec<u8>)> {
+        listing(d)
+            .into_iter()
+            .map(|n| {
+                let bytes = std::fs::read(d.join(&n)).expect("read");
+                (n, bytes)
+            })
+            .collect()
+    };
+    let before = snapshot(&out);
+    let run = plan_into(&paper_toml(), &out, &[]);
+    assert_eq!(run.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        err.contains("edited-by-hand.waypoints")
+            && err.contains("notes.txt")
+            && err.contains("sortie did not write"),
+        "{err}"
+    );
+    assert!(
+        !err.contains("P01-FY-1"),
+        "only the strays are named: {err}"
+    );
+    assert_eq!(snapshot(&out), before, "the directory is untouched");
+
+    // A directory of someone else's, with no plan.json at all: refused too.
+    let theirs = dir.path().join("theirs");
+    std::fs::create_dir(&theirs).expect("mkdir");
+    std::fs::write(theirs.join("mission.waypoints"), "QGC WPL 110\n").expect("write");
+    let run = plan_into(&paper_toml(), &theirs, &[]);
+    assert_eq!(run.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("mission.waypoints"));
+    assert_eq!(listing(&theirs), ["mission.waypoints"]);
+}
+
+/// The paper scenario with the turn radii of FY-1 and FY-2 (70 m each in the paper) set to
+/// `fy1` and `fy2` metres, and `strict` in its options.
+fn paper_with_turn_radii(dir: &std::path::Path, fy1: f64, fy2: f64, strict: bool) -> String {
+    let text = std::fs::read_to_string(paper_toml()).expect("paper.toml");
+    let radius = "turn_radius_m = 70.0";
+    let reserve = "reserve_fraction = 0.10";
+    assert!(
+        text.matches(radius).count() == 2 && text.contains(reserve),
+        "paper.toml states FY-1's and FY-2's {radius} and {reserve}"
+    );
+    let changed = text
+        .replacen(radius, &format!("turn_radius_m = {fy1:.1}"), 1)
+        .replacen(radius, &format!("turn_radius_m = {fy2:.1}"), 1)
+        .replace(reserve, &format!("{reserve}\nstrict = {strict}"));
+    let path = dir.join(format!("scenario-{fy1}-{fy2}-{strict}.toml"));
+    std::fs::write(&path, changed).expect("write");
+    path.to_string_lossy().into_owned()
+}
+
+#[test]
+fn a_plan_that_fails_its_checks_is_kept_for_a_look_but_not_written() {
+    // 3 km turns: the planner's allowance for turns is 1 %, and the longest S-1 route flown
+    // at that radius needs 9.7 h where 9 h is usable.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scenario = paper_with_turn_radii(dir.path(), 3000.0, 3000.0, false);
+    let out = dir.path().join("out");
+    let run = plan_into(&scenario, &out, &[]);
+    assert_eq!(run.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&run.stderr);
+    let kept = dir.path().join("out.rejected");
+    assert!(!out.exists(), "nothing in --out");
+    assert!(
+        err.contains("fail the pre-takeoff checks")
+            && err.contains("nothing was written to")
+            && err.contains(&kept.display().to_string())
+            && err.contains("needs 9."),
+        "{err}"
+    );
+    assert_eq!(listing(&kept), files_of(&kept), "the whole plan is kept");
+    let report = std::fs::read_to_string(kept.join("report.md")).expect("report.md");
+    let section = report
+        .split("## REJECTED: missions that fail the pre-takeoff checks")
+        .nth(1)
+        .expect("a section of the failures")
+        .split("\n## ")
+        .next()
+        .unwrap_or_default();
+    let failing: Vec<&str> = section.lines().filter(|l| l.starts_with("- **")).collect();
+    assert_eq!(failing.len(), 1, "{section}");
+    assert!(
+        failing[0].contains("P01-FY-1-1-S1") && failing[0].contains("needs 9."),
+        "{section}"
+    );
+    // The kept missions are the ones that failed: validate says so again.
+    let run = sortie().arg("validate").arg(&kept).output().expect("runs");
+    assert_eq!(run.status.code(), Some(1));
+
+    // --keep-rejected puts it elsewhere, and planning again replaces it there.
+    let elsewhere = dir.path().join("look");
+    for _ in 0..2 {
+        let run = plan_into(
+            &scenario,
+            &out,
+            &["--keep-rejected", elsewhere.to_str().unwrap()],
+        );
+        assert_eq!(run.status.code(), Some(1));
+        assert!(String::from_utf8_lossy(&run.stderr).contains(&elsewhere.display().to_string()));
+        assert_eq!(listing(&elsewhere), files_of(&elsewhere));
+    }
+    assert!(!out.exists());
+}
+
+#[test]
+fn turns_the_airframe_cannot_bank_for_warn_and_with_strict_refuse() {
+    // The paper's 70 m at 200 km/h: 77.5° of bank, 4.6 g, where the default limit is 45°.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let run = plan_into(&paper_toml(), &out, &[]);
+    assert!(run.status.success());
+    let err = String::from_utf8_lossy(&run.stderr);
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("warning: sorties ") && l.contains("(FY-1)"))
+        .unwrap_or_else(|| panic!("no FY-1 bank warning in: {err}"));
+    assert!(
+        line.ends_with(
+            "(FY-1): 70 m at 55.6 m/s needs a 77.5° bank (4.6 g); max_bank_deg is 45: the airframe turns no tighter than 315 m"
+        ),
+        "{line}"
+    );
+    let report = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+    assert!(
+        report.contains("| FY-1 | 55.6 | 70 | 77.5° | 4.6 g | 45° | 315 | **beyond the limit**"),
+        "{report}"
+    );
+    // validate warns the same, naming the sortie.
+    let wp = std::fs::read_dir(&out)
+        .expect("ls")
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.to_string_lossy().ends_with("-S1.waypoints"))
+        .expect("an S-1 mission");
+    let run = sortie().arg("validate").arg(&wp).output().expect("runs");
+    assert!(run.status.success());
+    let stem = wp.file_stem().unwrap().to_string_lossy().into_owned();
+    assert!(
+        String::from_utf8_lossy(&run.stderr).contains(&format!(
+            "warning: sortie {stem} (FY-1): 70 m at 55.6 m/s needs a 77.5° bank"
+        )),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+
+    // strict = true: the same plan is refused (exit 1), each mission named with its bank.
+    let scenario = paper_with_turn_radii(dir.path(), 70.0, 70.0, true);
+    let out2 = dir.path().join("strict");
+    let run = plan_into(&scenario, &out2, &[]);
+    assert_eq!(run.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        err.contains("77.5° bank (4.6 g); max_bank_deg is 45: the airframe turns no tighter than 315 m (strict = true)"),
+        "{err}"
+    );
+    assert!(!out2.exists());
+    // Turn radii the airframes fly at 45° (315 m and 708 m at least) pass, strict or not.
+    let wide = paper_with_turn_radii(dir.path(), 320.0, 710.0, true);
+    let run = plan_into(&wide, &dir.path().join("wide"), &[]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(!String::from_utf8_lossy(&run.stderr).contains("warning"));
+}

@@ -56,6 +56,8 @@ pub fn failure(e: FormatsError) -> Failure {
 
 pub fn run(args: Args) -> Outcome {
     let plan = formats::read_plan(&args.plan).map_err(Failure::input)?;
+    // As `plan` does: the directory holds one plan, never strays mixed with it.
+    let out = formats::out_dir::claim(&args.out).map_err(Failure::input)?;
     let (written, report) = formats::write_flight_files(&plan, &args.flight.options(), &args.out)
         .map_err(|e| match e {
         FormatsError::Refused(r) => Failure::work(anyhow!(
@@ -66,7 +68,15 @@ pub fn run(args: Args) -> Outcome {
         )),
         e => failure(e),
     })?;
+    let names: Vec<String> = written
+        .iter()
+        .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .collect();
+    out.remove_previous(&names).map_err(Failure::work)?;
     print!("{}", report.table(true));
+    for w in report.warnings() {
+        eprintln!("warning: {w}");
+    }
     println!("wrote {} files to {}", written.len(), args.out.display());
     Ok(())
 }

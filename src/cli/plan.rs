@@ -5,9 +5,18 @@
 //! Planning and the checks happen entirely before anything is written; the files are then
 //! written into a fresh sibling directory and moved into DIR, so a failed plan, a mission that
 //! fails its checks, or a failed write leaves DIR as it was.
+//!
+//! DIR is the plan's: it must be missing, empty, or hold a previous plan of sortie's and
+//! nothing else ([`sortie::formats::out_dir`]); the previous plan's files that the new plan
+//! does not replace are removed after it is in, so DIR never mixes two plans.
+//!
+//! A plan whose missions fail their checks is written, with the failures in report.md, into
+//! `--keep-rejected DIR2` (default `DIR.rejected`), where it can be looked at; DIR is left as
+//! it was.
 
 use super::{Failure, Outcome};
 use anyhow::Context;
+use sortie::formats::{out_dir, report};
 use sortie::plan::{self, Objective, PlanError, PlanOptions, Progress};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -28,9 +37,14 @@ pub enum ObjectiveArg {
 pub struct Args {
     /// The scenario (TOML).
     scenario: PathBuf,
-    /// Directory to write plan.json and report.md into (created if missing).
+    /// Directory to write the plan into: created if missing; else empty, or holding a
+    /// previous plan (which the new one replaces).
     #[arg(long)]
     out: PathBuf,
+    /// Where a plan whose missions fail their checks is written for a look (default:
+    /// OUT.rejected).
+    #[arg(long, value_name = "DIR")]
+    keep_rejected: Option<PathBuf>,
     /// Seed for the route engine (default: the scenario's).
     #[arg(long)]
     seed: Option<u64>,
@@ -102,6 +116,16 @@ pub fn run(args: Args) -> Outcome {
         }
         None => None,
     };
+    // Before the planning time is spent: is --out ours to write?
+    let out = out_dir::claim(&args.out).map_err(Failure::input)?;
+    if let Some(keep) = &args.keep_rejected
+        && same_place(keep, &args.out)
+    {
+        return Err(Failure::input(anyhow::anyhow!(
+            "--keep-rejected {}: must not be --out, which only ever gets a plan that passes its checks",
+            keep.display()
+        )));
+    }
     let stop = move || deadline.is_some_and(|d| Instant::now() >= d);
     let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
         let b = indicatif::ProgressBar::new(0);
@@ -144,20 +168,31 @@ pub fn run(args: Args) -> Outcome {
     let json = serde_json::to_vec_pretty(&plan)
         .context("serialising the plan")
         .map_err(Failure::work)?;
-    let report = sortie::formats::report::render(&plan);
-    let (flight_files, checks) = sortie::formats::flight_files(&plan, &args.flight.options())
-        .map_err(|e| {
-            Failure::work(anyhow::anyhow!(
-                "{}: the plan's missions cannot be written: {e}",
-                args.scenario.display()
-            ))
-        })?;
+    let (flight_files, checks) =
+        sortie::formats::flight_files::flight_files_and_checks(&plan, &args.flight.options())
+            .map_err(|e| {
+                Failure::work(anyhow::anyhow!(
+                    "{}: the plan's missions cannot be written: {e}",
+                    args.scenario.display()
+                ))
+            })?;
+    for w in checks.warnings() {
+        eprintln!("warning: {w}");
+    }
+    let report = if checks.passes() {
+        report::render(&plan)
+    } else {
+        report::render_rejected(&plan, &checks)
+    };
     let mut files: Vec<(String, Vec<u8>)> = vec![
         ("plan.json".into(), json),
         ("report.md".into(), report.into_bytes()),
     ];
     files.extend(flight_files.into_iter().map(|(n, t)| (n, t.into_bytes())));
-    write_all_or_nothing(&args.out, &files).map_err(Failure::work)?;
+    if !checks.passes() {
+        return Err(rejected(&args, &files, &checks));
+    }
+    write_plan(&out, &files).map_err(Failure::work)?;
     let elapsed = started.elapsed().as_secs_f64();
     if args.json {
         let summary = serde_json::json!({
@@ -204,6 +239,70 @@ pub fn run(args: Args) -> Outcome {
         );
     }
     Ok(())
+}
+
+/// Whether two paths name one directory (as written, or once both exist).
+fn same_place(a: &Path, b: &Path) -> bool {
+    a == b
+        || matches!(
+            (std::fs::canonicalize(a), std::fs::canonicalize(b)),
+            (Ok(x), Ok(y)) if x == y
+        )
+}
+
+/// `dir` with `suffix` added to its name: `out/paper` → `out/paper.rejected`.
+fn sibling(dir: &Path, suffix: &str) -> PathBuf {
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .or_else(|| {
+            std::fs::canonicalize(dir)
+                .ok()?
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+        })
+        .unwrap_or_else(|| "plan".into());
+    dir.with_file_name(format!("{name}{suffix}"))
+}
+
+/// Write the plan into the directory claimed for it, then remove the previous plan's files it
+/// did not replace.
+fn write_plan(dir: &out_dir::PlanDir, files: &[(String, Vec<u8>)]) -> anyhow::Result<()> {
+    write_all_or_nothing(&dir.dir, files)?;
+    let written: Vec<String> = files.iter().map(|(n, _)| n.clone()).collect();
+    dir.remove_previous(&written)?;
+    Ok(())
+}
+
+/// The failure of a plan whose missions fail their checks, after writing it where it can be
+/// looked at (`--keep-rejected`, else `<out>.rejected`).
+fn rejected(
+    args: &Args,
+    files: &[(String, Vec<u8>)],
+    checks: &sortie::flight::endurance::Report,
+) -> Failure {
+    let keep = args
+        .keep_rejected
+        .clone()
+        .unwrap_or_else(|| sibling(&args.out, ".rejected"));
+    let kept = out_dir::claim(&keep)
+        .map_err(anyhow::Error::from)
+        .and_then(|d| write_plan(&d, files));
+    let n = checks.failures().count();
+    let head = format!(
+        "{}: {n} of {} missions fail the pre-takeoff checks; nothing was written to {}",
+        args.scenario.display(),
+        checks.missions.len(),
+        args.out.display()
+    );
+    let kept = match kept {
+        Ok(()) => format!(
+            "the rejected plan (plan.json, report.md listing the failures, the missions) is in {} for a look",
+            keep.display()
+        ),
+        Err(e) => format!("the rejected plan could not be kept either: {e:#}"),
+    };
+    Failure::work(anyhow::anyhow!("{head}; {kept}:\n{}", checks.table(false)))
 }
 
 /// Write `files` into `dir` so that either all of them land or none does: they are written

@@ -247,7 +247,13 @@ impl Report {
                 } else {
                     "sorties"
                 };
-                format!("{which} {} ({ty}): {s}", sorties.join(", "))
+                // "-": an airframe given by its figures, with no type name.
+                let ty = if ty == "-" {
+                    String::new()
+                } else {
+                    format!(" ({ty})")
+                };
+                format!("{which} {}{ty}: {s}", sorties.join(", "))
             })
             .collect()
     }

@@ -82,16 +82,35 @@ pub fn fly_and_check(
     plan: &Plan,
     opts: &FlightOptions,
 ) -> Result<(Vec<FlownSortie>, Report), FormatsError> {
+    let (flown, report) = fly_and_report(plan, opts)?;
+    if !report.passes() {
+        return Err(FormatsError::Refused(Box::new(report)));
+    }
+    Ok((flown, report))
+}
+
+/// Fly the plan and check every mission, passing or not.
+fn fly_and_report(
+    plan: &Plan,
+    opts: &FlightOptions,
+) -> Result<(Vec<FlownSortie>, Report), FormatsError> {
     let flown = flight::fly_plan(plan, opts)?;
     let missions: Vec<_> = flown
         .iter()
         .map(|f| (f.sortie_id.clone(), f.items.clone()))
         .collect();
     let report = endurance::check_plan(plan, &missions, opts);
-    if !report.passes() {
-        return Err(FormatsError::Refused(Box::new(report)));
-    }
     Ok((flown, report))
+}
+
+/// Fly and check a plan and render its flight files whether or not its missions pass, so
+/// that a rejected plan can be looked at; the caller reads the verdict off the report.
+pub fn flight_files_and_checks(
+    plan: &Plan,
+    opts: &FlightOptions,
+) -> Result<(Vec<(String, String)>, Report), FormatsError> {
+    let (flown, report) = fly_and_report(plan, opts)?;
+    Ok((render(plan, &flown)?, report))
 }
 
 /// The files of a flown plan, as (file name, contents): per sortie `<id>.plan` and

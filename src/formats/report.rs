@@ -3,6 +3,8 @@
 //! take-off and landing times, exposure, totals, and a line on every constraint that bound
 //! the plan. Every figure here is also in `plan.json`; this module only formats.
 
+use crate::flight::bank;
+use crate::flight::endurance::Report;
 use crate::plan::{Plan, Sortie};
 use crate::scenario::Role;
 use std::collections::HashMap;
@@ -10,6 +12,16 @@ use std::fmt::Write;
 
 /// The report of a plan, as Markdown.
 pub fn render(plan: &Plan) -> String {
+    render_with(plan, None)
+}
+
+/// The report of a plan whose missions fail their pre-takeoff checks: the report of
+/// [`render`] with, first, a section listing each failing mission and why.
+pub fn render_rejected(plan: &Plan, checks: &Report) -> String {
+    render_with(plan, Some(checks))
+}
+
+fn render_with(plan: &Plan, rejected: Option<&Report>) -> String {
     let mut out = String::new();
     let sc = &plan.scenario;
     let _ = writeln!(out, "# Mission plan: {}\n", sc.name);
@@ -23,6 +35,9 @@ pub fn render(plan: &Plan) -> String {
         plan.sorties.len(),
         plan.totals.airframes_used.values().sum::<u32>()
     );
+    if let Some(checks) = rejected {
+        failures(&mut out, checks);
+    }
 
     let _ = writeln!(out, "## Table 4. Target groups\n");
     let _ = writeln!(
@@ -98,6 +113,8 @@ pub fn render(plan: &Plan) -> String {
         let _ = writeln!(out, "| {ty} airframes flown | {n} of {owned} owned |");
     }
 
+    turns(&mut out, plan);
+
     if !plan.notes.is_empty() {
         let _ = writeln!(out, "\n## What bound the plan, and readings taken\n");
         for n in &plan.notes {
@@ -105,6 +122,71 @@ pub fn render(plan: &Plan) -> String {
         }
     }
     out
+}
+
+/// REJECTED: each mission that fails its pre-takeoff checks, and why.
+fn failures(out: &mut String, checks: &Report) {
+    let failing: Vec<_> = checks.failures().collect();
+    let _ = writeln!(
+        out,
+        "## REJECTED: missions that fail the pre-takeoff checks\n\n\
+         {} of {} missions fail; this plan is not flyable as it stands, and was kept only to be \
+         looked at.\n",
+        failing.len(),
+        checks.missions.len()
+    );
+    for m in failing {
+        let _ = writeln!(
+            out,
+            "- **{}** ({} {}): {}",
+            m.sortie,
+            m.airframe_type,
+            m.airframe_id,
+            m.reasons(checks.reserve_fraction).join("; ")
+        );
+    }
+    let _ = writeln!(out);
+}
+
+/// The bank each airframe type's turns need: at its cruise speed (the speed its missions
+/// fly) and turn radius, against its bank limit.
+fn turns(out: &mut String, plan: &Plan) {
+    let sc = &plan.scenario;
+    let flying: Vec<_> = sc
+        .airframes
+        .iter()
+        .filter(|a| plan.sorties.iter().any(|s| s.airframe_type == a.name))
+        .collect();
+    if flying.is_empty() {
+        return;
+    }
+    let _ = writeln!(out, "\n## Turns: the bank each airframe type needs\n");
+    let _ = writeln!(
+        out,
+        "| Airframe type | Speed (m/s) | Turn radius (m) | Bank needed | Load factor | Bank limit (max_bank_deg) | Tightest turn at the limit (m) | |"
+    );
+    let _ = writeln!(out, "|---|---:|---:|---:|---:|---:|---:|---|");
+    for a in flying {
+        let need = bank::bank_for_turn(a.turn_radius, a.speed);
+        let verdict = if need.angle <= a.max_bank {
+            "within the limit"
+        } else if sc.options.strict {
+            "**beyond the limit**: refused (strict = true)"
+        } else {
+            "**beyond the limit**: the airframe cannot fly these turns"
+        };
+        let _ = writeln!(
+            out,
+            "| {} | {:.1} | {} | {:.1}° | {:.1} g | {}° | {:.0} | {verdict} |",
+            a.name,
+            a.speed.to_metres_per_second(),
+            a.turn_radius.0,
+            need.angle.0,
+            need.load_factor,
+            a.max_bank.0,
+            bank::min_turn_radius(a.speed, a.max_bank).0
+        );
+    }
 }
 
 /// Table 6: the relay sorties, in the paper's layout (base, relay, mileage outside and inside

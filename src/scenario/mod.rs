@@ -9,7 +9,7 @@ pub mod model;
 mod raw;
 
 pub use error::{Problem, ScenarioError, Warning, WarningKind};
-pub use load::{Loaded, load, load_with_warnings, parse, parse_with_warnings};
+pub use load::{Loaded, limits, load, load_with_warnings, parse, parse_with_warnings};
 pub use model::{
     AirframeType, Base, Options, Origin, Radar, RelayCoverage, Role, Scenario, Sensor, SensorKind,
     Side, Target, TargetGroup,
