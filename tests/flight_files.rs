@@ -180,6 +180,8 @@ fn plan_files_have_what_qgroundcontrol_requires() {
         let text =
             std::fs::read_to_string(dir.path().join(format!("{}.plan", f.sortie_id))).unwrap();
         check_qgc_plan(&serde_json::from_str(&text).unwrap(), &f.items);
+        // And the reader gives back the very items (validate reads .plan files with it).
+        assert_eq!(formats::qgc_plan::parse(&text).unwrap(), f.items);
     }
 }
 
