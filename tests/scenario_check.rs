@@ -594,6 +594,19 @@ fn a_target_beyond_its_radars_range_is_a_warning_with_the_distance() {
             "target \"T1\" is 800.0 km from the radar of group \"A01\", beyond its 70 km range",
         ],
     );
+    // --json carries the same warnings.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("doubt.toml");
+    std::fs::write(&path, &text).unwrap();
+    let json = run(&["check", path.to_str().unwrap(), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&json.stdout).unwrap();
+    let warnings = v["warnings"].as_array().unwrap();
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.as_str().unwrap().contains("\"T1\" is 800.0 km")),
+        "{v}"
+    );
     // Only that target is doubtful (the bank warnings are about the airframes).
     let about_targets = err.lines().filter(|l| l.contains("targets[")).count();
     assert_eq!(about_targets, 1, "{err}");

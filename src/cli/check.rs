@@ -29,6 +29,8 @@ struct Summary {
     required_sensors: Vec<String>,
     /// Bounding box of bases, radars and targets in the local plane, km.
     extent_km: Extent,
+    /// The warnings, as printed on stderr (`FILE:LINE:COL: item: field: what`).
+    warnings: Vec<String>,
 }
 
 #[derive(Serialize)]
@@ -77,6 +79,7 @@ fn summarise(s: &Scenario) -> Summary {
             width: max_x - min_x,
             height: max_y - min_y,
         },
+        warnings: Vec::new(),
     }
 }
 
@@ -91,7 +94,12 @@ pub fn run(args: Args) -> Outcome {
     let loaded = scenario::load_with_warnings(&args.scenario).map_err(Failure::input)?;
     print_warnings(&args.scenario, &loaded.warnings);
     let scenario = loaded.scenario;
-    let s = summarise(&scenario);
+    let mut s = summarise(&scenario);
+    s.warnings = loaded
+        .warnings
+        .iter()
+        .map(|w| format!("{}:{w}", args.scenario.display()))
+        .collect();
     if args.json {
         let text = serde_json::to_string_pretty(&s).map_err(Failure::work)?;
         println!("{text}");

@@ -76,8 +76,13 @@ fn render_invalid(path: &std::path::Path, problems: &[Problem]) -> String {
         path.display(),
         if n == 1 { "" } else { "s" }
     );
-    for p in problems {
+    // A generated file can have thousands of the same problem; the first ones tell the story.
+    const SHOWN: usize = 50;
+    for p in problems.iter().take(SHOWN) {
         s.push_str(&format!("\n  {}:{p}", path.display()));
+    }
+    if n > SHOWN {
+        s.push_str(&format!("\n  ... and {} more", n - SHOWN));
     }
     s
 }
