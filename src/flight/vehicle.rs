@@ -10,11 +10,9 @@
 //! - **Turns.** A fixed wing at airspeed v banked at most φ turns no tighter than v²/(g·tan φ).
 //!   A mission whose arcs are tighter is flown wide, off the planned track.
 
-use crate::units::{LatLon, Metres};
+use super::bank::{bank_for_turn, min_turn_radius};
+use crate::units::{Degrees, KmPerHour, LatLon, Metres};
 use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavCmd};
-
-/// Standard gravity, m/s².
-pub const G: f64 = 9.806_65;
 
 /// What the vehicle reported about itself (any of it may be missing).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -35,16 +33,6 @@ pub struct VehicleFacts {
 pub struct Finding {
     pub refuse: bool,
     pub text: String,
-}
-
-/// The tightest radius a fixed wing flies at `speed_ms` banked at most `bank_deg`.
-pub fn turn_radius_at(speed_ms: f64, bank_deg: f64) -> Metres {
-    Metres(speed_ms * speed_ms / (G * bank_deg.to_radians().tan()))
-}
-
-/// The bank a turn of `radius` needs at `speed_ms`, degrees.
-pub fn bank_for(speed_ms: f64, radius: Metres) -> f64 {
-    (speed_ms * speed_ms / (G * radius.0)).atan().to_degrees()
 }
 
 /// Great-circle distance (haversine on the mean Earth radius): metres off over hundreds of
@@ -123,12 +111,13 @@ pub fn check(
             .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))))
             .or(facts.airspeed_cruise.as_ref().map(|(_, v)| *v));
         if let Some(v) = fastest {
-            let can = turn_radius_at(v, *bank);
+            let speed = KmPerHour(v * 3.6);
+            let can = min_turn_radius(speed, Degrees(*bank));
             if radius.0 < can.0 * 0.999 {
                 out.push(refuse(format!(
                     "the mission turns at {:.0} m radius; at {v:.1} m/s that needs a {:.1}° bank, above the vehicle's {param} = {bank:.0}° (it turns no tighter than {:.0} m)",
                     radius.0,
-                    bank_for(v, radius),
+                    bank_for_turn(radius, speed).angle.0,
                     can.0
                 )));
             }
@@ -179,12 +168,8 @@ mod tests {
     }
 
     #[test]
-    fn the_physics_agrees_with_hand_computed_values() {
-        // 55.6 m/s at 45°: 55.6² / 9.80665 = 315.2 m; a 70 m turn at that speed needs
-        // atan(55.6² / (9.80665 · 70)) = 77.5°.
-        assert!((turn_radius_at(55.6, 45.0).0 - 315.23).abs() < 0.05);
-        assert!((bank_for(55.6, Metres(70.0)) - 77.46).abs() < 0.05);
-        // One degree of latitude is 111.2 km on the mean sphere.
+    fn a_degree_of_latitude_is_111_km() {
+        // On the mean sphere: 6 371 008.8 m × π / 180.
         let d = ground_distance(LatLon::new(0.0, 10.0), LatLon::new(1.0, 10.0));
         assert!((d.0 - 111_195.0).abs() < 1.0, "{d:?}");
     }
