@@ -4,20 +4,29 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from dataclasses import dataclass, field
 from typing import Optional
 
-from . import mav
+from . import mav, params
 from .link import LinkError, PipeFaults, parse_url
 from .mission import WRONG_SEQ_ARDUPILOT, WRONG_SEQ_MODES, Home, Nack, ProtocolConfig
 
 DEFAULT_HOME = "-35.363262,149.165237,584"
+AUTOPILOTS = ("ardupilot", "px4")
+# The re-request and give-up times of each autopilot's upload: ArduPilot's
+# MissionItemProtocol::update (1 s, upload_timeout_ms 8 s), PX4's
+# MAVLINK_MISSION_RETRY_TIMEOUT_DEFAULT and _PROTOCOL_TIMEOUT_DEFAULT.
+TIMERS_MS = {"ardupilot": (1000.0, 8000.0), "px4": (250.0, 5000.0)}
 
 
 @dataclass
 class FlightConfig:
-    speed_ms: float = 22.0
+    autopilot: str = "ardupilot"
+    speed_ms: float = 22.0  # the cruise speed, and DO_CHANGE_SPEED's -2
+    airspeed_min: float = 9.0  # ArduPlane's AIRSPEED_MIN / AIRSPEED_MAX bound DO_CHANGE_SPEED
+    airspeed_max: float = 22.0
     turn_radius_m: float = 80.0
     time_scale: float = 1.0
     acceptance_m: float = 30.0
@@ -31,6 +40,8 @@ class Config:
     sysid: int
     link: str
     home: Home
+    autopilot: str
+    params: list
     ready_file: Optional[str]
     dump: Optional[str]
     protocol: ProtocolConfig
@@ -93,6 +104,13 @@ def _nack(text: str) -> Nack:
     return Nack(seq, result, times)
 
 
+def _param(text: str) -> params.Override:
+    try:
+        return params.parse_override(text)
+    except params.ParamError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
 def _home(text: str) -> Home:
     parts = text.split(",")
     if len(parts) != 3:
@@ -109,9 +127,13 @@ def _home(text: str) -> Home:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="mock_autopilot.py",
-        description="A mock ArduPilot fixed-wing autopilot speaking the MAVLink 2 mission protocol.")
+        description="A mock ArduPilot or PX4 fixed-wing autopilot speaking the MAVLink 2 mission protocol.")
     g = p.add_argument_group("vehicle and link")
     g.add_argument("--sysid", type=int, required=True, help="MAVLink system id (1..255)")
+    g.add_argument("--autopilot", choices=AUTOPILOTS, default="ardupilot",
+                   help="whose protocol, storage, parameters and heartbeat to imitate (default ardupilot)")
+    g.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
+                   help="set a parameter's value, or add a parameter (repeatable)")
     g.add_argument("--link", required=True,
                    help="udpout:HOST:PORT (send to a GCS listening there, the SITL layout) "
                         "or udpin:HOST:PORT (listen; replies go to the last sender)")
@@ -123,17 +145,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     g = p.add_argument_group("mission protocol")
     g.add_argument("--old-requests", action="store_true",
-                   help="request items with the deprecated MISSION_REQUEST (as ArduPilot does)")
-    g.add_argument("--wrong-seq", choices=WRONG_SEQ_MODES, default=WRONG_SEQ_ARDUPILOT,
+                   help="request items with the deprecated MISSION_REQUEST (as ArduPilot does; ardupilot only)")
+    g.add_argument("--wrong-seq", choices=WRONG_SEQ_MODES,
                    help="answer to an item with the wrong seq: 'ardupilot' MISSION_ACK "
                         "INVALID_SEQUENCE only (default), 'rerequest' that and a request for "
-                        "the expected item, 'ignore' nothing (PX4)")
-    g.add_argument("--rerequest-ms", type=_positive, default=1000.0,
-                   help="re-request the expected item after this much silence (default 1000)")
-    g.add_argument("--upload-timeout-ms", type=_positive, default=8000.0,
-                   help="cancel an upload after this much silence (default 8000)")
+                        "the expected item, 'ignore' nothing (ardupilot only)")
+    g.add_argument("--rerequest-ms", type=_positive,
+                   help="re-request the expected item after this much silence (default 1000, px4 250)")
+    g.add_argument("--upload-timeout-ms", type=_positive,
+                   help="give up an upload after this much silence (default 8000, px4 5000)")
     g.add_argument("--exact-readback", action="store_true",
-                   help="read back items exactly as stored (no ArduPilot home/frame rewriting)")
+                   help="read back items exactly as uploaded (no home item, no storage rewriting)")
 
     g = p.add_argument_group("link faults (seeded)")
     g.add_argument("--seed", type=int, default=0, help="seed of all random faults (default 0)")
@@ -169,7 +191,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fly the stored mission on MAV_CMD_MISSION_START (or with --fly-on-upload)")
     g.add_argument("--fly-on-upload", action="store_true", help="start flying when an upload is accepted")
     d = FlightConfig()
-    g.add_argument("--speed-ms", type=_positive, default=d.speed_ms, help=f"airspeed m/s (default {d.speed_ms})")
+    g.add_argument("--speed-ms", type=_positive,
+                   help="cruise airspeed m/s, also the value of AIRSPEED_CRUISE (px4 FW_AIRSPD_TRIM); "
+                        "default that parameter")
     g.add_argument("--turn-radius-m", type=_positive, default=d.turn_radius_m,
                    help=f"minimum turn radius m (default {d.turn_radius_m})")
     g.add_argument("--time-scale", type=_positive, default=d.time_scale,
@@ -204,6 +228,22 @@ def parse_args(argv: Optional[list[str]] = None) -> Config:
         p.error("--max-items must be >= 0")
     if a.fly_on_upload and not a.fly:
         a.fly = True
+    if a.autopilot != "ardupilot":
+        for flag, given in (("--old-requests", a.old_requests), ("--wrong-seq", a.wrong_seq is not None)):
+            if given:
+                p.error(f"{flag}: only with --autopilot ardupilot (PX4's answers are --autopilot px4's)")
+    cruise = params.CRUISE[a.autopilot]
+    overrides = list(a.param)
+    if a.speed_ms is not None:
+        if any(o.name == cruise for o in overrides):
+            p.error(f"--speed-ms and --param {cruise}: give one of them")
+        overrides.append(params.Override(cruise, a.speed_ms, False))
+    try:
+        table = params.table(a.autopilot, overrides)
+    except params.ParamError as e:
+        p.error(f"--param {e}")
+    values = {q.name: q.value for q in table}
+    rerequest_ms, timeout_ms = TIMERS_MS[a.autopilot]
     drop_in = a.drop_in if a.drop_in is not None else (a.drop or 0.0)
     drop_out = a.drop_out if a.drop_out is not None else (a.drop or 0.0)
     latency = a.latency_ms / 1000.0
@@ -211,15 +251,17 @@ def parse_args(argv: Optional[list[str]] = None) -> Config:
         sysid=a.sysid,
         link=a.link,
         home=a.home,
+        autopilot=a.autopilot,
+        params=table,
         ready_file=a.ready_file,
         dump=a.dump,
         protocol=ProtocolConfig(
-            rerequest_s=a.rerequest_ms / 1000.0,
-            upload_timeout_s=a.upload_timeout_ms / 1000.0,
+            rerequest_s=(a.rerequest_ms or rerequest_ms) / 1000.0,
+            upload_timeout_s=(a.upload_timeout_ms or timeout_ms) / 1000.0,
             old_requests=a.old_requests,
-            wrong_seq=a.wrong_seq,
+            wrong_seq=a.wrong_seq or WRONG_SEQ_ARDUPILOT,
             max_items=a.max_items,
-            ardupilot_readback=not a.exact_readback,
+            rewrite_readback=not a.exact_readback,
         ),
         faults_in=PipeFaults(drop_in, a.duplicate, a.reorder, latency),
         faults_out=PipeFaults(drop_out, a.duplicate, a.reorder, latency),
@@ -234,7 +276,11 @@ def parse_args(argv: Optional[list[str]] = None) -> Config:
         fly=a.fly,
         fly_on_upload=a.fly_on_upload,
         flight=FlightConfig(
-            speed_ms=a.speed_ms,
+            autopilot=a.autopilot,
+            speed_ms=values[cruise],
+            # ArduPlane's limits for DO_CHANGE_SPEED (PX4's are not applied).
+            airspeed_min=values.get("AIRSPEED_MIN", 0.0),
+            airspeed_max=values.get("AIRSPEED_MAX", math.inf),
             turn_radius_m=a.turn_radius_m,
             time_scale=a.time_scale,
             acceptance_m=a.acceptance_m,

@@ -19,6 +19,7 @@ from typing import Optional
 
 from . import mav
 from .geo import LocalFrame
+from .cnum import to_u8
 from .mav import MAV
 from .mission import Home, MissionItem
 
@@ -78,7 +79,9 @@ class FlightSim:
         self.e = self.n = 0.0
         self.alt = self.home.alt_amsl
         self.heading = 0.0
-        self.pc = 1  # ArduPilot starts a mission at seq 1 (seq 0 is home)
+        # ArduPilot starts a mission at seq 1 (seq 0 is home); PX4 has no home item.
+        self.first = 1 if self.config.autopilot == "ardupilot" else 0
+        self.pc = self.first
         self.jumps: dict[int, int] = {}
         self.leg: Optional[Leg] = None
         self.last_nav: Optional[tuple[float, float]] = None
@@ -110,7 +113,7 @@ class FlightSim:
         return self.home.alt_amsl + item.z  # relative (terrain treated as relative)
 
     def _initial_heading(self) -> float:
-        for item in self.items[1:]:
+        for item in self.items[self.first:]:
             if item.command in NAV_COMMANDS and item.command not in TAKEOFFS:
                 p = self._position_of(item)
                 if p is not None and math.hypot(*p) > 1.0:
@@ -138,14 +141,14 @@ class FlightSim:
                 done = self.jumps.get(item.seq, 0)
                 if repeat < 0 or done < repeat:
                     self.jumps[item.seq] = done + 1
-                    self.pc = target if 1 <= target < len(self.items) else self.pc + 1
+                    self.pc = target if self.first <= target < len(self.items) else self.pc + 1
                 else:
                     self.pc += 1
                 continue
             if cmd not in NAV_COMMANDS:
                 self._set_current(item.seq)
-                if cmd == mav.CMD_DO_CHANGE_SPEED and item.param2 > 0:
-                    self.speed = item.param2
+                if cmd == mav.CMD_DO_CHANGE_SPEED:
+                    self._change_speed(item)
                 self.pc += 1
                 continue
             self.pc += 1
@@ -156,6 +159,31 @@ class FlightSim:
             self.leg = leg
             return
         self._finish("mission complete")
+
+    def _change_speed(self, item: MissionItem) -> None:
+        if self.config.autopilot == "ardupilot":
+            self._plane_change_speed(to_u8(item.param1), item.param2, item.param3)
+        elif item.param2 > 0:
+            self.speed = item.param2  # PX4: not verified against its source
+
+    def _plane_change_speed(self, speed_type: int, target: float, throttle: float) -> None:
+        """ArduPlane's Plane::do_change_speed: an airspeed outside
+        [AIRSPEED_MIN, AIRSPEED_MAX] is ignored (-2 goes back to cruise); a
+        ground speed sets a minimum ground speed (nothing to do without
+        wind); then, if the airspeed was not taken, a throttle percentage."""
+        if speed_type == 0:
+            if target == -2.0:
+                self.speed = self.config.speed_ms
+                return
+            if self.config.airspeed_min <= target <= self.config.airspeed_max:
+                self.speed = target
+                self.events.append(("text", f"Set airspeed {int(target)} m/s"))
+                return
+        elif speed_type == 1:
+            self.events.append(("text", f"Set groundspeed {int(target)}"))
+            return
+        if 0 < throttle <= 100:
+            self.events.append(("text", f"Set throttle {int(throttle)}"))
 
     def _make_leg(self, item: MissionItem) -> Optional[Leg]:
         here = (self.e, self.n)
@@ -281,7 +309,7 @@ class FlightSim:
         return lat, lon, self.alt
 
     def nav_seqs(self) -> list[int]:
-        return [i.seq for i in self.items[1:] if i.command in NAV_COMMANDS]
+        return [i.seq for i in self.items[self.first:] if i.command in NAV_COMMANDS]
 
     def result(self) -> dict:
         track = self.track + [self.position()[:2]]
@@ -320,7 +348,7 @@ class FlightRun:
         self.next_position_sim = 0.0
         self._window_start = now
         self._window_count = 0
-        self.total = max(len(items) - 1, 0)
+        self.total = max(len(items) - self.sim.first, 0)  # without ArduPilot's home
         self.last_current_wall = -math.inf
 
     @property
@@ -333,18 +361,28 @@ class FlightRun:
     def summary(self) -> str:
         return self.sim.summary()
 
+    @property
+    def nav_seq(self) -> Optional[int]:
+        """The nav item being flown."""
+        return None if self.sim.leg is None else self.sim.leg.seq
+
+    def position_message(self, now: float):
+        return self._position(now)
+
     def advance(self, now: float, sysid: int) -> list:
         out = []
         sim_target = (now - self.start) * self.config.time_scale
         period = 1.0 / self.config.position_hz
         while self.sim.t + STEP_S <= sim_target and not self.sim.finished:
             self.sim.step(STEP_S)
-            for kind, seq in self.sim.events:
+            for kind, value in self.sim.events:
                 if kind == "current":
-                    out.append(self._mission_current(seq))
+                    out.append(self._mission_current(value))
                     self.last_current_wall = now
+                elif kind == "text":
+                    out.append(MAV.MAVLink_statustext_message(MAV.MAV_SEVERITY_INFO, value.encode()))
                 else:
-                    out.append(MAV.MAVLink_mission_item_reached_message(seq))
+                    out.append(MAV.MAVLink_mission_item_reached_message(value))
             self.sim.events.clear()
             if self.sim.t >= self.next_position_sim and self._budget(now):
                 out.append(self._position(now))

@@ -50,16 +50,8 @@ GLOBAL_FRAMES = {
     mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
     mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
 }
-# Frames ArduPilot's mission storage accepts for mission items.
+# Frames the mock accepts for fence and rally items (whose storage is not imitated).
 SUPPORTED_FRAMES = GLOBAL_FRAMES | {mavlink.MAV_FRAME_MISSION}
-
-# ArduPilot stores the altitude reference, not the wire frame, so the "_INT"
-# variants read back as their plain synonyms.
-READBACK_FRAME = {
-    mavlink.MAV_FRAME_GLOBAL_INT: mavlink.MAV_FRAME_GLOBAL,
-    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
-}
 
 CMD_NAV_WAYPOINT = mavlink.MAV_CMD_NAV_WAYPOINT
 CMD_NAV_RTL = mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH

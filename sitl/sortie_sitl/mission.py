@@ -1,23 +1,22 @@
-"""The vehicle side of the MAVLink mission protocol, as ArduPilot plays it.
+"""The vehicle side of the MAVLink mission protocol, as ArduPilot plays it,
+and what both autopilots' servers share.
 
 `MissionServer` is a state machine: it is given each incoming message and the
 time, and returns the messages to send; `tick` drives its timers. It knows no
-sockets and no clock. Behaviour imitated from ArduPilot's
-MissionItemProtocol: re-request the expected item after a second of silence,
-cancel after 8 s without an accepted item, INVALID_SEQUENCE and nothing else for
-a wrong seq (not fatal), DENIED for a MISSION_COUNT from a second partner during
-an upload, NO_SPACE beyond the storage, a mission replaced only when a whole
-upload was accepted, and on read-back the vehicle's home in seq 0 and plain
-frames for the "_INT" ones.
+sockets and no clock. Each ArduPilot branch it imitates names the function of
+`libraries/GCS_MAVLink` (GCS_Common.cpp, MissionItemProtocol.cpp,
+MissionItemProtocol_Waypoints.cpp) it comes from; what AP_Mission stores of an
+item is in `storage_ardupilot`. PX4's server is `mission_px4.Px4MissionServer`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Optional
 
 from . import mav
+from . import storage_ardupilot
 from .dump import EventLog
 from .mav import MAV
 
@@ -46,8 +45,9 @@ class MissionItem:
 
     @classmethod
     def from_item_float(cls, m) -> "MissionItem":
-        """MISSION_ITEM carries lat/lon as float degrees; store degE7 like
-        MISSION_ITEM_INT (ArduPilot converts the same way)."""
+        """MISSION_ITEM carries lat/lon as float degrees: degE7 like
+        MISSION_ITEM_INT, rounded (PX4 keeps the float as a double; ArduPilot
+        truncates, see storage_ardupilot.item_from_float)."""
         if m.frame in mav.GLOBAL_FRAMES:
             x, y = round(m.x * 1e7), round(m.y * 1e7)
         else:
@@ -62,8 +62,12 @@ class MissionItem:
             self.current, self.autocontinue, self.param1, self.param2, self.param3,
             self.param4, self.x, self.y, self.z, self.mission_type)
 
-    def to_item_float(self, target_system: int, target_component: int):
-        if self.frame in mav.GLOBAL_FRAMES:
+    def to_item_float(self, target_system: int, target_component: int, xy: Optional[tuple] = None):
+        """MISSION_ITEM, with x/y in degrees for global frames unless the
+        autopilot's own conversion gives them (`xy`)."""
+        if xy is not None:
+            x, y = xy
+        elif self.frame in mav.GLOBAL_FRAMES:
             x, y = self.x / 1e7, self.y / 1e7
         else:
             x, y = float(self.x), float(self.y)
@@ -103,6 +107,8 @@ WRONG_SEQ_REREQUEST = "rerequest"
 WRONG_SEQ_IGNORE = "ignore"
 WRONG_SEQ_MODES = (WRONG_SEQ_ARDUPILOT, WRONG_SEQ_REREQUEST, WRONG_SEQ_IGNORE)
 
+PLAN_TYPES = (MAV.MAV_MISSION_TYPE_MISSION, MAV.MAV_MISSION_TYPE_FENCE, MAV.MAV_MISSION_TYPE_RALLY)
+
 
 @dataclass
 class ProtocolConfig:
@@ -110,18 +116,16 @@ class ProtocolConfig:
     upload_timeout_s: float = 8.0
     old_requests: bool = False
     max_items: Optional[int] = None
-    # ArduPilot read-back quirks (home in seq 0, "_INT" frames, RTL frame).
-    ardupilot_readback: bool = True
-    # How long after an accepted upload a repeated last item is answered
-    # with the ACK again (the GCS lost our ACK).
-    reack_window_s: float = 5.0
+    # Read back what the autopilot's storage keeps (home in seq 0, rewritten
+    # frames and params), not the items as uploaded.
+    rewrite_readback: bool = True
     # An item with the wrong seq: WRONG_SEQ_ARDUPILOT answers MISSION_ACK
     # INVALID_SEQUENCE only and, as ArduPilot's handle_mission_item, does not
     # count it as activity for the upload timeout; WRONG_SEQ_REREQUEST also
     # requests the expected item at once (what this mock did before: it made
-    # every rejection two messages); WRONG_SEQ_IGNORE answers nothing, as PX4's
-    # mavlink_mission.cpp ("don't send request here, it will be performed in
-    # eventloop after timeout"), and counts it as activity.
+    # every rejection two messages); WRONG_SEQ_IGNORE answers nothing and
+    # counts it as activity, as PX4 does (the whole PX4 protocol is
+    # --autopilot px4).
     wrong_seq: str = WRONG_SEQ_ARDUPILOT
 
 
@@ -130,6 +134,80 @@ class Nack:
     seq: int
     result: int
     times: Optional[int] = None  # None: every time
+
+
+def statustext(severity: int, text: str):
+    return MAV.MAVLink_statustext_message(severity, text.encode()[:50])
+
+
+class ServerBase:
+    """State and helpers both autopilots' mission servers share: the stored
+    plans, the dump's counters, the injected faults (--nack, --max-items,
+    boot and reboot NO_SPACE)."""
+
+    def __init__(self, sysid: int, home: Home, config: ProtocolConfig, nacks: list[Nack], log: EventLog) -> None:
+        self.sysid = sysid
+        self.home = home
+        self.config = config
+        self.nacks = nacks
+        self.log = log
+        self.stores: dict[int, list[MissionItem]] = {}
+        self.busy_until = 0.0
+        self.uploads_completed = 0
+        self.uploads_failed = 0
+        # Set whenever the held mission changed; the owner writes the dump.
+        self.changed = False
+        # Set when an upload of the flight plan was accepted (for --fly-on-upload).
+        self.mission_accepted = False
+        # The seq of the nav item being flown, set by the vehicle while it flies.
+        self.running_nav_index: Optional[int] = None
+
+    def mission(self, mission_type: int = mav.MISSION_TYPE_MISSION) -> list[MissionItem]:
+        return self.stores.get(mission_type, [])
+
+    def reset(self, now: float, busy_s: float) -> None:
+        """A reboot: everything is lost; storage is not ready for `busy_s`."""
+        self.stores.clear()
+        self.busy_until = now + busy_s
+        self.running_nav_index = None
+        self.changed = True
+
+    def _store(self, mtype: int, items: list[MissionItem]) -> None:
+        self.stores[mtype] = list(items)
+        self.uploads_completed += 1
+        self.changed = True
+        if mtype == mav.MISSION_TYPE_MISSION:
+            self.mission_accepted = True
+        self.log.add(f"accepted {len(items)} items type {mtype}")
+
+    def _storage_not_ready(self, now: float) -> bool:
+        """--boot-busy-ms and the busy time after --reboot-at (a mock fault)."""
+        if now < self.busy_until:
+            self.log.add("no_space: storage not ready (boot)")
+            self.log.count("nacks_sent")
+            self.uploads_failed += 1
+            return True
+        return False
+
+    def _too_many(self, count: int) -> bool:
+        limit = self.config.max_items
+        if limit is not None and count > limit:
+            self.log.add(f"no_space: {count} > {limit}")
+            self.log.count("nacks_sent")
+            self.uploads_failed += 1
+            return True
+        return False
+
+    def _injected_nack(self, seq: int) -> Optional[int]:
+        """The result --nack answers item `seq` with, if any (a mock fault)."""
+        for nack in self.nacks:
+            if nack.seq == seq and (nack.times is None or nack.times > 0):
+                if nack.times is not None:
+                    nack.times -= 1
+                self.log.add(f"nack {seq} {mav.result_name(nack.result)}")
+                self.log.count("nacks_sent")
+                return nack.result
+        return None
 
 
 @dataclass
@@ -146,52 +224,39 @@ class Upload:
         return len(self.items)
 
 
-@dataclass
-class Completed:
-    partner: tuple[int, int]
-    mission_type: int
-    last_seq: int
-    at: float
+class MissionServer(ServerBase):
+    """ArduPilot's MissionItemProtocol. One upload at a time (ArduPilot can
+    run one per plan type); a mission replaced only when a whole upload was
+    accepted (ArduPilot writes items as they come)."""
 
-
-class MissionServer:
     def __init__(self, sysid: int, home: Home, config: ProtocolConfig, nacks: list[Nack], log: EventLog) -> None:
-        self.sysid = sysid
-        self.home = home
-        self.config = config
-        self.nacks = nacks
-        self.log = log
-        self.stores: dict[int, list[MissionItem]] = {}
+        super().__init__(sysid, home, config, nacks, log)
         self.upload: Optional[Upload] = None
-        self.completed: Optional[Completed] = None
-        self.busy_until = 0.0
-        self.uploads_completed = 0
-        self.uploads_failed = 0
-        # Set whenever the held mission changed; the owner writes the dump.
-        self.changed = False
-        # Set when an upload of the flight plan was accepted (for --fly-on-upload).
-        self.mission_accepted = False
+        # MissionItemProtocol's once-per-transfer warnings (reset by init_send_requests).
+        self.item_warning_sent = False
+        self.request_warning_sent = False
 
-    # -- state -------------------------------------------------------------
-
-    def mission(self, mission_type: int = mav.MISSION_TYPE_MISSION) -> list[MissionItem]:
-        return self.stores.get(mission_type, [])
+    def uploading(self) -> bool:
+        return self.upload is not None
 
     def reset(self, now: float, busy_s: float) -> None:
-        """A reboot: everything is lost; storage is not ready for `busy_s`."""
-        self.stores.clear()
+        super().reset(now, busy_s)
         self.upload = None
-        self.completed = None
-        self.busy_until = now + busy_s
-        self.changed = True
 
-    def _ardupilot_readback(self, mission_type: int) -> bool:
-        return mission_type == mav.MISSION_TYPE_MISSION and self.config.ardupilot_readback
+    def _receiving(self, mtype: int) -> Optional[Upload]:
+        """The upload of this plan type in progress, if any."""
+        up = self.upload
+        return up if up is not None and up.mission_type == mtype else None
+
+    # -- read-back -----------------------------------------------------------
+
+    def _rewrites(self, mission_type: int) -> bool:
+        return mission_type == mav.MISSION_TYPE_MISSION and self.config.rewrite_readback
 
     def readback_count(self, mission_type: int) -> int:
         n = len(self.mission(mission_type))
         # ArduPilot's item 0 is its home, there even with no mission.
-        return max(n, 1) if self._ardupilot_readback(mission_type) else n
+        return max(n, 1) if self._rewrites(mission_type) else n
 
     def readback(self, mission_type: int) -> list[MissionItem]:
         return [self.readback_item(mission_type, seq)
@@ -201,14 +266,11 @@ class MissionServer:
         """Item `seq` (below `readback_count`) as a download reads it back. One item per
         request, as an autopilot reads its storage: rewriting the whole mission for each
         request made a 1 000-item download take 4 s on loopback."""
-        if not self._ardupilot_readback(mission_type):
+        if not self._rewrites(mission_type):
             return self.mission(mission_type)[seq]
-        if seq == 0:
-            return self.home.as_item()
-        item = self.mission(mission_type)[seq]
-        if item.command == mav.CMD_NAV_RTL:
-            return replace(item, frame=MAV.MAV_FRAME_GLOBAL, x=0, y=0, z=0.0)
-        return replace(item, frame=mav.READBACK_FRAME.get(item.frame, item.frame))
+        # AP_Mission::read_cmd_from_storage: item 0 is the vehicle's home.
+        item = self.home.as_item() if seq == 0 else self.mission(mission_type)[seq]
+        return storage_ardupilot.readback(item, self.running_nav_index)
 
     # -- messages ----------------------------------------------------------
 
@@ -235,8 +297,8 @@ class MissionServer:
             "MISSION_ITEM_INT": self._on_item,
             "MISSION_ITEM": self._on_item,
             "MISSION_REQUEST_LIST": self._on_request_list,
-            "MISSION_REQUEST_INT": self._on_request,
-            "MISSION_REQUEST": self._on_request,
+            "MISSION_REQUEST_INT": self._on_request_int,
+            "MISSION_REQUEST": self._on_request_float,
             "MISSION_CLEAR_ALL": self._on_clear,
             "MISSION_ACK": self._on_ack,
         }.get(kind)
@@ -244,162 +306,192 @@ class MissionServer:
             return []
         return handler(msg, src, now)
 
+    def _complete(self, mtype: int, items: list[MissionItem], src) -> list:
+        """MissionItemProtocol::transfer_is_complete: Waypoints' complete()
+        says "Flight plan received" before the ACK."""
+        self._store(mtype, items)
+        out = [self._ack(src, MAV.MAV_MISSION_ACCEPTED, mtype)]
+        if mtype == mav.MISSION_TYPE_MISSION:
+            out.insert(0, statustext(MAV.MAV_SEVERITY_INFO, "Flight plan received"))
+        return out
+
     def _on_count(self, msg, src, now) -> list:
         mtype = getattr(msg, "mission_type", 0)
         self.log.add(f"count {msg.count} type {mtype} from {src[0]}/{src[1]}")
-        if now < self.busy_until:
-            self.log.add("no_space: storage not ready (boot)")
-            self.log.count("nacks_sent")
-            self.uploads_failed += 1
+        if self._storage_not_ready(now):
             return [self._ack(src, MAV.MAV_MISSION_NO_SPACE, mtype)]
+        if mtype not in PLAN_TYPES:
+            # GCS_MAVLINK::handle_mission_count: no protocol for this type.
+            self.log.add(f"unsupported mission_type {mtype}")
+            self.uploads_failed += 1
+            return [self._ack(src, MAV.MAV_MISSION_UNSUPPORTED, mtype)]
         up = self.upload
         if up is not None and up.partner != src:
+            # MissionItemProtocol::cancel_upload: only the uploader may start over.
             self.log.add(f"denied: upload from {up.partner[0]}/{up.partner[1]} in progress")
             self.log.count("nacks_sent")
             self.uploads_failed += 1
             return [self._ack(src, MAV.MAV_MISSION_DENIED, mtype)]
         if up is not None:
-            # Same partner starts over (it re-sent the count): ArduPilot restarts too.
             self.log.add(f"upload restarted at seq {up.expected}")
             self.upload = None
-        if mtype not in (MAV.MAV_MISSION_TYPE_MISSION, MAV.MAV_MISSION_TYPE_FENCE, MAV.MAV_MISSION_TYPE_RALLY):
-            self.log.add(f"unsupported mission_type {mtype}")
-            self.uploads_failed += 1
-            return [self._ack(src, MAV.MAV_MISSION_UNSUPPORTED, mtype)]
-        limit = self.config.max_items
-        if limit is not None and msg.count > limit:
-            self.log.add(f"no_space: {msg.count} > {limit}")
-            self.log.count("nacks_sent")
-            self.uploads_failed += 1
+        if self._too_many(msg.count):
+            # MissionItemProtocol::handle_mission_count: count > max_items().
             return [self._ack(src, MAV.MAV_MISSION_NO_SPACE, mtype),
-                    MAV.MAVLink_statustext_message(MAV.MAV_SEVERITY_WARNING,
-                                                   f"Only {limit} items are supported".encode())]
+                    statustext(MAV.MAV_SEVERITY_WARNING, f"Only {self.config.max_items} items are supported")]
         if msg.count == 0:
-            # The spec: uploading zero items is a clear.
-            self._store(mtype, [], now, src)
-            return [self._ack(src, MAV.MAV_MISSION_ACCEPTED, mtype)]
+            # The spec, and ArduPilot: uploading zero items completes at once (a clear).
+            return self._complete(mtype, [], src)
         self.upload = Upload(src, mtype, msg.count, last_receive=now)
+        self.item_warning_sent = self.request_warning_sent = False
         return [self._request(self.upload, now)]
 
-    def _on_item(self, msg, src, now) -> list:
-        up = self.upload
-        mtype = getattr(msg, "mission_type", 0)
-        if up is None or up.partner != src or up.mission_type != mtype:
-            done = self.completed
-            if (up is None and done is not None and done.partner == src and done.mission_type == mtype
-                    and msg.seq == done.last_seq and now - done.at <= self.config.reack_window_s):
-                self.log.add(f"re-ack: last item {msg.seq} again")
-                return [self._ack(src, MAV.MAV_MISSION_ACCEPTED, mtype)]
-            self.log.add(f"ignored item {msg.seq}: no upload from {src[0]}/{src[1]} type {mtype}")
-            return []
+    def _item(self, msg) -> tuple[int, Optional[MissionItem]]:
         if msg.get_type() == "MISSION_ITEM":
-            item = MissionItem.from_item_float(msg)
-            self.log.add(f"item {msg.seq} (MISSION_ITEM, converted)")
-        else:
-            item = MissionItem.from_item_int(msg)
-            self.log.add(f"item {msg.seq}")
+            return storage_ardupilot.item_from_float(msg, MissionItem)
+        return MAV.MAV_MISSION_ACCEPTED, MissionItem.from_item_int(msg)
+
+    def _on_item(self, msg, src, now) -> list:
+        """GCS_MAVLINK::handle_mission_item, then MissionItemProtocol::handle_mission_item."""
+        mtype = getattr(msg, "mission_type", 0)
+        result, item = self._item(msg)
+        if item is None:
+            self.log.add(f"item {msg.seq} refused: {mav.result_name(result)}")
+            return [self._ack(src, result, mtype)]
+        if mtype not in PLAN_TYPES:
+            return [self._ack(src, MAV.MAV_MISSION_UNSUPPORTED, mtype)]
+        out = []
+        if msg.get_type() == "MISSION_ITEM" and not self.item_warning_sent:
+            self.item_warning_sent = True
+            out.append(statustext(MAV.MAV_SEVERITY_WARNING, "got MISSION_ITEM; GCS should send MISSION_ITEM_INT"))
+        up = self._receiving(mtype)
+        if up is None:
+            self.log.add(f"error: item {msg.seq} from {src[0]}/{src[1]} type {mtype}, no upload")
+            return out + [self._ack(src, MAV.MAV_MISSION_ERROR, mtype)]
+        self.log.add(f"item {msg.seq}")
         if item.seq != up.expected:
-            mode = self.config.wrong_seq
-            if mode == WRONG_SEQ_IGNORE:
-                up.last_receive = now
-                self.log.add(f"ignored: got {item.seq}, want {up.expected}")
-                return []
-            self.log.add(f"invalid_sequence: got {item.seq}, want {up.expected}")
-            self.log.count("invalid_sequence_sent")
-            ack = self._ack(src, MAV.MAV_MISSION_INVALID_SEQUENCE, mtype)
-            if mode == WRONG_SEQ_REREQUEST:
-                up.last_receive = now
-                return [ack, self._request(up, now)]
-            return [ack]
+            return out + self._wrong_seq(up, item, src, now)
+        if src != up.partner:
+            self.log.add(f"denied: item {item.seq} from {src[0]}/{src[1]}")
+            return out + [self._ack(src, MAV.MAV_MISSION_DENIED, mtype)]
+        result = self._injected_nack(item.seq)
+        if result is None:
+            result = self._check(item, up)
+        if result != MAV.MAV_MISSION_ACCEPTED:
+            # The upload ends: receiving = false.
+            self._fail(f"refused item {item.seq}: {mav.result_name(result)}")
+            return out + [self._ack(src, result, mtype)]
         up.last_receive = now
-        for nack in self.nacks:
-            if nack.seq == item.seq and (nack.times is None or nack.times > 0):
-                if nack.times is not None:
-                    nack.times -= 1
-                self._fail(f"nack {item.seq} {mav.result_name(nack.result)}")
-                self.log.count("nacks_sent")
-                return [self._ack(src, nack.result, mtype)]
-        if item.frame not in mav.SUPPORTED_FRAMES:
-            self._fail(f"nack {item.seq} MAV_MISSION_UNSUPPORTED_FRAME (frame {item.frame})")
-            self.log.count("nacks_sent")
-            return [self._ack(src, MAV.MAV_MISSION_UNSUPPORTED_FRAME, mtype)]
         up.items.append(item)
         if up.expected < up.count:
-            return [self._request(up, now)]
+            return out + [self._request(up, now)]
         self.upload = None
-        self._store(mtype, up.items, now, src)
-        self.completed = Completed(src, mtype, item.seq, now)
-        return [self._ack(src, MAV.MAV_MISSION_ACCEPTED, mtype)]
+        return out + self._complete(mtype, up.items, src)
 
-    def _store(self, mtype: int, items: list[MissionItem], now: float, src) -> None:
-        self.stores[mtype] = list(items)
-        self.uploads_completed += 1
-        self.changed = True
-        if mtype == mav.MISSION_TYPE_MISSION:
-            self.mission_accepted = True
-        self.log.add(f"accepted {len(items)} items type {mtype}")
+    def _check(self, item: MissionItem, up: Upload) -> int:
+        if up.mission_type == mav.MISSION_TYPE_MISSION:
+            return storage_ardupilot.check(item, up.count)
+        # Fence and rally storage is not imitated beyond the frame.
+        return MAV.MAV_MISSION_ACCEPTED if item.frame in mav.SUPPORTED_FRAMES \
+            else MAV.MAV_MISSION_UNSUPPORTED_FRAME
+
+    def _wrong_seq(self, up: Upload, item: MissionItem, src, now) -> list:
+        mode = self.config.wrong_seq
+        if mode == WRONG_SEQ_IGNORE:
+            up.last_receive = now
+            self.log.add(f"ignored: got {item.seq}, want {up.expected}")
+            return []
+        self.log.add(f"invalid_sequence: got {item.seq}, want {up.expected}")
+        self.log.count("invalid_sequence_sent")
+        ack = self._ack(src, MAV.MAV_MISSION_INVALID_SEQUENCE, up.mission_type)
+        if mode == WRONG_SEQ_REREQUEST:
+            up.last_receive = now
+            return [ack, self._request(up, now)]
+        return [ack]
 
     def _on_request_list(self, msg, src, now) -> list:
         mtype = getattr(msg, "mission_type", 0)
+        if self._receiving(mtype) is not None:
+            # MissionItemProtocol::handle_mission_request_list: no download during an upload.
+            self.log.add("download denied: upload in progress")
+            return [self._ack(src, MAV.MAV_MISSION_DENIED, mtype)]
         count = self.readback_count(mtype)
         self.log.add(f"download: count {count} type {mtype}")
         return [MAV.MAVLink_mission_count_message(src[0], src[1], count, mtype)]
 
-    def _on_request(self, msg, src, now) -> list:
+    def _in_range(self, mtype: int, seq: int) -> bool:
+        return 0 <= seq < self.readback_count(mtype)
+
+    def _on_request_int(self, msg, src, now) -> list:
+        """MissionItemProtocol::handle_mission_request_int."""
         mtype = getattr(msg, "mission_type", 0)
-        up = self.upload
-        if up is not None and up.partner == src:
-            # A GCS requests only while downloading; mid-upload this is noise.
-            self.log.add(f"ignored request {msg.seq} during upload")
-            return []
-        if not 0 <= msg.seq < self.readback_count(mtype):
+        if self._receiving(mtype) is not None:
+            self.log.add(f"request {msg.seq} denied: upload in progress")
+            return [self._ack(src, MAV.MAV_MISSION_DENIED, mtype)]
+        if not self._in_range(mtype, msg.seq):
+            # "try to educate the GCS on the actual size of the mission"
+            self.log.add(f"download: request {msg.seq} out of range")
+            return [MAV.MAVLink_mission_count_message(src[0], src[1], self.readback_count(mtype), mtype),
+                    self._ack(src, MAV.MAV_MISSION_INVALID_SEQUENCE, mtype)]
+        return [self.readback_item(mtype, msg.seq).to_item_int(src[0], src[1])]
+
+    def _on_request_float(self, msg, src, now) -> list:
+        """MissionItemProtocol::handle_mission_request: no upload check, and
+        the item converted to float with a warning once per transfer."""
+        mtype = getattr(msg, "mission_type", 0)
+        if not self._in_range(mtype, msg.seq):
             self.log.add(f"download: request {msg.seq} out of range")
             return [self._ack(src, MAV.MAV_MISSION_INVALID_SEQUENCE, mtype)]
         item = self.readback_item(mtype, msg.seq)
-        if msg.get_type() == "MISSION_REQUEST":
-            # ArduPilot answers the deprecated request with the float item.
-            return [item.to_item_float(src[0], src[1])]
-        return [item.to_item_int(src[0], src[1])]
+        out = []
+        if not self.request_warning_sent:
+            self.request_warning_sent = True
+            out.append(statustext(MAV.MAV_SEVERITY_WARNING, "got MISSION_REQUEST; use MISSION_REQUEST_INT!"))
+        xy = storage_ardupilot.float_xy(item) if self.config.rewrite_readback else None
+        return out + [item.to_item_float(src[0], src[1], xy)]
 
     def _on_clear(self, msg, src, now) -> list:
+        """GCS_MAVLINK::handle_mission_clear_all, then MissionItemProtocol::handle_mission_clear_all."""
         mtype = getattr(msg, "mission_type", 0)
+        if mtype not in PLAN_TYPES:
+            # No protocol for MAV_MISSION_TYPE_ALL either.
+            return [self._ack(src, MAV.MAV_MISSION_UNSUPPORTED, mtype)]
         up = self.upload
         if up is not None and up.partner != src:
+            # cancel_upload sends DENIED, and the clear then answers ERROR too.
             self.log.add("clear denied: upload in progress")
-            return [self._ack(src, MAV.MAV_MISSION_DENIED, mtype)]
+            return [self._ack(src, MAV.MAV_MISSION_DENIED, mtype), self._ack(src, MAV.MAV_MISSION_ERROR, mtype)]
         if up is not None:
             self._fail(f"upload abandoned by clear at seq {up.expected}")
-        types = ([MAV.MAV_MISSION_TYPE_MISSION, MAV.MAV_MISSION_TYPE_FENCE, MAV.MAV_MISSION_TYPE_RALLY]
-                 if mtype == mav.MISSION_TYPE_ALL else [mtype])
-        for t in types:
-            self.stores[t] = []
-        self.completed = None
+        if mtype == mav.MISSION_TYPE_MISSION and self.running_nav_index is not None:
+            # AP_Mission::clear refuses while the mission runs.
+            self.log.add("clear refused: mission running")
+            return [self._ack(src, MAV.MAV_MISSION_ERROR, mtype)]
+        self.stores[mtype] = []
         self.changed = True
         self.log.add(f"clear type {mtype}")
         return [self._ack(src, MAV.MAV_MISSION_ACCEPTED, mtype)]
 
     def _on_ack(self, msg, src, now) -> list:
-        mtype = getattr(msg, "mission_type", 0)
-        up = self.upload
-        if up is not None and up.partner == src and up.mission_type == mtype:
-            # ArduPilot has no explicit cancel: it keeps requesting until its
-            # timeout, and a new MISSION_COUNT from the same GCS restarts.
-            self.log.add(f"gcs ack {mav.result_name(msg.type)} during upload ignored")
-            return []
-        self.log.add(f"gcs ack {mav.result_name(msg.type)} type {mtype}")
+        # GCS_MAVLINK::handle_common_mission_message: MISSION_ACK is "not used",
+        # so an upload is not cancelled by it (and a download has no state).
+        self.log.add(f"gcs ack {mav.result_name(msg.type)} type {getattr(msg, 'mission_type', 0)} ignored")
         return []
 
     # -- timers ------------------------------------------------------------
 
     def tick(self, now: float) -> list:
+        """MissionItemProtocol::update."""
         up = self.upload
         if up is None:
             return []
-        if now - up.last_receive >= self.config.upload_timeout_s:
+        if now - up.last_receive > self.config.upload_timeout_s:
             self._fail(f"timeout: cancelled at seq {up.expected}")
             self.log.count("nacks_sent")
-            return [self._ack(up.partner, MAV.MAV_MISSION_OPERATION_CANCELLED, up.mission_type)]
-        if now - up.last_request >= self.config.rerequest_s:
+            # MissionItemProtocol_Waypoints::timeout says so first.
+            return [statustext(MAV.MAV_SEVERITY_WARNING, "Mission upload timeout"),
+                    self._ack(up.partner, MAV.MAV_MISSION_OPERATION_CANCELLED, up.mission_type)]
+        if now - up.last_request > self.config.rerequest_s:
             self.log.add(f"rerequest {up.expected}")
             self.log.count("rerequests")
             return [self._request(up, now)]

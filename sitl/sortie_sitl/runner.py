@@ -83,7 +83,7 @@ class Runner:
         now = time.monotonic()
         self.vehicle = Vehicle(VehicleConfig(
             sysid=config.sysid, home=config.home, protocol=config.protocol, nacks=config.nacks,
-            boot_busy_s=config.boot_busy_s, silent_after=config.silent_after, reboot_at=config.reboot_at,
+            autopilot=config.autopilot, params=tuple(config.params), boot_busy_s=config.boot_busy_s, silent_after=config.silent_after, reboot_at=config.reboot_at,
             reboot_quiet_s=config.reboot_quiet_s, reboot_busy_s=config.reboot_busy_s,
             fly=config.fly, fly_on_upload=config.fly_on_upload, flight=config.flight,
         ), self.log, now)
@@ -107,6 +107,7 @@ class Runner:
         home = self.config.home
         data = {
             "sysid": self.config.sysid,
+            "autopilot": self.config.autopilot,
             "mission": dumpmod.items_json(server.mission(MAV.MAV_MISSION_TYPE_MISSION)),
             "fence": dumpmod.items_json(server.mission(MAV.MAV_MISSION_TYPE_FENCE)),
             "rally": dumpmod.items_json(server.mission(MAV.MAV_MISSION_TYPE_RALLY)),

@@ -1,5 +1,6 @@
-"""The simulated vehicle: heartbeats, the mission server, commands, injected
-faults at the protocol level (silence, reboot) and, with --fly, the flight.
+"""The simulated vehicle: heartbeats, the mission server, parameters,
+commands, injected faults at the protocol level (silence, reboot) and, with
+--fly, the flight. ArduPilot or PX4 by `VehicleConfig.autopilot`.
 
 Like `MissionServer` it has no sockets and no clock: the runner passes every
 decoded message and the time in, and sends what comes back.
@@ -10,15 +11,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Optional
 
-from . import mav
+from . import mav, requests
 from .dump import EventLog
 from .mav import MAV
 from .mission import Home, MissionServer, Nack, ProtocolConfig
+from .mission_px4 import Px4MissionServer
+from .params import ArduPilotParams, Param, Px4Params
 
 HEARTBEAT_PERIOD_S = 1.0
-# ArduPlane's custom modes we report.
-PLANE_MODE_MANUAL = 0
-PLANE_MODE_AUTO = 10
+# The custom modes we report: ArduPlane's MANUAL and AUTO; PX4's main mode
+# MANUAL, and AUTO with sub mode MISSION (px4_custom_mode: main mode in
+# byte 2, sub mode in byte 3).
+CUSTOM_MODES = {"ardupilot": (0, 10), "px4": (1 << 16, (4 << 16) | (4 << 24))}
+AUTOPILOT_IDS = {"ardupilot": MAV.MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": MAV.MAV_AUTOPILOT_PX4}
+REQUESTS = (MAV.MAV_CMD_REQUEST_MESSAGE, MAV.MAV_CMD_GET_HOME_POSITION)
 
 
 @dataclass
@@ -27,6 +33,8 @@ class VehicleConfig:
     home: Home
     protocol: ProtocolConfig
     nacks: list[Nack]
+    autopilot: str = "ardupilot"
+    params: tuple[Param, ...] = ()
     boot_busy_s: float = 0.0
     silent_after: Optional[int] = None
     reboot_at: Optional[int] = None
@@ -42,8 +50,12 @@ class Vehicle:
         self.config = config
         self.sysid = config.sysid
         self.log = log
-        self.server = MissionServer(config.sysid, config.home, config.protocol, config.nacks, log)
+        px4 = config.autopilot == "px4"
+        server = Px4MissionServer if px4 else MissionServer
+        self.server = server(config.sysid, config.home, config.protocol, config.nacks, log)
         self.server.busy_until = now + config.boot_busy_s
+        self.params = (Px4Params if px4 else ArduPilotParams)(list(config.params), config.sysid)
+        self.boot = now
         self.next_heartbeat = now
         self.silent = False
         self.quiet_until = 0.0
@@ -84,7 +96,7 @@ class Vehicle:
         if kind == "HEARTBEAT":
             self.gcs = src
             return []
-        if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.server.upload is not None:
+        if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.server.uploading():
             seq = msg.seq
             if self.config.silent_after is not None and seq == self.config.silent_after:
                 self.silent = True
@@ -95,6 +107,8 @@ class Vehicle:
                 return []
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
             return self._on_command(msg, src, now)
+        if kind in ("PARAM_REQUEST_READ", "PARAM_REQUEST_LIST"):
+            return self.params.handle(msg, src)
         out = self.server.handle(msg, src, now)
         if self.server.mission_accepted:
             self.server.mission_accepted = False
@@ -114,12 +128,23 @@ class Vehicle:
 
     def _on_command(self, msg, src, now) -> list:
         cmd = msg.command
+
+        def ack(result: int):
+            return MAV.MAVLink_command_ack_message(cmd, result, 0, 0, src[0], src[1])
+
+        if self.config.autopilot == "px4" and msg.target_system != self.sysid:
+            # MavlinkReceiver::handle_message_command_both: evaluate_target_ok fails.
+            return [ack(MAV.MAV_RESULT_FAILED)]
+        if cmd in REQUESTS:
+            return requests.answer(self.config.autopilot, cmd, self._requested(msg, now), ack)
         result = MAV.MAV_RESULT_UNSUPPORTED
+        # A flight needs a nav item: after ArduPilot's home, from seq 0 on PX4.
+        first = 0 if self.config.autopilot == "px4" else 1
         if cmd == mav.CMD_MISSION_START:
             if not self.config.fly:
                 result = MAV.MAV_RESULT_DENIED
                 self.log.add("mission start denied: not started with --fly")
-            elif len(self.server.mission()) < 2:
+            elif len(self.server.mission()) <= first:
                 result = MAV.MAV_RESULT_DENIED
                 self.log.add("mission start denied: no mission")
             else:
@@ -127,7 +152,31 @@ class Vehicle:
                 self._start_flight(now)
         elif cmd == mav.CMD_ARM_DISARM:
             result = MAV.MAV_RESULT_ACCEPTED
-        return [MAV.MAVLink_command_ack_message(cmd, result, 0, 0, src[0], src[1])]
+        return [ack(result)]
+
+    def _requested(self, msg, now: float) -> list:
+        """The messages a REQUEST_MESSAGE or GET_HOME_POSITION asks for; none
+        for an id this mock has no message for."""
+        autopilot, home = self.config.autopilot, self.config.home
+        time_us = int((now - self.boot) * 1e6)
+        if msg.command == MAV.MAV_CMD_GET_HOME_POSITION:
+            if autopilot == "ardupilot":
+                # handle_command_get_home_position sends the EKF origin too (the home here).
+                return [requests.home_position(autopilot, home, time_us), requests.gps_global_origin(home, time_us)]
+            return [requests.home_position(autopilot, home, time_us)]
+        builders = {
+            MAV.MAVLINK_MSG_ID_HOME_POSITION: lambda: requests.home_position(autopilot, home, time_us),
+            MAV.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: lambda: requests.gps_global_origin(home, time_us),
+            MAV.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: lambda: self._position(now),
+            MAV.MAVLINK_MSG_ID_HEARTBEAT: self._heartbeat,
+        }
+        build = builders.get(requests.requested_id(autopilot, msg.param1))
+        return [] if build is None else [build()]
+
+    def _position(self, now: float):
+        if self.flight is not None and not self.flight.finished:
+            return self.flight.position_message(now)
+        return requests.position_at_rest(self.config.home, int((now - self.boot) * 1000))
 
     # -- flight ---------------------------------------------------------------
 
@@ -150,6 +199,9 @@ class Vehicle:
         out.extend(self.server.tick(now))
         if self.flight is not None and not self.flight.finished:
             out.extend(self.flight.advance(now, self.sysid))
+            # What the mission server needs of the flight: ArduPilot refuses a
+            # clear while the mission runs, and marks the current item.
+            self.server.running_nav_index = None if self.flight.finished else self.flight.nav_seq
             if self.flight.finished:
                 self.flight_result = self.flight.result()
                 self.server.changed = True
@@ -163,10 +215,10 @@ class Vehicle:
         base = MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if flying:
             base |= MAV.MAV_MODE_FLAG_SAFETY_ARMED | MAV.MAV_MODE_FLAG_AUTO_ENABLED
+        manual, auto = CUSTOM_MODES[self.config.autopilot]
         return MAV.MAVLink_heartbeat_message(
-            MAV.MAV_TYPE_FIXED_WING, MAV.MAV_AUTOPILOT_ARDUPILOTMEGA, base,
-            PLANE_MODE_AUTO if flying else PLANE_MODE_MANUAL,
-            MAV.MAV_STATE_ACTIVE if flying else MAV.MAV_STATE_STANDBY, 3)
+            MAV.MAV_TYPE_FIXED_WING, AUTOPILOT_IDS[self.config.autopilot], base,
+            auto if flying else manual, MAV.MAV_STATE_ACTIVE if flying else MAV.MAV_STATE_STANDBY, 3)
 
     def finish_flight(self) -> None:
         """At exit: record an unfinished flight as it stands."""

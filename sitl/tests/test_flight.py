@@ -98,12 +98,34 @@ def test_turns_never_tighter_than_the_minimum_radius():
 
 
 def test_do_jump_repeats_and_do_change_speed_applies():
-    speed = MissionItem(3, 2, 178, 0, 1, 0.0, 30.0, -1.0, 0.0, 0, 0, 0.0, 0)
+    speed = MissionItem(3, 2, 178, 0, 1, 0.0, 20.0, -1.0, 0.0, 0, 0, 0.0, 0)
     jump = MissionItem(4, 2, 177, 0, 1, 1.0, 1.0, 0.0, 0.0, 0, 0, 0.0, 0)
     sim = _fly([_wp(1, 0, 1000), _wp(2, 1000, 1000), speed, jump, _wp(5, 1000, 0, cmd=21, z=0.0)])
     assert sim.reached == [1, 2, 1, 2, 5]
-    assert sim.end_reason == "landed" and sim.speed == 30.0
+    assert sim.end_reason == "landed" and sim.speed == 20.0
     assert abs(sim.alt - HOME.alt_amsl) < 1.0
+
+
+def _speed_after(*items, **kw):
+    sim = FlightSim(FlightConfig(**kw), HOME, [HOME.as_item(), _wp(1, 0, 500), *items, _wp(9, 0, 1500)])
+    texts = []
+    while not sim.finished:
+        sim.step()
+        texts += [v for k, v in sim.events if k == "text"]
+        sim.events.clear()
+    return sim.speed, texts
+
+
+def test_plane_ignores_a_change_of_airspeed_outside_its_limits():
+    # Plane::do_change_speed: only AIRSPEED_MIN..AIRSPEED_MAX is taken, with "Set airspeed".
+    change = lambda v, kind=0.0, thr=0.0: MissionItem(2, 2, 178, 0, 1, kind, v, thr, 0.0, 0, 0, 0.0, 0)
+    assert _speed_after(change(30.0)) == (22.0, [])
+    assert _speed_after(change(30.0), airspeed_max=35.0) == (30.0, ["Set airspeed 30 m/s"])
+    assert _speed_after(change(5.0), speed_ms=15.0) == (15.0, [])
+    assert _speed_after(change(18.0), change(-2.0), speed_ms=15.0) == (15.0, ["Set airspeed 18 m/s"])
+    # A ground speed is not an airspeed; a refused airspeed falls through to the throttle.
+    assert _speed_after(change(18.0, kind=1.0)) == (22.0, ["Set groundspeed 18"])
+    assert _speed_after(change(30.0, thr=60.0)) == (22.0, ["Set throttle 60"])
 
 
 def test_rtl_flies_home():

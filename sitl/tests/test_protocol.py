@@ -1,6 +1,5 @@
 """The mission protocol against the mock over loopback, from a pymavlink GCS."""
 
-import math
 import time
 
 from gcs import M, Item, waypoints
@@ -28,8 +27,8 @@ def test_upload_download_round_trip_with_ardupilot_readback(start_mock):
         assert (got.seq, got.command, got.x, got.y) == (sent.seq, sent.command, sent.x, sent.y)
         assert got.frame == (3 if sent.frame == 6 else sent.frame)  # 6 reads back as 3
         assert abs(got.z - sent.z) < 1e-3
-    assert math.isnan(back[2].param4)
-    assert back[5].param2 == 25.0 and back[5].frame == 2
+    assert back[2].param4 == 0.0  # ArduPlane keeps no yaw for a waypoint
+    assert back[5].param2 == 25.0 and back[5].frame == 0  # frame 2 reads back as 0
     assert (back[6].command, back[6].frame) == (20, 0)  # RTL reads back with frame 0
 
     dump = mock.stop()

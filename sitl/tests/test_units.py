@@ -32,10 +32,11 @@ def _types(msgs):
 def test_timers_rerequest_each_second_and_cancel_at_eight():
     s = _server()
     assert _types(s.handle(_count(2), GCS, 0.0)) == [("MISSION_REQUEST_INT", 0)]
-    assert s.tick(0.99) == []
-    assert _types(s.tick(1.0)) == [("MISSION_REQUEST_INT", 0)]
+    # MissionItemProtocol::update: more than 1000 ms since the last request.
+    assert s.tick(1.0) == []
+    assert _types(s.tick(1.01)) == [("MISSION_REQUEST_INT", 0)]
     assert s.tick(1.5) == []
-    assert _types(s.tick(2.0)) == [("MISSION_REQUEST_INT", 0)]
+    assert _types(s.tick(2.02)) == [("MISSION_REQUEST_INT", 0)]
     # An item resets the silence clock.
     assert _types(s.handle(_item(0), GCS, 5.0)) == [("MISSION_REQUEST_INT", 1)]
     out = []
@@ -43,20 +44,27 @@ def test_timers_rerequest_each_second_and_cancel_at_eight():
     while not out or out[-1].get_type() != "MISSION_ACK":
         t += 0.25
         out += s.tick(t)
-    assert t == 13.0 and out[-1].type == mavlink2.MAV_MISSION_OPERATION_CANCELLED
+    # More than 8 s after the last item, "Mission upload timeout" then the cancel.
+    assert t == 13.25 and out[-1].type == mavlink2.MAV_MISSION_OPERATION_CANCELLED
+    assert out[-2].get_type() == "STATUSTEXT" and out[-2].text == "Mission upload timeout"
     assert s.mission() == [] and s.uploads_failed == 1 and s.upload is None
 
 
-def test_lost_final_ack_is_sent_again_for_the_repeated_last_item():
+def test_an_item_outside_an_upload_gets_error():
+    # GCS_MAVLINK::handle_mission_item: the protocol is not receiving.
     s = _server()
     s.handle(_count(2), GCS, 0.0)
     s.handle(_item(0), GCS, 0.1)
-    assert _types(s.handle(_item(1), GCS, 0.2)) == [("MISSION_ACK", 0)]
-    assert _types(s.handle(_item(1), GCS, 1.0)) == [("MISSION_ACK", 0)]
+    assert _types(s.handle(_item(1), GCS, 0.2)) == [("STATUSTEXT", None), ("MISSION_ACK", 0)]
+    # The GCS repeats its last item (our ACK was lost): ERROR, the mission stays.
+    assert _types(s.handle(_item(1), GCS, 0.3)) == [("MISSION_ACK", mavlink2.MAV_MISSION_ERROR)]
     assert s.uploads_completed == 1 and len(s.mission()) == 2
-    # Not from another GCS, and not long after.
-    assert s.handle(_item(1), (254, 1), 1.1) == []
-    assert s.handle(_item(1), GCS, 30.0) == []
+    # During an upload: a wrong seq from anyone is INVALID_SEQUENCE, the right
+    # seq from another GCS is DENIED (MissionItemProtocol::handle_mission_item).
+    s.handle(_count(2), GCS, 1.0)
+    assert _types(s.handle(_item(1), (254, 1), 1.1)) == [("MISSION_ACK", mavlink2.MAV_MISSION_INVALID_SEQUENCE)]
+    assert _types(s.handle(_item(0), (254, 1), 1.2)) == [("MISSION_ACK", mavlink2.MAV_MISSION_DENIED)]
+    assert _types(s.handle(_item(0), GCS, 1.3)) == [("MISSION_REQUEST_INT", 1)]
 
 
 def test_readback_rewrites_int_frames_rtl_and_home_only_for_the_flight_plan():
@@ -66,13 +74,13 @@ def test_readback_rewrites_int_frames_rtl_and_home_only_for_the_flight_plan():
     s.handle(_count(len(items)), GCS, 0.0)
     for i, it in enumerate(items):
         out = s.handle(it, GCS, 0.1 * i)
-    assert out[0].type == 0
+    assert out[-1].type == 0
     back = s.readback(0)
-    assert [b.frame for b in back] == [0, 3, 0, 10, 0, 2]
+    assert [b.frame for b in back] == [0, 3, 0, 10, 0, 0]  # frame 2 (DO_*) reads back as 0
     assert (back[0].x, back[0].y, back[0].z) == (-350000000, 1490000000, 500.0)
     assert (back[4].x, back[4].y, back[4].z) == (0, 0, 0.0)
     assert [m.frame for m in s.mission()] == [0, 6, 5, 11, 6, 2]  # stored as uploaded
-    exact = _server(ardupilot_readback=False)
+    exact = _server(rewrite_readback=False)
     exact.handle(_count(2), GCS, 0)
     exact.handle(_item(0, frame=6), GCS, 0)
     exact.handle(_item(1, frame=6), GCS, 0)
@@ -91,7 +99,8 @@ def test_clear_from_another_gcs_during_an_upload_is_denied():
     s = _server()
     s.handle(_count(3), GCS, 0.0)
     out = s.handle(mavlink2.MAVLink_mission_clear_all_message(1, 1, 0), (254, 1), 0.1)
-    assert _types(out) == [("MISSION_ACK", mavlink2.MAV_MISSION_DENIED)]
+    # MissionItemProtocol::cancel_upload answers DENIED, then the clear fails: ERROR too.
+    assert _types(out) == [("MISSION_ACK", mavlink2.MAV_MISSION_DENIED), ("MISSION_ACK", mavlink2.MAV_MISSION_ERROR)]
     assert s.upload is not None
 
 
@@ -101,7 +110,7 @@ def test_nack_times_count_down():
         s.handle(_count(1), GCS, 0.0)
         assert s.handle(_item(0), GCS, 0.1)[0].type == expect
     s.handle(_count(1), GCS, 0.0)
-    assert s.handle(_item(0), GCS, 0.1)[0].type == mavlink2.MAV_MISSION_ACCEPTED
+    assert s.handle(_item(0), GCS, 0.1)[-1].type == mavlink2.MAV_MISSION_ACCEPTED
 
 
 class _Sink:
