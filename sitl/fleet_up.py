@@ -11,11 +11,16 @@ The fleet file is the one sortie's uploader reads:
     id = "P01-FY-1-1"
     connect = "udpin:127.0.0.1:14551"   # the GCS side's connection string
     sysid = 11
+    # optional, for the mock only:
+    home = [-35.363262, 149.165237, 584.0]          # lat, lon (degrees), altitude AMSL (m)
+    autopilot = "px4"                               # or "ardupilot" (the default)
+    params = { FW_AIRSPD_MAX = 25.0, NAV_ACC_RAD = 15 }
 
 For a GCS on `udpin:HOST:PORT` the mock gets `--link udpout:HOST:PORT`; for a
 GCS on `udpout:HOST:PORT` it gets `--link udpin:HOST:PORT`. Flags after `--`
 go to every mock (e.g. `-- --fly --time-scale 10 --old-requests`); so do
-flags this script does not know, without the `--`.
+flags this script does not know, without the `--`. A vehicle's own keys come
+after those, so they win.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ import time
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Optional, Union
 
 HERE = Path(__file__).resolve().parent
 MOCK = HERE / "mock_autopilot.py"
@@ -40,11 +46,17 @@ class FleetError(ValueError):
     pass
 
 
+AUTOPILOTS = ("ardupilot", "px4")
+
+
 @dataclass(frozen=True)
 class Vehicle:
     id: str
     connect: str
     sysid: int
+    home: Optional[tuple[float, float, float]] = None
+    autopilot: Optional[str] = None
+    params: tuple[tuple[str, Union[int, float]], ...] = ()
 
     @property
     def mock_link(self) -> str:
@@ -52,6 +64,51 @@ class Vehicle:
         if host in ("0.0.0.0", ""):
             host = "127.0.0.1"  # a GCS listening on all interfaces is reached on loopback
         return f"{'udpout' if kind == 'udpin' else 'udpin'}:{host}:{port}"
+
+    def mock_flags(self) -> list[str]:
+        """The flags of the optional keys."""
+        flags = []
+        if self.home is not None:
+            flags.append("--home=" + ",".join(repr(float(v)) for v in self.home))
+        if self.autopilot is not None:
+            flags += ["--autopilot", self.autopilot]
+        for name, value in self.params:
+            flags += ["--param", f"{name}={value!r}"]
+        return flags
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _home(where: str, v):
+    if v is None:
+        return None
+    if not (isinstance(v, list) and len(v) == 3 and all(_number(x) for x in v)):
+        raise FleetError(f"{where}: `home` must be [lat, lon, alt_m], three numbers, got {v!r}")
+    lat, lon, alt = (float(x) for x in v)
+    if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+        raise FleetError(f"{where}: `home` latitude/longitude out of range: {v!r}")
+    return lat, lon, alt
+
+
+def _autopilot(where: str, v):
+    if v is not None and v not in AUTOPILOTS:
+        raise FleetError(f"{where}: `autopilot` must be one of {', '.join(AUTOPILOTS)}, got {v!r}")
+    return v
+
+
+def _params(where: str, v):
+    if v is None:
+        return ()
+    if not isinstance(v, dict):
+        raise FleetError(f"{where}: `params` must be a table {{ NAME = value, ... }}, got {v!r}")
+    for name, value in v.items():
+        if not re.fullmatch(r"[A-Za-z0-9_]{1,16}", name):
+            raise FleetError(f"{where}: `params` name {name!r} is not a parameter name (1-16 of A-Z, 0-9, _)")
+        if not _number(value):
+            raise FleetError(f"{where}: `params` {name} must be a number, got {value!r}")
+    return tuple(v.items())
 
 
 def load_fleet(path: str) -> list[Vehicle]:
@@ -83,7 +140,8 @@ def load_fleet(path: str) -> list[Vehicle]:
         port = int(connect.rsplit(":", 1)[1])
         if not 1 <= port <= 65535:
             raise FleetError(f"{where}: port {port} out of range")
-        out.append(Vehicle(vid, connect, sysid))
+        out.append(Vehicle(vid, connect, sysid, _home(where, v.get("home")),
+                           _autopilot(where, v.get("autopilot")), _params(where, v.get("params"))))
     for field in ("id", "sysid", "connect"):
         seen: dict = {}
         for v in out:
@@ -111,7 +169,8 @@ def main(argv: list[str] | None = None) -> int:
         argv, passthrough = argv[:cut], argv[cut + 1:]
     # allow_abbrev off: a mock flag such as --dump must not be taken for --dump-dir.
     p = argparse.ArgumentParser(prog="fleet_up.py", description=__doc__.split("\n\n")[0], allow_abbrev=False)
-    p.add_argument("--fleet", required=True, help="fleet TOML ([[vehicle]] id, connect, sysid)")
+    p.add_argument("--fleet", required=True,
+                   help="fleet TOML ([[vehicle]] id, connect, sysid; optional home, autopilot, params)")
     p.add_argument("--dump-dir", help="each mock writes DIR/<id>.json (its held mission, events, flight)")
     p.add_argument("--ready-file", help="written once every mock is serving (JSON list of the vehicles)")
     p.add_argument("--verbose", action="store_true", help="mocks print their events to stderr")
@@ -140,7 +199,8 @@ def main(argv: list[str] | None = None) -> int:
         ready = run_dir / f".ready-{_safe(v.id)}.json"
         ready.unlink(missing_ok=True)
         cmd = [_python(), str(MOCK), "--sysid", str(v.sysid), "--link", v.mock_link,
-               "--ready-file", str(ready), "--dump", str(run_dir / f"{_safe(v.id)}.json"), *passthrough]
+               "--ready-file", str(ready), "--dump", str(run_dir / f"{_safe(v.id)}.json"), *passthrough,
+               *v.mock_flags()]
         if a.verbose:
             cmd.append("--verbose")
         procs.append((v, subprocess.Popen(cmd, start_new_session=True), ready))
@@ -164,6 +224,7 @@ def main(argv: list[str] | None = None) -> int:
             if a.ready_file:
                 tmp = Path(a.ready_file + ".tmp")
                 tmp.write_text(json.dumps([{"id": v.id, "sysid": v.sysid, "connect": v.connect,
+                                            "autopilot": v.autopilot or "ardupilot",
                                             "link": v.mock_link, "pid": proc.pid,
                                             "dump": str(run_dir / f"{_safe(v.id)}.json")}
                                            for v, proc, _ in procs], indent=1))

@@ -82,3 +82,58 @@ def test_duplicate_sysid_is_refused(tmp_path):
     p = subprocess.run([sys.executable, str(FLEET_UP), "--fleet", str(fleet)], capture_output=True, text=True,
                        timeout=20)
     assert p.returncode == 2 and "share sysid 11" in p.stderr
+
+
+def test_fleet_keys_home_autopilot_and_params_reach_each_mock(tmp_path):
+    p1, p2 = free_udp_port(), free_udp_port()
+    fleet = tmp_path / "fleet.toml"
+    fleet.write_text(f'''
+[[vehicle]]
+id = "A"
+connect = "udpin:127.0.0.1:{p1}"
+sysid = 21
+home = [-35.25, 149.25, 610.5]
+params = {{ AIRSPEED_MAX = 30, ROLL_LIMIT_DEG = 50.5 }}
+
+[[vehicle]]
+id = "B"
+connect = "udpin:127.0.0.1:{p2}"
+sysid = 22
+autopilot = "px4"
+''')
+    g1, g2 = Gcs(f"udpin:127.0.0.1:{p1}"), Gcs(f"udpin:127.0.0.1:{p2}")
+    ready = tmp_path / "ready.json"
+    proc = subprocess.Popen([sys.executable, str(FLEET_UP), "--fleet", str(fleet), "--dump-dir", str(tmp_path / "d"),
+                             "--ready-file", str(ready)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 15
+        while not ready.exists():
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        assert [v["autopilot"] for v in json.loads(ready.read_text())] == ["ardupilot", "px4"]
+        assert g1.wait_heartbeat(3).autopilot == M.MAV_AUTOPILOT_ARDUPILOTMEGA
+        assert g2.wait_heartbeat(3).autopilot == M.MAV_AUTOPILOT_PX4
+        home = g1.download(21)[0]
+        assert (home.x, home.y, home.z) == (-352500000, 1492500000, 610.5)
+        for name, value in (("AIRSPEED_MAX", 30), ("ROLL_LIMIT_DEG", 50.5), ("WP_RADIUS", 90)):
+            g1.conn.mav.param_request_read_send(21, 1, name.encode(), -1)
+            assert g1.recv(["PARAM_VALUE"], 2).param_value == value
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(10)
+        g1.close()
+        g2.close()
+    assert proc.returncode == 0
+
+
+def test_bad_fleet_keys_are_named(tmp_path):
+    fleet = tmp_path / "fleet.toml"
+    base = '[[vehicle]]\nid = "A"\nconnect = "udpin:127.0.0.1:14551"\nsysid = 11\n'
+    for extra, words in (('home = [1, 2]\n', "`home`"), ('home = [95, 2, 3]\n', "`home`"),
+                         ('autopilot = "inav"\n', "`autopilot`"), ('params = { WP_RADIUS = "x" }\n', "WP_RADIUS"),
+                         ('params = [1]\n', "`params`")):
+        fleet.write_text(base + extra)
+        p = subprocess.run([sys.executable, str(FLEET_UP), "--fleet", str(fleet)], capture_output=True, text=True,
+                           timeout=20)
+        assert p.returncode == 2 and "vehicle #1 (A)" in p.stderr and words in p.stderr, (extra, p.stderr)
