@@ -51,26 +51,6 @@ pub enum Autopilot {
     Other(MavAutopilot),
 }
 
-/// A field of a mission item, as named in a verify report.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Field {
-    Param1,
-    Param2,
-    Param3,
-    Param4,
-}
-
-impl Field {
-    pub fn name(self) -> &'static str {
-        match self {
-            Field::Param1 => "param1",
-            Field::Param2 => "param2",
-            Field::Param3 => "param3",
-            Field::Param4 => "param4",
-        }
-    }
-}
-
 /// One vehicle parameter that decides whether a mission is flown as planned.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LimitParam {
@@ -222,46 +202,6 @@ impl Autopilot {
             Autopilot::Other(_) => &[],
         }
     }
-
-    /// Why `got` may stand for `sent` in `field` of `item` on this autopilot: it does not keep
-    /// that field of that command, and reads back what it does keep in its place. `None` when
-    /// the difference is a real one.
-    pub fn rewrite(
-        self,
-        item: &MISSION_ITEM_INT_DATA,
-        field: Field,
-        sent: f32,
-        got: f32,
-    ) -> Option<&'static str> {
-        use Field::*;
-        use MavCmd::*;
-        let zero = got == 0.0;
-        let flag = got == f32::from(u8::from(sent > 0.0));
-        match (self, item.command, field) {
-            // AP_Mission stores the loiter radius' sign as the direction and flies
-            // WP_LOITER_RAD.
-            (Autopilot::ArduPilot, MAV_CMD_NAV_LOITER_TIME, Param3)
-                if got.abs() == 1.0 && (got < 0.0) == (sent < 0.0) =>
-            {
-                Some(
-                    "ArduPilot keeps only the loiter direction (param3 ±1) and flies WP_LOITER_RAD",
-                )
-            }
-            (Autopilot::Px4, MAV_CMD_NAV_WAYPOINT, Param3) if zero => {
-                Some("PX4 does not keep a waypoint's pass radius (param3)")
-            }
-            (Autopilot::Px4, MAV_CMD_NAV_TAKEOFF, Param1 | Param2 | Param3) if zero => {
-                Some("PX4 keeps only the take-off yaw (param4)")
-            }
-            (Autopilot::Px4, MAV_CMD_NAV_LAND, Param1 | Param3) if zero => {
-                Some("PX4 keeps only NAV_LAND's precision mode and yaw")
-            }
-            (Autopilot::Px4, MAV_CMD_NAV_LOITER_TIME, Param2 | Param4) if flag => {
-                Some("PX4 keeps loiter heading and exit flags as 0/1")
-            }
-            _ => None,
-        }
-    }
 }
 
 #[cfg(test)]
@@ -301,26 +241,5 @@ mod tests {
         assert_eq!((px4[0].seq, px4[0].x, px4[0].current), (0, 1, 1));
         // The jump to old item 2 now goes to item 1, the same waypoint.
         assert_eq!((px4[2].param1, px4[1].x), (1.0, 2));
-    }
-
-    #[test]
-    fn only_known_rewrites_are_excused() {
-        let loiter = MISSION_ITEM_INT_DATA {
-            command: MavCmd::MAV_CMD_NAV_LOITER_TIME,
-            ..Default::default()
-        };
-        let ap = Autopilot::ArduPilot;
-        assert!(ap.rewrite(&loiter, Field::Param3, 70.0, 1.0).is_some());
-        assert!(ap.rewrite(&loiter, Field::Param3, -70.0, -1.0).is_some());
-        // The direction must survive.
-        assert!(ap.rewrite(&loiter, Field::Param3, 70.0, -1.0).is_none());
-        assert!(ap.rewrite(&loiter, Field::Param1, 60.0, 0.0).is_none());
-        // PX4 stores the exit flag: 0.5 reads back as 1, 0 as 0, nothing else.
-        let px4 = Autopilot::Px4;
-        assert!(px4.rewrite(&loiter, Field::Param4, 0.5, 1.0).is_some());
-        assert!(px4.rewrite(&loiter, Field::Param4, 0.5, 0.0).is_none());
-        // A vehicle nothing is known of keeps everything.
-        let other = Autopilot::Other(MavAutopilot::MAV_AUTOPILOT_GENERIC);
-        assert!(other.rewrite(&loiter, Field::Param3, 70.0, 1.0).is_none());
     }
 }

@@ -16,6 +16,7 @@ pub mod probe;
 pub mod signing;
 pub mod sim;
 pub mod spec;
+pub mod storage;
 mod timer;
 pub mod transfer;
 pub mod verify;

@@ -14,6 +14,11 @@ pub const VEHICLE: Peer = Peer {
     component: 1,
 };
 
+/// The simulated vehicles store every field as sent (none models an autopilot's storage, see
+/// [`super::storage`]): what they hold is compared with what was sent as for a vehicle that
+/// keeps everything.
+pub const EXACT: super::Autopilot = super::Autopilot::Other(MavAutopilot::MAV_AUTOPILOT_GENERIC);
+
 /// Whose vehicle side the simulated vehicle plays, as their source has it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Kind {

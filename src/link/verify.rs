@@ -6,11 +6,13 @@
 //! and PX4 store no "unset"); the frame, with a global frame and its `_INT` twin taken as one
 //! (0 ≡ 5, 3 ≡ 6, 10 ≡ 11: PX4 answers MISSION_REQUEST_INT in the `_INT` frames, ArduPilot in
 //! the plain ones). `current` is not compared: the vehicle owns it.
-//! What a given autopilot is known not to keep ([`Autopilot::rewrite`], item 0 on ArduPilot,
-//! frame 2 read back as 0 on ArduPilot) is listed as a note; every other difference fails.
+//! What a given autopilot is known not to keep ([`storage::kept`]: ArduPilot's home in item 0,
+//! its loiter radius, PX4's take-off params, …) is listed as a note; every other difference
+//! fails.
 
 use super::LinkError;
-use super::autopilot::{Autopilot, Field};
+use super::autopilot::Autopilot;
+use super::storage;
 use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavFrame};
 use num_traits::ToPrimitive;
 
@@ -106,8 +108,9 @@ fn mismatch(seq: u16, field: &'static str, sent: String, got: String) -> LinkErr
     }
 }
 
-/// The first real difference between one sent and one read-back item; known rewrites go to
-/// `notes`.
+/// The first real difference between what the vehicle should hold of one sent item (what its
+/// autopilot keeps, [`storage::kept`]) and what it read back; fields the autopilot is known not
+/// to keep go to `notes`.
 fn compare_item(
     s: &MISSION_ITEM_INT_DATA,
     g: &MISSION_ITEM_INT_DATA,
@@ -123,63 +126,58 @@ fn compare_item(
             format!("{:?}", g.command),
         ));
     }
-    if plain(s.frame) != plain(g.frame) {
-        let ardupilot_plain = autopilot == Autopilot::ArduPilot
-            && s.frame == MavFrame::MAV_FRAME_MISSION
-            && g.frame == MavFrame::MAV_FRAME_GLOBAL;
-        if !ardupilot_plain {
-            return Err(mismatch(
-                seq,
-                "frame",
-                format!("{:?}", s.frame),
-                format!("{:?}", g.frame),
-            ));
-        }
-        notes.add(
+    let k = storage::kept(autopilot, s);
+    let e = &k.item;
+    if plain(e.frame) != plain(g.frame) {
+        return Err(mismatch(
             seq,
-            format!("{} frame", command_name(s)),
-            "MISSION (2)".into(),
-            "GLOBAL (0)".into(),
-            "ArduPilot reads items without a position back in frame 0",
-        );
+            "frame",
+            format!("{:?}", s.frame),
+            format!("{:?}", g.frame),
+        ));
     }
-    let params = [
-        (Field::Param1, s.param1, g.param1),
-        (Field::Param2, s.param2, g.param2),
-        (Field::Param3, s.param3, g.param3),
-        (Field::Param4, s.param4, g.param4),
+    let floats = [
+        ("param1", s.param1, e.param1, g.param1),
+        ("param2", s.param2, e.param2, g.param2),
+        ("param3", s.param3, e.param3, g.param3),
+        ("param4", s.param4, e.param4, g.param4),
+        ("z", s.z, e.z, g.z),
     ];
-    for (field, a, b) in params {
-        if close(a, b) {
-            continue;
-        }
-        match autopilot.rewrite(s, field, a, b) {
-            Some(why) => notes.add(
-                seq,
-                format!("{} {}", command_name(s), field.name()),
-                a.to_string(),
-                b.to_string(),
-                why,
-            ),
-            None => return Err(mismatch(seq, field.name(), a.to_string(), b.to_string())),
+    for (field, sent, want, got) in floats {
+        if !close(want, got) {
+            return Err(mismatch(seq, field, sent.to_string(), got.to_string()));
         }
     }
-    if !close(s.z, g.z) {
-        return Err(mismatch(seq, "z", s.z.to_string(), g.z.to_string()));
-    }
-    if s.x != g.x {
+    if e.x != g.x {
         return Err(mismatch(seq, "x", s.x.to_string(), g.x.to_string()));
     }
-    if s.y != g.y {
+    if e.y != g.y {
         return Err(mismatch(seq, "y", s.y.to_string(), g.y.to_string()));
     }
-    if s.autocontinue != g.autocontinue {
+    if e.autocontinue != g.autocontinue {
         return Err(mismatch(
             seq,
             "autocontinue",
             s.autocontinue.to_string(),
             g.autocontinue.to_string(),
         ));
+    }
+    for lost in &k.lost {
+        let value = |i: &MISSION_ITEM_INT_DATA| match lost.field {
+            "param1" => i.param1.to_string(),
+            "param2" => i.param2.to_string(),
+            "param3" => i.param3.to_string(),
+            "param4" => i.param4.to_string(),
+            "z" => i.z.to_string(),
+            _ => format!("{}, {}", i.x, i.y),
+        };
+        notes.add(
+            seq,
+            format!("{} {}", command_name(s), lost.field),
+            value(s),
+            value(g),
+            lost.why,
+        );
     }
     Ok(())
 }
@@ -238,84 +236,92 @@ pub fn compare(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use mavlink::dialects::common::MavCmd;
+    use mavlink::dialects::common::{MavAutopilot, MavCmd};
 
-    fn wp(seq: u16, frame: MavFrame, command: MavCmd, x: i32) -> MISSION_ITEM_INT_DATA {
+    const GENERIC: Autopilot = Autopilot::Other(MavAutopilot::MAV_AUTOPILOT_GENERIC);
+
+    fn item(seq: u16, frame: MavFrame, command: MavCmd, params: [f32; 4]) -> MISSION_ITEM_INT_DATA {
+        let positional = frame != MavFrame::MAV_FRAME_MISSION;
         MISSION_ITEM_INT_DATA {
             seq,
             frame,
             command,
-            x,
-            y: 1_491_652_370,
-            z: 584.09,
-            param2: 30.0,
-            param4: f32::NAN,
+            x: if positional {
+                -353_632_620 + i32::from(seq) * 1000
+            } else {
+                0
+            },
+            y: if positional { 1_491_652_370 } else { 0 },
+            z: if positional { 584.09 } else { 0.0 },
+            param1: params[0],
+            param2: params[1],
+            param3: params[2],
+            param4: params[3],
             autocontinue: 1,
             ..Default::default()
         }
     }
 
+    /// Like a sortie mission: home, take-off, a waypoint, a timed loiter at 70 m, RTL.
     fn mission() -> Vec<MISSION_ITEM_INT_DATA> {
+        use MavCmd::*;
+        let rel = MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT;
         vec![
-            wp(
+            item(
                 0,
                 MavFrame::MAV_FRAME_GLOBAL,
-                MavCmd::MAV_CMD_NAV_WAYPOINT,
-                -353_632_620,
+                MAV_CMD_NAV_WAYPOINT,
+                [0.0; 4],
             ),
-            wp(
-                1,
-                MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
-                MavCmd::MAV_CMD_NAV_TAKEOFF,
-                -353_600_000,
-            ),
-            wp(
-                2,
-                MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
-                MavCmd::MAV_CMD_NAV_WAYPOINT,
-                -353_599_999,
-            ),
-            wp(
-                3,
+            item(1, rel, MAV_CMD_NAV_TAKEOFF, [15.0, 0.0, 0.0, 0.0]),
+            item(2, rel, MAV_CMD_NAV_WAYPOINT, [0.0, 30.0, 0.0, f32::NAN]),
+            item(3, rel, MAV_CMD_NAV_LOITER_TIME, [120.0, 0.0, 70.0, 1.0]),
+            item(
+                4,
                 MavFrame::MAV_FRAME_MISSION,
-                MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH,
-                0,
+                MAV_CMD_NAV_RETURN_TO_LAUNCH,
+                [0.0; 4],
             ),
         ]
     }
 
+    /// What `autopilot` would read back of `sent`, as its source says.
+    fn stored(sent: &[MISSION_ITEM_INT_DATA], autopilot: Autopilot) -> Vec<MISSION_ITEM_INT_DATA> {
+        sent.iter()
+            .map(|s| storage::kept(autopilot, s).item)
+            .collect()
+    }
+
     #[test]
     #[allow(deprecated)] // the _INT frames, which PX4 still answers in
-    fn identical_and_ardupilot_rewritten_missions_verify() {
+    fn what_each_autopilot_keeps_verifies_and_what_it_drops_is_noted() {
         let sent = mission();
-        let ap = Autopilot::ArduPilot;
-        assert!(compare(&sent, &sent, ap).unwrap().notes.is_empty());
-        let mut got = sent.clone();
-        got[0].x += 12_345; // the vehicle's own home
-        got[3].frame = MavFrame::MAV_FRAME_GLOBAL; // RTL reads back in frame 0
-        got[2].param4 = 0.0; // NaN stored as 0
-        got[2].z = f32::from_bits(sent[2].z.to_bits() + 1); // one ulp off
-        let report = compare(&sent, &got, ap).unwrap();
-        assert_eq!(report.notes.len(), 2, "{:?}", report.notes);
+        for ap in [Autopilot::ArduPilot, Autopilot::Px4, GENERIC] {
+            let report = compare(&sent, &stored(&sent, ap), ap).unwrap();
+            let noted: Vec<&str> = report.notes.iter().map(|n| n.what.as_str()).collect();
+            match ap {
+                // The losses an operator must know of: ArduPilot flies its own loiter radius,
+                // PX4 its own take-off pitch.
+                Autopilot::ArduPilot => assert_eq!(noted, ["NAV_LOITER_TIME param3"]),
+                Autopilot::Px4 => assert_eq!(noted, ["NAV_TAKEOFF param1"]),
+                _ => assert!(noted.is_empty(), "{ap:?}: {noted:?}"),
+            }
+        }
+        // ArduPilot's own home in item 0 is a note; PX4's _INT frames are the same frames.
+        let mut got = stored(&sent, Autopilot::ArduPilot);
+        got[0].x += 12_345;
+        let report = compare(&sent, &got, Autopilot::ArduPilot).unwrap();
         assert!(
             report.notes[0].got.contains("-35.3620275"),
             "{}",
             report.notes[0]
         );
-        assert!(report.notes[1].what.contains("RETURN_TO_LAUNCH frame"));
-        // Elsewhere the home is a mission item like any other, and frame 2 stays 2.
-        let generic =
-            Autopilot::Other(mavlink::dialects::common::MavAutopilot::MAV_AUTOPILOT_GENERIC);
-        assert!(compare(&sent, &got, generic).is_err());
-        let mut px4 = sent.clone();
+        let mut px4 = stored(&sent, Autopilot::Px4);
         px4[1].frame = MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT;
-        px4[0].frame = MavFrame::MAV_FRAME_GLOBAL_INT;
-        assert!(
-            compare(&sent, &px4, Autopilot::Px4)
-                .unwrap()
-                .notes
-                .is_empty()
-        );
+        let notes = compare(&sent, &px4, Autopilot::Px4).unwrap().notes;
+        assert_eq!(notes.len(), 1, "{notes:?}");
+        // A vehicle nothing is known of must give back every field: ArduPilot's rewrites fail.
+        assert!(compare(&sent, &stored(&sent, Autopilot::ArduPilot), GENERIC).is_err());
     }
 
     #[test]
@@ -324,24 +330,26 @@ mod tests {
         type Change = fn(&mut MISSION_ITEM_INT_DATA);
         let cases: [(&str, Change); 5] = [
             ("x", |i| i.x += 1),
-            ("z", |i| i.z += 0.01),
+            ("z", |i| i.z += 0.02),
             ("param2", |i| i.param2 = 31.0),
             ("command", |i| i.command = MavCmd::MAV_CMD_NAV_LOITER_TIME),
             ("frame", |i| i.frame = MavFrame::MAV_FRAME_GLOBAL),
         ];
-        for (field, change) in cases {
-            let mut got = sent.clone();
-            change(&mut got[2]);
-            match compare(&sent, &got, Autopilot::ArduPilot) {
-                Err(LinkError::VerifyMismatch {
-                    seq: 2, field: f, ..
-                }) => assert_eq!(f, field),
-                other => panic!("{field}: {other:?}"),
+        for ap in [Autopilot::ArduPilot, Autopilot::Px4, GENERIC] {
+            for (field, change) in cases {
+                let mut got = stored(&sent, ap);
+                change(&mut got[2]);
+                match compare(&sent, &got, ap) {
+                    Err(LinkError::VerifyMismatch {
+                        seq: 2, field: f, ..
+                    }) => assert_eq!(f, field, "{ap:?}"),
+                    other => panic!("{ap:?} {field}: {other:?}"),
+                }
             }
         }
         assert!(matches!(
-            compare(&sent, &sent[..3], Autopilot::ArduPilot),
-            Err(LinkError::VerifyCount { sent: 4, got: 3 })
+            compare(&sent, &sent[..3], GENERIC),
+            Err(LinkError::VerifyCount { sent: 5, got: 3 })
         ));
     }
 }

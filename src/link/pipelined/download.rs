@@ -390,7 +390,7 @@ impl Transfer for Download {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::link::Autopilot;
+
     use crate::link::sim::{self, LinkModel, VEHICLE, Vehicle, VehicleOptions};
 
     #[test]
@@ -404,7 +404,7 @@ mod tests {
         for seed in 0..20 {
             let run = sim::download_mission(90, link, seed, Duration::from_secs(60));
             let got = run.result.unwrap();
-            crate::link::verify::compare(&sim::mission(90), &got, Autopilot::ArduPilot).unwrap();
+            crate::link::verify::compare(&sim::mission(90), &got, sim::EXACT).unwrap();
         }
     }
 
@@ -419,7 +419,7 @@ mod tests {
             .result
             .as_ref()
             .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
-        crate::link::verify::compare(&sim::mission(n), got, Autopilot::ArduPilot).unwrap();
+        crate::link::verify::compare(&sim::mission(n), got, sim::EXACT).unwrap();
         let per_item = run.requests_sent() as f64 / n as f64;
         (run, per_item)
     }

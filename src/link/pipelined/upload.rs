@@ -948,7 +948,7 @@ mod tests {
 
     fn same_mission(a: &[MISSION_ITEM_INT_DATA], b: &[MISSION_ITEM_INT_DATA]) {
         assert_eq!(a.len(), b.len());
-        crate::link::verify::compare(a, b, crate::link::Autopilot::ArduPilot).unwrap();
+        crate::link::verify::compare(a, b, sim::EXACT).unwrap();
     }
 
     #[test]

@@ -79,7 +79,7 @@ fn lossless_transfers_send_every_message_once() {
     for kind in KINDS {
         let (run, v) = upload(kind, 100, LinkModel::default(), 1);
         assert!(run.result.is_ok(), "{kind:?}: {:?}", run.result);
-        verify::compare(&sim::mission(100), &v.mission, autopilot(kind)).unwrap();
+        verify::compare(&sim::mission(100), &v.mission, sim::EXACT).unwrap();
         let counts = count(&run.sent_by_gcs, |m| {
             matches!(m, MavMessage::MISSION_COUNT(_))
         });
@@ -87,7 +87,7 @@ fn lossless_transfers_send_every_message_once() {
 
         let (run, _) = download(kind, 100, LinkModel::default(), 1);
         let got = run.result.as_ref().unwrap();
-        verify::compare(&sim::mission(100), got, autopilot(kind)).unwrap();
+        verify::compare(&sim::mission(100), got, sim::EXACT).unwrap();
         let lists = count(&run.sent_by_gcs, |m| {
             matches!(m, MavMessage::MISSION_REQUEST_LIST(_))
         });
@@ -102,7 +102,7 @@ fn every_vehicle_side_takes_a_mission_through_a_lossy_duplicating_reordering_lin
             let (run, v) = upload(kind, 200, lossy(0.2), seed);
             run.result
                 .unwrap_or_else(|e| panic!("{kind:?} seed {seed}: {e}"));
-            verify::compare(&sim::mission(200), &v.mission, autopilot(kind))
+            verify::compare(&sim::mission(200), &v.mission, sim::EXACT)
                 .unwrap_or_else(|e| panic!("{kind:?} seed {seed}: {e}"));
         }
     }
@@ -118,7 +118,7 @@ fn every_vehicle_side_is_read_back_whole_through_a_lossy_link() {
                 .result
                 .as_ref()
                 .unwrap_or_else(|e| panic!("{kind:?} seed {seed}: {e}"));
-            verify::compare(&sim::mission(200), got, autopilot(kind))
+            verify::compare(&sim::mission(200), got, sim::EXACT)
                 .unwrap_or_else(|e| panic!("{kind:?} seed {seed}: {e}"));
             passes += usize::from(run.requests_sent() > 2 * 200);
         }
@@ -139,7 +139,7 @@ fn a_download_mavsdk_gives_up_on_is_started_again() {
     for seed in 0..8 {
         let (run, v) = download(Kind::Mavsdk, 150, lossy(0.3), seed);
         let got = run.result.unwrap_or_else(|e| panic!("seed {seed}: {e}"));
-        verify::compare(&sim::mission(150), &got, autopilot(Kind::Mavsdk)).unwrap();
+        verify::compare(&sim::mission(150), &got, sim::EXACT).unwrap();
         aborted += v.downloads_aborted;
     }
     assert!(
@@ -159,7 +159,7 @@ fn a_px4_download_aborted_by_a_stale_request_is_started_again() {
     for seed in 0..6 {
         let (run, v) = download(Kind::Px4, 60, link, seed);
         let got = run.result.unwrap_or_else(|e| panic!("seed {seed}: {e}"));
-        verify::compare(&sim::mission(60), &got, Autopilot::Px4).unwrap();
+        verify::compare(&sim::mission(60), &got, sim::EXACT).unwrap();
         aborted += v.downloads_aborted;
     }
     assert!(
@@ -177,7 +177,7 @@ fn a_lost_final_ack_is_recovered_on_every_vehicle_side() {
         };
         let (run, v) = upload(kind, 20, link, 3);
         run.result.unwrap_or_else(|e| panic!("{kind:?}: {e}"));
-        verify::compare(&sim::mission(20), &v.mission, autopilot(kind)).unwrap();
+        verify::compare(&sim::mission(20), &v.mission, sim::EXACT).unwrap();
     }
 }
 
@@ -209,7 +209,7 @@ fn a_pipelined_transfer_to_a_vehicle_that_does_not_take_it_hands_over_within_a_s
         let down = pipelined::download::Download::new(VEHICLE, Timing::default());
         let run = sim::run(down, &mut v, lossy(0.2), seed, LIMIT);
         match run.result {
-            Ok(got) => verify::compare(&sim::mission(200), &got, Autopilot::Px4)
+            Ok(got) => verify::compare(&sim::mission(200), &got, sim::EXACT)
                 .map(|_| ())
                 .unwrap(),
             Err(LinkError::NotPipelined(_)) => {
@@ -246,7 +246,7 @@ fn a_stale_error_after_an_upload_does_not_fail_the_read_back() {
             sim::run(Stale::new(down, stale), &mut v, link, 1, LIMIT).result
         };
         let got = got.unwrap_or_else(|e| panic!("pipelined {pipelined}: {e}"));
-        verify::compare(&sim::mission(30), &got, Autopilot::ArduPilot).unwrap();
+        verify::compare(&sim::mission(30), &got, sim::EXACT).unwrap();
     }
 }
 
