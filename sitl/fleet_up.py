@@ -30,8 +30,10 @@ import json
 import os
 import re
 import signal
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 import tomllib
 from dataclasses import dataclass
@@ -174,6 +176,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--dump-dir", help="each mock writes DIR/<id>.json (its held mission, events, flight)")
     p.add_argument("--ready-file", help="written once every mock is serving (JSON list of the vehicles)")
     p.add_argument("--verbose", action="store_true", help="mocks print their events to stderr")
+    p.add_argument("--remove-fleet-file", action="store_true",
+                   help="delete the fleet file once read (one written for this run, e.g. by `sortie sitl up --plan`)")
     # Flags this script does not know go to every mock too, with or without `--`.
     a, unknown = p.parse_known_args(argv)
     passthrough = unknown + passthrough
@@ -182,8 +186,13 @@ def main(argv: list[str] | None = None) -> int:
     except FleetError as e:
         print(f"fleet_up: {e}", file=sys.stderr)
         return 2
+    finally:
+        if a.remove_fleet_file:
+            Path(a.fleet).unlink(missing_ok=True)
 
-    run_dir = Path(a.dump_dir) if a.dump_dir else Path(os.environ.get("TMPDIR", "/tmp")) / f"sortie-sitl-{os.getpid()}"
+    # Without --dump-dir the dumps go to a folder of this run's, removed when it ends.
+    own_dir = not a.dump_dir
+    run_dir = Path(a.dump_dir) if a.dump_dir else Path(tempfile.mkdtemp(prefix="sortie-sitl-"))
     run_dir.mkdir(parents=True, exist_ok=True)
     stopping = False
 
@@ -246,6 +255,8 @@ def main(argv: list[str] | None = None) -> int:
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait(5)
+        if own_dir:
+            shutil.rmtree(run_dir, ignore_errors=True)
     return status
 
 

@@ -1,6 +1,7 @@
 //! The command line: one file per subcommand. Exit codes: 0 success, 1 the work failed
 //! (an infeasible plan, a failed upload), 2 bad input or usage.
 
+mod airframe_args;
 mod bench;
 mod check;
 mod clear;

@@ -7,12 +7,18 @@
 //! the flown length, the turn at every item), and each vehicle is asked where it stands and
 //! what it can fly (`link::probe`, `flight::vehicle`). A failed check sends nothing to that
 //! vehicle; `--no-checks` sends anyway and says so in the table.
+//!
+//! A lone mission file (`.waypoints` or `.plan`, edited in a ground station or read back from a
+//! vehicle) goes to one vehicle after the same checks, against the airframe that
+//! `--scenario S --airframe TYPE` or the airframe flags describe, as `sortie validate FILE`.
 
+use super::airframe_args::{AirframeArgs, read_mission};
 use super::link_args::{LinkArgs, runtime};
 use super::{Failure, Outcome};
 use anyhow::anyhow;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
-use sortie::flight::{FlightOptions, endurance};
+use sortie::flight::FlightOptions;
+use sortie::flight::endurance::{self, CheckOptions, Report};
 use sortie::formats::{self, fleet, flight_files::file_stem, wpl};
 use sortie::link::fleet::{Checks, Event, Events, Job, Stage, upload_all};
 use sortie::plan::Plan;
@@ -23,7 +29,8 @@ use std::sync::Arc;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The plan's output directory: its plan.json and one `<sortie>.waypoints` per sortie.
+    /// The plan's output directory (its plan.json and one `<sortie>.waypoints` per sortie), or
+    /// one mission file (.waypoints or .plan) for one vehicle.
     dir: PathBuf,
     /// The fleet file (TOML): vehicle ids, endpoints and system ids.
     #[arg(long, value_name = "FLEET.toml")]
@@ -41,6 +48,8 @@ pub struct Args {
     /// How far from its mission's take-off a vehicle may stand, in metres.
     #[arg(long, default_value_t = 500.0, value_name = "M")]
     home_tolerance_m: f64,
+    #[command(flatten)]
+    airframe: AirframeArgs,
     #[command(flatten)]
     link: LinkArgs,
 }
@@ -202,19 +211,15 @@ fn stage(s: Stage) -> &'static str {
     }
 }
 
-pub fn run(args: Args) -> Outcome {
-    let targets = targets(&args).map_err(Failure::input)?;
-    let mut opts = args.link.options(args.verify).map_err(Failure::input)?;
-    if !(args.home_tolerance_m.is_finite() && args.home_tolerance_m > 0.0) {
+/// The jobs of a plan directory, and the sorties failing their checks (sent only with
+/// `--no-checks`).
+fn plan_jobs(args: &Args, targets: Vec<Target>) -> Result<(Vec<Job>, Vec<String>), Failure> {
+    if args.airframe.describes_airframe() {
         return Err(Failure::input(anyhow!(
-            "--home-tolerance-m {}: it must be a positive number of metres",
-            args.home_tolerance_m
+            "{}: a plan directory's plan.json says which airframe flies what; --scenario, --airframe and the airframe flags are for one mission file",
+            args.dir.display()
         )));
     }
-    opts.checks = Checks {
-        enforce: !args.no_checks,
-        home_tolerance: Metres(args.home_tolerance_m),
-    };
     let plan = manifest(&args.dir).map_err(Failure::input)?;
     let (sorties, left) = match_fleet(&plan, &args.dir, &targets).map_err(Failure::input)?;
     for id in &left {
@@ -222,33 +227,11 @@ pub fn run(args: Args) -> Outcome {
     }
     let mut missions = Vec::with_capacity(targets.len());
     for s in &sorties {
-        missions.push((
-            s.id.clone(),
-            mission(&args.dir, &s.id).map_err(Failure::input)?,
-        ));
+        missions.push((s.id.clone(), mission(&args.dir, &s.id).map_err(Failure::input)?));
     }
     // The checks of `sortie validate`, on the files as they are now.
     let report = endurance::check_plan(&plan, &missions, &FlightOptions::default());
-    let failing: Vec<String> = report.failures().map(|m| m.sortie.clone()).collect();
-    if !report.passes() {
-        let table = report.table(false);
-        if args.no_checks {
-            eprintln!(
-                "warning: --no-checks: sending missions that fail their pre-takeoff checks:\n{table}"
-            );
-        } else {
-            return Err(Failure::work(anyhow!(
-                "{} of {} missions fail their pre-takeoff checks; nothing was sent:\n{table}",
-                failing.len(),
-                report.missions.len()
-            )));
-        }
-    }
-    if args.no_checks {
-        eprintln!(
-            "warning: --no-checks: the vehicles' position and limits are checked but do not stop an upload"
-        );
-    }
+    let failing = refuse_failing(args, &report)?;
     let mut jobs = Vec::with_capacity(targets.len());
     for ((t, s), (_, mission)) in targets.into_iter().zip(&sorties).zip(missions) {
         let turn_radius = plan
@@ -264,6 +247,102 @@ pub fn run(args: Args) -> Outcome {
             mission,
             turn_radius,
         });
+    }
+    Ok((jobs, failing))
+}
+
+/// One mission file for one vehicle, checked against the airframe the flags describe.
+fn lone_job(args: &Args, mut targets: Vec<Target>) -> Result<(Vec<Job>, Vec<String>), Failure> {
+    let file = &args.dir;
+    if targets.len() != 1 {
+        return Err(Failure::input(anyhow!(
+            "{}: one mission goes to one vehicle; give one --vehicle ID=URL (or a fleet file of one), not {}",
+            file.display(),
+            targets.len()
+        )));
+    }
+    let items = read_mission(file)?;
+    if items.is_empty() {
+        return Err(Failure::input(anyhow!("{}: the mission has no items", file.display())));
+    }
+    let t = targets.remove(0);
+    let (turn_radius, failing) = if args.airframe.describes_airframe() {
+        let (limits, reserve_fraction, strict) = args.airframe.limits(file)?;
+        let opts = CheckOptions {
+            reserve_fraction,
+            strict,
+            climb_angle_deg: FlightOptions::default().climb_angle_deg,
+        };
+        let check = endurance::check_mission(&t.id, "-", &limits, &items, &opts);
+        let report = Report {
+            missions: vec![check],
+            reserve_fraction,
+        };
+        (Some(limits.turn_radius), refuse_failing(args, &report)?)
+    } else if args.no_checks {
+        eprintln!(
+            "warning: --no-checks: {} is sent without endurance and turn checks (no airframe given)",
+            file.display()
+        );
+        (None, Vec::new())
+    } else {
+        return Err(Failure::input(anyhow!(
+            "{}: which airframe flies this mission? It is checked before it is sent: pass --scenario SCENARIO.toml --airframe TYPE, or the airframe's figures (--speed-kmh, --endurance-h, --turn-radius-m), or --no-checks",
+            file.display()
+        )));
+    };
+    let job = Job {
+        id: t.id,
+        url: t.url,
+        sysid: t.sysid,
+        mission: items,
+        turn_radius,
+    };
+    Ok((vec![job], failing))
+}
+
+/// The sorties failing `report`'s checks: an error (nothing sent) unless `--no-checks`.
+fn refuse_failing(args: &Args, report: &Report) -> Result<Vec<String>, Failure> {
+    let failing: Vec<String> = report.failures().map(|m| m.sortie.clone()).collect();
+    for w in report.warnings() {
+        eprintln!("warning: {w}");
+    }
+    if report.passes() {
+        return Ok(failing);
+    }
+    let table = report.table(false);
+    if args.no_checks {
+        eprintln!("warning: --no-checks: sending missions that fail their pre-takeoff checks:\n{table}");
+        Ok(failing)
+    } else {
+        Err(Failure::work(anyhow!(
+            "{} of {} missions fail their pre-takeoff checks; nothing was sent:\n{table}",
+            failing.len(),
+            report.missions.len()
+        )))
+    }
+}
+
+pub fn run(args: Args) -> Outcome {
+    let targets = targets(&args).map_err(Failure::input)?;
+    let mut opts = args.link.options(args.verify).map_err(Failure::input)?;
+    if !(args.home_tolerance_m.is_finite() && args.home_tolerance_m > 0.0) {
+        return Err(Failure::input(anyhow!(
+            "--home-tolerance-m {}: it must be a positive number of metres",
+            args.home_tolerance_m
+        )));
+    }
+    opts.checks = Checks {
+        enforce: !args.no_checks,
+        home_tolerance: Metres(args.home_tolerance_m),
+    };
+    let (jobs, failing) = if args.dir.is_file() {
+        lone_job(&args, targets)?
+    } else {
+        plan_jobs(&args, targets)?
+    };
+    if args.no_checks {
+        eprintln!("warning: --no-checks: the vehicles' position and limits are checked but do not stop an upload");
     }
     let ids: Vec<String> = jobs.iter().map(|j| j.id.clone()).collect();
     let (events, multi) = progress(&ids);

@@ -229,7 +229,7 @@ pub async fn download_from(
     }
     let (r, n) = link
         .run(
-            pipelined::download::Download::new(found.peer, opts.timing),
+            pipelined::download::Download::new(found.peer, found.autopilot, opts.timing),
             on_progress,
         )
         .await;
@@ -284,13 +284,14 @@ async fn upload_one(
     at.autopilot = Some(found.autopilot);
     at.began = Some(Instant::now());
     events(index, Event::Stage(Stage::Checking));
-    let (r, n) = link
+    // Not counted in the retries: a parameter a firmware does not have is asked for three
+    // times by design (ArduPlane's old and new names are both tried).
+    let (r, _) = link
         .run(
             Probe::new(found.peer, found.autopilot, opts.timing),
             &mut |_| {},
         )
         .await;
-    at.retries += n;
     let reported = r.map_err(|e| failed(Stage::Checking, e))?;
     let facts = vehicle_facts(&reported);
     let mut warnings = Vec::new();
@@ -494,17 +495,15 @@ pub async fn download(
     let mut link = Link::open(url, opts.key.as_ref()).await?;
     let found = link.find_vehicle(sysid, opts.heartbeat_wait).await?;
     let started = std::time::Instant::now();
-    let mut probe_retries = 0;
     let home = if found.autopilot.replaces_home() {
         None
     } else {
-        let (r, n) = link
+        let (r, _) = link
             .run(
                 Probe::new(found.peer, found.autopilot, opts.timing),
                 &mut |_| {},
             )
             .await;
-        probe_retries = n;
         Some(vehicle_facts(&r?).position)
     };
     let (r, retries) = download_from(&mut link, found, opts, on_progress).await;
@@ -532,7 +531,7 @@ pub async fn download(
         items,
         autopilot: found.autopilot,
         carried,
-        retries: retries + probe_retries,
+        retries,
         seconds: started.elapsed().as_secs_f64(),
         home_note,
     })

@@ -16,6 +16,7 @@
 //! loss, and took 0.64 s for 1 000 items against 0.15 s lossless).
 
 use crate::link::LinkError;
+use crate::link::autopilot::Autopilot;
 use crate::link::spec::download::FINAL_ACKS;
 use crate::link::transfer::{
     FIRST_COPIES, Peer, Progress, Rto, Status, Timing, Transfer, ack, for_us, from_peer, is_mission,
@@ -47,6 +48,7 @@ enum Phase {
 
 pub struct Download {
     peer: Peer,
+    autopilot: Autopilot,
     timing: Timing,
     rto: Rto,
     phase: Phase,
@@ -79,9 +81,10 @@ pub struct Download {
 }
 
 impl Download {
-    pub fn new(peer: Peer, timing: Timing) -> Self {
+    pub fn new(peer: Peer, autopilot: Autopilot, timing: Timing) -> Self {
         Download {
             peer,
+            autopilot,
             timing,
             rto: Rto::new(timing),
             phase: Phase::List,
@@ -179,12 +182,19 @@ impl Download {
         self.deadline = now + self.rto.current();
     }
 
-    /// A MISSION_ACK error. Before the count it is most likely stale — ArduPilot's answer to a
-    /// late copy of the last item of the upload just before — so the list request goes again
-    /// on the timer, and only refusals of every request end the download. During the items, an
-    /// error is a vehicle that does not take requests out of order (PX4 aborts so): the
+    /// A MISSION_ACK error. An ERROR before the count, or from ArduPilot, is stale and
+    /// ignored; other refusals of the list request are asked again on the timer, and only
+    /// refusals of every request end the download. During the items, an error from another
+    /// autopilot is a vehicle that does not take requests out of order (PX4 aborts so): the
     /// download goes again as the spec has it.
     fn on_refusal(&mut self, result: MavMissionResult, out: &mut Vec<MavMessage>) {
+        // ArduPilot refuses a download only with DENIED and never aborts one: its ERRORs
+        // answer items of the upload just before that arrive late (see `spec::download`).
+        if result == MavMissionResult::MAV_MISSION_ERROR
+            && (self.phase == Phase::List || self.autopilot == Autopilot::ArduPilot)
+        {
+            return;
+        }
         match (self.phase, result) {
             (Phase::Items, MavMissionResult::MAV_MISSION_OPERATION_CANCELLED) => {
                 self.fail(LinkError::Cancelled {
@@ -483,7 +493,7 @@ mod tests {
     fn empty_mission_and_silent_vehicle() {
         let mut v = [Vehicle::new(VEHICLE, VehicleOptions::default())];
         let run = sim::run(
-            Download::new(VEHICLE, Timing::default()),
+            Download::new(VEHICLE, Autopilot::ArduPilot, Timing::default()),
             &mut v,
             LinkModel::default(),
             1,
@@ -491,7 +501,7 @@ mod tests {
         );
         assert!(run.result.unwrap().is_empty());
         let run = sim::run(
-            Download::new(VEHICLE, Timing::default()),
+            Download::new(VEHICLE, Autopilot::ArduPilot, Timing::default()),
             &mut [],
             LinkModel::default(),
             1,

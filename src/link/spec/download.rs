@@ -24,10 +24,11 @@
 //!   for the one after): on a vehicle that does so (see
 //!   [`Autopilot::goes_back_on_older_requests`]) the next request is for the item after it.
 //! - **Only answers to our requests.** A count is taken only in answer to a list request; an
-//!   item only if it is the one wanted (or, as above, moves the cursor). A MISSION_ACK error
-//!   before the count is most likely stale — ArduPilot's answer to a late copy of the last item
-//!   of the upload just before — and the list request goes again on the timer; refusals to
-//!   several requests in a row end the download.
+//!   item only if it is the one wanted (or, as above, moves the cursor). A MISSION_ACK ERROR
+//!   before the count, or from ArduPilot at any time, is stale — ArduPilot's answer to a late
+//!   copy of an item of the upload just before — and is ignored; other refusals of the list
+//!   request (DENIED while the vehicle receives an upload) are asked again on the timer, and
+//!   refusals of several requests in a row end the download.
 //! - **The final ACK** goes [`FINAL_ACKS`] times: PX4 stays busy for 5 s after a download
 //!   unless it gets one, and then refuses a clear or an upload.
 
@@ -251,8 +252,18 @@ impl Download {
     }
 
     fn on_refusal(&mut self, now: Duration, result: MavMissionResult, out: &mut Vec<MavMessage>) {
+        // ERROR is what ArduPilot answers an upload item that arrives once the upload is over
+        // (`GCS_MAVLINK::handle_mission_item`): copies of the last items of an upload just
+        // before, delayed or resent, answered while this download runs. ArduPilot refuses a
+        // download only with DENIED and never aborts one, so from it an ERROR is always stale.
+        let stale = result == MavMissionResult::MAV_MISSION_ERROR
+            && (self.phase == Phase::List || self.autopilot == Autopilot::ArduPilot);
+        if stale {
+            return;
+        }
         match self.phase {
-            // Possibly stale: ask again on the timer; several refusals in a row are real.
+            // Refused: ask again on the timer (the vehicle may be busy); refusals of every
+            // request end the download.
             Phase::List => {
                 self.refusals += 1;
                 self.last_refusal = Some(result);
@@ -267,6 +278,7 @@ impl Download {
                     self.fail(e);
                 }
             }
+            // PX4 aborts a download so (and ignores every request after).
             Phase::Items => self.new_pass(now, &format!("{result:?} at item {}", self.wanted), out),
             Phase::Done => {}
         }

@@ -206,7 +206,7 @@ fn a_pipelined_transfer_to_a_vehicle_that_does_not_take_it_hands_over_within_a_s
     for seed in 0..10 {
         let mut v = [vehicle(Kind::Px4)];
         v[0].mission = sim::mission(200);
-        let down = pipelined::download::Download::new(VEHICLE, Timing::default());
+        let down = pipelined::download::Download::new(VEHICLE, Autopilot::Px4, Timing::default());
         let run = sim::run(down, &mut v, lossy(0.2), seed, LIMIT);
         match run.result {
             Ok(got) => verify::compare(&sim::mission(200), &got, sim::EXACT)
@@ -229,7 +229,9 @@ fn a_pipelined_transfer_to_a_vehicle_that_does_not_take_it_hands_over_within_a_s
 #[test]
 fn a_stale_error_after_an_upload_does_not_fail_the_read_back() {
     // ArduPilot answers an item that arrives after the upload ended with MISSION_ACK ERROR. A
-    // read-back starting just then sees that answer before the vehicle's count.
+    // read-back starting just then sees those answers before the vehicle's count: one for each
+    // copy of the upload's last items still on the way (six and more were seen with four
+    // vehicles uploading at once on two cores).
     for pipelined in [false, true] {
         let mut v = [vehicle(Kind::ArduPilot)];
         v[0].mission = sim::mission(30);
@@ -239,7 +241,7 @@ fn a_stale_error_after_an_upload_does_not_fail_the_read_back() {
             mavlink::dialects::common::MavMissionResult::MAV_MISSION_ERROR,
         );
         let got = if pipelined {
-            let down = crate::link::pipelined::download::Download::new(VEHICLE, Timing::default());
+            let down = crate::link::pipelined::download::Download::new(VEHICLE, Autopilot::ArduPilot, Timing::default());
             sim::run(Stale::new(down, stale), &mut v, link, 1, LIMIT).result
         } else {
             let down = Download::new(VEHICLE, Autopilot::ArduPilot, Timing::default());
@@ -250,17 +252,17 @@ fn a_stale_error_after_an_upload_does_not_fail_the_read_back() {
     }
 }
 
-/// A transfer that is fed one stale vehicle answer right after it starts.
+/// A transfer that is fed ten stale vehicle answers right after it starts.
 struct Stale<T> {
     inner: T,
-    stale: Option<MavMessage>,
+    stale: Vec<MavMessage>,
 }
 
 impl<T> Stale<T> {
     fn new(inner: T, stale: MavMessage) -> Self {
         Stale {
             inner,
-            stale: Some(stale),
+            stale: vec![stale; 10],
         }
     }
 }
@@ -269,7 +271,7 @@ impl<T: crate::link::transfer::Transfer> crate::link::transfer::Transfer for Sta
     type Output = T::Output;
     fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         self.inner.start(now, out);
-        if let Some(m) = self.stale.take() {
+        for m in std::mem::take(&mut self.stale) {
             let header = mavlink::MavHeader {
                 system_id: u32::from(VEHICLE.system),
                 component_id: VEHICLE.component,

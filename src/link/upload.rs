@@ -1,0 +1,678 @@
+//! Upload: MISSION_COUNT, then each item the vehicle asks for, until MISSION_ACK ACCEPTED.
+//!
+//! One machine for both strategies ([`Strategy`]). As the protocol is written
+//! ([`Pace::spec`]) one message of ours is in flight at a time and the vehicle drives the
+//! transfer, so every vehicle side takes it: PX4's `mavlink_mission.cpp`, which ignores an item
+//! with another seq than the one it wants and asks again every 250 ms; MAVSDK's
+//! `MissionRawServer`, which asks again every 0.5 s and gives up silently after five requests
+//! for one item; ArduPilot, which answers a wrong seq with INVALID_SEQUENCE and asks again after
+//! a second. Pipelined ([`Pace::pipelined`], ArduPilot only) the items up to `window` beyond the
+//! one asked for go out at once: ArduPilot takes any item whose seq is the one it wants next,
+//! requested or not, and asks for at most one item per 20 ms main loop, so stop-and-wait costs
+//! it 9.6 s for 479 items where 8 items in flight take 1.2 s (ArduPlane SITL).
+//!
+//! What the spec leaves open, and how it is read here:
+//! - **Our own resends.** "A timeout is set for every message that requires a response": an
+//!   item needs one (the next request, or the ACK). Left to the vehicle's own re-requests, a
+//!   link that loses a fifth of the messages each way fails MAVSDK's five requests of 0.5 s
+//!   for one item in 0.6 % of items (0.36⁵), 95 % of 479-item uploads. So the wanted item goes
+//!   again after the retransmit timeout measured on the link (twice the slowest recent round
+//!   trip, doubling while unanswered, never longer than the spec's 1.5 s), and only that item:
+//!   a vehicle that only paused is not sent a window of copies to work through, each of them
+//!   another message to pause over (a pipelined machine that resent windows was measured on a
+//!   vehicle pausing 20 ms every 40 messages: 196 copies per item, 54 s for 479 items; this
+//!   one: 1.3 copies, 0.4 s). A timeout found spurious (the vehicle asks for more items than
+//!   the resent one) raises the timeout's floor to the one that fired.
+//! - **Go-back.** A vehicle discards every item after one it lacks, so once the wanted item
+//!   goes again (on the timer, on the vehicle's own re-request, or pipelined on the third
+//!   INVALID_SEQUENCE since the vehicle last took an item: TCP's fast retransmit, once per
+//!   item) the items after it go again only when the vehicle asks for the next one.
+//! - **A re-request** of the wanted item is answered with it again, unless a copy went out
+//!   less than a round trip ago: the vehicle asked before that copy could reach it.
+//! - **Stale requests.** A request for an item before the wanted one is an old message
+//!   (duplicated or overtaken on the link): it is not answered. A request for an item after
+//!   one not yet sent in this attempt cannot belong to it (a delayed request of an upload
+//!   before a restart): it is ignored, and so is every request before item 0 was asked for.
+//! - **The final ACK.** ACCEPTED counts only once the last item has been sent in this attempt.
+//!   The last item goes once (never ahead of its request twice): a copy arriving after the
+//!   vehicle accepted is answered ERROR by ArduPilot. If the vehicle is silent after the last
+//!   item, it goes again: PX4 answers a repeat of the last item after a finished upload with
+//!   ACCEPTED again (`handle_mission_item_both`), ArduPilot with ERROR and MAVSDK with nothing.
+//!   An ERROR then, or silence after [`UNANSWERED_RESENDS`] of them while the vehicle is still
+//!   heard, starts the upload again from MISSION_COUNT: success is never assumed.
+//! - **Busy.** MISSION_COUNT answered with ERROR means busy on PX4 (a download it has not seen
+//!   end: it stays so for up to 5 s) and for a moment after boot on ArduPilot (NO_SPACE too):
+//!   the count goes again after the spec's timeout, up to `retries` times (NO_SPACE once: a
+//!   second is a real refusal).
+//! - **Reboots**: a vehicle heard again with its MAVLink sequence started from zero lost the
+//!   upload; it starts again at once (see [`Heard`]).
+//! - On a real error (a NACK, a request beyond the mission, giving up) MISSION_ACK
+//!   OPERATION_CANCELLED returns the vehicle to idle.
+
+use super::LinkError;
+use super::autopilot::Strategy;
+use super::transfer::{
+    Heard, Peer, Progress, Rto, Status, Timing, Transfer, ack, addressed_items, for_us, from_peer,
+    is_mission,
+};
+use mavlink::MavHeader;
+use mavlink::dialects::common::{
+    MISSION_ACK_DATA, MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA, MavMessage, MavMissionResult,
+    MavMissionType,
+};
+use std::time::Duration;
+
+/// Resends of the last item, unanswered while the vehicle is heard, before the upload starts
+/// again (the vehicle finished and its ACK was lost, or it dropped the upload).
+const UNANSWERED_RESENDS: u32 = 3;
+
+/// INVALID_SEQUENCE answers since the vehicle last took an item that show the wanted item was
+/// lost (the items sent after it arrived and were rejected). Three, as TCP's duplicate ACKs: one
+/// or two come from a duplicated datagram or a copy the timer sent.
+const FAST_RETRANSMIT: u32 = 3;
+
+/// What a successful upload reports.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UploadReport {
+    pub items: usize,
+    pub retries: u32,
+    /// Whole uploads started again (a lost final MISSION_ACK, a vehicle that dropped the
+    /// upload, a reboot).
+    pub restarts: u32,
+    /// The items at which the vehicle was seen to reboot (the upload restarted each time).
+    pub reboots: Vec<u16>,
+    /// The plan id the vehicle gave the new mission (0 when it does not support ids).
+    pub opaque_id: u32,
+}
+
+/// How many items go ahead of the vehicle's requests, and whether its rejections are read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Pace {
+    pub window: u16,
+    pub fast_retransmit: bool,
+}
+
+impl Pace {
+    /// The protocol as written: the item asked for, nothing ahead.
+    pub fn spec() -> Self {
+        Pace {
+            window: 1,
+            fast_retransmit: false,
+        }
+    }
+
+    /// `window` items in flight, and ArduPilot's INVALID_SEQUENCE answers read as losses.
+    pub fn pipelined(window: u16) -> Self {
+        Pace {
+            window: window.max(1),
+            fast_retransmit: true,
+        }
+    }
+
+    pub fn of(strategy: Strategy, timing: &Timing) -> Self {
+        match strategy {
+            Strategy::Pipelined => Pace::pipelined(timing.upload_window),
+            _ => Pace::spec(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    /// MISSION_COUNT sent, item 0 not yet asked for.
+    Count,
+    /// The vehicle answered the count as busy; it goes again at the deadline.
+    Busy,
+    Items,
+    Done,
+}
+
+pub struct Upload {
+    peer: Peer,
+    items: Vec<MISSION_ITEM_INT_DATA>,
+    timing: Timing,
+    pace: Pace,
+    rto: Rto,
+    phase: Phase,
+    /// The item last asked for in this attempt (the vehicle holds every one before).
+    wanted: u16,
+    /// The next item to send ahead of requests; items from `wanted + 1` to it went out since
+    /// the last go-back.
+    next: u16,
+    /// One past the furthest item sent in this attempt.
+    sent_end: u16,
+    /// When each item last went out, and whether it went more than once (Karn: a round trip
+    /// is timed only from an item sent once).
+    sent_at: Vec<Option<Duration>>,
+    resent: Vec<bool>,
+    /// When the count last went out, and its copies in this round.
+    count_sent_at: Duration,
+    count_copies: u32,
+    /// Copies of the wanted item since it was first asked for.
+    copies: u32,
+    /// When the timer last resent the wanted item (to tell a spurious timeout).
+    timer_resent_at: Option<Duration>,
+    rejections: u32,
+    fast_retransmitted: bool,
+    last_progress: Duration,
+    deadline: Duration,
+    retries: u32,
+    restarts: u32,
+    reboots: Vec<u16>,
+    busy_retries: u32,
+    no_space_retried: bool,
+    /// Timer resends since the vehicle last sent a mission message.
+    unanswered: u32,
+    heard: Heard,
+    last_answer: Option<Duration>,
+    result: Option<Result<UploadReport, LinkError>>,
+}
+
+impl Upload {
+    /// An upload of `items` (numbered 0, 1, 2 … in order) to `peer`.
+    pub fn new(
+        peer: Peer,
+        items: &[MISSION_ITEM_INT_DATA],
+        timing: Timing,
+        pace: Pace,
+    ) -> Result<Self, LinkError> {
+        let items = addressed_items(peer, items)?;
+        let n = items.len();
+        Ok(Upload {
+            peer,
+            items,
+            timing,
+            pace,
+            rto: Rto::new(timing),
+            phase: Phase::Count,
+            wanted: 0,
+            next: 0,
+            sent_end: 0,
+            sent_at: vec![None; n],
+            resent: vec![false; n],
+            count_sent_at: Duration::ZERO,
+            count_copies: 0,
+            copies: 0,
+            timer_resent_at: None,
+            rejections: 0,
+            fast_retransmitted: false,
+            last_progress: Duration::ZERO,
+            deadline: Duration::ZERO,
+            retries: 0,
+            restarts: 0,
+            reboots: Vec::new(),
+            busy_retries: 0,
+            no_space_retried: false,
+            unanswered: 0,
+            heard: Heard::default(),
+            last_answer: None,
+            result: None,
+        })
+    }
+
+    fn count(&self) -> u16 {
+        // Checked in `new`.
+        self.items.len() as u16
+    }
+
+    fn send_count(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        self.phase = Phase::Count;
+        self.wanted = 0;
+        self.next = 0;
+        self.sent_end = 0;
+        self.sent_at.iter_mut().for_each(|t| *t = None);
+        self.resent.iter_mut().for_each(|r| *r = false);
+        self.unanswered = 0;
+        if self.count_copies > 0 {
+            self.retries += 1;
+        }
+        self.count_copies += 1;
+        self.count_sent_at = now;
+        out.push(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: self.count(),
+            target_system: self.peer.system,
+            target_component: self.peer.component,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            opaque_id: 0,
+        }));
+        self.deadline = now + self.rto.current();
+    }
+
+    fn send_item(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
+        let i = usize::from(seq);
+        out.push(MavMessage::MISSION_ITEM_INT(self.items[i].clone()));
+        if self.sent_at[i].is_some() {
+            self.resent[i] = true;
+            self.retries += 1;
+        }
+        self.sent_at[i] = Some(now);
+        self.sent_end = self.sent_end.max(seq + 1);
+        if seq == self.wanted {
+            self.copies += 1;
+        }
+    }
+
+    /// Send the items after `next` up to the window past the wanted one.
+    fn fill(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        let end = self
+            .wanted
+            .saturating_add(self.pace.window)
+            .min(self.count());
+        self.next = self.next.max(self.wanted + 1);
+        while self.next < end {
+            let seq = self.next;
+            self.send_item(now, seq, out);
+            self.next += 1;
+        }
+        self.arm();
+    }
+
+    /// The timer waits for an answer to the latest copy of the wanted item, and at least a
+    /// timeout after the vehicle last took an item: one working through a queue of items asks
+    /// for each long after it went out.
+    fn arm(&mut self) {
+        if let Some(t) = self.sent_at[usize::from(self.wanted)] {
+            self.deadline = t.max(self.last_progress) + self.rto.current();
+        }
+    }
+
+    /// The wanted item again; the vehicle discarded what came after it, which goes again when
+    /// it asks for the next.
+    fn resend_wanted(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        let w = self.wanted;
+        self.send_item(now, w, out);
+        self.next = w + 1;
+        self.rejections = 0;
+        self.arm();
+    }
+
+    fn fail(&mut self, error: LinkError, cancel: bool, out: &mut Vec<MavMessage>) {
+        if cancel {
+            out.push(ack(
+                self.peer,
+                MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+            ));
+        }
+        self.phase = Phase::Done;
+        self.result = Some(Err(error));
+    }
+
+    fn on_request(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
+        let count = self.count();
+        if seq >= count {
+            let e = LinkError::Protocol(format!(
+                "the vehicle requested item {seq} of a {count}-item mission"
+            ));
+            return self.fail(e, true, out);
+        }
+        match self.phase {
+            Phase::Count | Phase::Busy if seq == 0 => {
+                // Timed from the latest count: if the answer was to an earlier one the sample is
+                // short, which only makes the next resend early.
+                if self.count_copies == 1 {
+                    self.rto.sample(now - self.count_sent_at);
+                }
+                self.phase = Phase::Items;
+                self.take(now, 0, out);
+            }
+            Phase::Items if seq > self.wanted && seq <= self.sent_end => {
+                let before = usize::from(seq - 1);
+                if let (Some(t), false) = (self.sent_at[before], self.resent[before]) {
+                    self.rto.sample(now - t);
+                }
+                // Asked for more than the timer resent, sooner than that copy could have been
+                // answered: the vehicle was only slow.
+                if let Some(t) = self.timer_resent_at.take()
+                    && seq > self.wanted + 1
+                    && now - t < self.rto.shortest()
+                {
+                    self.rto.spurious_timeout();
+                }
+                self.take(now, seq, out);
+            }
+            // The vehicle asked again: it lacks the item. If our latest copy left less than a
+            // round trip ago the request was sent before that copy could arrive.
+            Phase::Items
+                if seq == self.wanted
+                    && self.sent_at[usize::from(seq)]
+                        .is_none_or(|t| now - t >= self.rto.smoothed()) =>
+            {
+                self.resend_wanted(now, out);
+            }
+            // Older requests, re-requests our latest copy may still answer, and requests of an
+            // attempt before this one.
+            _ => {}
+        }
+    }
+
+    /// The vehicle asked for `seq` for the first time: it holds every item before.
+    fn take(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
+        self.wanted = seq;
+        self.copies = 0;
+        self.rejections = 0;
+        self.fast_retransmitted = false;
+        self.last_progress = now;
+        self.rto.reset_backoff();
+        if self.sent_at[usize::from(seq)].is_none() || self.next <= seq {
+            self.next = seq;
+        }
+        if self.next == seq {
+            self.send_item(now, seq, out);
+            self.next = seq + 1;
+        } else {
+            self.copies = 1;
+        }
+        self.fill(now, out);
+    }
+
+    /// An INVALID_SEQUENCE: the vehicle got an item it does not want now. Pipelined, the third
+    /// since it last took an item says the wanted one was lost.
+    fn on_rejection(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        if !self.pace.fast_retransmit || self.phase != Phase::Items || self.fast_retransmitted {
+            return;
+        }
+        self.rejections += 1;
+        if self.rejections >= FAST_RETRANSMIT {
+            self.fast_retransmitted = true;
+            tracing::debug!(t = now.as_secs_f64(), wanted = self.wanted, "fast retransmit");
+            self.resend_wanted(now, out);
+        }
+    }
+
+    fn finished(&mut self, opaque_id: u32) {
+        self.phase = Phase::Done;
+        self.result = Some(Ok(UploadReport {
+            items: self.items.len(),
+            retries: self.retries,
+            restarts: self.restarts,
+            reboots: std::mem::take(&mut self.reboots),
+            opaque_id,
+        }));
+    }
+
+    fn on_ack(&mut self, now: Duration, a: &MISSION_ACK_DATA, out: &mut Vec<MavMessage>) {
+        use MavMissionResult::*;
+        let count = self.count();
+        let last_sent = self.phase == Phase::Items && self.sent_end == count && count > 0;
+        match a.mavtype {
+            MAV_MISSION_ACCEPTED if last_sent || (count == 0 && self.phase == Phase::Count) => {
+                self.finished(a.opaque_id)
+            }
+            // Stale (an attempt before, duplicated).
+            MAV_MISSION_ACCEPTED => {}
+            MAV_MISSION_INVALID_SEQUENCE => self.on_rejection(now, out),
+            MAV_MISSION_ERROR if last_sent && self.wanted + 1 == count && self.copies > 1 => {
+                // ArduPilot's answer to our repeat of the last item once it is no longer
+                // receiving: it finished (its ACCEPTED lost) or dropped the upload. Start again
+                // rather than guess.
+                self.restart(now, out)
+            }
+            MAV_MISSION_ERROR | MAV_MISSION_NO_SPACE
+                if matches!(self.phase, Phase::Count | Phase::Busy) =>
+            {
+                self.on_busy(now, a.mavtype, out)
+            }
+            MAV_MISSION_DENIED => self.fail(LinkError::Denied, false, out),
+            MAV_MISSION_OPERATION_CANCELLED => {
+                let during = match self.phase {
+                    Phase::Items => format!("item {} of {count}", self.wanted),
+                    _ => "the mission count".to_owned(),
+                };
+                self.fail(LinkError::Cancelled { during }, false, out)
+            }
+            result => {
+                let what = match self.phase {
+                    Phase::Items => format!("item {} of {count}", self.wanted),
+                    _ => format!("the mission count ({count} items)"),
+                };
+                self.fail(LinkError::Nack { what, result }, true, out)
+            }
+        }
+    }
+
+    /// The count was refused as busy: try again after the spec's timeout.
+    fn on_busy(&mut self, now: Duration, result: MavMissionResult, out: &mut Vec<MavMessage>) {
+        let count = self.count();
+        let no_space = result == MavMissionResult::MAV_MISSION_NO_SPACE;
+        let again = if no_space {
+            !std::mem::replace(&mut self.no_space_retried, true)
+        } else {
+            self.busy_retries < self.timing.retries
+        };
+        if !again {
+            let e = if no_space {
+                LinkError::NoSpace { count }
+            } else {
+                LinkError::Nack {
+                    what: format!(
+                        "the mission count ({count} items), as busy, {} times",
+                        self.busy_retries + 1
+                    ),
+                    result,
+                }
+            };
+            return self.fail(e, false, out);
+        }
+        if !no_space {
+            self.busy_retries += 1;
+        }
+        self.phase = Phase::Busy;
+        // Busy is not progress, but it is an answer: the give-up bound starts again.
+        self.last_progress = now;
+        self.deadline = now + self.timing.timeout;
+    }
+
+    fn restart(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        if self.restarts >= self.timing.retries {
+            let e = LinkError::Timeout {
+                step: format!(
+                    "the vehicle is heard but does not finish the upload of {} items, {} uploads in a row",
+                    self.count(),
+                    self.restarts + 1
+                ),
+                retries: self.retries,
+            };
+            return self.fail(e, true, out);
+        }
+        self.restarts += 1;
+        self.last_progress = now;
+        self.count_copies = 0;
+        self.rto.reset_backoff();
+        self.send_count(now, out);
+        self.retries += 1;
+    }
+
+    fn on_reboot(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        let at = match self.phase {
+            Phase::Items => self.wanted,
+            _ => 0,
+        };
+        self.reboots.push(at);
+        if self.reboots.len() > self.timing.retries as usize {
+            let e = LinkError::Timeout {
+                step: format!(
+                    "the vehicle rebooted {} times during the upload (last at item {at} of {})",
+                    self.reboots.len(),
+                    self.count()
+                ),
+                retries: self.retries,
+            };
+            return self.fail(e, false, out);
+        }
+        tracing::info!(
+            system = self.peer.system,
+            "the vehicle rebooted at item {at}: upload restarted"
+        );
+        self.no_space_retried = false;
+        self.busy_retries = 0;
+        self.restarts += 1;
+        self.last_progress = now;
+        self.count_copies = 0;
+        self.rto.reset_backoff();
+        self.send_count(now, out);
+    }
+
+    /// Whether the vehicle, still heard, has no upload going any more. A vehicle that has one
+    /// asks again on its own timer (PX4 every 250 ms, MAVSDK every 0.5 s, ArduPilot every
+    /// second), so a timeout of silence means it dropped it. After the last item, a vehicle
+    /// that finished and whose ACK was lost asks for nothing: a few resends unanswered say so
+    /// sooner.
+    fn dropped(&self, now: Duration) -> bool {
+        let Some(heard) = self.heard.at() else {
+            return false;
+        };
+        let answered = self.last_answer.unwrap_or(self.last_progress);
+        if heard <= answered {
+            return false;
+        }
+        if self.wanted + 1 == self.count() {
+            self.unanswered >= UNANSWERED_RESENDS
+        } else {
+            now - answered >= self.timing.timeout
+        }
+    }
+
+    fn give_up(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        let count = self.count();
+        let step = match self.phase {
+            Phase::Items if self.wanted + 1 == count => {
+                format!("no MISSION_ACK after the last of {count} items")
+            }
+            Phase::Items => format!("item {} of {count} was never requested", self.wanted + 1),
+            _ => format!("MISSION_COUNT ({count} items) was never answered"),
+        };
+        let heard = self.heard.at();
+        let step = match (heard, self.last_answer) {
+            (_, Some(a)) if a > self.last_progress => {
+                format!("{step}; the vehicle still answers but rejects every item it is sent")
+            }
+            (Some(t), _) if t > self.last_progress && self.phase != Phase::Items => {
+                format!("{step}; the vehicle is still heard but never answered the count")
+            }
+            (Some(t), _) if t > self.last_progress => {
+                format!("{step}; the vehicle is still heard, so it dropped the upload")
+            }
+            (Some(t), _) => format!(
+                "{step}; nothing heard from the vehicle for {:.1} s",
+                (now - t).as_secs_f64()
+            ),
+            (None, _) => format!("{step}; nothing heard from the vehicle since the start"),
+        };
+        let e = LinkError::Timeout {
+            step,
+            retries: self.retries,
+        };
+        self.fail(e, true, out);
+    }
+}
+
+impl Transfer for Upload {
+    type Output = UploadReport;
+
+    fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        tracing::debug!(t = now.as_secs_f64(), items = self.count(), pace = ?self.pace, "upload starts");
+        self.last_progress = now;
+        self.send_count(now, out);
+    }
+
+    fn on_message(
+        &mut self,
+        now: Duration,
+        header: &MavHeader,
+        msg: &MavMessage,
+        out: &mut Vec<MavMessage>,
+    ) {
+        if self.phase == Phase::Done || !from_peer(header, self.peer) {
+            return;
+        }
+        if self.heard.note(now, header.sequence) {
+            return self.on_reboot(now, out);
+        }
+        #[allow(deprecated)] // MISSION_REQUEST is what ArduPilot sends
+        let request = match msg {
+            MavMessage::MISSION_REQUEST_INT(r)
+                if for_us(r.target_system, r.target_component) && is_mission(r.mission_type) =>
+            {
+                Some(r.seq)
+            }
+            MavMessage::MISSION_REQUEST(r)
+                if for_us(r.target_system, r.target_component) && is_mission(r.mission_type) =>
+            {
+                Some(r.seq)
+            }
+            _ => None,
+        };
+        if let Some(seq) = request {
+            self.last_answer = Some(now);
+            self.unanswered = 0;
+            return self.on_request(now, seq, out);
+        }
+        if let MavMessage::MISSION_ACK(a) = msg
+            && for_us(a.target_system, a.target_component)
+            && is_mission(a.mission_type)
+        {
+            self.last_answer = Some(now);
+            self.unanswered = 0;
+            self.on_ack(now, a, out);
+        }
+    }
+
+    fn on_tick(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        if self.phase == Phase::Done || now < self.deadline {
+            return;
+        }
+        if now.saturating_sub(self.last_progress) >= self.timing.give_up_after() {
+            return self.give_up(now, out);
+        }
+        match self.phase {
+            Phase::Busy => {
+                self.count_copies = 0;
+                self.retries += 1;
+                self.send_count(now, out);
+            }
+            Phase::Count => {
+                self.rto.back_off();
+                self.send_count(now, out);
+            }
+            Phase::Items => {
+                if self.dropped(now) {
+                    return self.restart(now, out);
+                }
+                self.unanswered += 1;
+                self.rto.back_off();
+                tracing::debug!(t = now.as_secs_f64(), wanted = self.wanted, rto = ?self.rto.current(), "timer resend");
+                self.timer_resent_at = Some(now);
+                self.resend_wanted(now, out);
+            }
+            Phase::Done => {}
+        }
+    }
+
+    fn deadline(&self) -> Duration {
+        self.deadline
+    }
+
+    fn poll(&mut self) -> Status<UploadReport> {
+        match self.result.take() {
+            Some(r) => Status::Done(r),
+            None => Status::Busy,
+        }
+    }
+
+    fn progress(&self) -> Progress {
+        let total = self.items.len();
+        let done = match self.phase {
+            Phase::Done => total,
+            Phase::Items => usize::from(self.wanted),
+            _ => 0,
+        };
+        Progress { done, total }
+    }
+
+    fn retries(&self) -> u32 {
+        self.retries
+    }
+}
+
+#[cfg(test)]
+mod tests;
