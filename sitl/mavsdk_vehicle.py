@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import json
 import os
 import signal
 import socket
@@ -195,7 +196,9 @@ class MavsdkVehicle:
         self.args = args
         self._lock = threading.Lock()
         self._stop = threading.Event()
-        self.mission: list[dict] = []
+        # What MAVSDK's app was handed, by plan type (0 mission, 1 fence, 2 rally).
+        self.plans: dict[int, list[dict]] = {0: [], 1: [], 2: []}
+        self._last_count_type = 0  # mission_type of the last MISSION_COUNT heard
         self.uploads_received = 0  # incoming missions with result SUCCESS
         self.incoming_results: dict[str, int] = {}
         self.clears = 0
@@ -329,9 +332,14 @@ class MavsdkVehicle:
     def _on_incoming(self, name: str, msg) -> None:
         with self._lock:
             self.received[name] = self.received.get(name, 0) + 1
+            fields = msg.fields_json.decode() if msg.fields_json else ""
+            if name == "MISSION_COUNT":
+                try:
+                    self._last_count_type = int(json.loads(fields).get("mission_type", 0))
+                except ValueError:
+                    pass
             if name in MISSION_MESSAGES:
-                self._event_locked(f"in {name} from {msg.system_id}/{msg.component_id} "
-                                   f"{msg.fields_json.decode() if msg.fields_json else ''}")
+                self._event_locked(f"in {name} from {msg.system_id}/{msg.component_id} {fields}")
 
     def _home_position(self):
         from mavsdk.plugins.telemetry_server import Position
@@ -352,9 +360,11 @@ class MavsdkVehicle:
         with self._lock:
             self.incoming_results[result.name] = self.incoming_results.get(result.name, 0) + 1
             # MissionRawServerImpl keeps whatever the transfer collected, whatever the result,
-            # except for BUSY (a MISSION_COUNT during an upload), which touches nothing.
+            # except for BUSY (a MISSION_COUNT during an upload), which touches nothing. An
+            # empty plan carries no type: it is the type of the last MISSION_COUNT.
             if result.name != "BUSY":
-                self.mission = items
+                kind = items[0]["mission_type"] if items else self._last_count_type
+                self.plans[kind if kind in self.plans else 0] = items
             if result.name == "SUCCESS":
                 self.uploads_received += 1
             self._event_locked(f"incoming mission {result.name} {len(items)} items")
@@ -363,8 +373,13 @@ class MavsdkVehicle:
     def _on_clear_all(self, mission_type, _user) -> None:
         with self._lock:
             self.clears += 1
-            self.mission = []
-            self.current_seq = None
+            if mission_type == 255:
+                for kind in self.plans:
+                    self.plans[kind] = []
+            elif mission_type in self.plans:
+                self.plans[mission_type] = []
+            if mission_type in (0, 255):
+                self.current_seq = None
             self._event_locked(f"clear all, mission type {mission_type}")
         self.write_dump()
 
@@ -381,7 +396,9 @@ class MavsdkVehicle:
                 "sysid": self.args.sysid,
                 "link": self.args.link,
                 "mavsdk_version": self.version,
-                "mission": [dict(i) for i in self.mission],
+                "mission": [dict(i) for i in self.plans[0]],
+                "fence": [dict(i) for i in self.plans[1]],
+                "rally": [dict(i) for i in self.plans[2]],
                 "uploads_received": self.uploads_received,
                 "incoming_results": dict(sorted(self.incoming_results.items())),
                 "clears": self.clears,

@@ -107,7 +107,7 @@ class PoliteGcs(Gcs):
     # -- download ---------------------------------------------------------------
 
     def download(self, target: int, mission_type: int = 0, step_timeout: float = 0.25, tries: int = 2,
-                 total_timeout: float = 40.0, stats: Optional[Stats] = None):
+                 settle: float = 0.6, total_timeout: float = 40.0, stats: Optional[Stats] = None):
         """Returns the MISSION_ITEM_INT messages, or None."""
         stats = stats if stats is not None else Stats()
         deadline = time.monotonic() + total_timeout
@@ -140,8 +140,11 @@ class PoliteGcs(Gcs):
             if not failed:
                 conn.mav.mission_ack_send(target, 1, M.MAV_MISSION_ACCEPTED, mission_type)
                 return items
-            # End the vehicle's transfer, if it still has one, and start over.
+            # End the vehicle's transfer, if it still has one, and start over once the
+            # cancel cannot arrive after the new request (a link may hold a packet back
+            # until the next one; the relay's hold is 0.5 s at most).
             conn.mav.mission_ack_send(target, 1, M.MAV_MISSION_OPERATION_CANCELLED, mission_type)
+            time.sleep(settle)
             stats.restarts += 1
             stats.notes.append(f"download stuck at item {len(items)} of {count}, starting over")
         return None

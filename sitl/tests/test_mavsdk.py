@@ -153,13 +153,24 @@ def test_upload_readback_and_clear_hold_exactly_what_was_sent(tmp_path):
         assert back is not None
         assert_holds(items, [msg_dict(m) for m in back], "the download")
 
+        # A geofence is a plan of its own (mission_type 1), kept beside the mission.
+        fence = [Item(i, 5, 5001, -353600000 + 3000 * i, 1491600000 + 2000 * (i % 2), 0.0, param1=3.0,
+                      mission_type=1) for i in range(3)]
+        assert gcs.upload(32, fence, mission_type=1).result == M.MAV_MISSION_ACCEPTED
+        back = gcs.download(32, mission_type=1)
+        assert back is not None
+        assert_holds(fence, [msg_dict(m) for m in back], "the fence download")
+        assert len(gcs.download(32)) == len(items)
+
         assert gcs.clear(32) == M.MAV_MISSION_ACCEPTED
         deadline = time.monotonic() + 3
         while vehicle.dump()["clears"] < 1 and time.monotonic() < deadline:
             time.sleep(0.02)
         dump = vehicle.dump()
         assert dump["clears"] == 1 and dump["mission"] == []
+        assert_holds(fence, dump["fence"], "the fence after clearing the mission")
         assert gcs.download(32) == []  # MISSION_COUNT 0
+        assert len(gcs.download(32, mission_type=1)) == len(fence)
     finally:
         gcs.close()
         assert vehicle.stop() == 0
@@ -178,13 +189,19 @@ def test_round_trip_through_a_lossy_relay(tmp_path):
         assert gcs.wait_heartbeat(8) is not None
         items = mixed_mission(4)
         up, down = Stats(), Stats()
-        result = gcs.upload(33, items, step_timeout=0.12, stall_timeout=1.6, final_quiet=0.7, stats=up)
+        t0 = time.monotonic()
+        result = gcs.upload(33, items, step_timeout=0.12, stall_timeout=1.6, final_quiet=0.7,
+                            total_timeout=25, stats=up)
         assert result == M.MAV_MISSION_ACCEPTED, up
-        back = gcs.download(33, step_timeout=0.12, tries=3, stats=down)
+        up.notes.append(f"took {time.monotonic() - t0:.1f} s")
+        t0 = time.monotonic()
+        back = gcs.download(33, step_timeout=0.12, tries=3, total_timeout=25, stats=down)
         assert back is not None, down
+        down.notes.append(f"took {time.monotonic() - t0:.1f} s")
         assert_holds(items, [msg_dict(m) for m in back], "the download through the relay")
         assert_holds(items, vehicle.dump()["mission"], "the vehicle's incoming mission")
         assert gcs.clear(33) == M.MAV_MISSION_ACCEPTED
+        print(f"upload: {up}\ndownload: {down}")  # shown by pytest -s, or on failure
     finally:
         gcs.close()
         vehicle_rc = vehicle.stop()
@@ -214,6 +231,10 @@ def test_retry_rules_of_the_upload(tmp_path):
         items[0].send(c, 34)                       # a duplicate: ignored
         items[2].send(c, 34)                       # the wrong seq: ignored
         c.mav.mission_count_send(34, 1, len(items), 0)  # BUSY to the app, nothing on the wire
+        i1 = items[1]                              # MISSION_ITEM (float): not taken
+        c.mav.mission_item_send(34, 1, 1, i1.frame, i1.command, 0, 1, i1.param1, i1.param2, i1.param3,
+                                i1.param4, i1.x / 1e7, i1.y / 1e7, i1.z, 0)
+        c.mav.mission_ack_send(34, 1, M.MAV_MISSION_OPERATION_CANCELLED, 0)  # not a cancel
         got = collect(gcs, ["MISSION_REQUEST_INT", "MISSION_ACK"], lambda ms: False, 2.5)
         assert [m.get_type() for m in got] == ["MISSION_REQUEST_INT"] * 5, got
         assert {m.seq for m in got} == {1}
@@ -224,6 +245,9 @@ def test_retry_rules_of_the_upload(tmp_path):
         assert back is not None and len(back) == 1  # the partial mission is served
         # The transfer is over: a new count starts a new one.
         assert gcs.upload(34, items).result == M.MAV_MISSION_ACCEPTED
+        # Nothing is awaited after the final ACK: a repeat of the last item gets no answer.
+        items[-1].send(c, 34)
+        assert gcs.recv(["MISSION_ACK", "MISSION_REQUEST_INT"], 0.8) is None
     finally:
         gcs.close()
         assert vehicle.stop() == 0
