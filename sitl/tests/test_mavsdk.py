@@ -258,7 +258,8 @@ def test_retry_rules_of_the_download(tmp_path):
     a request ahead of the next item is ignored ("sequence incorrect"), a repeated one
     is served and rewinds the transfer to it, and an item is sent at most 5 times in a
     row ("retries exceeded"), after which the transfer is dead."""
-    vehicle, gcs = start_direct(tmp_path, 35, "--verbose")
+    # A long protocol timeout, so that no timeout counts as a retry between the steps.
+    vehicle, gcs = start_direct(tmp_path, 35, "--verbose", "--timeout-s", "2")
     c = gcs.conn
     try:
         items = mixed_mission(1)[:4]
