@@ -6,8 +6,8 @@
 
 use mavlink::dialects::common::MavMessage;
 use sortie::link::Timing;
-use sortie::link::pipelined::upload::Upload;
-use sortie::link::sim::{self, LinkModel, VEHICLE, Vehicle, VehicleOptions};
+use sortie::link::sim::{self, Kind, LinkModel, VEHICLE, Vehicle, VehicleOptions};
+use sortie::link::upload::{Pace, Upload};
 use std::time::Duration;
 
 mod common;
@@ -25,6 +25,11 @@ fn main() {
     };
     let loopback = LinkModel::loopback_like(0.0);
     let mocklike = LinkModel::mock_like(0.0);
+    // A mock sharing two cores with others: it stalls often and long.
+    let stalling = LinkModel {
+        stall: Some((40, Duration::from_millis(20))),
+        ..mocklike
+    };
     // ArduPilot answers a wrong seq with INVALID_SEQUENCE only and asks with MISSION_REQUEST.
     let ardupilot = VehicleOptions {
         quiet_invalid_sequence: true,
@@ -109,6 +114,33 @@ fn main() {
             LinkModel { loss: 0.2, ..slow },
             ardupilot.clone(),
         ),
+        (
+            "stalling: mock-like, 20 ms pause every 40, ArduPilot",
+            stalling,
+            ardupilot.clone(),
+        ),
+        (
+            "mock-like, 20% loss, PX4",
+            LinkModel {
+                loss: 0.2,
+                ..mocklike
+            },
+            VehicleOptions {
+                kind: Kind::Px4,
+                ..Default::default()
+            },
+        ),
+        (
+            "mock-like, 20% loss, MAVSDK",
+            LinkModel {
+                loss: 0.2,
+                ..mocklike
+            },
+            VehicleOptions {
+                kind: Kind::Mavsdk,
+                ..Default::default()
+            },
+        ),
     ];
     // UPLOAD_SIM_TRACE=LINK,WINDOW,SEED traces that one run (LINK is the row's index).
     if let Some(spec) = env_list::<u64>("UPLOAD_SIM_TRACE") {
@@ -129,7 +161,7 @@ fn main() {
         };
         let mut veh = [Vehicle::new(VEHICLE, vopts)];
         let up = Watched::new(
-            Upload::new(VEHICLE, &items, timing).unwrap(),
+            Upload::new(VEHICLE, &items, timing, pace(window as u16)).unwrap(),
             usize::MAX,
             true,
         );
@@ -156,7 +188,7 @@ fn main() {
             let (mut times, mut sent, mut restarts, mut failed) = (Vec::new(), 0, 0, 0);
             for seed in 0..seeds {
                 let mut v = [Vehicle::new(VEHICLE, vopts.clone())];
-                let up = match Upload::new(VEHICLE, &items, timing) {
+                let up = match Upload::new(VEHICLE, &items, timing, pace(window)) {
                     Ok(u) => Watched::new(u, FLOOD * n, false),
                     Err(e) => panic!("{e}"),
                 };
@@ -181,6 +213,15 @@ fn main() {
                 sent as f64 / (n as f64 * seeds as f64)
             );
         }
+    }
+}
+
+/// Window 1 is the spec's pace; wider ones pipeline.
+fn pace(window: u16) -> Pace {
+    if window <= 1 {
+        Pace::spec()
+    } else {
+        Pace::pipelined(window)
     }
 }
 

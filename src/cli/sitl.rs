@@ -107,7 +107,10 @@ fn up(
         Some(dir) => (fleet_for_plan(fleet, dir)?, true),
         None => (fleet.to_path_buf(), false),
     };
-    eprintln!("sitl: provisioning {} (first run: about 30 s)", sitl_dir.join(".venv").display());
+    eprintln!(
+        "sitl: provisioning {} (first run: about 30 s)",
+        sitl_dir.join(".venv").display()
+    );
     let status = Command::new("bash")
         .arg(&setup)
         .status()
@@ -136,8 +139,8 @@ fn up(
 /// this run's (the launcher removes it once read).
 fn fleet_for_plan(fleet: &Path, dir: &Path) -> Result<PathBuf, Failure> {
     let input = |e: String| Failure::input(anyhow!(e));
-    let text = std::fs::read_to_string(fleet)
-        .map_err(|e| input(format!("{}: {e}", fleet.display())))?;
+    let text =
+        std::fs::read_to_string(fleet).map_err(|e| input(format!("{}: {e}", fleet.display())))?;
     // Checked as `upload` checks it, then edited as TOML so that every other key stays.
     formats::fleet::parse(&text).map_err(|e| input(format!("{}: {e}", fleet.display())))?;
     let mut doc: toml::Table =
@@ -152,7 +155,10 @@ fn fleet_for_plan(fleet: &Path, dir: &Path) -> Result<PathBuf, Failure> {
             continue;
         };
         let Some(sortie) = plan.sorties.iter().find(|s| s.id == id) else {
-            eprintln!("sitl: vehicle `{id}` flies no sortie of {}: started at the default home", dir.display());
+            eprintln!(
+                "sitl: vehicle `{id}` flies no sortie of {}: started at the default home",
+                dir.display()
+            );
             continue;
         };
         let file = dir.join(format!("{}.waypoints", file_stem(&sortie.id)));
@@ -185,7 +191,9 @@ fn fleet_for_plan(fleet: &Path, dir: &Path) -> Result<PathBuf, Failure> {
             .fold(cruise, f64::max);
         // A little above what the mission asks, as an operator leaves headroom.
         let max = (fastest * 1.1).ceil();
-        let bank = bank_for_turn(af.turn_radius, KmPerHour(fastest * 3.6)).angle.0;
+        let bank = bank_for_turn(af.turn_radius, KmPerHour(fastest * 3.6))
+            .angle
+            .0;
         let roll = (bank.ceil() + 1.0).clamp(45.0, 85.0);
         let px4 = t.get("autopilot").and_then(|a| a.as_str()) == Some("px4");
         let (n_cruise, n_max, n_roll) = if px4 {
@@ -197,7 +205,8 @@ fn fleet_for_plan(fleet: &Path, dir: &Path) -> Result<PathBuf, Failure> {
             .entry("params")
             .or_insert_with(|| toml::Value::Table(toml::Table::new()));
         if let Some(p) = params.as_table_mut() {
-            p.entry(n_cruise).or_insert(toml::Value::Float(cruise.ceil()));
+            p.entry(n_cruise)
+                .or_insert(toml::Value::Float(cruise.ceil()));
             // ArduPlane's AIRSPEED_MAX is an integer parameter.
             p.entry(n_max).or_insert(if px4 {
                 toml::Value::Float(max)
@@ -316,7 +325,9 @@ fn down(fleet: &Path) -> Outcome {
             std::thread::sleep(Duration::from_millis(50));
         }
         if alive(&pid) {
-            let _ = Command::new("kill").args(["-KILL", &format!("-{pid}")]).status();
+            let _ = Command::new("kill")
+                .args(["-KILL", &format!("-{pid}")])
+                .status();
         }
     }
     let _ = std::fs::remove_file(&pid_file);

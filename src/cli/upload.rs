@@ -227,7 +227,10 @@ fn plan_jobs(args: &Args, targets: Vec<Target>) -> Result<(Vec<Job>, Vec<String>
     }
     let mut missions = Vec::with_capacity(targets.len());
     for s in &sorties {
-        missions.push((s.id.clone(), mission(&args.dir, &s.id).map_err(Failure::input)?));
+        missions.push((
+            s.id.clone(),
+            mission(&args.dir, &s.id).map_err(Failure::input)?,
+        ));
     }
     // The checks of `sortie validate`, on the files as they are now.
     let report = endurance::check_plan(&plan, &missions, &FlightOptions::default());
@@ -263,7 +266,10 @@ fn lone_job(args: &Args, mut targets: Vec<Target>) -> Result<(Vec<Job>, Vec<Stri
     }
     let items = read_mission(file)?;
     if items.is_empty() {
-        return Err(Failure::input(anyhow!("{}: the mission has no items", file.display())));
+        return Err(Failure::input(anyhow!(
+            "{}: the mission has no items",
+            file.display()
+        )));
     }
     let t = targets.remove(0);
     let (turn_radius, failing) = if args.airframe.describes_airframe() {
@@ -312,7 +318,9 @@ fn refuse_failing(args: &Args, report: &Report) -> Result<Vec<String>, Failure> 
     }
     let table = report.table(false);
     if args.no_checks {
-        eprintln!("warning: --no-checks: sending missions that fail their pre-takeoff checks:\n{table}");
+        eprintln!(
+            "warning: --no-checks: sending missions that fail their pre-takeoff checks:\n{table}"
+        );
         Ok(failing)
     } else {
         Err(Failure::work(anyhow!(
@@ -342,7 +350,9 @@ pub fn run(args: Args) -> Outcome {
         plan_jobs(&args, targets)?
     };
     if args.no_checks {
-        eprintln!("warning: --no-checks: the vehicles' position and limits are checked but do not stop an upload");
+        eprintln!(
+            "warning: --no-checks: the vehicles' position and limits are checked but do not stop an upload"
+        );
     }
     let ids: Vec<String> = jobs.iter().map(|j| j.id.clone()).collect();
     let (events, multi) = progress(&ids);

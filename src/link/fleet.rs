@@ -9,9 +9,9 @@
 
 use super::autopilot::{Autopilot, Limit, Strategy};
 use super::conn::{Found, Link};
-use super::pipelined::upload::UploadReport;
 use super::probe::{Facts, Probe, Source};
 use super::signing::SigningKey;
+use super::upload::{Pace, Upload, UploadReport};
 use super::verify::{self, VerifyReport};
 use super::{LinkError, Progress, Timing, pipelined, spec};
 use crate::flight::vehicle::{self, VehicleFacts};
@@ -183,32 +183,20 @@ pub async fn upload_to(
     on_progress: &mut (dyn FnMut(Progress) + Send),
 ) -> (Result<(UploadReport, Carried), LinkError>, u32) {
     let strategy = found.autopilot.strategy(opts.strategy);
-    let spec = async |link: &mut Link, on_progress: &mut (dyn FnMut(Progress) + Send)| {
-        match spec::upload::Upload::new(found.peer, mission, opts.timing) {
-            Ok(up) => link.run(up, on_progress).await,
-            Err(e) => (Err(e), 0),
-        }
-    };
-    if strategy == Strategy::Spec {
-        let (r, n) = spec(link, on_progress).await;
-        return (r.map(|u| (u, carried(Strategy::Spec, None))), n);
-    }
-    let up = match pipelined::upload::Upload::new(found.peer, mission, opts.timing) {
+    let pace = Pace::of(strategy, opts.strategy, &opts.timing);
+    let up = match Upload::new(found.peer, mission, opts.timing, pace) {
         Ok(up) => up,
         Err(e) => return (Err(e), 0),
     };
     let (r, n) = link.run(up, on_progress).await;
-    match r {
-        Err(LinkError::NotPipelined(why)) if opts.strategy == Strategy::Auto => {
-            tracing::info!(
-                system = found.peer.system,
-                "upload goes again as the spec has it: {why}"
-            );
-            let (r, m) = spec(link, on_progress).await;
-            (r.map(|u| (u, carried(Strategy::Spec, Some(why)))), n + m)
-        }
-        r => (r.map(|u| (u, carried(Strategy::Pipelined, None))), n),
-    }
+    let r = r.map(|u| {
+        let carried = match &u.fell_back {
+            Some(why) => carried(Strategy::Spec, Some(why.clone())),
+            None => carried(strategy, None),
+        };
+        (u, carried)
+    });
+    (r, n)
 }
 
 /// Read the mission of a vehicle found on `link`, with the strategy it takes.

@@ -19,6 +19,7 @@ pub mod spec;
 pub mod storage;
 mod timer;
 pub mod transfer;
+pub mod upload;
 pub mod verify;
 
 pub use autopilot::{Autopilot, Strategy};

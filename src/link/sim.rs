@@ -569,7 +569,11 @@ pub fn download_mission(
 ) -> Run<Vec<MISSION_ITEM_INT_DATA>> {
     let mut v = [Vehicle::new(VEHICLE, VehicleOptions::default())];
     v[0].mission = mission(n);
-    let download = super::pipelined::download::Download::new(VEHICLE, super::Autopilot::ArduPilot, super::Timing::default());
+    let download = super::pipelined::download::Download::new(
+        VEHICLE,
+        super::Autopilot::ArduPilot,
+        super::Timing::default(),
+    );
     run(download, &mut v, link, seed, limit)
 }
 

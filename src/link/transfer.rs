@@ -96,6 +96,10 @@ pub(crate) struct Rto {
     recent: [f64; RECENT],
     samples: usize,
     backoff: u32,
+    /// Resends at the plain estimate before the timeout starts doubling.
+    free_resends: u32,
+    /// Raised by each timeout found spurious (see [`Rto::spurious_timeout`]).
+    floor: Duration,
     timing: Timing,
 }
 
@@ -107,12 +111,33 @@ impl Rto {
             recent: [0.0; RECENT],
             samples: 0,
             backoff: 0,
+            free_resends: FREE_RESENDS,
+            floor: timing.min_rto,
             timing,
         };
         if let Some(rtt) = timing.measured_rtt {
             rto.sample(rtt);
         }
         rto
+    }
+
+    /// An estimator that doubles the timeout from the first unanswered resend, as RFC 6298
+    /// does: for transfers whose vehicle counts our resends against a budget (MAVSDK serves one
+    /// download item five times) or simply has to work through them.
+    pub(crate) fn doubling(timing: Timing) -> Self {
+        Rto {
+            free_resends: 0,
+            ..Rto::new(timing)
+        }
+    }
+
+    /// A timeout that fired although the answer was on its way (the vehicle answered the copy
+    /// before the resend): the vehicle's answers take longer than the round trips seen, now
+    /// and then, so no timeout shorter than twice the one that fired is taken again (the Eifel
+    /// response, RFC 4015, in its simplest form), up to four smoothed round trips.
+    pub(crate) fn spurious_timeout(&mut self) {
+        let cap = (self.smoothed() * 4).max(self.timing.min_rto);
+        self.floor = (self.base() * 2).min(cap).min(self.timing.timeout);
     }
 
     /// A round trip. Clamped to four times the smoothed one: an answer that came that late
@@ -155,15 +180,21 @@ impl Rto {
             .map_or(self.timing.initial_rto, Duration::from_secs_f64)
     }
 
-    pub(crate) fn current(&self) -> Duration {
-        let base = if self.samples == 0 {
+    /// The timeout before any backing off.
+    fn base(&self) -> Duration {
+        if self.samples == 0 {
             self.timing.initial_rto
         } else {
             let slowest = self.recent.iter().copied().fold(0.0, f64::max);
-            Duration::from_secs_f64(2.0 * slowest).max(self.timing.min_rto)
-        };
-        let doublings = self.backoff.saturating_sub(FREE_RESENDS).min(16);
-        base.saturating_mul(1 << doublings).min(self.timing.timeout)
+            Duration::from_secs_f64(2.0 * slowest).max(self.floor)
+        }
+    }
+
+    pub(crate) fn current(&self) -> Duration {
+        let doublings = self.backoff.saturating_sub(self.free_resends).min(16);
+        self.base()
+            .saturating_mul(1 << doublings)
+            .min(self.timing.timeout)
     }
 }
 

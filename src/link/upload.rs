@@ -23,10 +23,11 @@
 //!   vehicle pausing 20 ms every 40 messages: 196 copies per item, 54 s for 479 items; this
 //!   one: 1.3 copies, 0.4 s). A timeout found spurious (the vehicle asks for more items than
 //!   the resent one) raises the timeout's floor to the one that fired.
-//! - **Go-back.** A vehicle discards every item after one it lacks, so once the wanted item
-//!   goes again (on the timer, on the vehicle's own re-request, or pipelined on the third
-//!   INVALID_SEQUENCE since the vehicle last took an item: TCP's fast retransmit, once per
-//!   item) the items after it go again only when the vehicle asks for the next one.
+//! - **Go-back.** A vehicle discards every item after one it lacks, so once it shows it lacks
+//!   the wanted item (it asks for it again, or, pipelined, rejects three items after it with
+//!   INVALID_SEQUENCE: TCP's fast retransmit, once per item) the items after go again when it
+//!   asks for the next one. The timer resends the wanted item alone: the vehicle may only be
+//!   slow, with the items after in its queue.
 //! - **A re-request** of the wanted item is answered with it again, unless a copy went out
 //!   less than a round trip ago: the vehicle asked before that copy could reach it.
 //! - **Stale requests.** A request for an item before the wanted one is an old message
@@ -66,10 +67,9 @@ use std::time::Duration;
 /// again (the vehicle finished and its ACK was lost, or it dropped the upload).
 const UNANSWERED_RESENDS: u32 = 3;
 
-/// INVALID_SEQUENCE answers since the vehicle last took an item that show the wanted item was
-/// lost (the items sent after it arrived and were rejected). Three, as TCP's duplicate ACKs: one
-/// or two come from a duplicated datagram or a copy the timer sent.
-const FAST_RETRANSMIT: u32 = 3;
+/// Rejections past the wanted item's latest copy that show it lost. Two: one can be a
+/// datagram the link duplicated.
+const FAST_RETRANSMIT: usize = 2;
 
 /// What a successful upload reports.
 #[derive(Debug, Clone, PartialEq)]
@@ -83,13 +83,17 @@ pub struct UploadReport {
     pub reboots: Vec<u16>,
     /// The plan id the vehicle gave the new mission (0 when it does not support ids).
     pub opaque_id: u32,
+    /// Why a pipelined upload went on one item at a time, if it did.
+    pub fell_back: Option<String>,
 }
 
-/// How many items go ahead of the vehicle's requests, and whether its rejections are read.
+/// How many items go ahead of the vehicle's requests, whether its rejections are read, and
+/// whether a vehicle that does not take items ahead gets them one at a time instead.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Pace {
     pub window: u16,
     pub fast_retransmit: bool,
+    pub fall_back: bool,
 }
 
 impl Pace {
@@ -98,6 +102,7 @@ impl Pace {
         Pace {
             window: 1,
             fast_retransmit: false,
+            fall_back: false,
         }
     }
 
@@ -106,16 +111,28 @@ impl Pace {
         Pace {
             window: window.max(1),
             fast_retransmit: true,
+            fall_back: false,
         }
     }
 
-    pub fn of(strategy: Strategy, timing: &Timing) -> Self {
+    /// The pace `strategy` (as asked for, for this autopilot) means. Pipelining chosen for the
+    /// autopilot (`auto`) falls back to the spec's pace on its own: on an ACK ERROR during the
+    /// items, or when the wanted item is resent [`FALL_BACK_AFTER`] times unanswered while the
+    /// vehicle is heard.
+    pub fn of(strategy: Strategy, asked: Strategy, timing: &Timing) -> Self {
         match strategy {
-            Strategy::Pipelined => Pace::pipelined(timing.upload_window),
+            Strategy::Pipelined => Pace {
+                fall_back: asked == Strategy::Auto,
+                ..Pace::pipelined(timing.upload_window)
+            },
             _ => Pace::spec(),
         }
     }
 }
+
+/// Timer resends of one item, unanswered while the vehicle is heard, after which a pipelined
+/// upload that may fall back goes on one item at a time.
+const FALL_BACK_AFTER: u32 = 3;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Phase {
@@ -152,8 +169,14 @@ pub struct Upload {
     copies: u32,
     /// When the timer last resent the wanted item (to tell a spurious timeout).
     timer_resent_at: Option<Duration>,
-    rejections: u32,
-    fast_retransmitted: bool,
+    /// Every copy sent in this attempt, by seq, in order (copies are numbered from 1), and the
+    /// number of each item's latest copy.
+    copy_log: Vec<u16>,
+    latest_copy: Vec<usize>,
+    /// A lower bound on the number of the copy the vehicle last took, and its rejections
+    /// since (see [`Upload::on_rejection`]).
+    pin: usize,
+    rejections: usize,
     last_progress: Duration,
     deadline: Duration,
     retries: u32,
@@ -165,6 +188,9 @@ pub struct Upload {
     unanswered: u32,
     heard: Heard,
     last_answer: Option<Duration>,
+    fell_back: Option<String>,
+    /// The vehicle answered a copy of the last item with ERROR: it is no longer receiving.
+    doubt: bool,
     result: Option<Result<UploadReport, LinkError>>,
 }
 
@@ -183,7 +209,13 @@ impl Upload {
             items,
             timing,
             pace,
-            rto: Rto::new(timing),
+            // The spec's pace doubles the timeout from the first resend: every copy is one more
+            // message for the vehicle to take or reject.
+            rto: if pace.fast_retransmit {
+                Rto::new(timing)
+            } else {
+                Rto::doubling(timing)
+            },
             phase: Phase::Count,
             wanted: 0,
             next: 0,
@@ -194,8 +226,10 @@ impl Upload {
             count_copies: 0,
             copies: 0,
             timer_resent_at: None,
+            copy_log: Vec::new(),
+            latest_copy: vec![0; n],
+            pin: 0,
             rejections: 0,
-            fast_retransmitted: false,
             last_progress: Duration::ZERO,
             deadline: Duration::ZERO,
             retries: 0,
@@ -206,8 +240,21 @@ impl Upload {
             unanswered: 0,
             heard: Heard::default(),
             last_answer: None,
+            fell_back: None,
+            doubt: false,
             result: None,
         })
+    }
+
+    /// Go on one item at a time (see [`Pace::of`]).
+    fn fall_back(&mut self, now: Duration, why: String, out: &mut Vec<MavMessage>) {
+        tracing::info!(
+            system = self.peer.system,
+            "upload goes on one item at a time: {why}"
+        );
+        self.pace = Pace::spec();
+        self.fell_back = Some(why);
+        self.resend_wanted(now, true, out);
     }
 
     fn count(&self) -> u16 {
@@ -222,6 +269,10 @@ impl Upload {
         self.sent_end = 0;
         self.sent_at.iter_mut().for_each(|t| *t = None);
         self.resent.iter_mut().for_each(|r| *r = false);
+        self.copy_log.clear();
+        self.latest_copy.iter_mut().for_each(|c| *c = 0);
+        self.pin = 0;
+        self.rejections = 0;
         self.unanswered = 0;
         if self.count_copies > 0 {
             self.retries += 1;
@@ -245,6 +296,8 @@ impl Upload {
             self.resent[i] = true;
             self.retries += 1;
         }
+        self.copy_log.push(seq);
+        self.latest_copy[i] = self.copy_log.len();
         self.sent_at[i] = Some(now);
         self.sent_end = self.sent_end.max(seq + 1);
         if seq == self.wanted {
@@ -276,13 +329,16 @@ impl Upload {
         }
     }
 
-    /// The wanted item again; the vehicle discarded what came after it, which goes again when
-    /// it asks for the next.
-    fn resend_wanted(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+    /// The wanted item again. With `go_back` (the vehicle showed it lacks the item: it asked
+    /// again, or rejected the items after it) it discarded what came after, which goes again
+    /// when it asks for the next. Without (the timer: the vehicle may only be slow, and hold
+    /// the items after in its queue) only this item goes.
+    fn resend_wanted(&mut self, now: Duration, go_back: bool, out: &mut Vec<MavMessage>) {
         let w = self.wanted;
         self.send_item(now, w, out);
-        self.next = w + 1;
-        self.rejections = 0;
+        if go_back {
+            self.next = w + 1;
+        }
         self.arm();
     }
 
@@ -320,12 +376,10 @@ impl Upload {
                 if let (Some(t), false) = (self.sent_at[before], self.resent[before]) {
                     self.rto.sample(now - t);
                 }
-                // Asked for more than the timer resent, sooner than that copy could have been
-                // answered: the vehicle was only slow.
-                if let Some(t) = self.timer_resent_at.take()
-                    && seq > self.wanted + 1
-                    && now - t < self.rto.shortest()
-                {
+                // The next item asked for sooner than the timer's copy could have been answered:
+                // the answer was to the copy before, and the vehicle only slow.
+                let timer_copy = self.timer_resent_at.take();
+                if timer_copy.is_some_and(|t| now - t < self.rto.shortest()) {
                     self.rto.spurious_timeout();
                 }
                 self.take(now, seq, out);
@@ -337,7 +391,7 @@ impl Upload {
                     && self.sent_at[usize::from(seq)]
                         .is_none_or(|t| now - t >= self.rto.smoothed()) =>
             {
-                self.resend_wanted(now, out);
+                self.resend_wanted(now, true, out);
             }
             // Older requests, re-requests our latest copy may still answer, and requests of an
             // attempt before this one.
@@ -347,13 +401,21 @@ impl Upload {
 
     /// The vehicle asked for `seq` for the first time: it holds every item before.
     fn take(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
+        self.advance_pin(self.wanted, seq);
         self.wanted = seq;
         self.copies = 0;
-        self.rejections = 0;
-        self.fast_retransmitted = false;
         self.last_progress = now;
         self.rto.reset_backoff();
-        if self.sent_at[usize::from(seq)].is_none() || self.next <= seq {
+        // The copy of `seq` went out before the latest copy of the item before, and the request
+        // came late enough to answer that later copy: the vehicle took it, and had discarded
+        // `seq` (and what followed) on the way, wanting the item before. Go back.
+        let discarded = seq.checked_sub(1).is_some_and(|p| {
+            match (self.sent_at[usize::from(p)], self.sent_at[usize::from(seq)]) {
+                (Some(tp), Some(ts)) => tp > ts && now - tp >= self.rto.shortest(),
+                _ => false,
+            }
+        });
+        if self.sent_at[usize::from(seq)].is_none() || self.next <= seq || discarded {
             self.next = seq;
         }
         if self.next == seq {
@@ -365,17 +427,71 @@ impl Upload {
         self.fill(now, out);
     }
 
-    /// An INVALID_SEQUENCE: the vehicle got an item it does not want now. Pipelined, the third
-    /// since it last took an item says the wanted one was lost.
+    /// The vehicle took items `from .. to` (it asks for `to`): move the pin to the earliest
+    /// copy it can have taken `to - 1` from. Before it took `from` it rejected as many copies
+    /// after the pin as it answered so; then it took the items in order, each from the first
+    /// copy of it after the one before.
+    fn advance_pin(&mut self, from: u16, to: u16) {
+        let mut at = self.pin + self.rejections;
+        for item in from..to {
+            match self
+                .copy_log
+                .get(at..)
+                .and_then(|rest| rest.iter().position(|&c| c == item))
+            {
+                Some(i) => at += i + 1,
+                // Cannot be; the pin staying only asks for more evidence before a go-back.
+                None => return,
+            }
+        }
+        self.pin = at;
+        self.rejections = 0;
+    }
+
+    /// An INVALID_SEQUENCE: the vehicle got an item it does not want now. It answers our copies
+    /// in the order we sent them, so its n-th rejection since it took the copy at the pin is of
+    /// a copy numbered at least pin + n. Once that is past the latest copy of the wanted item
+    /// (by [`FAST_RETRANSMIT`], against duplicated datagrams), it went past that copy without
+    /// taking it: the copy was lost, and the wanted item goes again with the items after (TCP's
+    /// fast retransmit). Rejections of copies sent before are expected: the items after a loss,
+    /// the timer's copies of an item a slow vehicle already held.
     fn on_rejection(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
-        if !self.pace.fast_retransmit || self.phase != Phase::Items || self.fast_retransmitted {
+        if !self.pace.fast_retransmit || self.phase != Phase::Items {
             return;
         }
         self.rejections += 1;
-        if self.rejections >= FAST_RETRANSMIT {
-            self.fast_retransmitted = true;
-            tracing::debug!(t = now.as_secs_f64(), wanted = self.wanted, "fast retransmit");
-            self.resend_wanted(now, out);
+        let latest = self.latest_copy[usize::from(self.wanted)];
+        let count = self.count();
+        // Our latest copy rejected, and it was of the wanted item or one after: the vehicle
+        // holds that item, and its requests after were lost (ArduPilot asks again only after a
+        // second). The next item goes, as a probe: the vehicle's request, when it takes one,
+        // says where it is (the wanted item stays as it last said). The rejection is of the
+        // latest copy when the count says so, or when it comes a round trip after that copy
+        // left (the count is a lower bound: a lost copy draws no rejection).
+        let last = self.copy_log.len();
+        let latest_left = self
+            .copy_log
+            .last()
+            .and_then(|&h| self.sent_at[usize::from(h)]);
+        let of_latest = self.pin + self.rejections >= last
+            || latest_left.is_some_and(|t| now - t >= self.rto.shortest());
+        if let Some(&held) = self.copy_log.last()
+            && held >= self.wanted
+            && held + 1 < count
+            && of_latest
+        {
+            tracing::debug!(t = now.as_secs_f64(), wanted = self.wanted, held, "probe");
+            self.send_item(now, held + 1, out);
+            self.next = self.next.max(held + 2);
+            return;
+        }
+        if self.pin + self.rejections >= latest + FAST_RETRANSMIT {
+            tracing::debug!(
+                t = now.as_secs_f64(),
+                wanted = self.wanted,
+                "fast retransmit"
+            );
+            self.resend_wanted(now, true, out);
         }
     }
 
@@ -387,6 +503,7 @@ impl Upload {
             restarts: self.restarts,
             reboots: std::mem::take(&mut self.reboots),
             opaque_id,
+            fell_back: self.fell_back.take(),
         }));
     }
 
@@ -401,16 +518,27 @@ impl Upload {
             // Stale (an attempt before, duplicated).
             MAV_MISSION_ACCEPTED => {}
             MAV_MISSION_INVALID_SEQUENCE => self.on_rejection(now, out),
-            MAV_MISSION_ERROR if last_sent && self.wanted + 1 == count && self.copies > 1 => {
-                // ArduPilot's answer to our repeat of the last item once it is no longer
-                // receiving: it finished (its ACCEPTED lost) or dropped the upload. Start again
-                // rather than guess.
-                self.restart(now, out)
+            MAV_MISSION_ERROR if last_sent => {
+                // ArduPilot's answer to a copy of the last item once it is no longer receiving:
+                // it finished (its ACCEPTED on the way, or lost) or dropped the upload. Wait a
+                // timeout for the ACCEPTED, then start again rather than guess.
+                self.doubt = true;
+                self.deadline = self.deadline.min(now + self.rto.current());
             }
+            // Sooner after the count than its answer could come: an answer to an item of the
+            // attempt before (ArduPilot's ERROR for an item outside an upload), delayed.
             MAV_MISSION_ERROR | MAV_MISSION_NO_SPACE
-                if matches!(self.phase, Phase::Count | Phase::Busy) =>
-            {
+                if self.phase == Phase::Count && now - self.count_sent_at < self.rto.shortest() => {
+            }
+            MAV_MISSION_ERROR | MAV_MISSION_NO_SPACE if self.phase == Phase::Busy => {}
+            MAV_MISSION_ERROR | MAV_MISSION_NO_SPACE if self.phase == Phase::Count => {
                 self.on_busy(now, a.mavtype, out)
+            }
+            // Not a refusal of the mission (that names a field, the frame or the space): a
+            // vehicle that does not take items sent ahead of its requests.
+            MAV_MISSION_ERROR if self.phase == Phase::Items && self.pace.fall_back => {
+                let why = format!("it answered item {} with MAV_MISSION_ERROR", self.wanted);
+                self.fall_back(now, why, out)
             }
             MAV_MISSION_DENIED => self.fail(LinkError::Denied, false, out),
             MAV_MISSION_OPERATION_CANCELLED => {
@@ -618,7 +746,7 @@ impl Transfer for Upload {
     }
 
     fn on_tick(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
-        if self.phase == Phase::Done || now < self.deadline {
+        if self.phase == Phase::Done || now < Transfer::deadline(self) {
             return;
         }
         if now.saturating_sub(self.last_progress) >= self.timing.give_up_after() {
@@ -635,21 +763,36 @@ impl Transfer for Upload {
                 self.send_count(now, out);
             }
             Phase::Items => {
-                if self.dropped(now) {
+                if std::mem::take(&mut self.doubt) || self.dropped(now) {
                     return self.restart(now, out);
                 }
                 self.unanswered += 1;
                 self.rto.back_off();
                 tracing::debug!(t = now.as_secs_f64(), wanted = self.wanted, rto = ?self.rto.current(), "timer resend");
                 self.timer_resent_at = Some(now);
-                self.resend_wanted(now, out);
+                let heard = self.heard.at().is_some_and(|h| h > self.last_progress);
+                if self.pace.fall_back && self.unanswered >= FALL_BACK_AFTER && heard {
+                    let why = format!(
+                        "item {} resent {} times unanswered while the vehicle is heard",
+                        self.wanted, self.unanswered
+                    );
+                    return self.fall_back(now, why, out);
+                }
+                self.resend_wanted(now, false, out);
             }
             Phase::Done => {}
         }
     }
 
+    /// The timer, and never later than the give-up bound (a timeout backed off to 1.5 s would
+    /// otherwise find the bound passed by most of a second).
     fn deadline(&self) -> Duration {
-        self.deadline
+        match self.phase {
+            Phase::Done => self.deadline,
+            _ => self
+                .deadline
+                .min(self.last_progress + self.timing.give_up_after()),
+        }
     }
 
     fn poll(&mut self) -> Status<UploadReport> {

@@ -1,6 +1,5 @@
-//! Transfers that keep several messages in flight, for vehicles known to take them
-//! (ArduPilot): items sent ahead of the vehicle's requests, and a window of download requests.
-//! See [`crate::link::autopilot::Strategy::Pipelined`].
+//! The download with a window of requests in flight, for vehicles known to answer any request
+//! in any order (ArduPilot). See [`crate::link::autopilot::Strategy::Pipelined`]; the upload
+//! takes the same strategy as a pace, [`crate::link::upload::Pace`].
 
 pub mod download;
-pub mod upload;

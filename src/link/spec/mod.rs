@@ -1,9 +1,9 @@
-//! Transfers as the mission protocol is written: one message in flight, the vehicle's answers
-//! drive the transfer, and only what went unanswered is sent again. The default for every
-//! vehicle that is not ArduPilot. See [`crate::link::autopilot::Strategy::Spec`].
+//! The download as the mission protocol is written: one request in flight, in order, and only
+//! what went unanswered asked for again. The default for every vehicle that is not ArduPilot
+//! (see [`crate::link::autopilot::Strategy::Spec`]; the upload takes the same strategy as a
+//! pace, [`crate::link::upload::Pace`]).
 
 pub mod download;
-pub mod upload;
 
 #[cfg(test)]
 mod tests;

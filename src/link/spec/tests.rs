@@ -1,8 +1,7 @@
-//! The spec transfers against the three vehicle sides of [`sim::Kind`], on simulated time,
+//! The spec download against the three vehicle sides of [`sim::Kind`], on simulated time,
 //! lossless and over lossy, duplicating, reordering links, many seeds each.
 
 use super::download::Download;
-use super::upload::Upload;
 use crate::link::sim::{self, Kind, LinkModel, VEHICLE, Vehicle, VehicleOptions};
 use crate::link::transfer::Timing;
 use crate::link::{Autopilot, LinkError, verify};
@@ -42,20 +41,6 @@ fn lossy(loss: f64) -> LinkModel {
     }
 }
 
-fn upload(kind: Kind, n: usize, link: LinkModel, seed: u64) -> (sim::Run<()>, Vehicle) {
-    let items = sim::mission(n);
-    let mut v = [vehicle(kind)];
-    let up = Upload::new(VEHICLE, &items, Timing::default()).unwrap();
-    let run = sim::run(up, &mut v, link, seed, LIMIT);
-    let [v] = v;
-    let run = sim::Run {
-        result: run.result.map(|_| ()),
-        elapsed: run.elapsed,
-        sent_by_gcs: run.sent_by_gcs,
-    };
-    (run, v)
-}
-
 fn download(
     kind: Kind,
     n: usize,
@@ -75,16 +60,8 @@ fn count(sent: &[MavMessage], pick: fn(&MavMessage) -> bool) -> usize {
 }
 
 #[test]
-fn lossless_transfers_send_every_message_once() {
+fn a_lossless_download_sends_every_request_once() {
     for kind in KINDS {
-        let (run, v) = upload(kind, 100, LinkModel::default(), 1);
-        assert!(run.result.is_ok(), "{kind:?}: {:?}", run.result);
-        verify::compare(&sim::mission(100), &v.mission, sim::EXACT).unwrap();
-        let counts = count(&run.sent_by_gcs, |m| {
-            matches!(m, MavMessage::MISSION_COUNT(_))
-        });
-        assert_eq!((counts, run.items_sent()), (1, 100), "{kind:?}");
-
         let (run, _) = download(kind, 100, LinkModel::default(), 1);
         let got = run.result.as_ref().unwrap();
         verify::compare(&sim::mission(100), got, sim::EXACT).unwrap();
@@ -92,19 +69,6 @@ fn lossless_transfers_send_every_message_once() {
             matches!(m, MavMessage::MISSION_REQUEST_LIST(_))
         });
         assert_eq!((lists, run.requests_sent()), (1, 100), "{kind:?}");
-    }
-}
-
-#[test]
-fn every_vehicle_side_takes_a_mission_through_a_lossy_duplicating_reordering_link() {
-    for kind in KINDS {
-        for seed in 0..12 {
-            let (run, v) = upload(kind, 200, lossy(0.2), seed);
-            run.result
-                .unwrap_or_else(|e| panic!("{kind:?} seed {seed}: {e}"));
-            verify::compare(&sim::mission(200), &v.mission, sim::EXACT)
-                .unwrap_or_else(|e| panic!("{kind:?} seed {seed}: {e}"));
-        }
     }
 }
 
@@ -169,35 +133,6 @@ fn a_px4_download_aborted_by_a_stale_request_is_started_again() {
 }
 
 #[test]
-fn a_lost_final_ack_is_recovered_on_every_vehicle_side() {
-    for kind in KINDS {
-        let link = LinkModel {
-            drop_accepted: 1,
-            ..Default::default()
-        };
-        let (run, v) = upload(kind, 20, link, 3);
-        run.result.unwrap_or_else(|e| panic!("{kind:?}: {e}"));
-        verify::compare(&sim::mission(20), &v.mission, sim::EXACT).unwrap();
-    }
-}
-
-#[test]
-fn a_vehicle_that_ignores_the_count_fails_naming_the_step() {
-    let items = sim::mission(5);
-    let up = Upload::new(VEHICLE, &items, Timing::default()).unwrap();
-    let run = sim::run(up, &mut [], LinkModel::default(), 1, LIMIT);
-    match run.result {
-        Err(LinkError::Timeout { step, .. }) => {
-            assert!(
-                step.contains("MISSION_COUNT (5 items) was never answered"),
-                "{step}"
-            )
-        }
-        other => panic!("{:?}", other.map(|_| ())),
-    }
-}
-
-#[test]
 fn a_pipelined_transfer_to_a_vehicle_that_does_not_take_it_hands_over_within_a_second() {
     use crate::link::pipelined;
     // PX4 aborts a download on the first request out of order; its answer is an ERROR, and
@@ -241,7 +176,11 @@ fn a_stale_error_after_an_upload_does_not_fail_the_read_back() {
             mavlink::dialects::common::MavMissionResult::MAV_MISSION_ERROR,
         );
         let got = if pipelined {
-            let down = crate::link::pipelined::download::Download::new(VEHICLE, Autopilot::ArduPilot, Timing::default());
+            let down = crate::link::pipelined::download::Download::new(
+                VEHICLE,
+                Autopilot::ArduPilot,
+                Timing::default(),
+            );
             sim::run(Stale::new(down, stale), &mut v, link, 1, LIMIT).result
         } else {
             let down = Download::new(VEHICLE, Autopilot::ArduPilot, Timing::default());

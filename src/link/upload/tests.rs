@@ -1,0 +1,444 @@
+//! The upload against the simulated vehicle sides of [`sim::Kind`], both paces, on simulated
+//! time: what the vehicle ends up holding, and what it cost in copies sent.
+
+use super::*;
+use crate::link::sim::{self, Kind, LinkModel, VEHICLE, Vehicle, VehicleOptions};
+use crate::link::verify;
+use mavlink::dialects::common::{HEARTBEAT_DATA, MISSION_REQUEST_INT_DATA};
+
+const LIMIT: Duration = Duration::from_secs(300);
+const KINDS: [Kind; 3] = [Kind::ArduPilot, Kind::Px4, Kind::Mavsdk];
+
+fn vehicle(kind: Kind) -> VehicleOptions {
+    VehicleOptions {
+        kind,
+        // As ArduPilot: INVALID_SEQUENCE and nothing else, MISSION_REQUEST, ERROR for an item
+        // outside an upload.
+        quiet_invalid_sequence: true,
+        old_requests: kind == Kind::ArduPilot,
+        nack_idle_items: true,
+        ..Default::default()
+    }
+}
+
+fn paces() -> [(&'static str, Pace); 2] {
+    [("spec", Pace::spec()), ("pipelined", Pace::pipelined(8))]
+}
+
+fn run(
+    n: usize,
+    vopts: VehicleOptions,
+    link: LinkModel,
+    pace: Pace,
+    seed: u64,
+) -> (sim::Run<UploadReport>, Vehicle) {
+    let items = sim::mission(n);
+    let mut v = [Vehicle::new(VEHICLE, vopts)];
+    let up = Upload::new(VEHICLE, &items, Timing::default(), pace).unwrap();
+    let run = sim::run(up, &mut v, link, seed, LIMIT);
+    let [v] = v;
+    (run, v)
+}
+
+fn holds(v: &Vehicle, n: usize) {
+    verify::compare(&sim::mission(n), &v.mission, sim::EXACT).unwrap();
+}
+
+fn lossy(loss: f64) -> LinkModel {
+    LinkModel {
+        loss,
+        duplicate: 0.1,
+        jitter: Duration::from_micros(400),
+        ..Default::default()
+    }
+}
+
+#[test]
+fn lossless_uploads_send_every_message_once() {
+    for kind in KINDS {
+        for (name, pace) in paces() {
+            let (run, v) = run(100, vehicle(kind), LinkModel::default(), pace, 1);
+            let report = run.result.as_ref().unwrap();
+            assert_eq!((report.retries, report.restarts), (0, 0), "{kind:?} {name}");
+            holds(&v, 100);
+            let counts = run
+                .sent_by_gcs
+                .iter()
+                .filter(|m| matches!(m, MavMessage::MISSION_COUNT(_)))
+                .count();
+            assert_eq!((counts, run.items_sent()), (1, 100), "{kind:?} {name}");
+        }
+    }
+}
+
+#[test]
+fn every_vehicle_side_takes_a_mission_through_a_lossy_duplicating_reordering_link() {
+    for kind in KINDS {
+        for (name, pace) in paces() {
+            for seed in 0..10 {
+                let (run, v) = run(200, vehicle(kind), lossy(0.2), pace, seed);
+                if let Err(e) = &run.result {
+                    panic!("{kind:?} {name} seed {seed}: {e}");
+                }
+                holds(&v, 200);
+            }
+        }
+    }
+}
+
+#[test]
+fn pipelining_pays_on_a_vehicle_far_away_and_a_loss_costs_it_little() {
+    // 20 ms each way, as a telemetry radio: stop-and-wait pays a round trip per item.
+    let far = LinkModel {
+        latency: Duration::from_millis(20),
+        ..Default::default()
+    };
+    let ardupilot = vehicle(Kind::ArduPilot);
+    let (spec, _) = run(200, ardupilot.clone(), far, Pace::spec(), 1);
+    let (pipe, v) = run(200, ardupilot.clone(), far, Pace::pipelined(8), 1);
+    holds(&v, 200);
+    assert!(
+        pipe.elapsed * 5 < spec.elapsed,
+        "pipelined {:?}, spec {:?}",
+        pipe.elapsed,
+        spec.elapsed
+    );
+    // At 20 % loss it stays ahead of the spec's pace over the same link.
+    let lossy_far = LinkModel { loss: 0.2, ..far };
+    for seed in 0..3 {
+        let (lossy, v) = run(200, ardupilot.clone(), lossy_far, Pace::pipelined(8), seed);
+        lossy.result.as_ref().unwrap();
+        holds(&v, 200);
+        let (one, _) = run(200, ardupilot.clone(), lossy_far, Pace::spec(), seed);
+        assert!(
+            lossy.elapsed < one.elapsed,
+            "seed {seed}: pipelined {:?}, spec {:?}",
+            lossy.elapsed,
+            one.elapsed
+        );
+    }
+}
+
+#[test]
+fn a_vehicle_that_stalls_is_not_flooded_with_copies() {
+    // A vehicle that takes 85 µs a message and stalls 20 ms every 40 messages (a Python mock
+    // sharing two cores with three others): a machine that resent windows on its timeouts sent
+    // 196 copies of each item and took 54 s for 479 items.
+    let link = LinkModel {
+        latency: Duration::from_micros(30),
+        service: Duration::from_micros(85),
+        stall: Some((40, Duration::from_millis(20))),
+        ..Default::default()
+    };
+    for (name, pace) in paces() {
+        for seed in 0..3 {
+            let (run, v) = run(479, vehicle(Kind::ArduPilot), link, pace, seed);
+            run.result.as_ref().unwrap();
+            holds(&v, 479);
+            let per_item = run.items_sent() as f64 / 479.0;
+            assert!(
+                per_item < 1.5,
+                "{name} seed {seed}: {per_item:.2} copies per item"
+            );
+            assert!(
+                run.elapsed < Duration::from_secs(2),
+                "{name}: {:?}",
+                run.elapsed
+            );
+        }
+    }
+}
+
+#[test]
+fn a_link_that_loses_most_messages_is_not_flooded() {
+    // 60 % each way: one round trip in six. The wanted item goes again with the timeout
+    // doubling, never a window.
+    let link = LinkModel {
+        loss: 0.6,
+        ..Default::default()
+    };
+    for (name, pace) in paces() {
+        for seed in 0..3 {
+            let (run, v) = run(100, vehicle(Kind::ArduPilot), link, pace, seed);
+            let per_item = run.items_sent() as f64 / 100.0;
+            assert!(
+                per_item < 20.0,
+                "{name} seed {seed}: {per_item:.1} copies per item"
+            );
+            if run.result.is_ok() {
+                holds(&v, 100);
+            }
+        }
+    }
+}
+
+#[test]
+fn a_lost_final_ack_is_recovered_on_every_vehicle_side() {
+    for kind in KINDS {
+        for (name, pace) in paces() {
+            let link = LinkModel {
+                drop_accepted: 1,
+                ..Default::default()
+            };
+            let (run, v) = run(20, vehicle(kind), link, pace, 3);
+            if let Err(e) = &run.result {
+                panic!("{kind:?} {name}: {e}");
+            }
+            holds(&v, 20);
+        }
+    }
+}
+
+#[test]
+fn nack_no_space_and_silence_are_named() {
+    let nack = VehicleOptions {
+        nack: Some((5, MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME)),
+        ..vehicle(Kind::ArduPilot)
+    };
+    let (r, _) = run(10, nack, LinkModel::default(), Pace::pipelined(8), 1);
+    assert!(
+        matches!(&r.result, Err(LinkError::Nack { what, result: MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME }) if what == "item 5 of 10"),
+        "{:?}",
+        r.result.map(|_| ())
+    );
+    let full = VehicleOptions {
+        max_items: Some(5),
+        ..vehicle(Kind::ArduPilot)
+    };
+    let (r, _) = run(10, full, LinkModel::default(), Pace::spec(), 1);
+    assert!(matches!(r.result, Err(LinkError::NoSpace { count: 10 })));
+    let silent = VehicleOptions {
+        silent_after: Some(3),
+        ..vehicle(Kind::Px4)
+    };
+    let (r, _) = run(10, silent, LinkModel::default(), Pace::spec(), 1);
+    match r.result {
+        Err(LinkError::Timeout { step, .. }) => assert!(
+            step.contains("item 4 of 10 was never requested; nothing heard"),
+            "{step}"
+        ),
+        other => panic!("{:?}", other.map(|_| ())),
+    }
+}
+
+#[test]
+fn busy_at_boot_is_retried() {
+    let busy = VehicleOptions {
+        busy_for: Duration::from_secs(1),
+        ..vehicle(Kind::ArduPilot)
+    };
+    let (r, v) = run(10, busy, LinkModel::default(), Pace::pipelined(8), 1);
+    r.result.unwrap();
+    holds(&v, 10);
+}
+
+#[test]
+fn other_vehicles_traffic_never_steers_the_upload() {
+    let items = sim::mission(15);
+    let other = Peer {
+        system: 8,
+        component: 1,
+    };
+    // Both vehicles hear our messages (a shared link) and the other one, not filtering by
+    // target, answers too.
+    let mut v = [
+        Vehicle::new(VEHICLE, vehicle(Kind::ArduPilot)),
+        Vehicle::new(other, vehicle(Kind::ArduPilot)),
+    ];
+    let up = Upload::new(VEHICLE, &items, Timing::default(), Pace::pipelined(8)).unwrap();
+    let run = sim::run(up, &mut v, LinkModel::default(), 1, LIMIT);
+    assert_eq!(run.result.as_ref().unwrap().retries, 0);
+    verify::compare(&items, &v[0].mission, sim::EXACT).unwrap();
+    assert_eq!(run.items_sent(), 15);
+}
+
+fn header(mseq: u8) -> MavHeader {
+    MavHeader {
+        system_id: 7,
+        component_id: 1,
+        sequence: mseq,
+    }
+}
+
+/// Feed `up` a request for `seq` at `ms` from a vehicle whose MAVLink sequence is `mseq`.
+fn request(up: &mut Upload, ms: u64, mseq: u8, seq: u16, out: &mut Vec<MavMessage>) {
+    let r = MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+        seq,
+        target_system: 255,
+        target_component: 190,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+    });
+    up.on_message(Duration::from_millis(ms), &header(mseq), &r, out);
+}
+
+fn heartbeat(up: &mut Upload, ms: u64, mseq: u8, out: &mut Vec<MavMessage>) {
+    let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
+    up.on_message(Duration::from_millis(ms), &header(mseq), &hb, out);
+}
+
+fn vehicle_ack(up: &mut Upload, at: Duration, result: MavMissionResult, out: &mut Vec<MavMessage>) {
+    let ack = MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+        target_system: 255,
+        target_component: 190,
+        mavtype: result,
+        ..Default::default()
+    });
+    up.on_message(at, &header(0), &ack, out);
+}
+
+/// A 40-item upload whose first 20 items were asked for, one per millisecond, the vehicle's
+/// MAVLink sequence numbers counting up from `first_mseq`.
+fn twenty_items_in(first_mseq: u8, pace: Pace) -> (Upload, Vec<MavMessage>) {
+    let mut up = Upload::new(VEHICLE, &sim::mission(40), Timing::default(), pace).unwrap();
+    let mut out = Vec::new();
+    up.start(Duration::ZERO, &mut out);
+    for k in 0..20u16 {
+        request(
+            &mut up,
+            1 + u64::from(k),
+            first_mseq.wrapping_add(k as u8),
+            k,
+            &mut out,
+        );
+    }
+    out.clear();
+    (up, out)
+}
+
+#[test]
+fn after_a_restart_requests_of_the_attempt_before_are_ignored() {
+    for (_, pace) in paces() {
+        let (mut up, mut out) = twenty_items_in(100, pace);
+        // A reboot: 1.5 s of silence, then a heartbeat numbered from zero again.
+        heartbeat(&mut up, 1520, 0, &mut out);
+        assert!(
+            matches!(out.as_slice(), [MavMessage::MISSION_COUNT(_)]),
+            "{out:?}"
+        );
+        assert_eq!(up.reboots, vec![19]);
+        out.clear();
+        // Requests the vehicle sent before, delivered late: an item of the attempt before (19),
+        // and one beyond anything sent in this one (35).
+        request(&mut up, 1521, 1, 19, &mut out);
+        request(&mut up, 1521, 2, 35, &mut out);
+        assert_eq!(sim::items_in(&out), 0, "{out:?}");
+        request(&mut up, 1522, 3, 0, &mut out);
+        assert!(
+            matches!(out.first(), Some(MavMessage::MISSION_ITEM_INT(i)) if i.seq == 0),
+            "{out:?}"
+        );
+        // And once item 0 is asked for, a request beyond what this attempt sent is still stale.
+        out.clear();
+        request(&mut up, 1523, 4, 30, &mut out);
+        assert!(out.is_empty(), "{out:?}");
+    }
+}
+
+#[test]
+fn a_link_that_only_dropped_out_is_no_reboot() {
+    let (mut up, mut out) = twenty_items_in(250, Pace::spec());
+    // Back further on in the sequence (wrapped round from 250).
+    heartbeat(&mut up, 1520, 20, &mut out);
+    assert!(out.is_empty(), "{out:?}");
+    assert!(up.reboots.is_empty());
+}
+
+#[test]
+fn a_vehicle_rebooting_again_and_again_fails_naming_it() {
+    let timing = Timing::default();
+    let mut up = Upload::new(VEHICLE, &sim::mission(10), timing, Pace::spec()).unwrap();
+    let mut out = Vec::new();
+    up.start(Duration::ZERO, &mut out);
+    let mut t = 0;
+    for _ in 0..=timing.retries {
+        request(&mut up, t + 1, 50, 0, &mut out);
+        heartbeat(&mut up, t + 1200, 0, &mut out);
+        t += 1300;
+    }
+    match up.poll() {
+        Status::Done(Err(LinkError::Timeout { step, .. })) => {
+            assert!(step.contains("rebooted 6 times"), "{step}")
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn a_vehicle_that_rejects_every_item_is_given_up_on_within_the_bound() {
+    let timing = Timing::default();
+    let mut up = Upload::new(VEHICLE, &sim::mission(20), timing, Pace::pipelined(8)).unwrap();
+    let mut out = Vec::new();
+    up.start(Duration::ZERO, &mut out);
+    request(&mut up, 1, 0, 0, &mut out);
+    let bound = timing.give_up_after();
+    let mut t = Duration::from_millis(2);
+    let status = loop {
+        match up.poll() {
+            Status::Busy if t < bound * 2 => {}
+            status => break status,
+        }
+        vehicle_ack(
+            &mut up,
+            t,
+            MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
+            &mut out,
+        );
+        if t >= up.deadline() {
+            up.on_tick(t, &mut out);
+        }
+        t += Duration::from_micros(200);
+    };
+    match status {
+        Status::Done(Err(LinkError::Timeout { step, .. })) => {
+            assert!(step.contains("item 1 of 20"), "{step}");
+            assert!(step.contains("rejects every item"), "{step}");
+            assert!(
+                t <= bound + Duration::from_millis(100),
+                "gave up after {t:?}"
+            );
+        }
+        other => panic!("{other:?} after {t:?}"),
+    }
+}
+
+#[test]
+fn an_early_accepted_is_not_success_and_bad_missions_are_refused() {
+    let items = sim::mission(3);
+    let mut up = Upload::new(VEHICLE, &items, Timing::default(), Pace::spec()).unwrap();
+    let mut out = Vec::new();
+    up.start(Duration::ZERO, &mut out);
+    vehicle_ack(
+        &mut up,
+        Duration::from_millis(1),
+        MavMissionResult::MAV_MISSION_ACCEPTED,
+        &mut out,
+    );
+    assert!(matches!(up.poll(), Status::Busy));
+    let bad_seq = Upload::new(VEHICLE, &items[1..], Timing::default(), Pace::spec());
+    assert!(matches!(bad_seq, Err(LinkError::InvalidMission(_))));
+}
+
+#[test]
+fn a_vehicle_heard_that_never_answers_the_count_is_not_said_to_have_dropped_an_upload() {
+    let mut up = Upload::new(VEHICLE, &sim::mission(10), Timing::default(), Pace::spec()).unwrap();
+    let mut out = Vec::new();
+    up.start(Duration::ZERO, &mut out);
+    let mut result = None;
+    for ms in (0..20_000u64).step_by(50) {
+        if ms % 1000 == 500 {
+            heartbeat(&mut up, ms, (ms / 1000) as u8, &mut out);
+        }
+        up.on_tick(Duration::from_millis(ms), &mut out);
+        if let Status::Done(r) = up.poll() {
+            result = Some(r);
+            break;
+        }
+    }
+    match result {
+        Some(Err(LinkError::Timeout { step, .. })) => assert!(
+            step.starts_with("MISSION_COUNT (10 items) was never answered; the vehicle is still heard but never answered the count"),
+            "{step}"
+        ),
+        other => panic!("{other:?}"),
+    }
+}
