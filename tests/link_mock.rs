@@ -197,11 +197,17 @@ fn mission(n: usize, salt: i32) -> Vec<MISSION_ITEM_INT_DATA> {
                     (i % 3) as f32
                 },
                 param2: if command == MavCmd::MAV_CMD_DO_CHANGE_SPEED {
-                    22.5
+                    20.0
                 } else {
                     0.0
                 },
-                param4: if i % 2 == 0 { f32::NAN } else { 0.0 },
+                // ArduPilot takes a NaN (no yaw) only in a waypoint's param4
+                // (AP_Mission::sanity_check_params).
+                param4: if i % 2 == 0 && command == MavCmd::MAV_CMD_NAV_WAYPOINT {
+                    f32::NAN
+                } else {
+                    0.0
+                },
                 x: if positional {
                     -353_632_620 + salt * 10_000 + i as i32 * 900
                 } else {
@@ -235,10 +241,20 @@ fn write_mission(dir: &Path, id: &str, items: &[MISSION_ITEM_INT_DATA]) {
     .expect("write mission");
 }
 
-/// `sortie upload DIR --vehicle ID=URL EXTRA...`: one vehicle, no fleet file.
+/// `sortie upload DIR/ID.waypoints --vehicle ID=URL --no-checks EXTRA...`: one synthetic
+/// mission to one vehicle. These missions are not plans an airframe could fly (they are shaped
+/// to exercise the link), so the pre-takeoff checks would refuse them; the checks have tests of
+/// their own (tests/upload_checks.rs).
 fn upload_one(dir: &Path, id: &str, url: &str, extra: &[&str]) -> Run {
     let vehicle = format!("{id}={url}");
-    let mut args = vec!["upload", dir.to_str().unwrap(), "--vehicle", &vehicle];
+    let file = dir.join(format!("{id}.waypoints"));
+    let mut args = vec![
+        "upload",
+        file.to_str().unwrap(),
+        "--vehicle",
+        &vehicle,
+        "--no-checks",
+    ];
     args.extend_from_slice(extra);
     sortie(&args, LIMIT)
 }
@@ -257,6 +273,11 @@ fn write_fleet(dir: &Path, vehicles: &[(&str, &str, u8)]) -> PathBuf {
 
 /// The mission the mock holds matches what we sent: command and x/y of every item but home.
 fn assert_holds(dump: &Value, sent: &[MISSION_ITEM_INT_DATA]) {
+    assert_holds_from(dump, sent, 1);
+}
+
+/// As [`assert_holds`], comparing from item `first` (0 for a vehicle that keeps no home).
+fn assert_holds_from(dump: &Value, sent: &[MISSION_ITEM_INT_DATA], first: usize) {
     let held = dump["mission"].as_array().expect("mission array");
     assert_eq!(
         held.len(),
@@ -265,7 +286,7 @@ fn assert_holds(dump: &Value, sent: &[MISSION_ITEM_INT_DATA]) {
         dump["sysid"],
         held.len()
     );
-    for (h, s) in held.iter().zip(sent).skip(1) {
+    for (h, s) in held.iter().zip(sent).skip(first) {
         assert_eq!(
             h["command"].as_u64(),
             Some(s.command as u64),
@@ -279,32 +300,80 @@ fn assert_holds(dump: &Value, sent: &[MISSION_ITEM_INT_DATA]) {
 
 const LIMIT: Duration = Duration::from_secs(60);
 
+/// A plan of `scenario` (a file of missions/) in a fresh directory: the directory and each
+/// sortie's id and mission as its `.waypoints` file holds it.
+fn planned(scenario: &str) -> (tempfile::TempDir, Vec<(String, Vec<MISSION_ITEM_INT_DATA>)>) {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().join("plan");
+    let sc = root().join("missions").join(scenario);
+    let run = sortie(
+        &["plan", sc.to_str().unwrap(), "--out", d.to_str().unwrap()],
+        LIMIT,
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let plan: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("plan.json")).unwrap()).unwrap();
+    let sorties = plan["sorties"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| {
+            let id = s["id"].as_str().unwrap().to_owned();
+            let text = std::fs::read_to_string(d.join(format!("{id}.waypoints"))).unwrap();
+            (id, sortie::formats::wpl::parse(&text).unwrap())
+        })
+        .collect();
+    (dir, sorties)
+}
+
+/// The mock flags that put a vehicle where `mission` takes off, with limits its airframe
+/// flies within (the paper's 70 m turns at 200 and 300 km/h need 77° and 84° of bank).
+fn at_takeoff(mission: &[MISSION_ITEM_INT_DATA]) -> Vec<String> {
+    let home = &mission[0];
+    vec![
+        format!(
+            "--home={:.7},{:.7},{}",
+            f64::from(home.x) / 1e7,
+            f64::from(home.y) / 1e7,
+            home.z
+        ),
+        "--param".into(),
+        "AIRSPEED_MAX=92".into(),
+        "--param".into(),
+        "ROLL_LIMIT_DEG=85".into(),
+        "--param".into(),
+        "FW_AIRSPD_MAX=92".into(),
+        "--param".into(),
+        "FW_R_LIM=85".into(),
+    ]
+}
+
+fn strs(v: &[String]) -> Vec<&str> {
+    v.iter().map(String::as_str).collect()
+}
+
 #[test]
 fn a_fleet_uploads_at_once_verifies_and_keeps_missions_apart() {
-    let dir = tempfile::tempdir().unwrap();
+    // The paper plan: four of its sorties to four vehicles at their bases, both link layouts.
+    let (dir, sorties) = planned("paper.toml");
+    let d = dir.path().join("plan");
     let layouts = [(11, true), (12, false), (13, true), (14, false)];
     let mut mocks = Vec::new();
     let mut fleet = Vec::new();
-    let ids: Vec<String> = layouts
-        .iter()
-        .map(|(s, _)| format!("P01-FY-1-{s}"))
-        .collect();
-    for (k, (sysid, listens)) in layouts.iter().enumerate() {
-        let (mock, url) = Mock::start(*sysid, *listens, &[]);
-        let items = mission(30 + 7 * k, k as i32);
-        write_mission(dir.path(), &ids[k], &items);
-        mocks.push((mock, items));
-        fleet.push(url);
+    for ((sysid, listens), (id, items)) in layouts.iter().zip(&sorties) {
+        let (mock, url) = Mock::start(*sysid, *listens, &strs(&at_takeoff(items)));
+        mocks.push((mock, items.clone()));
+        fleet.push((id.clone(), url, *sysid));
     }
-    let entries: Vec<(&str, &str, u8)> = (0..layouts.len())
-        .map(|k| (ids[k].as_str(), fleet[k].as_str(), layouts[k].0))
+    let entries: Vec<(&str, &str, u8)> = fleet
+        .iter()
+        .map(|(id, url, sysid)| (id.as_str(), url.as_str(), *sysid))
         .collect();
     let fleet_file = write_fleet(dir.path(), &entries);
-    let d = dir.path().to_str().unwrap();
     let run = sortie(
         &[
             "upload",
-            d,
+            d.to_str().unwrap(),
             "--fleet",
             fleet_file.to_str().unwrap(),
             "--verify",
@@ -312,14 +381,23 @@ fn a_fleet_uploads_at_once_verifies_and_keeps_missions_apart() {
         LIMIT,
     );
     assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
-    for id in &ids {
+    for (id, _, _) in &fleet {
         let row = run
             .stdout
             .lines()
             .find(|l| l.starts_with(id.as_str()))
             .expect("table row");
-        assert!(row.contains("verified"), "{row}");
+        assert!(row.contains("verified") && row.contains("pass"), "{row}");
     }
+    // The plan's fifth sortie has no vehicle: named, not sent.
+    assert!(
+        run.stderr.contains(&format!(
+            "sortie `{}` of the plan has no vehicle",
+            sorties[4].0
+        )),
+        "{}",
+        run.stderr
+    );
     for (mock, items) in mocks {
         let dump = mock.finish();
         assert_eq!(dump["uploads_completed"], 1);
@@ -353,19 +431,20 @@ fn a_fleet_uploads_at_once_verifies_and_keeps_missions_apart() {
 
 #[test]
 fn twenty_percent_loss_with_duplicates_and_reordering_still_verifies() {
-    let dir = tempfile::tempdir().unwrap();
+    // Three sorties of the paper plan: to an ArduPilot that asks with MISSION_REQUEST and sends
+    // to us, to one that listens and also asks for the item it wants with each rejection, and
+    // to one that answers as PX4 does (spec pace, a strict download, its own rewrites).
+    let (dir, mut sorties) = planned("paper.toml");
+    let d = dir.path().join("plan");
+    sorties.sort_by_key(|(_, items)| items.len());
+    let vehicles = [
+        (31u8, true, vec!["--old-requests"]),
+        (32, false, vec!["--wrong-seq", "rerequest"]),
+        (33, true, vec!["--autopilot", "px4"]),
+    ];
     let mut mocks = Vec::new();
     let mut entries = Vec::new();
-    // One asks with MISSION_REQUEST as ArduPilot does, one listens (the other layout); one
-    // also asks for the item it wants with each rejection, and one answers a wrong item with
-    // nothing and asks again on its own timer, as PX4 does (250 ms).
-    let vehicles = [
-        (31u8, false, true, "ardupilot"),
-        (32, true, false, "ardupilot"),
-        (33, false, false, "rerequest"),
-        (34, false, false, "ignore"),
-    ];
-    for (k, (sysid, old, listens, wrong_seq)) in vehicles.into_iter().enumerate() {
+    for ((sysid, listens, own), (id, items)) in vehicles.into_iter().zip(&sorties) {
         let seed = sysid.to_string();
         let mut args = vec![
             "--drop",
@@ -376,20 +455,13 @@ fn twenty_percent_loss_with_duplicates_and_reordering_still_verifies() {
             "0.1",
             "--seed",
             &seed,
-            "--wrong-seq",
-            wrong_seq,
         ];
-        if old {
-            args.push("--old-requests");
-        }
-        if wrong_seq == "ignore" {
-            args.extend(["--rerequest-ms", "250"]);
-        }
+        args.extend(own);
+        let place = at_takeoff(items);
+        args.extend(strs(&place));
         let (mock, url) = Mock::start(sysid, listens, &args);
-        let items = mission(80, k as i32);
-        write_mission(dir.path(), &format!("V{sysid}"), &items);
-        mocks.push((mock, items));
-        entries.push((format!("V{sysid}"), url, sysid));
+        mocks.push((mock, items.clone(), sysid == 33));
+        entries.push((id.clone(), url, sysid));
     }
     let e: Vec<(&str, &str, u8)> = entries
         .iter()
@@ -399,7 +471,7 @@ fn twenty_percent_loss_with_duplicates_and_reordering_still_verifies() {
     let run = sortie(
         &[
             "upload",
-            dir.path().to_str().unwrap(),
+            d.to_str().unwrap(),
             "--fleet",
             fleet.to_str().unwrap(),
             "--verify",
@@ -407,8 +479,15 @@ fn twenty_percent_loss_with_duplicates_and_reordering_still_verifies() {
         LIMIT,
     );
     assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
-    for (mock, items) in mocks {
-        assert_holds(&mock.finish(), &items);
+    assert!(
+        run.stdout.contains("PX4") && run.stdout.contains(" spec "),
+        "{}",
+        run.stdout
+    );
+    for (mock, items, px4) in mocks {
+        // PX4 keeps no home item: it holds the mission from item 1 on.
+        let sent = if px4 { &items[1..] } else { &items[..] };
+        assert_holds_from(&mock.finish(), sent, usize::from(!px4));
     }
 }
 
@@ -515,9 +594,10 @@ fn a_reboot_mid_upload_is_recognised_and_the_upload_restarted() {
 #[test]
 fn a_vehicle_busy_after_boot_gets_the_mission_on_the_retry() {
     let dir = tempfile::tempdir().unwrap();
-    // Answers NO_SPACE for 1.2 s after start, as ArduPilot does just after boot; the upload
-    // starts within the mock's first heartbeat period, so it meets the busy vehicle.
-    let (mock, url) = Mock::start(45, true, &["--boot-busy-ms", "1200"]);
+    // Answers NO_SPACE for 2 s after start, longer than ArduPilot does just after boot (about a
+    // second), so that the upload, after waiting up to a second for a heartbeat and probing the
+    // vehicle, still meets the busy vehicle; the count goes again after the spec's 1.5 s.
+    let (mock, url) = Mock::start(45, true, &["--boot-busy-ms", "2000"]);
     let items = mission(30, 0);
     write_mission(dir.path(), "Z", &items);
     let run = upload_one(dir.path(), "Z", &url, &[]);
@@ -537,12 +617,14 @@ fn a_miswired_fleet_names_the_system_it_heard() {
     let (mock, url) = Mock::start(43, true, &[]);
     write_mission(dir.path(), "W", &mission(5, 0));
     let fleet = write_fleet(dir.path(), &[("W", &url, 44)]);
+    let file = dir.path().join("W.waypoints");
     let run = sortie(
         &[
             "upload",
-            dir.path().to_str().unwrap(),
+            file.to_str().unwrap(),
             "--fleet",
             fleet.to_str().unwrap(),
+            "--no-checks",
             "--heartbeat-s",
             "2.5",
         ],
@@ -626,33 +708,65 @@ fn bad_input_exits_2_naming_the_file() {
         run.stderr
     );
 
+    // No plan.json: upload sends the sorties of a plan, nothing else.
     let fleet = write_fleet(dir.path(), &[("NOPE", "udpin:127.0.0.1:9", 3)]);
     let run = sortie(&["upload", d, "--fleet", fleet.to_str().unwrap()], LIMIT);
     assert_eq!(run.code, 2);
-    assert!(run.stderr.contains("NOPE.waypoints"), "{}", run.stderr);
+    assert!(run.stderr.contains("no plan.json"), "{}", run.stderr);
 
-    std::fs::write(
-        dir.path().join("NOPE.waypoints"),
-        "QGC WPL 110\n0 0 0 16 0 0 0 0 1 2\n",
-    )
-    .unwrap();
-    let run = sortie(&["upload", d, "--fleet", fleet.to_str().unwrap()], LIMIT);
+    // A plan, and a fleet id it does not list.
+    let (planned_dir, sorties) = planned("paper.toml");
+    let p = planned_dir.path().join("plan");
+    let pd = p.to_str().unwrap();
+    let run = sortie(&["upload", pd, "--fleet", fleet.to_str().unwrap()], LIMIT);
     assert_eq!(run.code, 2);
     assert!(
-        run.stderr.contains("NOPE.waypoints: line 2"),
+        run.stderr.contains("has no sortie `NOPE`") && run.stderr.contains(&sorties[0].0),
         "{}",
         run.stderr
     );
 
-    write_mission(dir.path(), "NOPE", &mission(5, 0));
-    std::fs::write(dir.path().join("key"), "12ab").unwrap();
+    // A sortie of the plan whose mission file is gone.
+    let id = &sorties[0].0;
+    std::fs::remove_file(p.join(format!("{id}.waypoints"))).unwrap();
+    let one = write_fleet(dir.path(), &[(id, "udpin:127.0.0.1:9", 3)]);
+    let run = sortie(&["upload", pd, "--fleet", one.to_str().unwrap()], LIMIT);
+    assert_eq!(run.code, 2);
+    assert!(
+        run.stderr.contains(&format!("{id}.waypoints")),
+        "{}",
+        run.stderr
+    );
+
+    // A malformed lone mission, named with its line.
+    let bad = dir.path().join("bad.waypoints");
+    std::fs::write(&bad, "QGC WPL 110\n0 0 0 16 0 0 0 0 1 2\n").unwrap();
+    let lone = [
+        "upload",
+        bad.to_str().unwrap(),
+        "--vehicle",
+        "A=udpin:127.0.0.1:9",
+        "--no-checks",
+    ];
+    let run = sortie(&lone, LIMIT);
+    assert_eq!(run.code, 2);
+    assert!(
+        run.stderr.contains("bad.waypoints: line 2"),
+        "{}",
+        run.stderr
+    );
+
+    write_mission(dir.path(), "good", &mission(5, 0));
+    let good = dir.path().join("good.waypoints");
     let key = dir.path().join("key");
+    std::fs::write(&key, "12ab").unwrap();
     let run = sortie(
         &[
             "upload",
-            d,
-            "--fleet",
-            fleet.to_str().unwrap(),
+            good.to_str().unwrap(),
+            "--vehicle",
+            "A=udpin:127.0.0.1:9",
+            "--no-checks",
             "--signing-key",
             key.to_str().unwrap(),
         ],
@@ -662,7 +776,7 @@ fn bad_input_exits_2_naming_the_file() {
     assert!(run.stderr.contains("64 hex digits"), "{}", run.stderr);
 
     std::fs::write(&fleet, "[[vehicle]]\nid = \"A\"\n").unwrap();
-    let run = sortie(&["upload", d, "--fleet", fleet.to_str().unwrap()], LIMIT);
+    let run = sortie(&["upload", pd, "--fleet", fleet.to_str().unwrap()], LIMIT);
     assert_eq!(run.code, 2);
     assert!(run.stderr.contains("fleet.toml"), "{}", run.stderr);
 }
@@ -715,98 +829,76 @@ fn a_flying_mock_reaches_every_item_of_the_uploaded_mission() {
     assert_eq!(reached, nav, "{flight}");
 }
 
+/// The README's flow on the paper plan: `sitl up --plan DIR --fleet F --detach` places each
+/// simulated vehicle at its sortie's base with the limits its airframe needs, `upload DIR
+/// --fleet F --verify` checks and flies every mission onto them, `sitl down` stops them.
 #[test]
-fn sitl_up_starts_a_fleet_the_uploader_can_fly_onto() {
+fn the_paper_plan_flies_onto_simulated_vehicles_at_their_bases() {
     setup();
-    let dir = tempfile::tempdir().unwrap();
-    let (pa, pb) = (free_port(), free_port());
-    let (ua, ub) = (
-        format!("udpin:127.0.0.1:{pa}"),
-        format!("udpout:127.0.0.1:{pb}"),
-    );
-    let fleet = write_fleet(dir.path(), &[("A", &ua, 71), ("B", &ub, 72)]);
-    write_mission(dir.path(), "A", &mission(25, 1));
-    write_mission(dir.path(), "B", &mission(35, 2));
-    let mut up = Command::new(env!("CARGO_BIN_EXE_sortie"))
-        .args([
+    let (dir, sorties) = planned("paper.toml");
+    let d = dir.path().join("plan");
+    let mut entries = Vec::new();
+    for (k, (id, _)) in sorties.iter().take(4).enumerate() {
+        let port = free_port();
+        let url = if k % 2 == 0 {
+            format!("udpin:127.0.0.1:{port}")
+        } else {
+            format!("udpout:127.0.0.1:{port}")
+        };
+        entries.push((id.clone(), url, 71 + k as u8));
+    }
+    let e: Vec<(&str, &str, u8)> = entries
+        .iter()
+        .map(|(a, b, c)| (a.as_str(), b.as_str(), *c))
+        .collect();
+    let fleet = write_fleet(dir.path(), &e);
+    let f = fleet.to_str().unwrap();
+    let sitl = root().join("sitl");
+    let up = sortie(
+        &[
             "sitl",
             "up",
+            "--plan",
+            d.to_str().unwrap(),
             "--fleet",
-            fleet.to_str().unwrap(),
+            f,
+            "--detach",
             "--sitl-dir",
-        ])
-        .arg(root().join("sitl"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("sortie sitl up");
+            sitl.to_str().unwrap(),
+        ],
+        Duration::from_secs(120),
+    );
+    assert_eq!(up.code, 0, "{}\n{}", up.stdout, up.stderr);
+    assert!(
+        up.stdout.contains("4 simulated vehicles ready"),
+        "{}",
+        up.stdout
+    );
     let run = sortie(
+        &["upload", d.to_str().unwrap(), "--fleet", f, "--verify"],
+        LIMIT,
+    );
+    let down = sortie(&["sitl", "down", "--fleet", f], LIMIT);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    assert_eq!(run.stdout.matches("verified").count(), 4, "{}", run.stdout);
+    // ArduPilot flies its own loiter radius: the relays' loiters are noted, not failed.
+    assert!(
+        run.stdout.contains("NAV_LOITER_TIME param3"),
+        "{}",
+        run.stdout
+    );
+    assert_eq!(down.code, 0, "{}", down.stderr);
+    // Stopped: nothing answers any more.
+    let again = sortie(
         &[
             "upload",
-            dir.path().to_str().unwrap(),
+            d.to_str().unwrap(),
             "--fleet",
-            fleet.to_str().unwrap(),
-            "--verify",
+            f,
+            "--heartbeat-s",
+            "1.5",
         ],
         LIMIT,
     );
-    let _ = Command::new("kill")
-        .args(["-TERM", &up.id().to_string()])
-        .status();
-    let _ = up.wait();
-    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
-    assert_eq!(run.stdout.matches("verified").count(), 2, "{}", run.stdout);
-}
-
-#[test]
-fn the_paper_plan_flies_onto_every_airframe_at_once_and_verifies() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path().to_str().unwrap();
-    let scenario = root().join("missions/paper.toml");
-    let run = sortie(
-        &[
-            "plan",
-            scenario.to_str().unwrap(),
-            "--out",
-            d,
-            "--time-limit",
-            "2",
-        ],
-        LIMIT,
-    );
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    let plan = dir.path().join("plan.json");
-    let run = sortie(&["export", plan.to_str().unwrap(), "--out", d], LIMIT);
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    let mut ids: Vec<String> = std::fs::read_dir(dir.path())
-        .unwrap()
-        .filter_map(|e| e.ok()?.file_name().into_string().ok())
-        .filter_map(|n| n.strip_suffix(".waypoints").map(str::to_owned))
-        .collect();
-    ids.sort();
-    assert!(ids.len() >= 2, "the paper plan flies {} sorties", ids.len());
-    let mut mocks = Vec::new();
-    let mut urls = Vec::new();
-    for (k, _) in ids.iter().enumerate() {
-        let (mock, url) = Mock::start(81 + k as u8, k % 2 == 0, &[]);
-        mocks.push(mock);
-        urls.push(url);
-    }
-    let entries: Vec<(&str, &str, u8)> = ids
-        .iter()
-        .zip(&urls)
-        .enumerate()
-        .map(|(k, (id, url))| (id.as_str(), url.as_str(), 81 + k as u8))
-        .collect();
-    let fleet = write_fleet(dir.path(), &entries);
-    let run = sortie(
-        &["upload", d, "--fleet", fleet.to_str().unwrap(), "--verify"],
-        LIMIT,
-    );
-    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
-    for (id, mock) in ids.iter().zip(mocks) {
-        let text = std::fs::read_to_string(dir.path().join(format!("{id}.waypoints"))).unwrap();
-        let sent = sortie::formats::wpl::parse(&text).unwrap();
-        assert_holds(&mock.finish(), &sent);
-    }
+    assert_eq!(again.code, 1, "{}", again.stdout);
 }

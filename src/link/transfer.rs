@@ -115,8 +115,11 @@ impl Rto {
             floor: timing.min_rto,
             timing,
         };
+        // A round trip measured before (by the probe) sets the estimate, not the shortest
+        // round trip: the probe's is its slowest answer.
         if let Some(rtt) = timing.measured_rtt {
             rto.sample(rtt);
+            rto.shortest = None;
         }
         rto
     }

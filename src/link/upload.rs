@@ -131,8 +131,10 @@ impl Pace {
 }
 
 /// Timer resends of one item, unanswered while the vehicle is heard, after which a pipelined
-/// upload that may fall back goes on one item at a time.
-const FALL_BACK_AFTER: u32 = 3;
+/// upload that may fall back goes on one item at a time. ArduPilot asks again on its own after
+/// a second, so at 20 % loss three unanswered resends in a row are common; six, with the
+/// timeout doubling, outlast its re-request twice over.
+const FALL_BACK_AFTER: u32 = 6;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Phase {
@@ -525,11 +527,12 @@ impl Upload {
                 self.doubt = true;
                 self.deadline = self.deadline.min(now + self.rto.current());
             }
-            // Sooner after the count than its answer could come: an answer to an item of the
-            // attempt before (ArduPilot's ERROR for an item outside an upload), delayed.
+            // After a restart, sooner after the count than its answer could come: an answer to
+            // an item of the attempt before (ArduPilot's ERROR for an item outside an upload).
             MAV_MISSION_ERROR | MAV_MISSION_NO_SPACE
-                if self.phase == Phase::Count && now - self.count_sent_at < self.rto.shortest() => {
-            }
+                if self.phase == Phase::Count
+                    && self.restarts > 0
+                    && now - self.count_sent_at < self.rto.shortest() / 2 => {}
             MAV_MISSION_ERROR | MAV_MISSION_NO_SPACE if self.phase == Phase::Busy => {}
             MAV_MISSION_ERROR | MAV_MISSION_NO_SPACE if self.phase == Phase::Count => {
                 self.on_busy(now, a.mavtype, out)

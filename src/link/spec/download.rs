@@ -50,6 +50,12 @@ use std::time::Duration;
 /// 250 ms. At 20 % loss each way twelve round trips in a row fail with 0.36¹² = 5·10⁻⁶.
 const PASS_REQUESTS: u32 = 12;
 
+/// Passes the download may take per retry of the timing (20 with the spec's 5). PX4 aborts a
+/// pass on any stale request: a link that duplicates a tenth of the datagrams and delays a
+/// tenth of those past the next request aborts 1 % of requests, and a 199-item pass then
+/// completes one time in seven.
+const PASSES_PER_RETRY: u32 = 4;
+
 /// Copies of the final MISSION_ACK: at 20 % loss all three are lost with 0.8 %.
 pub(crate) const FINAL_ACKS: usize = 3;
 
@@ -153,7 +159,7 @@ impl Download {
 
     /// End what the vehicle may still hold open and start again from the list.
     fn new_pass(&mut self, now: Duration, why: &str, out: &mut Vec<MavMessage>) {
-        if self.passes >= self.timing.retries {
+        if self.passes >= self.timing.retries * PASSES_PER_RETRY {
             let received = self.items.iter().flatten().count();
             let e = LinkError::Timeout {
                 step: format!(
