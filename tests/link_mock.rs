@@ -902,3 +902,180 @@ fn the_paper_plan_flies_onto_simulated_vehicles_at_their_bases() {
     );
     assert_eq!(again.code, 1, "{}", again.stdout);
 }
+
+/// The paper plan's shortest sortie, its directory and a mock placed by `place` (flags).
+fn one_planned_vehicle(
+    sysid: u8,
+    place: impl Fn(&[MISSION_ITEM_INT_DATA]) -> Vec<String>,
+) -> (
+    tempfile::TempDir,
+    String,
+    Vec<MISSION_ITEM_INT_DATA>,
+    Mock,
+    PathBuf,
+) {
+    let (dir, mut sorties) = planned("paper.toml");
+    sorties.sort_by_key(|(_, items)| items.len());
+    let (id, items) = sorties.swap_remove(0);
+    let (mock, url) = Mock::start(sysid, true, &strs(&place(&items)));
+    let fleet = write_fleet(dir.path(), &[(&id, &url, sysid)]);
+    (dir, id, items, mock, fleet)
+}
+
+fn upload_plan(dir: &tempfile::TempDir, fleet: &Path, extra: &[&str]) -> Run {
+    let d = dir.path().join("plan");
+    let mut args = vec![
+        "upload",
+        d.to_str().unwrap(),
+        "--fleet",
+        fleet.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    sortie(&args, LIMIT)
+}
+
+#[test]
+fn an_edited_mission_that_fails_its_checks_is_not_sent_unless_the_operator_insists() {
+    let (dir, id, items, mock, fleet) = one_planned_vehicle(91, at_takeoff);
+    // One waypoint dragged 1 700 km away in a ground station.
+    let mut edited = items.clone();
+    let k = edited
+        .iter()
+        .position(|i| i.command == MavCmd::MAV_CMD_NAV_WAYPOINT && i.seq > 2)
+        .unwrap();
+    edited[k].x = -200_000_000;
+    edited[k].y = 1_400_000_000;
+    write_mission(&dir.path().join("plan"), &id, &edited);
+    let run = upload_plan(&dir, &fleet, &[]);
+    assert_eq!(run.code, 1, "{}\n{}", run.stdout, run.stderr);
+    assert!(
+        run.stderr
+            .contains("fail their pre-takeoff checks; nothing was sent")
+            && run.stderr.contains("needs"),
+        "{}",
+        run.stderr
+    );
+    // --no-checks sends it, loudly, and the table says so.
+    let run = upload_plan(&dir, &fleet, &["--no-checks"]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    assert!(
+        run.stderr
+            .contains("--no-checks: sending missions that fail"),
+        "{}",
+        run.stderr
+    );
+    let row = run
+        .stdout
+        .lines()
+        .find(|l| l.starts_with(id.as_str()))
+        .unwrap();
+    assert!(row.contains("FAILED") && row.contains("uploaded"), "{row}");
+    let dump = mock.finish();
+    assert_eq!(
+        dump["uploads_completed"], 1,
+        "only the insisted upload went"
+    );
+    assert_holds(&dump, &edited);
+}
+
+#[test]
+fn a_vehicle_away_from_its_base_is_refused_and_one_at_it_is_not() {
+    // 2 km north of the take-off.
+    let (dir, id, _, mock, fleet) = one_planned_vehicle(92, |items| {
+        let mut moved = items.to_vec();
+        moved[0].x += 179_900; // 0.01799° of latitude: 2.0 km
+        at_takeoff(&moved)
+    });
+    let run = upload_plan(&dir, &fleet, &[]);
+    assert_eq!(run.code, 1, "{}\n{}", run.stdout, run.stderr);
+    assert!(
+        run.stdout.contains("pre-takeoff check failed")
+            && run.stdout.contains("from the mission's take-off")
+            && run.stdout.contains("(tolerance 500 m)"),
+        "{}",
+        run.stdout
+    );
+    assert_eq!(mock.finish()["uploads_completed"], 0);
+    // At the base: sent and verified.
+    let (dir, _, _, mock, fleet) = one_planned_vehicle(93, at_takeoff);
+    let run = upload_plan(&dir, &fleet, &["--verify"]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    assert!(
+        run.stdout.contains(&id) && run.stdout.contains("verified"),
+        "{}",
+        run.stdout
+    );
+    assert_eq!(mock.finish()["uploads_completed"], 1);
+}
+
+#[test]
+fn a_vehicle_that_cannot_fly_the_missions_speed_or_turns_is_refused_naming_its_parameters() {
+    // ArduPlane's own defaults: AIRSPEED_MAX 22 m/s, ROLL_LIMIT_DEG 45°.
+    let (dir, _, _, mock, fleet) =
+        one_planned_vehicle(94, |items| at_takeoff(items).into_iter().take(1).collect());
+    let run = upload_plan(&dir, &fleet, &[]);
+    assert_eq!(run.code, 1, "{}\n{}", run.stdout, run.stderr);
+    assert!(
+        run.stdout
+            .contains("above the vehicle's AIRSPEED_MAX = 22.0 m/s")
+            && run
+                .stdout
+                .contains("above the vehicle's ROLL_LIMIT_DEG = 45°"),
+        "{}",
+        run.stdout
+    );
+    assert_eq!(mock.finish()["uploads_completed"], 0);
+}
+
+#[test]
+fn only_the_plans_sorties_are_sent_and_a_read_back_mission_validates() {
+    let (dir, id, items, mock, fleet) = one_planned_vehicle(95, at_takeoff);
+    let d = dir.path().join("plan");
+    // A stray mission in the directory: a fleet entry for it is refused, exit 2.
+    write_mission(&d, "STRAY", &items);
+    let stray_fleet = dir.path().join("stray-fleet.toml");
+    std::fs::write(
+        &stray_fleet,
+        "[[vehicle]]\nid = \"STRAY\"\nconnect = \"udpin:127.0.0.1:9\"\nsysid = 9\n",
+    )
+    .unwrap();
+    let run = upload_plan(&dir, &stray_fleet, &[]);
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    assert!(
+        run.stderr.contains("has no sortie `STRAY`"),
+        "{}",
+        run.stderr
+    );
+    // The plan's own sortie goes; read back from the vehicle, it validates as planned.
+    let run = upload_plan(&dir, &fleet, &[]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    let url = std::fs::read_to_string(&fleet).unwrap();
+    let url = url.split('"').nth(3).unwrap().to_owned();
+    let back = dir.path().join("back.waypoints");
+    let run = sortie(
+        &[
+            "download",
+            "--connect",
+            &url,
+            "--out",
+            back.to_str().unwrap(),
+        ],
+        LIMIT,
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let scenario = root().join("missions/paper.toml");
+    let airframe = if id.contains("FY-2") { "FY-2" } else { "FY-1" };
+    let run = sortie(
+        &[
+            "validate",
+            back.to_str().unwrap(),
+            "--scenario",
+            scenario.to_str().unwrap(),
+            "--airframe",
+            airframe,
+        ],
+        LIMIT,
+    );
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    drop(mock);
+}

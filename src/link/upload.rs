@@ -344,6 +344,20 @@ impl Upload {
         self.arm();
     }
 
+    /// One item at a time, a timeout may be a lost request rather than a lost item: the vehicle
+    /// took the wanted item and asked for the next, and PX4 and MAVSDK ignore the copy of the
+    /// item they already hold, asking again only on their own timers (250 ms, 0.5 s: MAVSDK
+    /// five times, then it gives up). So the item after goes too: every vehicle side takes an
+    /// item whose seq is the one it wants next, asked for or not, and drops the other in
+    /// silence (PX4, MAVSDK) or with INVALID_SEQUENCE (ArduPilot).
+    fn probe_after_timeout(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        let after = self.wanted + 1;
+        if self.pace.window == 1 && after < self.count() {
+            self.send_item(now, after, out);
+            self.next = self.next.max(after + 1);
+        }
+    }
+
     fn fail(&mut self, error: LinkError, cancel: bool, out: &mut Vec<MavMessage>) {
         if cancel {
             out.push(ack(
@@ -645,7 +659,7 @@ impl Upload {
 
     /// Whether the vehicle, still heard, has no upload going any more. A vehicle that has one
     /// asks again on its own timer (PX4 every 250 ms, MAVSDK every 0.5 s, ArduPilot every
-    /// second), so a timeout of silence means it dropped it. After the last item, a vehicle
+    /// second), so two timeouts of silence mean it dropped it (MAVSDK gives up after 2.5 s). After the last item, a vehicle
     /// that finished and whose ACK was lost asks for nothing: a few resends unanswered say so
     /// sooner.
     fn dropped(&self, now: Duration) -> bool {
@@ -659,7 +673,7 @@ impl Upload {
         if self.wanted + 1 == self.count() {
             self.unanswered >= UNANSWERED_RESENDS
         } else {
-            now - answered >= self.timing.timeout
+            now - answered >= self.timing.timeout * 2
         }
     }
 
@@ -782,6 +796,7 @@ impl Transfer for Upload {
                     return self.fall_back(now, why, out);
                 }
                 self.resend_wanted(now, false, out);
+                self.probe_after_timeout(now, out);
             }
             Phase::Done => {}
         }
