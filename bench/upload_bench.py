@@ -156,13 +156,20 @@ class Vehicle:
 
 def sortie_upload(mission_dir: Path, vehicles: list[tuple[str, int]], timeout: float,
                   sortie: Path) -> tuple[int, float, str]:
-    fleet = mission_dir / "fleet.toml"
-    fleet.write_text("".join(f'[[vehicle]]\nid = "{vid}"\nconnect = "udpin:127.0.0.1:{port}"\nsysid = {sysid}\n\n'
-                             for sysid, (vid, port) in enumerate(vehicles, start=1)))
+    """Upload each vehicle's mission as a lone file (`upload FILE --vehicle ID=URL`): these
+    synthetic missions are shaped for the link, not plans an airframe flies, so they go with
+    --no-checks; several vehicles are several uploads at once."""
     t0 = time.monotonic()
-    r = subprocess.run([str(sortie), "upload", str(mission_dir), "--fleet", str(fleet)],
-                       capture_output=True, text=True, timeout=timeout)
-    return r.returncode, time.monotonic() - t0, r.stdout + r.stderr
+    procs = [subprocess.Popen([str(sortie), "upload", str(mission_dir / f"{vid}.waypoints"),
+                               "--vehicle", f"{vid}=udpin:127.0.0.1:{port}", "--no-checks"],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+             for vid, port in vehicles]
+    code, out = 0, ""
+    for p in procs:
+        o, _ = p.communicate(timeout=timeout)
+        code = code or p.returncode
+        out += o
+    return code, time.monotonic() - t0, out
 
 
 def start_mavproxy(port: int, cwd: Path) -> subprocess.Popen:

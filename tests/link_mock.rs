@@ -1079,3 +1079,73 @@ fn only_the_plans_sorties_are_sent_and_a_read_back_mission_validates() {
     assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
     drop(mock);
 }
+
+/// The README's commands as written, from the repository: plan the bundled scenario, start the
+/// simulated fleet of missions/paper-fleet.toml at its bases, upload and verify, stop it. Only
+/// `cargo run --release --` becomes the built binary, and `out/paper` a scratch directory.
+#[test]
+fn the_readme_fly_commands_work_as_written() {
+    setup();
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let scratch = tempfile::tempdir().unwrap();
+    let out = scratch.path().join("paper");
+    let mut commands: Vec<String> = Vec::new();
+    let mut in_block = false;
+    for line in readme.lines() {
+        if line.starts_with("```sh") {
+            in_block = true;
+            continue;
+        }
+        if line.starts_with("```") {
+            in_block = false;
+            continue;
+        }
+        let line = line.split('#').next().unwrap_or("").trim();
+        if in_block && line.starts_with("cargo run --release -- ") {
+            let wanted = ["plan missions/paper.toml", "sitl up", "upload", "sitl down"];
+            if wanted.iter().any(|w| line.contains(w)) {
+                commands.push(line.to_owned());
+            }
+        }
+    }
+    assert_eq!(
+        commands.len(),
+        4,
+        "the README's plan and fly commands: {commands:?}"
+    );
+    for command in commands {
+        let args: Vec<String> = command
+            .trim_start_matches("cargo run --release -- ")
+            .split_whitespace()
+            .map(|a| {
+                if a == "out/paper" {
+                    out.display().to_string()
+                } else {
+                    a.to_owned()
+                }
+            })
+            .collect();
+        let out = Command::new(env!("CARGO_BIN_EXE_sortie"))
+            .args(&args)
+            .current_dir(root())
+            .output()
+            .expect("run");
+        let text = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        if !out.status.success() {
+            // Leave no simulated vehicles behind.
+            let _ = Command::new(env!("CARGO_BIN_EXE_sortie"))
+                .args(["sitl", "down", "--fleet", "missions/paper-fleet.toml"])
+                .current_dir(root())
+                .output();
+            panic!("`{command}` failed:\n{text}");
+        }
+        if args[0] == "upload" {
+            let table = String::from_utf8_lossy(&out.stdout);
+            assert_eq!(table.matches("uploaded, verified").count(), 4, "{text}");
+        }
+    }
+}

@@ -169,8 +169,8 @@ pub struct Outcome {
     pub items: usize,
     pub result: Result<Summary, Failed>,
     pub retries: u32,
-    /// The transfer's time (upload and verify), from the first message after the vehicle's
-    /// heartbeat was heard to the end.
+    /// The transfer's time (upload and verify), from the first message of the upload (after
+    /// the vehicle's heartbeat and the probe) to the end.
     pub seconds: f64,
 }
 
@@ -270,7 +270,6 @@ async fn upload_one(
         .map_err(|e| failed(Stage::Connecting, e))?;
     at.sysid = Some(found.peer.system);
     at.autopilot = Some(found.autopilot);
-    at.began = Some(Instant::now());
     events(index, Event::Stage(Stage::Checking));
     // Not counted in the retries: a parameter a firmware does not have is asked for three
     // times by design (ArduPlane's old and new names are both tried).
@@ -323,6 +322,7 @@ async fn upload_one(
         ..opts.clone()
     };
     let mission = found.autopilot.mission_for(&job.mission);
+    at.began = Some(Instant::now());
     events(index, Event::Stage(Stage::Uploading));
     let mut on_up = |p| events(index, Event::Progress(Stage::Uploading, p));
     let (r, n) = upload_to(&mut link, found, &mission, opts, &mut on_up).await;
