@@ -391,6 +391,9 @@ pub fn run(args: Args) -> Outcome {
             for w in &s.warnings {
                 println!("{:width$}  warning: {w}", "");
             }
+            if let Some(h) = &s.home {
+                println!("{:width$}  note: {h}", "");
+            }
             if let Some(v) = &s.verified {
                 for note in &v.notes {
                     println!("{:width$}  note: {note}", "");

@@ -132,9 +132,10 @@ pub struct Summary {
     pub verified: Option<VerifyReport>,
     /// What the vehicle reported before the upload.
     pub facts: VehicleFacts,
-    /// Checks that failed but did not stop the upload (`--no-checks`), and what the vehicle does
-    /// with item 0.
+    /// Checks that failed but did not stop the upload (`--no-checks`).
     pub warnings: Vec<String>,
+    /// What the vehicle does with item 0 (the home).
+    pub home: Option<String>,
 }
 
 /// A vehicle that failed: the step, the cause, and whether the vehicle had already accepted the
@@ -307,12 +308,20 @@ async fn upload_one(
             reported.unanswered
         );
     }
-    if !found.autopilot.replaces_home() {
-        warnings.push(format!(
+    let home_note = if !found.autopilot.replaces_home() {
+        Some(format!(
             "item 0 (home) not sent: {} takes item 0 as the first to fly; the vehicle uses its own home",
             found.autopilot.name()
-        ));
-    }
+        ))
+    } else if let (Some(home), Some((at, _, what))) = (job.mission.first(), facts.position) {
+        let base = LatLon::new(f64::from(home.x) / 1e7, f64::from(home.y) / 1e7);
+        Some(format!(
+            "item 0 (home): ArduPilot keeps its own home there; its {what} is {:.0} m from the mission's take-off",
+            vehicle::ground_distance(base, at).0
+        ))
+    } else {
+        None
+    };
     // The transfers start from the round trips the probe measured.
     let opts = &Options {
         timing: Timing {
@@ -354,6 +363,7 @@ async fn upload_one(
         verified,
         facts,
         warnings,
+        home: home_note,
     })
 }
 
