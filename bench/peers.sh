@@ -3,7 +3,7 @@
 # instances: bench/peers.sh [DIR] [--time-limit S] [--lkh-runs R] [--only a,b]
 set -eu
 here=$(cd "$(dirname "$0")" && pwd)
-dir=${1:-"$here/../../shared/data/tsplib"}
+dir=${1:-"$here/tsplib"}
 [ $# -gt 0 ] && shift
 if [ ! -x "$here/.venv/bin/python" ]; then
     python3 -m venv "$here/.venv"

@@ -173,7 +173,8 @@ def sortie_upload(mission_dir: Path, vehicles: list[tuple[str, int]], timeout: f
 
 
 def start_mavproxy(port: int, cwd: Path) -> subprocess.Popen:
-    """MAVProxy headless on udpin:PORT, commands on stdin (see shared/peers)."""
+    """MAVProxy headless on udpin:PORT, commands on stdin, paced: a command given before the
+    link is up is lost."""
     env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
     return subprocess.Popen([str(MAVPROXY), f"--master=udpin:127.0.0.1:{port}", "--no-state"],
                             stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,

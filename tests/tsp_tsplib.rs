@@ -105,15 +105,12 @@ fn path_between_two_cities_of_eil51_keeps_its_ends() {
     assert!(sol.cost <= 1.03 * (426.0 - closing), "{}", sol.cost);
 }
 
-/// Every instance of the shared set parses with the size optima.csv gives. Skipped (with a
-/// message) only when ../shared is not beside the repository.
+/// Every instance of the benchmark set (bench/tsplib) parses with the size optima.csv gives.
 #[test]
-fn shared_instances_parse() {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/tsplib");
-    let Ok(csv) = std::fs::read_to_string(dir.join("optima.csv")) else {
-        eprintln!("skipped: {} not found", dir.display());
-        return;
-    };
+fn benchmark_instances_parse() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bench/tsplib");
+    let csv = std::fs::read_to_string(dir.join("optima.csv")).expect("bench/tsplib/optima.csv");
+    assert_eq!(csv.lines().count(), 9, "eight instances and a header");
     for line in csv.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
         let text = std::fs::read_to_string(dir.join(format!("{}.tsp", f[0]))).expect("listed file");
