@@ -14,7 +14,7 @@
 //! - Anything else (MAVSDK's `MissionRawServer`, other vehicles): nothing is assumed, every field
 //!   must come back as sent.
 
-use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavAutopilot, MavCmd};
+use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavAutopilot, MavCmd, MavMissionResult};
 
 /// How the mission transfers talk to a vehicle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -192,6 +192,18 @@ impl Autopilot {
     /// aborts instead and ArduPilot answers any request in any order.
     pub fn goes_back_on_older_requests(self) -> bool {
         matches!(self, Autopilot::Other(_))
+    }
+
+    /// Whether a MISSION_ACK `result` that reaches a download (before the vehicle's count when
+    /// `before_count`) is stale rather than the vehicle's answer to it. ERROR is what ArduPilot
+    /// answers an upload item that arrives once the upload is over
+    /// (`GCS_MAVLINK::handle_mission_item`): copies of the last items of an upload just before,
+    /// delayed or resent, answered while the read-back runs. ArduPilot refuses a download only
+    /// with DENIED and never aborts one, so from it an ERROR is always stale; before the count
+    /// no vehicle has anything of this download to refuse with ERROR.
+    pub fn stale_download_error(self, result: MavMissionResult, before_count: bool) -> bool {
+        result == MavMissionResult::MAV_MISSION_ERROR
+            && (before_count || self == Autopilot::ArduPilot)
     }
 
     /// The limit parameters this autopilot has (none known for others).

@@ -117,10 +117,7 @@ impl Transfer for Clear {
     }
 
     fn poll(&mut self) -> Status<()> {
-        match self.result.take() {
-            Some(r) => Status::Done(r),
-            None => Status::Busy,
-        }
+        Status::take(&mut self.result)
     }
 
     fn progress(&self) -> Progress {

@@ -326,10 +326,7 @@ impl Transfer for Probe {
     }
 
     fn poll(&mut self) -> Status<Facts> {
-        match self.result.take() {
-            Some(r) => Status::Done(r),
-            None => Status::Busy,
-        }
+        Status::take(&mut self.result)
     }
 
     fn progress(&self) -> Progress {
@@ -350,13 +347,7 @@ mod tests {
     use crate::link::sim::{self, Kind, LinkModel, VEHICLE, Vehicle, VehicleOptions};
 
     fn probe(kind: Kind, opts: VehicleOptions, link: LinkModel, seed: u64) -> (Facts, Duration) {
-        let autopilot = match kind {
-            Kind::ArduPilot => Autopilot::ArduPilot,
-            Kind::Px4 => Autopilot::Px4,
-            Kind::Mavsdk => {
-                Autopilot::Other(mavlink::dialects::common::MavAutopilot::MAV_AUTOPILOT_GENERIC)
-            }
-        };
+        let autopilot = kind.autopilot();
         let mut v = [Vehicle::new(VEHICLE, VehicleOptions { kind, ..opts })];
         let run = sim::run(
             Probe::new(VEHICLE, autopilot, Timing::default()),

@@ -55,6 +55,24 @@ pub struct VehicleOptions {
     pub home: Option<(i32, i32, i32)>,
     /// Parameters answered to PARAM_REQUEST_READ by name; others get no answer.
     pub params: Vec<(&'static str, f32)>,
+    /// MISSION_ACK ERRORs sent before the count in answer to the first MISSION_REQUEST_LIST:
+    /// ArduPilot's answers to late copies of the items of the upload just before.
+    pub stale_errors: usize,
+}
+
+impl VehicleOptions {
+    /// The vehicle side `kind` as its source has it, ArduPilot's answers included
+    /// (INVALID_SEQUENCE and nothing else for a wrong seq, MISSION_REQUEST, ERROR for an item
+    /// outside an upload).
+    pub fn like(kind: Kind) -> Self {
+        VehicleOptions {
+            kind,
+            quiet_invalid_sequence: true,
+            old_requests: kind == Kind::ArduPilot,
+            nack_idle_items: true,
+            ..Default::default()
+        }
+    }
 }
 
 /// An upload the vehicle receives.
@@ -116,12 +134,18 @@ impl Kind {
         }
     }
 
-    fn autopilot(self) -> MavAutopilot {
+    /// What its HEARTBEAT says.
+    fn heartbeat_autopilot(self) -> MavAutopilot {
         match self {
             Kind::ArduPilot => MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
             Kind::Px4 => MavAutopilot::MAV_AUTOPILOT_PX4,
             Kind::Mavsdk => MavAutopilot::MAV_AUTOPILOT_GENERIC,
         }
+    }
+
+    /// The autopilot a ground station takes it for.
+    pub fn autopilot(self) -> super::Autopilot {
+        super::Autopilot::from_heartbeat(self.heartbeat_autopilot())
     }
 }
 
@@ -365,6 +389,9 @@ impl Vehicle {
     }
 
     fn on_list(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
+        for _ in 0..std::mem::take(&mut self.opts.stale_errors) {
+            out.push(self.ack(MavMissionResult::MAV_MISSION_ERROR));
+        }
         if self.kind() != Kind::ArduPilot {
             self.sending = Some(Sending {
                 next: 0,
@@ -434,7 +461,7 @@ impl Vehicle {
             out.push(MavMessage::HEARTBEAT(HEARTBEAT_DATA {
                 custom_mode: 0,
                 mavtype: MavType::MAV_TYPE_FIXED_WING,
-                autopilot: self.kind().autopilot(),
+                autopilot: self.kind().heartbeat_autopilot(),
                 base_mode: MavModeFlag::empty(),
                 system_status: MavState::MAV_STATE_STANDBY,
                 mavlink_version: 3,
@@ -502,6 +529,17 @@ impl LinkModel {
             service: Duration::from_micros(85),
             stall: Some((150, Duration::from_millis(5))),
             loss,
+            ..Default::default()
+        }
+    }
+
+    /// `loss` each way, a tenth of the datagrams duplicated, up to 0.4 ms of jitter (which
+    /// reorders them).
+    pub fn lossy(loss: f64) -> Self {
+        LinkModel {
+            loss,
+            duplicate: 0.1,
+            jitter: Duration::from_micros(400),
             ..Default::default()
         }
     }

@@ -240,6 +240,16 @@ pub enum Status<T> {
     Done(Result<T, LinkError>),
 }
 
+impl<T> Status<T> {
+    /// A machine's result once it has one, handed out once (what every `poll` returns).
+    pub(crate) fn take(result: &mut Option<Result<T, LinkError>>) -> Self {
+        match result.take() {
+            Some(r) => Status::Done(r),
+            None => Status::Busy,
+        }
+    }
+}
+
 /// Progress of a transfer, for the progress line: items done out of total.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Progress {

@@ -167,8 +167,6 @@ pub struct Upload {
     /// When the count last went out, and its copies in this round.
     count_sent_at: Duration,
     count_copies: u32,
-    /// Copies of the wanted item since it was first asked for.
-    copies: u32,
     /// When the timer last resent the wanted item (to tell a spurious timeout).
     timer_resent_at: Option<Duration>,
     /// Every copy sent in this attempt, by seq, in order (copies are numbered from 1), and the
@@ -226,7 +224,6 @@ impl Upload {
             resent: vec![false; n],
             count_sent_at: Duration::ZERO,
             count_copies: 0,
-            copies: 0,
             timer_resent_at: None,
             copy_log: Vec::new(),
             latest_copy: vec![0; n],
@@ -302,9 +299,6 @@ impl Upload {
         self.latest_copy[i] = self.copy_log.len();
         self.sent_at[i] = Some(now);
         self.sent_end = self.sent_end.max(seq + 1);
-        if seq == self.wanted {
-            self.copies += 1;
-        }
     }
 
     /// Send the items after `next` up to the window past the wanted one.
@@ -419,7 +413,6 @@ impl Upload {
     fn take(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
         self.advance_pin(self.wanted, seq);
         self.wanted = seq;
-        self.copies = 0;
         self.last_progress = now;
         self.rto.reset_backoff();
         // The copy of `seq` went out before the latest copy of the item before, and the request
@@ -437,8 +430,6 @@ impl Upload {
         if self.next == seq {
             self.send_item(now, seq, out);
             self.next = seq + 1;
-        } else {
-            self.copies = 1;
         }
         self.fill(now, out);
     }
@@ -814,10 +805,7 @@ impl Transfer for Upload {
     }
 
     fn poll(&mut self) -> Status<UploadReport> {
-        match self.result.take() {
-            Some(r) => Status::Done(r),
-            None => Status::Busy,
-        }
+        Status::take(&mut self.result)
     }
 
     fn progress(&self) -> Progress {

@@ -188,10 +188,9 @@ impl Download {
     /// autopilot is a vehicle that does not take requests out of order (PX4 aborts so): the
     /// download goes again as the spec has it.
     fn on_refusal(&mut self, result: MavMissionResult, out: &mut Vec<MavMessage>) {
-        // ArduPilot refuses a download only with DENIED and never aborts one: its ERRORs
-        // answer items of the upload just before that arrive late (see `spec::download`).
-        if result == MavMissionResult::MAV_MISSION_ERROR
-            && (self.phase == Phase::List || self.autopilot == Autopilot::ArduPilot)
+        if self
+            .autopilot
+            .stale_download_error(result, self.phase == Phase::List)
         {
             return;
         }
@@ -379,10 +378,7 @@ impl Transfer for Download {
     }
 
     fn poll(&mut self) -> Status<Self::Output> {
-        match self.result.take() {
-            Some(r) => Status::Done(r),
-            None => Status::Busy,
-        }
+        Status::take(&mut self.result)
     }
 
     fn progress(&self) -> Progress {

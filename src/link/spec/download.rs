@@ -258,13 +258,10 @@ impl Download {
     }
 
     fn on_refusal(&mut self, now: Duration, result: MavMissionResult, out: &mut Vec<MavMessage>) {
-        // ERROR is what ArduPilot answers an upload item that arrives once the upload is over
-        // (`GCS_MAVLINK::handle_mission_item`): copies of the last items of an upload just
-        // before, delayed or resent, answered while this download runs. ArduPilot refuses a
-        // download only with DENIED and never aborts one, so from it an ERROR is always stale.
-        let stale = result == MavMissionResult::MAV_MISSION_ERROR
-            && (self.phase == Phase::List || self.autopilot == Autopilot::ArduPilot);
-        if stale {
+        if self
+            .autopilot
+            .stale_download_error(result, self.phase == Phase::List)
+        {
             return;
         }
         match self.phase {
@@ -403,10 +400,7 @@ impl Transfer for Download {
     }
 
     fn poll(&mut self) -> Status<Self::Output> {
-        match self.result.take() {
-            Some(r) => Status::Done(r),
-            None => Status::Busy,
-        }
+        Status::take(&mut self.result)
     }
 
     fn progress(&self) -> Progress {

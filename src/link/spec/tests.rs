@@ -5,40 +5,14 @@ use super::download::Download;
 use crate::link::sim::{self, Kind, LinkModel, VEHICLE, Vehicle, VehicleOptions};
 use crate::link::transfer::Timing;
 use crate::link::{Autopilot, LinkError, verify};
-use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavAutopilot, MavMessage};
+use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavMessage};
 use std::time::Duration;
 
 const KINDS: [Kind; 3] = [Kind::ArduPilot, Kind::Px4, Kind::Mavsdk];
 const LIMIT: Duration = Duration::from_secs(600);
 
-fn autopilot(kind: Kind) -> Autopilot {
-    match kind {
-        Kind::ArduPilot => Autopilot::ArduPilot,
-        Kind::Px4 => Autopilot::Px4,
-        Kind::Mavsdk => Autopilot::Other(MavAutopilot::MAV_AUTOPILOT_GENERIC),
-    }
-}
-
 fn vehicle(kind: Kind) -> Vehicle {
-    Vehicle::new(
-        VEHICLE,
-        VehicleOptions {
-            kind,
-            quiet_invalid_sequence: true,
-            nack_idle_items: true,
-            old_requests: kind == Kind::ArduPilot,
-            ..Default::default()
-        },
-    )
-}
-
-fn lossy(loss: f64) -> LinkModel {
-    LinkModel {
-        loss,
-        duplicate: 0.1,
-        jitter: Duration::from_micros(400),
-        ..Default::default()
-    }
+    Vehicle::new(VEHICLE, VehicleOptions::like(kind))
 }
 
 fn download(
@@ -49,7 +23,7 @@ fn download(
 ) -> (sim::Run<Vec<MISSION_ITEM_INT_DATA>>, Vehicle) {
     let mut v = [vehicle(kind)];
     v[0].mission = sim::mission(n);
-    let down = Download::new(VEHICLE, autopilot(kind), Timing::default());
+    let down = Download::new(VEHICLE, kind.autopilot(), Timing::default());
     let run = sim::run(down, &mut v, link, seed, LIMIT);
     let [v] = v;
     (run, v)
@@ -77,7 +51,7 @@ fn every_vehicle_side_is_read_back_whole_through_a_lossy_link() {
     let mut passes = 0;
     for kind in KINDS {
         for seed in 0..12 {
-            let (run, _) = download(kind, 200, lossy(0.2), seed);
+            let (run, _) = download(kind, 200, LinkModel::lossy(0.2), seed);
             let got = run
                 .result
                 .as_ref()
@@ -101,7 +75,7 @@ fn a_download_mavsdk_gives_up_on_is_started_again() {
     // items) that MAVSDK's vehicle side gives up on some downloads; each is started again.
     let mut aborted = 0;
     for seed in 0..8 {
-        let (run, v) = download(Kind::Mavsdk, 150, lossy(0.3), seed);
+        let (run, v) = download(Kind::Mavsdk, 150, LinkModel::lossy(0.3), seed);
         let got = run.result.unwrap_or_else(|e| panic!("seed {seed}: {e}"));
         verify::compare(&sim::mission(150), &got, sim::EXACT).unwrap();
         aborted += v.downloads_aborted;
@@ -142,7 +116,7 @@ fn a_pipelined_transfer_to_a_vehicle_that_does_not_take_it_hands_over_within_a_s
         let mut v = [vehicle(Kind::Px4)];
         v[0].mission = sim::mission(200);
         let down = pipelined::download::Download::new(VEHICLE, Autopilot::Px4, Timing::default());
-        let run = sim::run(down, &mut v, lossy(0.2), seed, LIMIT);
+        let run = sim::run(down, &mut v, LinkModel::lossy(0.2), seed, LIMIT);
         match run.result {
             Ok(got) => verify::compare(&sim::mission(200), &got, sim::EXACT)
                 .map(|_| ())
@@ -168,79 +142,27 @@ fn a_stale_error_after_an_upload_does_not_fail_the_read_back() {
     // copy of the upload's last items still on the way (six and more were seen with four
     // vehicles uploading at once on two cores).
     for pipelined in [false, true] {
-        let mut v = [vehicle(Kind::ArduPilot)];
+        let mut v = [Vehicle::new(
+            VEHICLE,
+            VehicleOptions {
+                stale_errors: 10,
+                ..VehicleOptions::like(Kind::ArduPilot)
+            },
+        )];
         v[0].mission = sim::mission(30);
         let link = LinkModel::default();
-        let stale = crate::link::transfer::ack(
-            crate::link::transfer::GCS,
-            mavlink::dialects::common::MavMissionResult::MAV_MISSION_ERROR,
-        );
         let got = if pipelined {
             let down = crate::link::pipelined::download::Download::new(
                 VEHICLE,
                 Autopilot::ArduPilot,
                 Timing::default(),
             );
-            sim::run(Stale::new(down, stale), &mut v, link, 1, LIMIT).result
+            sim::run(down, &mut v, link, 1, LIMIT).result
         } else {
             let down = Download::new(VEHICLE, Autopilot::ArduPilot, Timing::default());
-            sim::run(Stale::new(down, stale), &mut v, link, 1, LIMIT).result
+            sim::run(down, &mut v, link, 1, LIMIT).result
         };
         let got = got.unwrap_or_else(|e| panic!("pipelined {pipelined}: {e}"));
         verify::compare(&sim::mission(30), &got, sim::EXACT).unwrap();
-    }
-}
-
-/// A transfer that is fed ten stale vehicle answers right after it starts.
-struct Stale<T> {
-    inner: T,
-    stale: Vec<MavMessage>,
-}
-
-impl<T> Stale<T> {
-    fn new(inner: T, stale: MavMessage) -> Self {
-        Stale {
-            inner,
-            stale: vec![stale; 10],
-        }
-    }
-}
-
-impl<T: crate::link::transfer::Transfer> crate::link::transfer::Transfer for Stale<T> {
-    type Output = T::Output;
-    fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
-        self.inner.start(now, out);
-        for m in std::mem::take(&mut self.stale) {
-            let header = mavlink::MavHeader {
-                system_id: u32::from(VEHICLE.system),
-                component_id: VEHICLE.component,
-                sequence: 0,
-            };
-            self.inner.on_message(now, &header, &m, out);
-        }
-    }
-    fn on_message(
-        &mut self,
-        now: Duration,
-        header: &mavlink::MavHeader,
-        msg: &MavMessage,
-        out: &mut Vec<MavMessage>,
-    ) {
-        self.inner.on_message(now, header, msg, out)
-    }
-    fn on_tick(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
-        self.inner.on_tick(now, out)
-    }
-    fn deadline(&self) -> Duration {
-        self.inner.deadline()
-    }
-    fn poll(&mut self) -> crate::link::transfer::Status<Self::Output> {
-        self.inner.poll()
-    }
-    fn progress(&self) -> crate::link::Progress {
-        self.inner.progress()
-    }
-    fn retries(&self) -> u32 {
-        self.inner.retries()
     }
 }

@@ -10,15 +10,7 @@ const LIMIT: Duration = Duration::from_secs(300);
 const KINDS: [Kind; 3] = [Kind::ArduPilot, Kind::Px4, Kind::Mavsdk];
 
 fn vehicle(kind: Kind) -> VehicleOptions {
-    VehicleOptions {
-        kind,
-        // As ArduPilot: INVALID_SEQUENCE and nothing else, MISSION_REQUEST, ERROR for an item
-        // outside an upload.
-        quiet_invalid_sequence: true,
-        old_requests: kind == Kind::ArduPilot,
-        nack_idle_items: true,
-        ..Default::default()
-    }
+    VehicleOptions::like(kind)
 }
 
 fn paces() -> [(&'static str, Pace); 2] {
@@ -44,15 +36,6 @@ fn holds(v: &Vehicle, n: usize) {
     verify::compare(&sim::mission(n), &v.mission, sim::EXACT).unwrap();
 }
 
-fn lossy(loss: f64) -> LinkModel {
-    LinkModel {
-        loss,
-        duplicate: 0.1,
-        jitter: Duration::from_micros(400),
-        ..Default::default()
-    }
-}
-
 #[test]
 fn lossless_uploads_send_every_message_once() {
     for kind in KINDS {
@@ -76,7 +59,7 @@ fn every_vehicle_side_takes_a_mission_through_a_lossy_duplicating_reordering_lin
     for kind in KINDS {
         for (name, pace) in paces() {
             for seed in 0..10 {
-                let (run, v) = run(200, vehicle(kind), lossy(0.2), pace, seed);
+                let (run, v) = run(200, vehicle(kind), LinkModel::lossy(0.2), pace, seed);
                 if let Err(e) = &run.result {
                     panic!("{kind:?} {name} seed {seed}: {e}");
                 }
