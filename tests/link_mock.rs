@@ -2,50 +2,14 @@
 //! loopback. Each test starts its own mocks on free ports and checks what the mock ends up
 //! holding (its JSON dump), not just the exit code.
 
+mod link_common;
+
+use link_common::{LIMIT, Run, free_port, planned, root, setup, sortie};
 use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavCmd, MavFrame, MavMissionType};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::OnceLock;
-use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// Provision sitl/.venv once per test binary.
-fn setup() {
-    static DONE: OnceLock<()> = OnceLock::new();
-    DONE.get_or_init(|| {
-        let ok = Command::new("bash")
-            .arg(root().join("sitl/setup.sh"))
-            .status()
-            .is_ok_and(|s| s.success());
-        assert!(ok, "sitl/setup.sh failed");
-    });
-}
-
-/// A free UDP port for one mock, bound and released here and bound again a moment later by the
-/// mock or by sortie. Not from the kernel's ephemeral range (32768-60999): a port the kernel
-/// handed out for port 0 and got back is the next it may hand to another socket bound to port
-/// 0 (another test's, or a mock's own sending socket), and in CI two vehicles of one fleet
-/// were once given the same port so. Below that range, a counter shared by this process's
-/// tests hands each port out once, and the start depends on the process id so that two test
-/// processes rarely meet; a port someone else holds is skipped.
-fn free_port() -> u16 {
-    static NEXT: AtomicU32 = AtomicU32::new(0);
-    const FIRST: u32 = 20_000;
-    const SPAN: u32 = 12_000;
-    let start = std::process::id() % 1_200 * 10;
-    loop {
-        let n = NEXT.fetch_add(1, Ordering::Relaxed);
-        let port = u16::try_from(FIRST + (start + n) % SPAN).expect("below 32768");
-        if std::net::UdpSocket::bind(("127.0.0.1", port)).is_ok() {
-            return port;
-        }
-    }
-}
 
 struct Mock {
     child: Child,
@@ -124,41 +88,6 @@ impl Drop for Mock {
     fn drop(&mut self) {
         let _ = self.child.kill();
         let _ = self.child.wait();
-    }
-}
-
-struct Run {
-    code: i32,
-    stdout: String,
-    stderr: String,
-    seconds: f64,
-}
-
-/// Run `sortie ARGS`, killed after `limit`.
-fn sortie(args: &[&str], limit: Duration) -> Run {
-    let t0 = Instant::now();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_sortie"))
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("run sortie");
-    loop {
-        if let Ok(Some(_)) = child.try_wait() {
-            break;
-        }
-        if t0.elapsed() > limit {
-            let _ = child.kill();
-            panic!("sortie {args:?} ran longer than {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let out = child.wait_with_output().expect("output");
-    Run {
-        code: out.status.code().unwrap_or(-1),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-        seconds: t0.elapsed().as_secs_f64(),
     }
 }
 
@@ -296,34 +225,6 @@ fn assert_holds_from(dump: &Value, sent: &[MISSION_ITEM_INT_DATA], first: usize)
         assert_eq!(h["x"].as_i64(), Some(i64::from(s.x)), "seq {}", s.seq);
         assert_eq!(h["y"].as_i64(), Some(i64::from(s.y)), "seq {}", s.seq);
     }
-}
-
-const LIMIT: Duration = Duration::from_secs(60);
-
-/// A plan of `scenario` (a file of missions/) in a fresh directory: the directory and each
-/// sortie's id and mission as its `.waypoints` file holds it.
-fn planned(scenario: &str) -> (tempfile::TempDir, Vec<(String, Vec<MISSION_ITEM_INT_DATA>)>) {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path().join("plan");
-    let sc = root().join("missions").join(scenario);
-    let run = sortie(
-        &["plan", sc.to_str().unwrap(), "--out", d.to_str().unwrap()],
-        LIMIT,
-    );
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    let plan: Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join("plan.json")).unwrap()).unwrap();
-    let sorties = plan["sorties"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|s| {
-            let id = s["id"].as_str().unwrap().to_owned();
-            let text = std::fs::read_to_string(d.join(format!("{id}.waypoints"))).unwrap();
-            (id, sortie::formats::wpl::parse(&text).unwrap())
-        })
-        .collect();
-    (dir, sorties)
 }
 
 /// The mock flags that put a vehicle where `mission` takes off, with limits its airframe

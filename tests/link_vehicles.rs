@@ -6,6 +6,9 @@
 //! datagrams each way and duplicates and reorders 10 %. What the vehicle ends up holding (its
 //! own record) is compared with the file, field by field as the vehicle keeps them.
 
+mod link_common;
+
+use link_common::{Run, free_port, planned, root, setup, sortie};
 use mavlink::dialects::common::MISSION_ITEM_INT_DATA;
 use serde_json::Value;
 use sortie::link::Autopilot;
@@ -13,41 +16,17 @@ use sortie::link::storage;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::OnceLock;
-use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
-const LIMIT: Duration = Duration::from_secs(120);
+/// A lossy read-back from MAVSDK may take several passes.
+const SLOW: Duration = Duration::from_secs(120);
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+fn run(args: &[&str]) -> Run {
+    sortie(args, SLOW)
 }
 
 fn python() -> PathBuf {
     root().join("sitl/.venv/bin/python")
-}
-
-fn setup() {
-    static DONE: OnceLock<()> = OnceLock::new();
-    DONE.get_or_init(|| {
-        let ok = Command::new("bash")
-            .arg(root().join("sitl/setup.sh"))
-            .status()
-            .is_ok_and(|s| s.success());
-        assert!(ok, "sitl/setup.sh failed");
-    });
-}
-
-/// Ports below the kernel's ephemeral range, handed out once per process (see link_mock.rs).
-fn free_port() -> u16 {
-    static NEXT: AtomicU32 = AtomicU32::new(0);
-    let start = (std::process::id() % 1_200) * 10 + 6_000;
-    loop {
-        let n = NEXT.fetch_add(1, Ordering::Relaxed);
-        let port = u16::try_from(20_000 + (start + n) % 12_000).expect("below 32768");
-        if std::net::UdpSocket::bind(("127.0.0.1", port)).is_ok() {
-            return port;
-        }
-    }
 }
 
 /// A child process stopped with SIGTERM (so it writes its record) when dropped.
@@ -193,57 +172,14 @@ fn vehicle(
     (procs, ours, dump)
 }
 
-struct Run {
-    code: i32,
-    stdout: String,
-    stderr: String,
-}
-
-fn sortie(args: &[&str]) -> Run {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_sortie"))
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("run sortie");
-    let t0 = Instant::now();
-    while child.try_wait().ok().flatten().is_none() {
-        if t0.elapsed() > LIMIT {
-            let _ = child.kill();
-            panic!("sortie {args:?} ran longer than {LIMIT:?}");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let out = child.wait_with_output().expect("output");
-    Run {
-        code: out.status.code().unwrap_or(-1),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
-}
-
-/// The paper plan, once per test binary: its directory and its shortest relay sortie.
+/// The paper plan, once per test binary: its directory and its shortest sortie (a relay's).
 fn plan() -> &'static (tempfile::TempDir, String, Vec<MISSION_ITEM_INT_DATA>) {
     static PLAN: OnceLock<(tempfile::TempDir, String, Vec<MISSION_ITEM_INT_DATA>)> =
         OnceLock::new();
     PLAN.get_or_init(|| {
-        let dir = tempfile::tempdir().unwrap();
-        let out = dir.path().join("plan");
-        let sc = root().join("missions/paper.toml");
-        let run = sortie(&["plan", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-        assert_eq!(run.code, 0, "{}", run.stderr);
-        let plan: Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
-        let mut best: Option<(String, Vec<MISSION_ITEM_INT_DATA>)> = None;
-        for s in plan["sorties"].as_array().unwrap() {
-            let id = s["id"].as_str().unwrap().to_owned();
-            let text = std::fs::read_to_string(out.join(format!("{id}.waypoints"))).unwrap();
-            let items = sortie::formats::wpl::parse(&text).unwrap();
-            if best.as_ref().is_none_or(|(_, b)| items.len() < b.len()) {
-                best = Some((id, items));
-            }
-        }
-        let (id, items) = best.unwrap();
+        let (dir, mut sorties) = planned("paper.toml");
+        sorties.sort_by_key(|(_, items)| items.len());
+        let (id, items) = sorties.swap_remove(0);
         (dir, id, items)
     })
 }
@@ -324,7 +260,7 @@ fn round_trip(side: Side, sysid: u8, faults: &[&str]) {
     let f = fleet.to_str().unwrap();
     let label = format!("{side:?} {faults:?}");
 
-    let up = sortie(&["upload", p, "--fleet", f, "--verify"]);
+    let up = run(&["upload", p, "--fleet", f, "--verify"]);
     assert_eq!(up.code, 0, "{label}\n{}\n{}", up.stdout, up.stderr);
     assert!(
         up.stdout.contains("uploaded, verified"),
@@ -340,7 +276,7 @@ fn round_trip(side: Side, sysid: u8, faults: &[&str]) {
 
     let back = tmp.path().join("back.waypoints");
     let sys = sysid.to_string();
-    let down = sortie(&[
+    let down = run(&[
         "download",
         "--connect",
         &url,
@@ -359,10 +295,10 @@ fn round_trip(side: Side, sysid: u8, faults: &[&str]) {
     sortie::link::verify::compare(&sent, &back_items, autopilot)
         .unwrap_or_else(|e| panic!("{label}: {e}"));
 
-    let clear = sortie(&["clear", "--connect", &url, "--sysid", &sys]);
+    let clear = run(&["clear", "--connect", &url, "--sysid", &sys]);
     assert_eq!(clear.code, 0, "{label}\n{}", clear.stderr);
     // A clear, then an upload, right after a read-back: the vehicle is not left busy.
-    let again = sortie(&["upload", p, "--fleet", f]);
+    let again = run(&["upload", p, "--fleet", f]);
     assert_eq!(again.code, 0, "{label}\n{}\n{}", again.stdout, again.stderr);
 
     // Stop the vehicle (and relay) so that the record is final.
