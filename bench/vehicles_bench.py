@@ -17,9 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import re
-import socket
 import statistics
 import subprocess
 import sys
@@ -27,25 +25,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from upload_bench import free_port  # noqa: E402  (the same dir: below the ephemeral range)
+
 ROOT = Path(__file__).resolve().parent.parent
 PY = ROOT / "sitl/.venv/bin/python"
 SORTIE = ROOT / "target/release/sortie"
 HOME = (-35.363262, 149.165237, 584.0)
-
-_next = 24000 + os.getpid() % 4000
-
-
-def free_port() -> int:
-    global _next
-    while True:
-        _next += 1
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-            try:
-                s.bind(("127.0.0.1", _next))
-            except OSError:
-                continue
-            return _next
-
 
 def write_mission(path: Path, n: int) -> None:
     """Home, take-off, waypoints with a speed change now and then, RTL: as a sortie's."""

@@ -26,6 +26,7 @@ from typing import Any, Optional
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from sortie_sitl.config import parse_home, parse_param  # noqa: E402
 from sortie_sitl.dump import write_json_atomic  # noqa: E402
 from sortie_sitl.link import LinkError, parse_url  # noqa: E402
 
@@ -57,36 +58,6 @@ class _Parser(argparse.ArgumentParser):
         fail(message)
 
 
-def _home(text: str) -> tuple[float, float, float]:
-    parts = text.split(",")
-    if len(parts) != 3:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected LAT,LON,ALT_AMSL")
-    try:
-        lat, lon, alt = (float(p) for p in parts)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: not numbers") from None
-    if not (-90 <= lat <= 90 and -180 <= lon <= 180):
-        raise argparse.ArgumentTypeError(f"{text!r}: latitude/longitude out of range")
-    return lat, lon, alt
-
-
-def _param(text: str) -> tuple[str, Any]:
-    name, sep, value = text.partition("=")
-    name = name.strip()
-    if not sep or not name:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=VALUE")
-    if len(name) > 16:
-        raise argparse.ArgumentTypeError(f"{text!r}: a MAVLink parameter name has at most 16 characters")
-    try:
-        return name, int(value)
-    except ValueError:
-        pass
-    try:
-        return name, float(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: value is neither an integer nor a number") from None
-
-
 def _sysid(text: str) -> int:
     try:
         v = int(text)
@@ -109,9 +80,9 @@ def parse_args(argv: Optional[list[str]] = None) -> argparse.Namespace:
     p.add_argument("--sysid", type=_sysid, required=True, help="MAVLink system id (1..255); component 1")
     p.add_argument("--link", required=True,
                    help="udpout:HOST:PORT (send to a GCS listening there) or udpin:HOST:PORT (listen)")
-    p.add_argument("--home", type=_home, default=_home(DEFAULT_HOME),
+    p.add_argument("--home", type=parse_home, default=parse_home(DEFAULT_HOME),
                    help=f"home LAT,LON,ALT_AMSL (default {DEFAULT_HOME}), published by the telemetry server")
-    p.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
+    p.add_argument("--param", type=parse_param, action="append", default=[], metavar="NAME=VALUE",
                    help="a parameter served by the param server (an integer value makes an int32 "
                         "parameter, anything else a float); repeatable")
     p.add_argument("--mav-type", type=_mav_type, default=None,
@@ -278,11 +249,11 @@ class MavsdkVehicle:
         self.mission_server.subscribe_clear_all(self._on_clear_all)
         self.mission_server.subscribe_current_item_changed(self._on_current_item)
         self.param_server = ParamServer(sc)
-        for name, value in args.param:
-            if isinstance(value, int):
-                self.param_server.provide_param_int(name, value)
+        for o in args.param:
+            if o.integer:
+                self.param_server.provide_param_int(o.name, int(o.value))
             else:
-                self.param_server.provide_param_float(name, value)
+                self.param_server.provide_param_float(o.name, o.value)
         self.telemetry_server = TelemetryServer(sc)
         # Once: MAVSDK keeps it and answers MAV_CMD_REQUEST_MESSAGE(HOME_POSITION) with it.
         self._publish_home()
@@ -343,8 +314,9 @@ class MavsdkVehicle:
 
     def _home_position(self):
         from mavsdk.plugins.telemetry_server import Position
-        lat, lon, alt = self.args.home
-        return Position(latitude_deg=lat, longitude_deg=lon, absolute_altitude_m=alt, relative_altitude_m=0.0)
+        h = self.args.home
+        return Position(latitude_deg=h.lat, longitude_deg=h.lon, absolute_altitude_m=h.alt_amsl,
+                        relative_altitude_m=0.0)
 
     def _publish_home(self) -> None:
         self.telemetry_server.publish_home(self._home_position())
@@ -403,8 +375,8 @@ class MavsdkVehicle:
                 "incoming_results": dict(sorted(self.incoming_results.items())),
                 "clears": self.clears,
                 "current_seq": self.current_seq,
-                "home": list(self.args.home),
-                "params": {n: v for n, v in self.args.param},
+                "home": [self.args.home.lat, self.args.home.lon, self.args.home.alt_amsl],
+                "params": {o.name: int(o.value) if o.integer else o.value for o in self.args.param},
                 "heartbeats_sent": self.heartbeats_sent,
                 "hung": self.hung,
                 "sent": dict(sorted(self.sent.items())),

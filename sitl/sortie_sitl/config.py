@@ -104,14 +104,14 @@ def _nack(text: str) -> Nack:
     return Nack(seq, result, times)
 
 
-def _param(text: str) -> params.Override:
+def parse_param(text: str) -> params.Override:
     try:
         return params.parse_override(text)
     except params.ParamError as e:
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
-def _home(text: str) -> Home:
+def parse_home(text: str) -> Home:
     parts = text.split(",")
     if len(parts) != 3:
         raise argparse.ArgumentTypeError(f"{text!r}: expected LAT,LON,ALT_AMSL")
@@ -132,12 +132,12 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--sysid", type=int, required=True, help="MAVLink system id (1..255)")
     g.add_argument("--autopilot", choices=AUTOPILOTS, default="ardupilot",
                    help="whose protocol, storage, parameters and heartbeat to imitate (default ardupilot)")
-    g.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
+    g.add_argument("--param", type=parse_param, action="append", default=[], metavar="NAME=VALUE",
                    help="set a parameter's value, or add a parameter (repeatable)")
     g.add_argument("--link", required=True,
                    help="udpout:HOST:PORT (send to a GCS listening there, the SITL layout) "
                         "or udpin:HOST:PORT (listen; replies go to the last sender)")
-    g.add_argument("--home", type=_home, default=_home(DEFAULT_HOME),
+    g.add_argument("--home", type=parse_home, default=parse_home(DEFAULT_HOME),
                    help=f"home LAT,LON,ALT_AMSL (default {DEFAULT_HOME})")
     g.add_argument("--ready-file", help="written (atomically) once the mock is serving")
     g.add_argument("--dump", help="JSON record of the held mission, written on changes, SIGUSR1 and exit")
