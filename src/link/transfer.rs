@@ -125,8 +125,9 @@ impl Rto {
     }
 
     /// An estimator that doubles the timeout from the first unanswered resend, as RFC 6298
-    /// does: for transfers whose vehicle counts our resends against a budget (MAVSDK serves one
-    /// download item five times) or simply has to work through them.
+    /// does: for the spec-paced upload, whose vehicle has to take or reject every copy. The
+    /// downloads keep the free resends: a lost request costs nothing on the vehicle's side,
+    /// and the spec download starts a new pass when MAVSDK's budget of five answers is spent.
     pub(crate) fn doubling(timing: Timing) -> Self {
         Rto {
             free_resends: 0,

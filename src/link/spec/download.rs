@@ -11,7 +11,8 @@
 //!
 //! What the spec leaves open, and how it is read here:
 //! - **Re-requests.** Only the wanted item is asked for again, after the retransmit timeout
-//!   measured on the link (doubling while unanswered, never past the spec's 250 ms for items).
+//!   measured on the link (doubling after the first two unanswered resends, never past the
+//!   spec's 250 ms for items).
 //! - **Aborted passes.** MAVSDK gives up silently on the sixth request of one item (its
 //!   retries, five sends), and PX4 aborts on a stale request that a link duplicated and
 //!   delayed. Either way the vehicle no longer answers: the download starts a new pass (a

@@ -9,10 +9,6 @@ use mavlink::dialects::common::{HEARTBEAT_DATA, MISSION_REQUEST_INT_DATA};
 const LIMIT: Duration = Duration::from_secs(300);
 const KINDS: [Kind; 3] = [Kind::ArduPilot, Kind::Px4, Kind::Mavsdk];
 
-fn vehicle(kind: Kind) -> VehicleOptions {
-    VehicleOptions::like(kind)
-}
-
 fn paces() -> [(&'static str, Pace); 2] {
     [("spec", Pace::spec()), ("pipelined", Pace::pipelined(8))]
 }
@@ -40,7 +36,13 @@ fn holds(v: &Vehicle, n: usize) {
 fn lossless_uploads_send_every_message_once() {
     for kind in KINDS {
         for (name, pace) in paces() {
-            let (run, v) = run(100, vehicle(kind), LinkModel::default(), pace, 1);
+            let (run, v) = run(
+                100,
+                VehicleOptions::like(kind),
+                LinkModel::default(),
+                pace,
+                1,
+            );
             let report = run.result.as_ref().unwrap();
             assert_eq!((report.retries, report.restarts), (0, 0), "{kind:?} {name}");
             holds(&v, 100);
@@ -59,7 +61,13 @@ fn every_vehicle_side_takes_a_mission_through_a_lossy_duplicating_reordering_lin
     for kind in KINDS {
         for (name, pace) in paces() {
             for seed in 0..10 {
-                let (run, v) = run(200, vehicle(kind), LinkModel::lossy(0.2), pace, seed);
+                let (run, v) = run(
+                    200,
+                    VehicleOptions::like(kind),
+                    LinkModel::lossy(0.2),
+                    pace,
+                    seed,
+                );
                 if let Err(e) = &run.result {
                     panic!("{kind:?} {name} seed {seed}: {e}");
                 }
@@ -76,7 +84,7 @@ fn pipelining_pays_on_a_vehicle_far_away_and_a_loss_costs_it_little() {
         latency: Duration::from_millis(20),
         ..Default::default()
     };
-    let ardupilot = vehicle(Kind::ArduPilot);
+    let ardupilot = VehicleOptions::like(Kind::ArduPilot);
     let (spec, _) = run(200, ardupilot.clone(), far, Pace::spec(), 1);
     let (pipe, v) = run(200, ardupilot.clone(), far, Pace::pipelined(8), 1);
     holds(&v, 200);
@@ -115,7 +123,7 @@ fn a_vehicle_that_stalls_is_not_flooded_with_copies() {
     };
     for (name, pace) in paces() {
         for seed in 0..3 {
-            let (run, v) = run(479, vehicle(Kind::ArduPilot), link, pace, seed);
+            let (run, v) = run(479, VehicleOptions::like(Kind::ArduPilot), link, pace, seed);
             run.result.as_ref().unwrap();
             holds(&v, 479);
             let per_item = run.items_sent() as f64 / 479.0;
@@ -142,7 +150,7 @@ fn a_link_that_loses_most_messages_is_not_flooded() {
     };
     for (name, pace) in paces() {
         for seed in 0..3 {
-            let (run, v) = run(100, vehicle(Kind::ArduPilot), link, pace, seed);
+            let (run, v) = run(100, VehicleOptions::like(Kind::ArduPilot), link, pace, seed);
             let per_item = run.items_sent() as f64 / 100.0;
             assert!(
                 per_item < 20.0,
@@ -163,7 +171,7 @@ fn a_lost_final_ack_is_recovered_on_every_vehicle_side() {
                 drop_accepted: 1,
                 ..Default::default()
             };
-            let (run, v) = run(20, vehicle(kind), link, pace, 3);
+            let (run, v) = run(20, VehicleOptions::like(kind), link, pace, 3);
             if let Err(e) = &run.result {
                 panic!("{kind:?} {name}: {e}");
             }
@@ -176,7 +184,7 @@ fn a_lost_final_ack_is_recovered_on_every_vehicle_side() {
 fn nack_no_space_and_silence_are_named() {
     let nack = VehicleOptions {
         nack: Some((5, MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME)),
-        ..vehicle(Kind::ArduPilot)
+        ..VehicleOptions::like(Kind::ArduPilot)
     };
     let (r, _) = run(10, nack, LinkModel::default(), Pace::pipelined(8), 1);
     assert!(
@@ -186,13 +194,13 @@ fn nack_no_space_and_silence_are_named() {
     );
     let full = VehicleOptions {
         max_items: Some(5),
-        ..vehicle(Kind::ArduPilot)
+        ..VehicleOptions::like(Kind::ArduPilot)
     };
     let (r, _) = run(10, full, LinkModel::default(), Pace::spec(), 1);
     assert!(matches!(r.result, Err(LinkError::NoSpace { count: 10 })));
     let silent = VehicleOptions {
         silent_after: Some(3),
-        ..vehicle(Kind::Px4)
+        ..VehicleOptions::like(Kind::Px4)
     };
     let (r, _) = run(10, silent, LinkModel::default(), Pace::spec(), 1);
     match r.result {
@@ -208,7 +216,7 @@ fn nack_no_space_and_silence_are_named() {
 fn busy_at_boot_is_retried() {
     let busy = VehicleOptions {
         busy_for: Duration::from_secs(1),
-        ..vehicle(Kind::ArduPilot)
+        ..VehicleOptions::like(Kind::ArduPilot)
     };
     let (r, v) = run(10, busy, LinkModel::default(), Pace::pipelined(8), 1);
     r.result.unwrap();
@@ -225,8 +233,8 @@ fn other_vehicles_traffic_never_steers_the_upload() {
     // Both vehicles hear our messages (a shared link) and the other one, not filtering by
     // target, answers too.
     let mut v = [
-        Vehicle::new(VEHICLE, vehicle(Kind::ArduPilot)),
-        Vehicle::new(other, vehicle(Kind::ArduPilot)),
+        Vehicle::new(VEHICLE, VehicleOptions::like(Kind::ArduPilot)),
+        Vehicle::new(other, VehicleOptions::like(Kind::ArduPilot)),
     ];
     let up = Upload::new(VEHICLE, &items, Timing::default(), Pace::pipelined(8)).unwrap();
     let run = sim::run(up, &mut v, LinkModel::default(), 1, LIMIT);
