@@ -238,26 +238,7 @@ pub fn parse(text: &str) -> Result<Vec<MISSION_ITEM_INT_DATA>, QgcPlanError> {
 mod tests {
     use super::*;
 
-    fn item(
-        seq: u16,
-        frame: MavFrame,
-        command: MavCmd,
-        x: i32,
-        y: i32,
-        z: f32,
-    ) -> MISSION_ITEM_INT_DATA {
-        MISSION_ITEM_INT_DATA {
-            seq,
-            frame,
-            command,
-            x,
-            y,
-            z,
-            autocontinue: 1,
-            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-            ..Default::default()
-        }
-    }
+    use crate::formats::test_item as item;
 
     #[test]
     fn what_is_written_reads_back_as_the_same_items() {

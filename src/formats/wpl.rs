@@ -183,30 +183,11 @@ pub fn parse(text: &str) -> Result<Vec<MISSION_ITEM_INT_DATA>, WplError> {
 mod tests {
     use super::*;
 
-    fn item(
-        seq: u16,
-        frame: MavFrame,
-        command: MavCmd,
-        x: i32,
-        y: i32,
-        z: f32,
-    ) -> MISSION_ITEM_INT_DATA {
-        MISSION_ITEM_INT_DATA {
-            seq,
-            frame,
-            command,
-            x,
-            y,
-            z,
-            autocontinue: 1,
-            param1: 15.5,
-            ..Default::default()
-        }
-    }
+    use crate::formats::test_item as item;
 
     #[test]
     fn round_trip_is_exact() {
-        let items = vec![
+        let mut items = vec![
             item(
                 0,
                 MavFrame::MAV_FRAME_GLOBAL,
@@ -240,6 +221,10 @@ mod tests {
                 1500.0,
             ),
         ];
+        // A fraction in a parameter column, to see it written and read back exactly.
+        for it in &mut items {
+            it.param1 = 15.5;
+        }
         let text = write(&items);
         assert!(text.starts_with("QGC WPL 110\n"));
         for row in text.lines().skip(1) {
