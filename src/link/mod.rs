@@ -9,6 +9,7 @@
 pub mod autopilot;
 pub mod clear;
 pub mod conn;
+mod download;
 mod error;
 pub mod fleet;
 pub mod pipelined;

@@ -17,9 +17,9 @@
 
 use crate::link::LinkError;
 use crate::link::autopilot::Autopilot;
-use crate::link::spec::download::FINAL_ACKS;
+use crate::link::download::{self, Answer};
 use crate::link::transfer::{
-    FIRST_COPIES, Peer, Progress, Rto, Status, Timing, Transfer, ack, for_us, from_peer, is_mission,
+    FIRST_COPIES, Peer, Progress, Rto, Status, Timing, Transfer, ack, from_peer,
 };
 use mavlink::MavHeader;
 use mavlink::dialects::common::{
@@ -226,11 +226,8 @@ impl Download {
     }
 
     fn finish(&mut self, out: &mut Vec<MavMessage>) {
-        let done = ack(self.peer, MavMissionResult::MAV_MISSION_ACCEPTED);
-        out.extend(std::iter::repeat_n(done, FINAL_ACKS));
         self.phase = Phase::Done;
-        let items = self.items.iter().flatten().cloned().collect();
-        self.result = Some(Ok(items));
+        self.result = Some(Ok(download::finish(self.peer, &self.items, out)));
     }
 
     fn fail(&mut self, error: LinkError) {
@@ -259,17 +256,13 @@ impl Transfer for Download {
             return;
         }
         self.heard_since_item = true;
-        match msg {
-            MavMessage::MISSION_COUNT(c)
-                if self.phase == Phase::List
-                    && for_us(c.target_system, c.target_component)
-                    && is_mission(c.mission_type) =>
-            {
+        match download::answer(msg) {
+            Some(Answer::Count(count)) if self.phase == Phase::List => {
                 if self.list_sends == 1 {
                     self.rto.sample(now - self.list_sent_at);
                 }
                 self.last_progress = now;
-                let n = usize::from(c.count);
+                let n = usize::from(count);
                 if n == 0 {
                     return self.finish(out);
                 }
@@ -279,11 +272,7 @@ impl Transfer for Download {
                 self.phase = Phase::Items;
                 self.fill_window(now, out);
             }
-            MavMessage::MISSION_ITEM_INT(it)
-                if self.phase == Phase::Items
-                    && for_us(it.target_system, it.target_component)
-                    && is_mission(it.mission_type) =>
-            {
+            Some(Answer::Item(it)) if self.phase == Phase::Items => {
                 let i = usize::from(it.seq);
                 if i >= self.items.len() || self.items[i].is_some() {
                     return;
@@ -306,14 +295,7 @@ impl Transfer for Download {
                 self.on_arrival(now, it.seq, out);
                 self.fill_window(now, out);
             }
-            MavMessage::MISSION_ACK(a)
-                if for_us(a.target_system, a.target_component)
-                    && is_mission(a.mission_type)
-                    && a.mavtype != MavMissionResult::MAV_MISSION_ACCEPTED
-                    && a.mavtype != MavMissionResult::MAV_MISSION_INVALID_SEQUENCE =>
-            {
-                self.on_refusal(a.mavtype, out)
-            }
+            Some(Answer::Refusal(r)) => self.on_refusal(r, out),
             _ => {}
         }
     }
@@ -327,12 +309,7 @@ impl Transfer for Download {
                 Phase::List => "MISSION_REQUEST_LIST was never answered".to_owned(),
                 _ => {
                     let missing = self.items.iter().position(|i| i.is_none()).unwrap_or(0);
-                    format!(
-                        "item {missing} of {} never arrived ({} of {} received)",
-                        self.items.len(),
-                        self.received,
-                        self.items.len()
-                    )
+                    download::never_arrived(missing, &self.items)
                 }
             };
             out.push(ack(

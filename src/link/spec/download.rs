@@ -30,14 +30,13 @@
 //!   copy of an item of the upload just before — and is ignored; other refusals of the list
 //!   request (DENIED while the vehicle receives an upload) are asked again on the timer, and
 //!   refusals of several requests in a row end the download.
-//! - **The final ACK** goes [`FINAL_ACKS`] times: PX4 stays busy for 5 s after a download
+//! - **The final ACK** goes [`FINAL_ACKS`](crate::link::download::FINAL_ACKS) times: PX4 stays busy for 5 s after a download
 //!   unless it gets one, and then refuses a clear or an upload.
 
 use crate::link::LinkError;
 use crate::link::autopilot::Autopilot;
-use crate::link::transfer::{
-    Heard, Peer, Progress, Rto, Status, Timing, Transfer, ack, for_us, from_peer, is_mission,
-};
+use crate::link::download::{self, Answer};
+use crate::link::transfer::{Heard, Peer, Progress, Rto, Status, Timing, Transfer, ack, from_peer};
 use mavlink::MavHeader;
 use mavlink::dialects::common::{
     MISSION_ITEM_INT_DATA, MISSION_REQUEST_INT_DATA, MISSION_REQUEST_LIST_DATA, MavMessage,
@@ -56,9 +55,6 @@ const PASS_REQUESTS: u32 = 12;
 /// tenth of those past the next request aborts 1 % of requests, and a 199-item pass then
 /// completes one time in seven.
 const PASSES_PER_RETRY: u32 = 4;
-
-/// Copies of the final MISSION_ACK: at 20 % loss all three are lost with 0.8 %.
-pub(crate) const FINAL_ACKS: usize = 3;
 
 /// The spec's timeout for items while actively requesting them.
 const ITEM_TIMEOUT: Duration = Duration::from_millis(250);
@@ -197,11 +193,8 @@ impl Download {
     }
 
     fn finish(&mut self, out: &mut Vec<MavMessage>) {
-        let done = ack(self.peer, MavMissionResult::MAV_MISSION_ACCEPTED);
-        out.extend(std::iter::repeat_n(done, FINAL_ACKS));
         self.phase = Phase::Done;
-        let items = self.items.iter().flatten().cloned().collect();
-        self.result = Some(Ok(items));
+        self.result = Some(Ok(download::finish(self.peer, &self.items, out)));
     }
 
     fn fail(&mut self, error: LinkError) {
@@ -294,15 +287,7 @@ impl Download {
                 Some(r) => format!("MISSION_REQUEST_LIST was refused ({r:?})"),
                 None => "MISSION_REQUEST_LIST was never answered".to_owned(),
             },
-            _ => {
-                let received = self.items.iter().flatten().count();
-                format!(
-                    "item {} of {} never arrived ({received} of {} received)",
-                    self.wanted,
-                    self.items.len(),
-                    self.items.len()
-                )
-            }
+            _ => download::never_arrived(usize::from(self.wanted), &self.items),
         };
         out.push(ack(
             self.peer,
@@ -337,36 +322,17 @@ impl Transfer for Download {
         if self.heard.note(now, header.sequence) && self.phase == Phase::Items {
             return self.new_pass(now, "the vehicle rebooted", out);
         }
-        match msg {
-            MavMessage::MISSION_COUNT(c)
-                if self.phase == Phase::List
-                    && for_us(c.target_system, c.target_component)
-                    && is_mission(c.mission_type) =>
+        match download::answer(msg) {
+            Some(Answer::Count(n)) if self.phase == Phase::List => self.on_count(now, n, out),
+            Some(Answer::Item(it)) if self.phase == Phase::Items => self.on_item(now, it, out),
+            Some(Answer::Refusal(MavMissionResult::MAV_MISSION_OPERATION_CANCELLED))
+                if self.phase == Phase::Items =>
             {
-                self.on_count(now, c.count, out)
+                self.fail(LinkError::Cancelled {
+                    during: format!("the download (item {})", self.wanted),
+                })
             }
-            MavMessage::MISSION_ITEM_INT(it)
-                if self.phase == Phase::Items
-                    && for_us(it.target_system, it.target_component)
-                    && is_mission(it.mission_type) =>
-            {
-                self.on_item(now, it, out)
-            }
-            MavMessage::MISSION_ACK(a)
-                if for_us(a.target_system, a.target_component)
-                    && is_mission(a.mission_type)
-                    && a.mavtype != MavMissionResult::MAV_MISSION_ACCEPTED
-                    && a.mavtype != MavMissionResult::MAV_MISSION_INVALID_SEQUENCE =>
-            {
-                if a.mavtype == MavMissionResult::MAV_MISSION_OPERATION_CANCELLED
-                    && self.phase == Phase::Items
-                {
-                    return self.fail(LinkError::Cancelled {
-                        during: format!("the download (item {})", self.wanted),
-                    });
-                }
-                self.on_refusal(now, a.mavtype, out)
-            }
+            Some(Answer::Refusal(r)) => self.on_refusal(now, r, out),
             _ => {}
         }
     }
