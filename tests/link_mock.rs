@@ -4,15 +4,16 @@
 
 mod link_common;
 
-use link_common::{LIMIT, Run, free_port, planned, root, setup, sortie};
+use link_common::{LIMIT, Proc, Run, free_port, planned, root, setup, sortie};
 use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavCmd, MavFrame, MavMissionType};
 use serde_json::Value;
+use std::ffi::OsString;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Command;
+use std::time::Duration;
 
 struct Mock {
-    child: Child,
+    proc: Proc,
     dump: PathBuf,
     _dir: tempfile::TempDir,
 }
@@ -37,29 +38,18 @@ impl Mock {
         let dir = tempfile::tempdir().expect("tempdir");
         let dump = dir.path().join("dump.json");
         let ready = dir.path().join("ready.json");
-        let child = Command::new(root().join("sitl/.venv/bin/python"))
-            .arg(root().join("sitl/mock_autopilot.py"))
-            .args(["--sysid", &sysid.to_string(), "--link", &theirs])
-            .arg("--dump")
-            .arg(&dump)
-            .arg("--ready-file")
-            .arg(&ready)
-            .args(extra)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("start mock");
-        let t0 = Instant::now();
-        while !ready.exists() {
-            assert!(
-                t0.elapsed() < Duration::from_secs(20),
-                "mock {sysid} never became ready"
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        let mut args: Vec<OsString> = vec![root().join("sitl/mock_autopilot.py").into()];
+        args.extend(
+            ["--sysid", &sysid.to_string(), "--link", &theirs, "--dump"].map(OsString::from),
+        );
+        args.push(dump.clone().into());
+        args.push("--ready-file".into());
+        args.push(ready.clone().into());
+        args.extend(extra.iter().map(OsString::from));
+        let proc = Proc::start(&args, &ready);
         (
             Mock {
-                child,
+                proc,
                 dump,
                 _dir: dir,
             },
@@ -69,25 +59,9 @@ impl Mock {
 
     /// Stop the mock (SIGTERM, so it writes its final dump) and read the dump.
     fn finish(mut self) -> Value {
-        let _ = Command::new("kill")
-            .args(["-TERM", &self.child.id().to_string()])
-            .status();
-        let t0 = Instant::now();
-        while t0.elapsed() < Duration::from_secs(5) {
-            if let Ok(Some(_)) = self.child.try_wait() {
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        self.proc.stop();
         let text = std::fs::read_to_string(&self.dump).expect("dump");
         serde_json::from_str(&text).expect("dump json")
-    }
-}
-
-impl Drop for Mock {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
     }
 }
 

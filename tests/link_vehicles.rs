@@ -8,75 +8,21 @@
 
 mod link_common;
 
-use link_common::{Run, free_port, planned, root, setup, sortie};
+use link_common::{Proc, Run, free_port, planned, root, setup, sortie};
 use mavlink::dialects::common::MISSION_ITEM_INT_DATA;
 use serde_json::Value;
 use sortie::link::Autopilot;
 use sortie::link::storage;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+
 use std::sync::OnceLock;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// A lossy read-back from MAVSDK may take several passes.
 const SLOW: Duration = Duration::from_secs(120);
 
 fn run(args: &[&str]) -> Run {
     sortie(args, SLOW)
-}
-
-fn python() -> PathBuf {
-    root().join("sitl/.venv/bin/python")
-}
-
-/// A child process stopped with SIGTERM (so it writes its record) when dropped.
-struct Proc {
-    child: Child,
-}
-
-impl Proc {
-    fn start(args: &[String], ready: &Path) -> Proc {
-        let child = Command::new(python())
-            .args(args)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("start");
-        let t0 = Instant::now();
-        while !ready.exists() {
-            assert!(
-                t0.elapsed() < Duration::from_secs(30),
-                "{args:?} never became ready"
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        Proc { child }
-    }
-
-    fn stop(&mut self) {
-        if let Ok(Some(_)) = self.child.try_wait() {
-            return;
-        }
-        let _ = Command::new("kill")
-            .args(["-TERM", &self.child.id().to_string()])
-            .stderr(Stdio::null())
-            .status();
-        let t0 = Instant::now();
-        while t0.elapsed() < Duration::from_secs(10) {
-            if let Ok(Some(_)) = self.child.try_wait() {
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        let _ = self.child.kill();
-    }
-}
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        self.stop();
-        let _ = self.child.wait();
-    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]

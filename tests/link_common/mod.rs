@@ -4,8 +4,9 @@
 
 use mavlink::dialects::common::MISSION_ITEM_INT_DATA;
 use serde_json::Value;
-use std::path::PathBuf;
-use std::process::{Command, Stdio};
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
@@ -47,6 +48,59 @@ pub fn free_port() -> u16 {
         if std::net::UdpSocket::bind(("127.0.0.1", port)).is_ok() {
             return port;
         }
+    }
+}
+
+/// A sitl Python process (mock, MAVSDK vehicle, relay), stopped with SIGTERM (so it writes its
+/// record) when dropped.
+pub struct Proc {
+    child: Child,
+}
+
+impl Proc {
+    /// Run `sitl/.venv/bin/python ARGS` and wait until it has written `ready`.
+    pub fn start<S: AsRef<OsStr> + std::fmt::Debug>(args: &[S], ready: &Path) -> Proc {
+        let child = Command::new(root().join("sitl/.venv/bin/python"))
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start");
+        let t0 = Instant::now();
+        while !ready.exists() {
+            assert!(
+                t0.elapsed() < Duration::from_secs(30),
+                "{args:?} never became ready"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        Proc { child }
+    }
+
+    /// SIGTERM, and SIGKILL if it has not ended within 10 s.
+    pub fn stop(&mut self) {
+        if let Ok(Some(_)) = self.child.try_wait() {
+            return;
+        }
+        let _ = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .stderr(Stdio::null())
+            .status();
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_secs(10) {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = self.child.kill();
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        self.stop();
+        let _ = self.child.wait();
     }
 }
 
