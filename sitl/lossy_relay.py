@@ -22,6 +22,7 @@ from typing import Optional
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from sortie_sitl.config import non_negative, probability  # noqa: E402
 from sortie_sitl.dump import write_json_atomic  # noqa: E402
 from sortie_sitl.link import FaultyPipe, LinkError, PipeFaults, UdpEndpoint, parse_url  # noqa: E402
 
@@ -41,26 +42,6 @@ class _Parser(argparse.ArgumentParser):
         fail(message)
 
 
-def _probability(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not 0.0 <= v <= 1.0:
-        raise argparse.ArgumentTypeError(f"{text} is not a probability in [0, 1]")
-    return v
-
-
-def _non_negative(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not v >= 0.0:
-        raise argparse.ArgumentTypeError(f"{text} must be >= 0")
-    return v
-
-
 def _url(text: str) -> str:
     try:
         parse_url(text)
@@ -78,13 +59,13 @@ def parse_args(argv: Optional[list[str]] = None) -> argparse.Namespace:
                    help="the relay's end toward the GCS: udpout:HOST:PORT (the GCS listens there, "
                         "udpin:HOST:PORT on its side) or udpin:HOST:PORT (the GCS sends here)")
     p.add_argument("--seed", type=int, default=0, help="seed of all random faults (default 0)")
-    p.add_argument("--drop", type=_probability, help="drop probability, both directions")
-    p.add_argument("--drop-in", type=_probability, help="drop probability of packets to the vehicle")
-    p.add_argument("--drop-out", type=_probability, help="drop probability of packets from the vehicle")
-    p.add_argument("--duplicate", type=_probability, default=0.0, help="probability of a second copy")
-    p.add_argument("--reorder", type=_probability, default=0.0,
+    p.add_argument("--drop", type=probability, help="drop probability, both directions")
+    p.add_argument("--drop-in", type=probability, help="drop probability of packets to the vehicle")
+    p.add_argument("--drop-out", type=probability, help="drop probability of packets from the vehicle")
+    p.add_argument("--duplicate", type=probability, default=0.0, help="probability of a second copy")
+    p.add_argument("--reorder", type=probability, default=0.0,
                    help="probability that a packet is held back until after the next one (or 0.5 s)")
-    p.add_argument("--latency-ms", type=_non_negative, default=0.0, help="added delay in each direction")
+    p.add_argument("--latency-ms", type=non_negative, default=0.0, help="added delay in each direction")
     p.add_argument("--ready-file", help="written atomically (JSON) once both sockets are bound")
     p.add_argument("--stats", help="JSON counters per direction, written at exit (and on SIGUSR1)")
     p.add_argument("--verbose", action="store_true", help="one line per datagram on stderr")

@@ -61,22 +61,31 @@ class Config:
     verbose: bool = False
 
 
-def _probability(text: str) -> float:
-    v = float(text)
+def _number(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+
+
+def probability(text: str) -> float:
+    """An argparse type: a probability in [0, 1] (the mock's and the relay's link faults)."""
+    v = _number(text)
     if not 0.0 <= v <= 1.0:
         raise argparse.ArgumentTypeError(f"{text} is not a probability in [0, 1]")
     return v
 
 
-def _non_negative(text: str) -> float:
-    v = float(text)
+def non_negative(text: str) -> float:
+    """An argparse type: a number >= 0 (delays)."""
+    v = _number(text)
     if not v >= 0.0:
         raise argparse.ArgumentTypeError(f"{text} must be >= 0")
     return v
 
 
 def _positive(text: str) -> float:
-    v = float(text)
+    v = _number(text)
     if not v > 0.0:
         raise argparse.ArgumentTypeError(f"{text} must be > 0")
     return v
@@ -159,13 +168,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     g = p.add_argument_group("link faults (seeded)")
     g.add_argument("--seed", type=int, default=0, help="seed of all random faults (default 0)")
-    g.add_argument("--drop", type=_probability, help="drop probability, both directions")
-    g.add_argument("--drop-in", type=_probability, help="drop probability of packets to the vehicle")
-    g.add_argument("--drop-out", type=_probability, help="drop probability of packets from the vehicle")
-    g.add_argument("--duplicate", type=_probability, default=0.0, help="duplicate probability, both directions")
-    g.add_argument("--reorder", type=_probability, default=0.0,
+    g.add_argument("--drop", type=probability, help="drop probability, both directions")
+    g.add_argument("--drop-in", type=probability, help="drop probability of packets to the vehicle")
+    g.add_argument("--drop-out", type=probability, help="drop probability of packets from the vehicle")
+    g.add_argument("--duplicate", type=probability, default=0.0, help="duplicate probability, both directions")
+    g.add_argument("--reorder", type=probability, default=0.0,
                    help="probability to hold a packet back and deliver it after the next one, both directions")
-    g.add_argument("--latency-ms", type=_non_negative, default=0.0, help="added delay in each direction")
+    g.add_argument("--latency-ms", type=non_negative, default=0.0, help="added delay in each direction")
 
     g = p.add_argument_group("protocol faults")
     g.add_argument("--nack", type=_nack, action="append", default=[], metavar="SEQ:RESULT[:TIMES]",
@@ -176,10 +185,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="stop sending anything (heartbeats too) once item SEQ was received")
     g.add_argument("--reboot-at", type=_seq, metavar="SEQ",
                    help="on receiving item SEQ (once): lose all state, stay quiet, come back busy")
-    g.add_argument("--reboot-quiet-ms", type=_non_negative, default=1500.0, help="silence of a reboot (default 1500)")
-    g.add_argument("--reboot-busy-ms", type=_non_negative, default=1000.0,
+    g.add_argument("--reboot-quiet-ms", type=non_negative, default=1500.0, help="silence of a reboot (default 1500)")
+    g.add_argument("--reboot-busy-ms", type=non_negative, default=1000.0,
                    help="NO_SPACE answers after a reboot (default 1000)")
-    g.add_argument("--boot-busy-ms", type=_non_negative, default=0.0,
+    g.add_argument("--boot-busy-ms", type=non_negative, default=0.0,
                    help="answer MISSION_COUNT with NO_SPACE for this long after start (default 0)")
 
     g = p.add_argument_group("signing")
