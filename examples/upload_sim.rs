@@ -120,6 +120,15 @@ fn main() {
             ardupilot.clone(),
         ),
         (
+            "radio-like: 20 ms each way, 20% loss, ArduPilot",
+            LinkModel {
+                latency: Duration::from_millis(20),
+                loss: 0.2,
+                ..Default::default()
+            },
+            ardupilot.clone(),
+        ),
+        (
             "mock-like, 20% loss, PX4",
             LinkModel {
                 loss: 0.2,

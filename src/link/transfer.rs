@@ -178,6 +178,13 @@ impl Rto {
             .map_or(Duration::ZERO, Duration::from_secs_f64)
     }
 
+    /// Whether an answer to a message sent `since` ago can have come back: at least the
+    /// shortest round trip sampled has passed. Never before a sample: a zero round trip would
+    /// take every answer for one to the latest message.
+    pub(crate) fn answerable(&self, since: Duration) -> bool {
+        self.shortest.is_some_and(|s| since.as_secs_f64() >= s)
+    }
+
     /// The smoothed round trip (the initial timeout before any sample).
     pub(crate) fn smoothed(&self) -> Duration {
         self.srtt
@@ -344,6 +351,22 @@ pub(crate) fn ack(peer: Peer, result: mavlink::dialects::common::MavMissionResul
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn no_answer_is_taken_as_possible_before_a_round_trip_was_sampled() {
+        // The probe's round trip seeds the timeout but not the shortest round trip; before an
+        // upload's own first sample every INVALID_SEQUENCE was taken for a rejection of the
+        // latest copy, and each drew another item beyond the window (items 8 to 32 with item 0
+        // lost, in the simulated 20 % loss run of examples/upload_sim, row 10, seed 1).
+        let mut rto = Rto::new(Timing {
+            measured_rtt: Some(Duration::from_millis(2)),
+            ..Timing::default()
+        });
+        assert!(!rto.answerable(Duration::from_secs(1)));
+        rto.sample(Duration::from_millis(1));
+        assert!(!rto.answerable(Duration::from_micros(999)));
+        assert!(rto.answerable(Duration::from_millis(1)));
+    }
 
     #[test]
     fn rto_follows_samples_and_backs_off_to_the_timeout() {

@@ -481,7 +481,7 @@ impl Upload {
             .last()
             .and_then(|&h| self.sent_at[usize::from(h)]);
         let of_latest = self.pin + self.rejections >= last
-            || latest_left.is_some_and(|t| now - t >= self.rto.shortest());
+            || latest_left.is_some_and(|t| self.rto.answerable(now - t));
         if let Some(&held) = self.copy_log.last()
             && held >= self.wanted
             && held + 1 < count
