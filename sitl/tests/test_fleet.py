@@ -1,12 +1,11 @@
 """fleet_up.py: one mock per vehicle of a fleet file, both link layouts."""
 
 import json
-import signal
 import subprocess
 import sys
-import time
 
 from conftest import SITL, free_udp_port
+from procs import Proc
 from gcs import Gcs, M, waypoints
 
 FLEET_UP = SITL / "fleet_up.py"
@@ -29,17 +28,12 @@ sysid = 12
     g1 = Gcs(f"udpin:127.0.0.1:{p1}")
     ready = tmp_path / "ready.json"
     dumps = tmp_path / "dumps"
-    proc = subprocess.Popen([sys.executable, str(FLEET_UP), "--fleet", str(fleet), "--dump-dir", str(dumps),
-                             "--ready-file", str(ready), "--home", "-35.5,149.5,600", "--", "--max-items", "5"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     g2 = None
+    proc = Proc(tmp_path, "fleet_up", [sys.executable, str(FLEET_UP), "--fleet", str(fleet), "--dump-dir", str(dumps),
+                                       "--ready-file", str(ready), "--home", "-35.5,149.5,600", "--",
+                                       "--max-items", "5"], ready)
     try:
-        deadline = time.monotonic() + 15
-        while not ready.exists():
-            assert proc.poll() is None, proc.stderr.read()
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
-        info = json.loads(ready.read_text())
+        info = proc.info
         assert [(v["id"], v["sysid"], v["link"]) for v in info] == [
             ("P01-FY-1-1", 11, f"udpout:127.0.0.1:{p1}"), ("P01-FY-2-1", 12, f"udpin:127.0.0.1:{p2}")]
         g2 = Gcs(f"udpout:127.0.0.1:{p2}")
@@ -53,12 +47,11 @@ sysid = 12
         home = g1.download(11)[0]
         assert (home.x, home.y, round(home.z)) == (-355000000, 1495000000, 600)
     finally:
-        proc.send_signal(signal.SIGTERM)
-        proc.wait(10)
+        code = proc.stop()
         g1.close()
         if g2 is not None:
             g2.close()
-    assert proc.returncode == 0
+    assert code == 0, proc.stderr()
     d1 = json.loads((dumps / "P01-FY-1-1.json").read_text())
     d2 = json.loads((dumps / "P01-FY-2-1.json").read_text())
     assert (d1["sysid"], len(d1["mission"])) == (11, 4)
@@ -103,15 +96,10 @@ autopilot = "px4"
 ''')
     g1, g2 = Gcs(f"udpin:127.0.0.1:{p1}"), Gcs(f"udpin:127.0.0.1:{p2}")
     ready = tmp_path / "ready.json"
-    proc = subprocess.Popen([sys.executable, str(FLEET_UP), "--fleet", str(fleet), "--dump-dir", str(tmp_path / "d"),
-                             "--ready-file", str(ready)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = Proc(tmp_path, "fleet_up", [sys.executable, str(FLEET_UP), "--fleet", str(fleet), "--dump-dir",
+                                       str(tmp_path / "d"), "--ready-file", str(ready)], ready)
     try:
-        deadline = time.monotonic() + 15
-        while not ready.exists():
-            assert proc.poll() is None, proc.stderr.read()
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
-        assert [v["autopilot"] for v in json.loads(ready.read_text())] == ["ardupilot", "px4"]
+        assert [v["autopilot"] for v in proc.info] == ["ardupilot", "px4"]
         assert g1.wait_heartbeat(3).autopilot == M.MAV_AUTOPILOT_ARDUPILOTMEGA
         assert g2.wait_heartbeat(3).autopilot == M.MAV_AUTOPILOT_PX4
         home = g1.download(21)[0]
@@ -120,11 +108,10 @@ autopilot = "px4"
             g1.conn.mav.param_request_read_send(21, 1, name.encode(), -1)
             assert g1.recv(["PARAM_VALUE"], 2).param_value == value
     finally:
-        proc.send_signal(signal.SIGTERM)
-        proc.wait(10)
+        code = proc.stop()
         g1.close()
         g2.close()
-    assert proc.returncode == 0
+    assert code == 0, proc.stderr()
 
 
 def test_bad_fleet_keys_are_named(tmp_path):
