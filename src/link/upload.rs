@@ -19,10 +19,11 @@
 //!   again after the retransmit timeout measured on the link (twice the slowest recent round
 //!   trip, doubling while unanswered, never longer than the spec's 1.5 s), and only that item:
 //!   a vehicle that only paused is not sent a window of copies to work through, each of them
-//!   another message to pause over (a pipelined machine that resent windows was measured on a
-//!   vehicle pausing 20 ms every 40 messages: 196 copies per item, 54 s for 479 items; this
-//!   one: 1.3 copies, 0.4 s). A timeout found spurious (the vehicle asks for more items than
-//!   the resent one) raises the timeout's floor to the one that fired.
+//!   another message to pause over. On a vehicle pausing 20 ms every 40 messages (the
+//!   stalling row of `examples/upload_sim`, 479 items) a pipelined machine that resent windows
+//!   sent over 50 copies per item, where the example cuts a run off; this one sends 1.4 and
+//!   takes 0.4 s. A timeout found spurious (the vehicle asks for more items than the resent
+//!   one) raises the timeout's floor to the one that fired.
 //! - **Go-back.** A vehicle discards every item after one it lacks, so once it shows it lacks
 //!   the wanted item (it asks for it again, or, pipelined, rejects three items after it with
 //!   INVALID_SEQUENCE: TCP's fast retransmit, once per item) the items after go again when it

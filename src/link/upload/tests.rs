@@ -114,7 +114,7 @@ fn pipelining_pays_on_a_vehicle_far_away_and_a_loss_costs_it_little() {
 fn a_vehicle_that_stalls_is_not_flooded_with_copies() {
     // A vehicle that takes 85 µs a message and stalls 20 ms every 40 messages (a Python mock
     // sharing two cores with three others): a machine that resent windows on its timeouts sent
-    // 196 copies of each item and took 54 s for 479 items.
+    // over 50 copies of each item (examples/upload_sim's stalling row).
     let link = LinkModel {
         latency: Duration::from_micros(30),
         service: Duration::from_micros(85),
