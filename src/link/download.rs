@@ -8,6 +8,14 @@ use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavMessage, MavMissionRes
 /// for 5 s after a download unless it gets one, and then refuses a clear or an upload.
 pub(crate) const FINAL_ACKS: usize = 3;
 
+/// Where a download is: waiting for the count, asking for items, or ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Phase {
+    List,
+    Items,
+    Done,
+}
+
 /// A vehicle's message that answers a download of the mission addressed to us.
 pub(crate) enum Answer<'a> {
     Count(u16),

@@ -17,7 +17,7 @@
 
 use crate::link::LinkError;
 use crate::link::autopilot::Autopilot;
-use crate::link::download::{self, Answer};
+use crate::link::download::{self, Answer, Phase};
 use crate::link::transfer::{
     FIRST_COPIES, Peer, Progress, Rto, Status, Timing, Transfer, ack, from_peer,
 };
@@ -38,13 +38,6 @@ const REORDER_MARGIN: u64 = 1;
 /// 20 % loss each way five rounds in a row fail with 0.36⁵ = 0.6 %, and then the download only
 /// goes on as the spec has it.
 const SILENT_ROUNDS: u32 = 5;
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Phase {
-    List,
-    Items,
-    Done,
-}
 
 pub struct Download {
     peer: Peer,

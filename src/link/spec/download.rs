@@ -35,7 +35,7 @@
 
 use crate::link::LinkError;
 use crate::link::autopilot::Autopilot;
-use crate::link::download::{self, Answer};
+use crate::link::download::{self, Answer, Phase};
 use crate::link::transfer::{Heard, Peer, Progress, Rto, Status, Timing, Transfer, ack, from_peer};
 use mavlink::MavHeader;
 use mavlink::dialects::common::{
@@ -58,13 +58,6 @@ const PASSES_PER_RETRY: u32 = 4;
 
 /// The spec's timeout for items while actively requesting them.
 const ITEM_TIMEOUT: Duration = Duration::from_millis(250);
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Phase {
-    List,
-    Items,
-    Done,
-}
 
 pub struct Download {
     peer: Peer,
