@@ -166,7 +166,7 @@ fn main() {
         let (name, link, vopts) = links[row].clone();
         let timing = Timing {
             upload_window: window as u16,
-            ..Timing::default()
+            ..probed(&link)
         };
         let mut veh = [Vehicle::new(VEHICLE, vopts)];
         let up = Watched::new(
@@ -192,7 +192,7 @@ fn main() {
         for &window in &windows {
             let timing = Timing {
                 upload_window: window,
-                ..Timing::default()
+                ..probed(&link)
             };
             let (mut times, mut sent, mut restarts, mut failed) = (Vec::new(), 0, 0, 0);
             for seed in 0..seeds {
@@ -222,6 +222,15 @@ fn main() {
                 sent as f64 / (n as f64 * seeds as f64)
             );
         }
+    }
+}
+
+/// The timing `sortie upload` gives a transfer: its timers start from the round trip the
+/// vehicle probe measured (here the link's idle one), not the spec's 250 ms.
+fn probed(link: &LinkModel) -> Timing {
+    Timing {
+        measured_rtt: Some(link.latency * 2 + link.service),
+        ..Timing::default()
     }
 }
 

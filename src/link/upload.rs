@@ -28,7 +28,9 @@
 //!   the wanted item (it asks for it again, or, pipelined, rejects three items after it with
 //!   INVALID_SEQUENCE: TCP's fast retransmit, once per item) the items after go again when it
 //!   asks for the next one. The timer resends the wanted item alone: the vehicle may only be
-//!   slow, with the items after in its queue.
+//!   slow, with the items after in its queue. If ArduPilot rejects that lone copy it holds the
+//!   item and its requests since were lost: the next few items go at once (a burst, see
+//!   [`Upload::burst_from`]) and it asks past the one it wanted.
 //! - **A re-request** of the wanted item is answered with it again, unless a copy went out
 //!   less than a round trip ago: the vehicle asked before that copy could reach it.
 //! - **Stale requests.** A request for an item before the wanted one is an old message
@@ -71,6 +73,11 @@ const UNANSWERED_RESENDS: u32 = 3;
 /// Rejections past the wanted item's latest copy that show it lost. Two: one can be a
 /// datagram the link duplicated.
 const FAST_RETRANSMIT: usize = 2;
+
+/// Items sent again at once after a held one (see [`Upload::burst_from`]). More is faster at
+/// 20 % loss and costs copies at 60 % (in `examples/upload_sim` and the upload tests 2 was
+/// slower by 5x, 8 sent 20 copies an item at 60 %).
+const BURST: u16 = 4;
 
 /// What a successful upload reports.
 #[derive(Debug, Clone, PartialEq)]
@@ -170,6 +177,12 @@ pub struct Upload {
     count_copies: u32,
     /// When the timer last resent the wanted item (to tell a spurious timeout).
     timer_resent_at: Option<Duration>,
+    /// The number of the latest copy sent with nothing else in flight to answer (see
+    /// [`Upload::on_rejection`]).
+    lone_copy: Option<usize>,
+    /// The items after a held one went again: their rejections are expected until the vehicle
+    /// asks for one or the timer fires (see [`Upload::burst_from`]).
+    burst: bool,
     /// Every copy sent in this attempt, by seq, in order (copies are numbered from 1), and the
     /// number of each item's latest copy.
     copy_log: Vec<u16>,
@@ -226,6 +239,8 @@ impl Upload {
             count_sent_at: Duration::ZERO,
             count_copies: 0,
             timer_resent_at: None,
+            lone_copy: None,
+            burst: false,
             copy_log: Vec::new(),
             latest_copy: vec![0; n],
             pin: 0,
@@ -273,6 +288,7 @@ impl Upload {
         self.latest_copy.iter_mut().for_each(|c| *c = 0);
         self.pin = 0;
         self.rejections = 0;
+        self.burst = false;
         self.unanswered = 0;
         if self.count_copies > 0 {
             self.retries += 1;
@@ -336,6 +352,33 @@ impl Upload {
         if go_back {
             self.next = w + 1;
         }
+        self.arm();
+    }
+
+    /// The vehicle rejected a copy sent alone of an item it was asked for or after (so it holds
+    /// it: its requests since were lost): the items from `from` go again, at most
+    /// [`BURST`] and not beyond the window. It takes them from the one it wants and asks
+    /// past them, and rejects those it holds. One at a time, a probe walking the items it
+    /// holds costs a round trip each, and a timeout whenever one of the two messages is lost
+    /// (a third of the time at 20 % loss each way): on `examples/upload_sim`'s mock-like
+    /// ArduPilot at 20 % loss that walk took up to 31 s for 200 items, this 1.1 s.
+    fn burst_from(&mut self, from: u16, now: Duration, out: &mut Vec<MavMessage>) {
+        let count = self.count();
+        let mut end = self
+            .sent_end
+            .min(self.wanted.saturating_add(self.pace.window))
+            .min(from.saturating_add(BURST))
+            .min(count)
+            .max(from + 1);
+        if end == count && end > from + 1 {
+            end -= 1;
+        }
+        for seq in from..end {
+            self.send_item(now, seq, out);
+        }
+        self.next = self.next.max(end);
+        self.lone_copy = (end == from + 1).then_some(self.copy_log.len());
+        self.burst = end > from + 1;
         self.arm();
     }
 
@@ -413,6 +456,7 @@ impl Upload {
     /// The vehicle asked for `seq` for the first time: it holds every item before.
     fn take(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
         self.advance_pin(self.wanted, seq);
+        self.burst = false;
         self.wanted = seq;
         self.last_progress = now;
         self.rto.reset_backoff();
@@ -468,6 +512,13 @@ impl Upload {
             return;
         }
         self.rejections += 1;
+        if self.burst {
+            // The items sent again after a held one draw rejections up to the one the vehicle
+            // wants, which it takes and asks past. (Counting them to go on when all are
+            // rejected misreads a stalled vehicle's queue: 1.9 copies an item lossless in
+            // `examples/upload_sim`'s mock-like row, from 1.4.)
+            return;
+        }
         let latest = self.latest_copy[usize::from(self.wanted)];
         let count = self.count();
         // Our latest copy rejected, and it was of the wanted item or one after: the vehicle
@@ -481,7 +532,11 @@ impl Upload {
             .copy_log
             .last()
             .and_then(|&h| self.sent_at[usize::from(h)]);
+        // A copy sent alone (the timer's, which went once every answer to the copies before
+        // had had a timeout to come back, or a probe sent on the rejection of one) is the one
+        // a rejection answers while it is the latest.
         let of_latest = self.pin + self.rejections >= last
+            || self.lone_copy == Some(last)
             || latest_left.is_some_and(|t| self.rto.answerable(now - t));
         if let Some(&held) = self.copy_log.last()
             && held >= self.wanted
@@ -489,8 +544,13 @@ impl Upload {
             && of_latest
         {
             tracing::debug!(t = now.as_secs_f64(), wanted = self.wanted, held, "probe");
-            self.send_item(now, held + 1, out);
-            self.next = self.next.max(held + 2);
+            if self.lone_copy == Some(last) {
+                self.burst_from(held + 1, now, out);
+            } else {
+                self.send_item(now, held + 1, out);
+                self.lone_copy = Some(self.copy_log.len());
+                self.next = self.next.max(held + 2);
+            }
             return;
         }
         if self.pin + self.rejections >= latest + FAST_RETRANSMIT {
@@ -779,6 +839,7 @@ impl Transfer for Upload {
                 self.rto.back_off();
                 tracing::debug!(t = now.as_secs_f64(), wanted = self.wanted, rto = ?self.rto.current(), "timer resend");
                 self.timer_resent_at = Some(now);
+                self.burst = false;
                 let heard = self.heard.at().is_some_and(|h| h > self.last_progress);
                 if self.pace.fall_back && self.unanswered >= FALL_BACK_AFTER && heard {
                     let why = format!(
@@ -788,6 +849,7 @@ impl Transfer for Upload {
                     return self.fall_back(now, why, out);
                 }
                 self.resend_wanted(now, false, out);
+                self.lone_copy = Some(self.copy_log.len());
                 self.probe_after_timeout(now, out);
             }
             Phase::Done => {}

@@ -433,3 +433,27 @@ fn a_vehicle_heard_that_never_answers_the_count_is_not_said_to_have_dropped_an_u
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn an_ardupilot_whose_requests_are_lost_is_not_waited_on() {
+    // ArduPilot rejects a copy of an item it holds, and asks again only after a second: when
+    // its requests are lost, the machine learns where it is from its rejections. Simulated
+    // time, the timers started from the link's round trip as `sortie upload` starts them. The
+    // walk one item per round trip took up to 31 s here, the burst after a held item 1.1 s.
+    let link = LinkModel::mock_like(0.2);
+    let timing = Timing {
+        measured_rtt: Some(link.latency * 2 + link.service),
+        ..Timing::default()
+    };
+    let mut slowest = Duration::ZERO;
+    for seed in 0..20 {
+        let items = sim::mission(200);
+        let mut v = [Vehicle::new(VEHICLE, VehicleOptions::like(Kind::ArduPilot))];
+        let up = Upload::new(VEHICLE, &items, timing, Pace::pipelined(8)).unwrap();
+        let run = sim::run(up, &mut v, link, seed, LIMIT);
+        run.result.as_ref().unwrap();
+        holds(&v[0], 200);
+        slowest = slowest.max(run.elapsed);
+    }
+    assert!(slowest < Duration::from_secs(3), "slowest {slowest:?}");
+}
