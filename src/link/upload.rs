@@ -79,6 +79,10 @@ const FAST_RETRANSMIT: usize = 2;
 /// slower by 5x, 8 sent 20 copies an item at 60 %).
 const BURST: u16 = 4;
 
+/// Items past the wanted one a timeout sends at the spec's pace, at most (see
+/// [`Upload::probe_after_timeout`]).
+const PROBE_REACH: u32 = 3;
+
 /// What a successful upload reports.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UploadReport {
@@ -387,13 +391,32 @@ impl Upload {
     /// item they already hold, asking again only on their own timers (250 ms, 0.5 s: MAVSDK
     /// five times, then it gives up). So the item after goes too: every vehicle side takes an
     /// item whose seq is the one it wants next, asked for or not, and drops the other in
-    /// silence (PX4, MAVSDK) or with INVALID_SEQUENCE (ArduPilot).
+    /// silence (PX4, MAVSDK) or with INVALID_SEQUENCE (ArduPilot). Each timeout in a row
+    /// reaches one item further (up to [`PROBE_REACH`], and never past one after the furthest
+    /// sent, the most the vehicle can hold): when two requests in a row are lost PX4 and MAVSDK
+    /// ignore both copies in silence, and only their own re-request ended the wait (a PX4 mock
+    /// at 20 % loss sat 0.5 s on one item, eight timeouts doubling).
     fn probe_after_timeout(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
-        let after = self.wanted + 1;
-        if self.pace.window == 1 && after < self.count() {
-            self.send_item(now, after, out);
-            self.next = self.next.max(after + 1);
+        if self.pace.window != 1 {
+            return;
         }
+        let reach = self.unanswered.div_ceil(2).clamp(1, PROBE_REACH);
+        let last = self
+            .wanted
+            .saturating_add(reach as u16)
+            .min(self.sent_end)
+            .min(self.count() - 1);
+        // The last item only as the one right after: a copy that reaches a vehicle that has
+        // finished is answered ERROR by ArduPilot, and the upload starts again.
+        let last = if last + 1 == self.count() && last > self.wanted + 1 {
+            last - 1
+        } else {
+            last
+        };
+        for seq in self.wanted + 1..=last {
+            self.send_item(now, seq, out);
+        }
+        self.next = self.next.max(last + 1);
     }
 
     fn fail(&mut self, error: LinkError, cancel: bool, out: &mut Vec<MavMessage>) {
@@ -711,9 +734,9 @@ impl Upload {
 
     /// Whether the vehicle, still heard, has no upload going any more. A vehicle that has one
     /// asks again on its own timer (PX4 every 250 ms, MAVSDK every 0.5 s, ArduPilot every
-    /// second), so two timeouts of silence mean it dropped it (MAVSDK gives up after 2.5 s). After the last item, a vehicle
-    /// that finished and whose ACK was lost asks for nothing: a few resends unanswered say so
-    /// sooner.
+    /// second), so two timeouts of silence mean it dropped it (MAVSDK gives up after 2.5 s).
+    /// Once the last item went, a vehicle that finished and whose ACK was lost asks for
+    /// nothing: a few resends unanswered say so sooner.
     fn dropped(&self, now: Duration) -> bool {
         let Some(heard) = self.heard.at() else {
             return false;
@@ -722,7 +745,14 @@ impl Upload {
         if heard <= answered {
             return false;
         }
-        if self.wanted + 1 == self.count() {
+        // At the spec's pace, once the last item went the vehicle may have taken it and those
+        // before while their requests were lost (a timeout sends a few items past the wanted
+        // one). Pipelined, the last item goes long before the vehicle gets to it.
+        let last_went = match self.pace.window {
+            1 => self.sent_end == self.count(),
+            _ => self.wanted + 1 == self.count(),
+        };
+        if last_went {
             self.unanswered >= UNANSWERED_RESENDS
         } else {
             now - answered >= self.timing.timeout * 2

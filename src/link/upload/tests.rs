@@ -143,7 +143,9 @@ fn a_vehicle_that_stalls_is_not_flooded_with_copies() {
 #[test]
 fn a_link_that_loses_most_messages_is_not_flooded() {
     // 60 % each way: one round trip in six. The wanted item goes again with the timeout
-    // doubling, never a window.
+    // doubling, never a window; at the spec's pace with at most a few items after it (a
+    // timeout in a row reaches one further every second time, up to PROBE_REACH), which puts
+    // the spec's pace here at 0.3-22 copies an item over seeds 0-11 (one probe: 7-19).
     let link = LinkModel {
         loss: 0.6,
         ..Default::default()
@@ -153,7 +155,7 @@ fn a_link_that_loses_most_messages_is_not_flooded() {
             let (run, v) = run(100, VehicleOptions::like(Kind::ArduPilot), link, pace, seed);
             let per_item = run.items_sent() as f64 / 100.0;
             assert!(
-                per_item < 20.0,
+                per_item < 25.0,
                 "{name} seed {seed}: {per_item:.1} copies per item"
             );
             if run.result.is_ok() {
