@@ -229,7 +229,7 @@ fn main() {
 /// vehicle probe measured (here the link's idle one), not the spec's 250 ms.
 fn probed(link: &LinkModel) -> Timing {
     Timing {
-        measured_rtt: Some(link.latency * 2 + link.service),
+        measured_rtt: Some(link.idle_round_trip()),
         ..Timing::default()
     }
 }

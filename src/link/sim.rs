@@ -521,6 +521,12 @@ pub struct LinkModel {
 }
 
 impl LinkModel {
+    /// The round trip of one message on an idle link: what `sortie upload`'s vehicle probe
+    /// measures and starts a transfer's timers from.
+    pub fn idle_round_trip(&self) -> Duration {
+        self.latency * 2 + self.service
+    }
+
     /// Like the Python mock on loopback: 30 µs away, 85 µs of work a message, a 5 ms pause
     /// every 150 (its idle round trip is about 150 µs, most of it its own).
     pub fn mock_like(loss: f64) -> Self {

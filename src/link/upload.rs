@@ -30,7 +30,7 @@
 //!   asks for the next one. The timer resends the wanted item alone: the vehicle may only be
 //!   slow, with the items after in its queue. If ArduPilot rejects that lone copy it holds the
 //!   item and its requests since were lost: the next few items go at once (a burst, see
-//!   [`Upload::burst_from`]) and it asks past the one it wanted.
+//!   [`Upload::send_past_held`]) and it asks past the one it wanted.
 //! - **A re-request** of the wanted item is answered with it again, unless a copy went out
 //!   less than a round trip ago: the vehicle asked before that copy could reach it.
 //! - **Stale requests.** A request for an item before the wanted one is an old message
@@ -74,9 +74,10 @@ const UNANSWERED_RESENDS: u32 = 3;
 /// datagram the link duplicated.
 const FAST_RETRANSMIT: usize = 2;
 
-/// Items sent again at once after a held one (see [`Upload::burst_from`]). More is faster at
-/// 20 % loss and costs copies at 60 % (in `examples/upload_sim` and the upload tests 2 was
-/// slower by 5x, 8 sent 20 copies an item at 60 %).
+/// Items sent at once after one the vehicle surely holds (see [`Upload::send_past_held`]).
+/// More is faster at 20 % loss and costs copies at 60 %: in `examples/upload_sim`'s 20 %
+/// ArduPilot rows 2 was 5-8 times slower, and up to the window (7) sent 20.4 copies an item
+/// in the 60 % upload test.
 const BURST: u16 = 4;
 
 /// Items past the wanted one a timeout sends at the spec's pace, at most (see
@@ -185,7 +186,7 @@ pub struct Upload {
     /// [`Upload::on_rejection`]).
     lone_copy: Option<usize>,
     /// The items after a held one went again: their rejections are expected until the vehicle
-    /// asks for one or the timer fires (see [`Upload::burst_from`]).
+    /// asks for one or the timer fires (see [`Upload::send_past_held`]).
     burst: bool,
     /// Every copy sent in this attempt, by seq, in order (copies are numbered from 1), and the
     /// number of each item's latest copy.
@@ -292,6 +293,7 @@ impl Upload {
         self.latest_copy.iter_mut().for_each(|c| *c = 0);
         self.pin = 0;
         self.rejections = 0;
+        self.lone_copy = None;
         self.burst = false;
         self.unanswered = 0;
         if self.count_copies > 0 {
@@ -359,31 +361,41 @@ impl Upload {
         self.arm();
     }
 
-    /// The vehicle rejected a copy sent alone of an item it was asked for or after (so it holds
-    /// it: its requests since were lost): the items from `from` go again, at most
-    /// [`BURST`] and not beyond the window. It takes them from the one it wants and asks
-    /// past them, and rejects those it holds. One at a time, a probe walking the items it
-    /// holds costs a round trip each, and a timeout whenever one of the two messages is lost
-    /// (a third of the time at 20 % loss each way): on `examples/upload_sim`'s mock-like
-    /// ArduPilot at 20 % loss that walk took up to 31 s for 200 items, this 1.1 s.
-    fn burst_from(&mut self, from: u16, now: Duration, out: &mut Vec<MavMessage>) {
-        let count = self.count();
-        let mut end = self
+    /// The vehicle holds the item before `from` (it rejected our latest copy of it, an item it
+    /// was asked for or after: its requests since were lost). The items from `from` go, at most
+    /// `most`, none beyond those already sent but the next new one, nor beyond the window. The
+    /// vehicle takes them from the one it wants and asks past them, and rejects those it holds.
+    /// A single item is a probe, whose rejection is read in turn. When the rejected copy went
+    /// alone the holding is sure, and [`BURST`] items go: a probe walking the items it holds
+    /// costs a round trip each, and a timeout whenever one of the two messages is lost (a third
+    /// of the time at 20 % loss each way); on `examples/upload_sim`'s mock-like ArduPilot at
+    /// 20 % loss that walk took up to 31 s for 200 items, the burst 1.1 s.
+    fn send_past_held(&mut self, from: u16, most: u16, now: Duration, out: &mut Vec<MavMessage>) {
+        let end = self
             .sent_end
             .min(self.wanted.saturating_add(self.pace.window))
-            .min(from.saturating_add(BURST))
-            .min(count)
+            .min(from.saturating_add(most))
             .max(from + 1);
-        if end == count && end > from + 1 {
-            end -= 1;
-        }
+        let end = self.ahead_end(from, end);
         for seq in from..end {
             self.send_item(now, seq, out);
         }
         self.next = self.next.max(end);
         self.lone_copy = (end == from + 1).then_some(self.copy_log.len());
         self.burst = end > from + 1;
-        self.arm();
+    }
+
+    /// Where a run of items sent ahead of their requests from `first` stops, short of `end`:
+    /// the last item goes only as the run's only one. A copy of it that reaches a vehicle that
+    /// finished is answered ERROR by ArduPilot, and the upload starts again.
+    fn ahead_end(&self, first: u16, end: u16) -> u16 {
+        let count = self.count();
+        let end = end.min(count);
+        if end == count && end > first + 1 {
+            end - 1
+        } else {
+            end
+        }
     }
 
     /// One item at a time, a timeout may be a lost request rather than a lost item: the vehicle
@@ -391,32 +403,25 @@ impl Upload {
     /// item they already hold, asking again only on their own timers (250 ms, 0.5 s: MAVSDK
     /// five times, then it gives up). So the item after goes too: every vehicle side takes an
     /// item whose seq is the one it wants next, asked for or not, and drops the other in
-    /// silence (PX4, MAVSDK) or with INVALID_SEQUENCE (ArduPilot). Each timeout in a row
-    /// reaches one item further (up to [`PROBE_REACH`], and never past one after the furthest
-    /// sent, the most the vehicle can hold): when two requests in a row are lost PX4 and MAVSDK
-    /// ignore both copies in silence, and only their own re-request ended the wait (a PX4 mock
-    /// at 20 % loss sat 0.5 s on one item, eight timeouts doubling).
+    /// silence (PX4, MAVSDK) or with INVALID_SEQUENCE (ArduPilot). Every second timeout in a
+    /// row reaches one item further (up to [`PROBE_REACH`], and never past one after the
+    /// furthest sent, the most the vehicle can want): when two requests in a row are lost PX4
+    /// and MAVSDK ignore both copies in silence, and only their own re-request ended the wait
+    /// (a PX4 mock at 20 % loss sat 0.5 s on one item, eight timeouts doubling).
     fn probe_after_timeout(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         if self.pace.window != 1 {
             return;
         }
-        let reach = self.unanswered.div_ceil(2).clamp(1, PROBE_REACH);
-        let last = self
-            .wanted
-            .saturating_add(reach as u16)
-            .min(self.sent_end)
-            .min(self.count() - 1);
-        // The last item only as the one right after: a copy that reaches a vehicle that has
-        // finished is answered ERROR by ArduPilot, and the upload starts again.
-        let last = if last + 1 == self.count() && last > self.wanted + 1 {
-            last - 1
-        } else {
-            last
-        };
-        for seq in self.wanted + 1..=last {
+        let reach = self.unanswered.div_ceil(2).clamp(1, PROBE_REACH) as u16;
+        let first = self.wanted + 1;
+        let end = self.ahead_end(
+            first,
+            self.wanted.saturating_add(reach).min(self.sent_end) + 1,
+        );
+        for seq in first..end {
             self.send_item(now, seq, out);
         }
-        self.next = self.next.max(last + 1);
+        self.next = self.next.max(end);
     }
 
     fn fail(&mut self, error: LinkError, cancel: bool, out: &mut Vec<MavMessage>) {
@@ -558,8 +563,9 @@ impl Upload {
         // A copy sent alone (the timer's, which went once every answer to the copies before
         // had had a timeout to come back, or a probe sent on the rejection of one) is the one
         // a rejection answers while it is the latest.
+        let lone = self.lone_copy == Some(last);
         let of_latest = self.pin + self.rejections >= last
-            || self.lone_copy == Some(last)
+            || lone
             || latest_left.is_some_and(|t| self.rto.answerable(now - t));
         if let Some(&held) = self.copy_log.last()
             && held >= self.wanted
@@ -567,14 +573,8 @@ impl Upload {
             && of_latest
         {
             tracing::debug!(t = now.as_secs_f64(), wanted = self.wanted, held, "probe");
-            if self.lone_copy == Some(last) {
-                self.burst_from(held + 1, now, out);
-            } else {
-                self.send_item(now, held + 1, out);
-                self.lone_copy = Some(self.copy_log.len());
-                self.next = self.next.max(held + 2);
-            }
-            return;
+            let most = if lone { BURST } else { 1 };
+            return self.send_past_held(held + 1, most, now, out);
         }
         if self.pin + self.rejections >= latest + FAST_RETRANSMIT {
             tracing::debug!(

@@ -20,9 +20,20 @@ fn run(
     pace: Pace,
     seed: u64,
 ) -> (sim::Run<UploadReport>, Vehicle) {
+    run_timed(n, vopts, link, pace, seed, Timing::default())
+}
+
+fn run_timed(
+    n: usize,
+    vopts: VehicleOptions,
+    link: LinkModel,
+    pace: Pace,
+    seed: u64,
+    timing: Timing,
+) -> (sim::Run<UploadReport>, Vehicle) {
     let items = sim::mission(n);
     let mut v = [Vehicle::new(VEHICLE, vopts)];
-    let up = Upload::new(VEHICLE, &items, Timing::default(), pace).unwrap();
+    let up = Upload::new(VEHICLE, &items, timing, pace).unwrap();
     let run = sim::run(up, &mut v, link, seed, LIMIT);
     let [v] = v;
     (run, v)
@@ -444,17 +455,22 @@ fn an_ardupilot_whose_requests_are_lost_is_not_waited_on() {
     // walk one item per round trip took up to 31 s here, the burst after a held item 1.1 s.
     let link = LinkModel::mock_like(0.2);
     let timing = Timing {
-        measured_rtt: Some(link.latency * 2 + link.service),
+        measured_rtt: Some(link.idle_round_trip()),
         ..Timing::default()
     };
+    let ardupilot = VehicleOptions::like(Kind::ArduPilot);
     let mut slowest = Duration::ZERO;
     for seed in 0..20 {
-        let items = sim::mission(200);
-        let mut v = [Vehicle::new(VEHICLE, VehicleOptions::like(Kind::ArduPilot))];
-        let up = Upload::new(VEHICLE, &items, timing, Pace::pipelined(8)).unwrap();
-        let run = sim::run(up, &mut v, link, seed, LIMIT);
+        let (run, v) = run_timed(
+            200,
+            ardupilot.clone(),
+            link,
+            Pace::pipelined(8),
+            seed,
+            timing,
+        );
         run.result.as_ref().unwrap();
-        holds(&v[0], 200);
+        holds(&v, 200);
         slowest = slowest.max(run.elapsed);
     }
     assert!(slowest < Duration::from_secs(3), "slowest {slowest:?}");
