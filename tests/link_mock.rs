@@ -366,6 +366,37 @@ fn twenty_percent_loss_with_duplicates_and_reordering_still_verifies() {
     }
 }
 
+#[test]
+fn a_lost_final_ack_is_settled_by_reading_the_mission_back_not_by_uploading_again() {
+    // The mock stores the upload but its ACCEPTED never leaves. Uploading again would cost the
+    // whole mission (and the same odds of a lost ACK at its end); the upload reads back what
+    // the vehicle holds instead, and says so. `--verify` is not asked for: the read-back is
+    // what proves the upload.
+    let dir = tempfile::tempdir().unwrap();
+    let (mock, url) = Mock::start(42, true, &["--drop-accepted", "1"]);
+    let items = mission(60, 0);
+    write_mission(dir.path(), "V42", &items);
+    let run = upload_one(dir.path(), "V42", &url, &[]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    assert!(
+        run.stdout
+            .contains("final ACK lost, the read-back shows the vehicle holds the mission"),
+        "{}",
+        run.stdout
+    );
+    assert!(run.stdout.contains("verified"), "{}", run.stdout);
+    let dump = mock.finish();
+    assert_eq!(dump["uploads_completed"], 1, "uploaded again: {dump}");
+    let counts = dump["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e.as_str().is_some_and(|e| e.starts_with("count ")))
+        .count();
+    assert_eq!(counts, 1, "{:?}", dump["events"]);
+    assert_holds(&dump, &items);
+}
+
 /// Upload one mission to one mock with `mock_args` and short timeouts; the run must fail.
 fn failing_upload(mock_args: &[&str], n: usize) -> (Run, Value) {
     let dir = tempfile::tempdir().unwrap();

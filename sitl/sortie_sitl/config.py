@@ -181,6 +181,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="answer item SEQ with MISSION_ACK(RESULT), ending the upload; "
                         "RESULT is a MAV_MISSION_RESULT value or name; TIMES limits how often (default always)")
     g.add_argument("--max-items", type=int, help="NO_SPACE for a MISSION_COUNT above N")
+    g.add_argument("--drop-accepted", type=int, default=0, metavar="N",
+                   help="store the first N completed uploads but send no final MISSION_ACK ACCEPTED (ardupilot only)")
     g.add_argument("--silent-after", type=_seq, metavar="SEQ",
                    help="stop sending anything (heartbeats too) once item SEQ was received")
     g.add_argument("--reboot-at", type=_seq, metavar="SEQ",
@@ -235,6 +237,8 @@ def parse_args(argv: Optional[list[str]] = None) -> Config:
         p.error(f"--link: {e}")
     if a.max_items is not None and a.max_items < 0:
         p.error("--max-items must be >= 0")
+    if a.drop_accepted < 0:
+        p.error("--drop-accepted must be >= 0")
     if a.fly_on_upload and not a.fly:
         a.fly = True
     if a.autopilot != "ardupilot":
@@ -270,6 +274,7 @@ def parse_args(argv: Optional[list[str]] = None) -> Config:
             old_requests=a.old_requests,
             wrong_seq=a.wrong_seq or WRONG_SEQ_ARDUPILOT,
             max_items=a.max_items,
+            drop_accepted=a.drop_accepted,
             rewrite_readback=not a.exact_readback,
         ),
         faults_in=PipeFaults(drop_in, a.duplicate, a.reorder, latency),

@@ -127,6 +127,10 @@ class ProtocolConfig:
     # counts it as activity, as PX4 does (the whole PX4 protocol is
     # --autopilot px4).
     wrong_seq: str = WRONG_SEQ_ARDUPILOT
+    # A fault: the final MISSION_ACK ACCEPTED of the first N completed
+    # uploads is not sent (the mission is stored all the same), as when the
+    # link loses it.
+    drop_accepted: int = 0
 
 
 @dataclass
@@ -151,6 +155,7 @@ class ServerBase:
         self.config = config
         self.nacks = nacks
         self.log = log
+        self.accepted_to_drop = config.drop_accepted
         self.stores: dict[int, list[MissionItem]] = {}
         self.busy_until = 0.0
         self.uploads_completed = 0
@@ -311,6 +316,10 @@ class MissionServer(ServerBase):
         says "Flight plan received" before the ACK."""
         self._store(mtype, items)
         out = [self._ack(src, MAV.MAV_MISSION_ACCEPTED, mtype)]
+        if self.accepted_to_drop > 0:
+            self.accepted_to_drop -= 1
+            self.log.add("accepted not sent (--drop-accepted)")
+            out = []
         if mtype == mav.MISSION_TYPE_MISSION:
             out.insert(0, statustext(MAV.MAV_SEVERITY_INFO, "Flight plan received"))
         return out

@@ -186,7 +186,7 @@ pub async fn upload_to(
     let strategy = found.autopilot.strategy(opts.strategy);
     let pace = Pace::of(strategy, opts.strategy, &opts.timing);
     let up = match Upload::new(found.peer, mission, opts.timing, pace) {
-        Ok(up) => up,
+        Ok(up) => up.settled_by_readback(),
         Err(e) => return (Err(e), 0),
     };
     let (r, n) = link.run(up, on_progress).await;
@@ -332,12 +332,11 @@ async fn upload_one(
     };
     let mission = found.autopilot.mission_for(&job.mission);
     at.began = Some(Instant::now());
-    events(index, Event::Stage(Stage::Uploading));
-    let mut on_up = |p| events(index, Event::Progress(Stage::Uploading, p));
-    let (r, n) = upload_to(&mut link, found, &mission, opts, &mut on_up).await;
-    at.retries += n;
-    let (upload, carried) = r.map_err(|e| failed(Stage::Uploading, e))?;
-    let verified = if opts.verify {
+    let (upload, carried, settled) =
+        upload_settled(index, &mut link, found, &mission, opts, events, at).await?;
+    let verified = if settled.is_some() {
+        settled
+    } else if opts.verify {
         events(index, Event::Stage(Stage::Verifying));
         let mut on_down = |p| events(index, Event::Progress(Stage::Verifying, p));
         let (r, n) = download_from(&mut link, found, opts, &mut on_down).await;
@@ -365,6 +364,61 @@ async fn upload_one(
         warnings,
         home: home_note,
     })
+}
+
+/// Upload, and when the vehicle had every item but its final ACK never came, read back what
+/// it holds: the mission, and the upload is done (that read-back is its verify); anything
+/// else, and it goes again, as many times in all as the timing's retries allow.
+async fn upload_settled(
+    index: usize,
+    link: &mut Link,
+    found: Found,
+    mission: &[MISSION_ITEM_INT_DATA],
+    opts: &Options,
+    events: &Events,
+    at: &mut Attempt,
+) -> Result<(UploadReport, Carried, Option<VerifyReport>), Failed> {
+    let failed = |stage, error| Failed {
+        stage,
+        error,
+        accepted: None,
+    };
+    let mut again = 0;
+    loop {
+        events(index, Event::Stage(Stage::Uploading));
+        let mut on_up = |p| events(index, Event::Progress(Stage::Uploading, p));
+        let (r, n) = upload_to(link, found, mission, opts, &mut on_up).await;
+        at.retries += n;
+        let (mut upload, carried) = r.map_err(|e| failed(Stage::Uploading, e))?;
+        upload.restarts += again;
+        if !upload.unconfirmed {
+            return Ok((upload, carried, None));
+        }
+        events(index, Event::Stage(Stage::Verifying));
+        let mut on_down = |p| events(index, Event::Progress(Stage::Verifying, p));
+        let (r, n) = download_from(link, found, opts, &mut on_down).await;
+        at.retries += n;
+        match r.and_then(|(got, _)| verify::compare(mission, &got, found.autopilot)) {
+            Ok(v) => return Ok((upload, carried, Some(v))),
+            Err(e) if upload.restarts >= opts.timing.retries => {
+                let e = LinkError::Timeout {
+                    step: format!(
+                        "the vehicle took every item but never acknowledged the upload, {} uploads in a row, and the last read-back failed: {e}",
+                        upload.restarts + 1
+                    ),
+                    retries: at.retries,
+                };
+                return Err(failed(Stage::Uploading, e));
+            }
+            Err(e) => {
+                tracing::info!(
+                    system = found.peer.system,
+                    "the read-back after an unacknowledged upload does not hold the mission ({e}): uploading again"
+                );
+                again = upload.restarts + 1;
+            }
+        }
+    }
 }
 
 /// The probe's answers as the pre-takeoff checks take them.
@@ -437,6 +491,9 @@ pub fn describe(s: &Summary) -> String {
         line.push_str(&format!(
             "; vehicle rebooted at item {at}; upload restarted"
         ));
+    }
+    if s.upload.unconfirmed {
+        line.push_str("; final ACK lost, the read-back shows the vehicle holds the mission");
     }
     let other = (s.upload.restarts as usize).saturating_sub(s.upload.reboots.len());
     if other > 0 {

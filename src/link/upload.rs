@@ -80,6 +80,12 @@ const FAST_RETRANSMIT: usize = 2;
 /// in the 60 % upload test.
 const BURST: u16 = 4;
 
+/// Times a burst doubles its reach when every item of the one before was rejected and no new
+/// request came: the vehicle holds them all, and the requests it sent past them were lost
+/// (ArduPilot asks again only after a second). Traced on the mock at 20 % loss, 1 000 items:
+/// a vehicle that held 5 past the wanted item rejected the same 4-item burst for 1 s.
+const BURST_DOUBLINGS: u32 = 2;
+
 /// Items past the wanted one a timeout sends at the spec's pace, at most (see
 /// [`Upload::probe_after_timeout`]).
 const PROBE_REACH: u32 = 3;
@@ -98,6 +104,9 @@ pub struct UploadReport {
     pub opaque_id: u32,
     /// Why a pipelined upload went on one item at a time, if it did.
     pub fell_back: Option<String>,
+    /// The vehicle had every item but its MISSION_ACK never came (lost, or the upload dropped
+    /// at the end): what it holds is for a read-back to say (see [`Upload::settled_by_readback`]).
+    pub unconfirmed: bool,
 }
 
 /// How many items go ahead of the vehicle's requests, whether its rejections are read, and
@@ -131,7 +140,7 @@ impl Pace {
     /// The pace `strategy` (as asked for, for this autopilot) means. Pipelining chosen for the
     /// autopilot (`auto`) falls back to the spec's pace on its own: on an ACK ERROR during the
     /// items, or when the wanted item is resent [`FALL_BACK_AFTER`] times unanswered while the
-    /// vehicle is heard.
+    /// vehicle is heard and it has never rejected an item.
     pub fn of(strategy: Strategy, asked: Strategy, timing: &Timing) -> Self {
         match strategy {
             Strategy::Pipelined => Pace {
@@ -144,9 +153,14 @@ impl Pace {
 }
 
 /// Timer resends of one item, unanswered while the vehicle is heard, after which a pipelined
-/// upload that may fall back goes on one item at a time. ArduPilot asks again on its own after
-/// a second, so at 20 % loss three unanswered resends in a row are common; six, with the
-/// timeout doubling, outlast its re-request twice over.
+/// upload that may fall back goes on one item at a time, unless the vehicle has rejected an
+/// item with INVALID_SEQUENCE. A vehicle that drops items sent ahead without a word (PX4,
+/// MAVSDK behind an ArduPilot heartbeat) needs the spec pace's probes past the wanted item; one
+/// that rejects them is ArduPilot, and its silence is only loss, which one item at a time makes
+/// no shorter. (Without that rule, at 20 % loss each way a resend goes unanswered with
+/// probability 0.36, six in a row 0.2 % of the time: most 1 000-item uploads fell back, to
+/// 23-52 s from 3-7 s.) Six, with the timeout doubling, outlast ArduPilot's own re-request
+/// after a second twice over.
 const FALL_BACK_AFTER: u32 = 6;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -188,6 +202,12 @@ pub struct Upload {
     /// The items after a held one went again: their rejections are expected until the vehicle
     /// asks for one or the timer fires (see [`Upload::send_past_held`]).
     burst: bool,
+    /// The items the latest burst sent and the rejections it drew, and how far the next one
+    /// reaches (see [`Upload::send_past_held`]); all three start again when the vehicle asks
+    /// for an item it had not asked for before.
+    burst_sent: u16,
+    burst_rejected: u16,
+    burst_reach: u16,
     /// Every copy sent in this attempt, by seq, in order (copies are numbered from 1), and the
     /// number of each item's latest copy.
     copy_log: Vec<u16>,
@@ -205,11 +225,17 @@ pub struct Upload {
     no_space_retried: bool,
     /// Timer resends since the vehicle last sent a mission message.
     unanswered: u32,
+    /// The vehicle has answered an item it did not want with INVALID_SEQUENCE (ArduPilot's
+    /// `MissionItemProtocol::handle_mission_item`): its silence is loss, not items ignored.
+    answers_rejections: bool,
     heard: Heard,
     last_answer: Option<Duration>,
     fell_back: Option<String>,
     /// The vehicle answered a copy of the last item with ERROR: it is no longer receiving.
     doubt: bool,
+    /// End in doubt after the last item rather than start again (see
+    /// [`Upload::settled_by_readback`]).
+    settle: bool,
     result: Option<Result<UploadReport, LinkError>>,
 }
 
@@ -246,6 +272,9 @@ impl Upload {
             timer_resent_at: None,
             lone_copy: None,
             burst: false,
+            burst_sent: 0,
+            burst_rejected: 0,
+            burst_reach: BURST,
             copy_log: Vec::new(),
             latest_copy: vec![0; n],
             pin: 0,
@@ -258,12 +287,24 @@ impl Upload {
             busy_retries: 0,
             no_space_retried: false,
             unanswered: 0,
+            answers_rejections: false,
             heard: Heard::default(),
             last_answer: None,
             fell_back: None,
             doubt: false,
+            settle: false,
             result: None,
         })
+    }
+
+    /// When the last item went and the vehicle then falls silent or answers it ERROR (ArduPilot,
+    /// no longer receiving), end with [`UploadReport::unconfirmed`] instead of starting again:
+    /// the final ACK is lost one time in five at 20 % loss, and starting again costs the whole
+    /// upload (and the same odds at its end), where a read-back of what the vehicle holds
+    /// costs a download and settles it. The caller reads back.
+    pub fn settled_by_readback(mut self) -> Self {
+        self.settle = true;
+        self
     }
 
     /// Go on one item at a time (see [`Pace::of`]).
@@ -295,6 +336,7 @@ impl Upload {
         self.rejections = 0;
         self.lone_copy = None;
         self.burst = false;
+        self.reset_burst();
         self.unanswered = 0;
         if self.count_copies > 0 {
             self.retries += 1;
@@ -363,17 +405,19 @@ impl Upload {
 
     /// The vehicle holds the item before `from` (it rejected our latest copy of it, an item it
     /// was asked for or after: its requests since were lost). The items from `from` go, at most
-    /// `most`, none beyond those already sent but the next new one, nor beyond the window. The
+    /// `most`, none beyond those already sent but the next new one, nor beyond the window or
+    /// `most` past the wanted item, whichever is further. The
     /// vehicle takes them from the one it wants and asks past them, and rejects those it holds.
     /// A single item is a probe, whose rejection is read in turn. When the rejected copy went
-    /// alone the holding is sure, and [`BURST`] items go: a probe walking the items it holds
+    /// alone the holding is sure, and a burst goes ([`Upload::next_burst`]): a probe walking the
+    /// items it holds
     /// costs a round trip each, and a timeout whenever one of the two messages is lost (a third
     /// of the time at 20 % loss each way); on `examples/upload_sim`'s mock-like ArduPilot at
     /// 20 % loss that walk took up to 31 s for 200 items, the burst 1.1 s.
     fn send_past_held(&mut self, from: u16, most: u16, now: Duration, out: &mut Vec<MavMessage>) {
         let end = self
             .sent_end
-            .min(self.wanted.saturating_add(self.pace.window))
+            .min(self.wanted.saturating_add(self.pace.window.max(most)))
             .min(from.saturating_add(most))
             .max(from + 1);
         let end = self.ahead_end(from, end);
@@ -383,6 +427,29 @@ impl Upload {
         self.next = self.next.max(end);
         self.lone_copy = (end == from + 1).then_some(self.copy_log.len());
         self.burst = end > from + 1;
+        if self.burst {
+            self.burst_sent = end - from;
+            self.burst_rejected = 0;
+        }
+    }
+
+    /// How many items the burst about to go sends: [`BURST`], or twice the burst before when
+    /// the vehicle rejected every item of it, up to [`BURST_DOUBLINGS`] times. A burst whose
+    /// first item was lost draws one rejection fewer than it sent, and the next is as long.
+    fn next_burst(&mut self) -> u16 {
+        let all_held = self.burst_sent > 0 && self.burst_rejected >= self.burst_sent;
+        self.burst_reach = if all_held {
+            (self.burst_reach * 2).min(BURST << BURST_DOUBLINGS)
+        } else {
+            BURST
+        };
+        self.burst_reach
+    }
+
+    fn reset_burst(&mut self) {
+        self.burst_sent = 0;
+        self.burst_rejected = 0;
+        self.burst_reach = BURST;
     }
 
     /// Where a run of items sent ahead of their requests from `first` stops, short of `end`:
@@ -485,6 +552,7 @@ impl Upload {
     fn take(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
         self.advance_pin(self.wanted, seq);
         self.burst = false;
+        self.reset_burst();
         self.wanted = seq;
         self.last_progress = now;
         self.rto.reset_backoff();
@@ -540,7 +608,9 @@ impl Upload {
             return;
         }
         self.rejections += 1;
+        self.answers_rejections = true;
         if self.burst {
+            self.burst_rejected = self.burst_rejected.saturating_add(1);
             // The items sent again after a held one draw rejections up to the one the vehicle
             // wants, which it takes and asks past. (Counting them to go on when all are
             // rejected misreads a stalled vehicle's queue: 1.9 copies an item lossless in
@@ -573,7 +643,7 @@ impl Upload {
             && of_latest
         {
             tracing::debug!(t = now.as_secs_f64(), wanted = self.wanted, held, "probe");
-            let most = if lone { BURST } else { 1 };
+            let most = if lone { self.next_burst() } else { 1 };
             return self.send_past_held(held + 1, most, now, out);
         }
         if self.pin + self.rejections >= latest + FAST_RETRANSMIT {
@@ -595,7 +665,28 @@ impl Upload {
             reboots: std::mem::take(&mut self.reboots),
             opaque_id,
             fell_back: self.fell_back.take(),
+            unconfirmed: false,
         }));
+    }
+
+    /// Every item went, the vehicle asked for the last (or, at the spec's pace, may have taken
+    /// it unasked), and no MISSION_ACK came.
+    fn last_went(&self) -> bool {
+        match self.pace.window {
+            1 => self.sent_end == self.count(),
+            _ => self.wanted + 1 == self.count(),
+        }
+    }
+
+    fn unconfirmed(&mut self) {
+        tracing::debug!(
+            system = self.peer.system,
+            "no MISSION_ACK after the last item: the read-back decides"
+        );
+        self.finished(0);
+        if let Some(Ok(r)) = self.result.as_mut() {
+            r.unconfirmed = true;
+        }
     }
 
     fn on_ack(&mut self, now: Duration, a: &MISSION_ACK_DATA, out: &mut Vec<MavMessage>) {
@@ -748,11 +839,7 @@ impl Upload {
         // At the spec's pace, once the last item went the vehicle may have taken it and those
         // before while their requests were lost (a timeout sends a few items past the wanted
         // one). Pipelined, the last item goes long before the vehicle gets to it.
-        let last_went = match self.pace.window {
-            1 => self.sent_end == self.count(),
-            _ => self.wanted + 1 == self.count(),
-        };
-        if last_went {
+        if self.last_went() {
             self.unanswered >= UNANSWERED_RESENDS
         } else {
             now - answered >= self.timing.timeout * 2
@@ -862,7 +949,11 @@ impl Transfer for Upload {
                 self.send_count(now, out);
             }
             Phase::Items => {
-                if std::mem::take(&mut self.doubt) || self.dropped(now) {
+                let doubt = std::mem::take(&mut self.doubt);
+                if doubt || self.dropped(now) {
+                    if self.settle && (doubt || self.last_went()) {
+                        return self.unconfirmed();
+                    }
                     return self.restart(now, out);
                 }
                 self.unanswered += 1;
@@ -871,7 +962,11 @@ impl Transfer for Upload {
                 self.timer_resent_at = Some(now);
                 self.burst = false;
                 let heard = self.heard.at().is_some_and(|h| h > self.last_progress);
-                if self.pace.fall_back && self.unanswered >= FALL_BACK_AFTER && heard {
+                if self.pace.fall_back
+                    && !self.answers_rejections
+                    && self.unanswered >= FALL_BACK_AFTER
+                    && heard
+                {
                     let why = format!(
                         "item {} resent {} times unanswered while the vehicle is heard",
                         self.wanted, self.unanswered

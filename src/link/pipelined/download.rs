@@ -235,7 +235,14 @@ impl Transfer for Download {
     fn start(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         self.last_progress = now;
         // The vehicle answers each copy with MISSION_COUNT; those after the first are ignored.
-        self.send_list(now, FIRST_COPIES, out);
+        // With a round trip measured (the vehicle probe's), a lost list costs a timeout of
+        // that size, and one copy goes, as the spec has it.
+        let copies = if self.timing.measured_rtt.is_some() {
+            1
+        } else {
+            FIRST_COPIES
+        };
+        self.send_list(now, copies, out);
     }
 
     fn on_message(
@@ -381,6 +388,34 @@ mod tests {
             let run = sim::download_mission(90, link, seed, Duration::from_secs(60));
             let got = run.result.unwrap();
             crate::link::verify::compare(&sim::mission(90), &got, sim::EXACT).unwrap();
+        }
+    }
+
+    #[test]
+    fn lossless_with_a_measured_round_trip_every_message_goes_once() {
+        // `sortie upload` and `download` start transfers from the vehicle probe's round trip;
+        // then a lost list costs a short timeout, and the vehicle sees one request for the
+        // list, one for each item (the final ACK goes FINAL_ACKS times, for PX4's sake).
+        let link = LinkModel::mock_like(0.0);
+        for (measured, lists) in [(None, FIRST_COPIES), (Some(link.idle_round_trip()), 1)] {
+            let mut v = [Vehicle::new(VEHICLE, VehicleOptions::default())];
+            v[0].mission = sim::mission(100);
+            let timing = Timing {
+                measured_rtt: measured,
+                ..Timing::default()
+            };
+            let d = Download::new(VEHICLE, crate::link::Autopilot::ArduPilot, timing);
+            let run = sim::run(d, &mut v, link, 1, Duration::from_secs(60));
+            run.result.as_ref().unwrap();
+            let sent = run
+                .sent_by_gcs
+                .iter()
+                .filter(|m| matches!(m, MavMessage::MISSION_REQUEST_LIST(_)))
+                .count();
+            assert_eq!(sent, lists, "{measured:?}");
+            if measured.is_some() {
+                assert_eq!(run.requests_sent(), 100);
+            }
         }
     }
 

@@ -475,3 +475,80 @@ fn an_ardupilot_whose_requests_are_lost_is_not_waited_on() {
     }
     assert!(slowest < Duration::from_secs(3), "slowest {slowest:?}");
 }
+
+#[test]
+fn only_a_vehicle_that_drops_items_ahead_in_silence_is_given_them_one_at_a_time() {
+    // `auto` pipelines to ArduPilot and falls back when items sent ahead seem to vanish. At
+    // 20 % loss each way six unanswered resends in a row happen about once in 500 items, so
+    // over 1 000 items silence alone is no sign: a vehicle that has rejected an item with
+    // INVALID_SEQUENCE keeps the pipelined pace. One that drops items ahead without a word (PX4
+    // behind an ArduPilot heartbeat) still falls back, and still ends up holding the mission.
+    let link = LinkModel::mock_like(0.2);
+    let timing = Timing {
+        measured_rtt: Some(link.idle_round_trip()),
+        ..Timing::default()
+    };
+    let auto = Pace::of(Strategy::Pipelined, Strategy::Auto, &timing);
+    assert!(auto.fall_back);
+    let ardupilot = VehicleOptions::like(Kind::ArduPilot);
+    let mut fell_back = Vec::new();
+    for seed in 0..10 {
+        let (run, v) = run_timed(1000, ardupilot.clone(), link, auto, seed, timing);
+        if let Some(why) = &run.result.as_ref().unwrap().fell_back {
+            fell_back.push((seed, why.clone()));
+        }
+        holds(&v, 1000);
+    }
+    assert!(fell_back.is_empty(), "ArduPilot fell back: {fell_back:?}");
+    let silent = VehicleOptions::like(Kind::Px4);
+    let mut fell = 0;
+    for seed in 0..10 {
+        let (run, v) = run_timed(200, silent.clone(), link, auto, seed, timing);
+        fell += usize::from(run.result.as_ref().unwrap().fell_back.is_some());
+        holds(&v, 200);
+    }
+    assert!(
+        fell >= 5,
+        "a silent vehicle fell back in {fell} of 10 uploads"
+    );
+}
+
+#[test]
+fn a_lost_final_ack_ends_unconfirmed_for_a_read_back_when_asked_not_restarted() {
+    // Starting again costs the whole upload; `sortie upload` asks for the doubt to be handed
+    // to a read-back instead. On every vehicle side and both paces the upload then ends after
+    // one attempt, said unconfirmed unless the vehicle acknowledged a copy after all, with the
+    // vehicle holding the mission.
+    for kind in KINDS {
+        for (name, pace) in paces() {
+            let items = sim::mission(20);
+            for drop_accepted in [0, 1] {
+                let link = LinkModel {
+                    drop_accepted,
+                    ..Default::default()
+                };
+                let mut v = [Vehicle::new(VEHICLE, VehicleOptions::like(kind))];
+                let up = Upload::new(VEHICLE, &items, Timing::default(), pace)
+                    .unwrap()
+                    .settled_by_readback();
+                let run = sim::run(up, &mut v, link, 3, LIMIT);
+                let report = match &run.result {
+                    Ok(r) => r,
+                    Err(e) => panic!("{kind:?} {name}: {e}"),
+                };
+                let counts = run
+                    .sent_by_gcs
+                    .iter()
+                    .filter(|m| matches!(m, MavMessage::MISSION_COUNT(_)))
+                    .count();
+                assert_eq!(
+                    (report.unconfirmed, report.restarts, counts),
+                    // PX4 answers a repeat of the last item ACCEPTED again: that settles it.
+                    (drop_accepted == 1 && kind != Kind::Px4, 0, 1),
+                    "{kind:?} {name} drop_accepted {drop_accepted}"
+                );
+                holds(&v[0], 20);
+            }
+        }
+    }
+}
