@@ -70,6 +70,10 @@ use std::time::Duration;
 /// again (the vehicle finished and its ACK was lost, or it dropped the upload).
 const UNANSWERED_RESENDS: u32 = 3;
 
+/// Timeouts in a row on one item that keep the timeout as it is because the vehicle answered
+/// since the resend before (see [`Upload::on_tick`]).
+const ANSWERED_TIMEOUTS: u32 = 3;
+
 /// Rejections past the wanted item's latest copy that show it lost. Two: one can be a
 /// datagram the link duplicated.
 const FAST_RETRANSMIT: usize = 2;
@@ -225,6 +229,9 @@ pub struct Upload {
     no_space_retried: bool,
     /// Timer resends since the vehicle last sent a mission message.
     unanswered: u32,
+    /// Timeouts since the vehicle last asked for a new item that did not double the timeout,
+    /// the vehicle having answered since the resend before.
+    answered_timeouts: u32,
     /// The vehicle has answered an item it did not want with INVALID_SEQUENCE (ArduPilot's
     /// `MissionItemProtocol::handle_mission_item`): its silence is loss, not items ignored.
     answers_rejections: bool,
@@ -287,6 +294,7 @@ impl Upload {
             busy_retries: 0,
             no_space_retried: false,
             unanswered: 0,
+            answered_timeouts: 0,
             answers_rejections: false,
             heard: Heard::default(),
             last_answer: None,
@@ -338,6 +346,7 @@ impl Upload {
         self.burst = false;
         self.reset_burst();
         self.unanswered = 0;
+        self.answered_timeouts = 0;
         if self.count_copies > 0 {
             self.retries += 1;
         }
@@ -553,6 +562,7 @@ impl Upload {
         self.advance_pin(self.wanted, seq);
         self.burst = false;
         self.reset_burst();
+        self.answered_timeouts = 0;
         self.wanted = seq;
         self.last_progress = now;
         self.rto.reset_backoff();
@@ -956,8 +966,23 @@ impl Transfer for Upload {
                     }
                     return self.restart(now, out);
                 }
+                // ArduPilot answered since the last resend (rejections of a burst or of the
+                // timer's copy): the link and the vehicle keep up, and the copy it wants was
+                // lost or not among them. A doubled timeout would only wait longer for the next
+                // try (traced through the lossy relay at 20 %: 52, 104 ... 833 ms on one item
+                // while every copy drew an answer). A few such rounds at the same timeout; then
+                // it doubles again, or a link losing most messages is flooded (32.9 copies an
+                // item at 60 % loss).
+                let answered = self.unanswered == 0;
                 self.unanswered += 1;
-                self.rto.back_off();
+                if self.pace.fast_retransmit
+                    && answered
+                    && self.answered_timeouts < ANSWERED_TIMEOUTS
+                {
+                    self.answered_timeouts += 1;
+                } else {
+                    self.rto.back_off();
+                }
                 tracing::debug!(t = now.as_secs_f64(), wanted = self.wanted, rto = ?self.rto.current(), "timer resend");
                 self.timer_resent_at = Some(now);
                 self.burst = false;
