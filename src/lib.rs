@@ -8,6 +8,7 @@
 pub mod flight;
 pub mod formats;
 pub mod geo;
+pub mod limits;
 pub mod link;
 pub mod plan;
 pub mod scenario;

@@ -3,6 +3,7 @@
 pub mod fleet;
 pub mod flight_files;
 pub mod geojson;
+pub mod items;
 pub mod out_dir;
 pub mod qgc_plan;
 pub mod report;

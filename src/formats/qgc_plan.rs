@@ -15,7 +15,9 @@
 //! Complex items (surveys, corridor scans, structure scans) are refused by name: QGC expands
 //! them into waypoints only when it uploads, so the file does not say what will be flown.
 
+use super::items;
 use super::wpl::is_global;
+use crate::limits;
 use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavCmd, MavFrame, MavMissionType};
 use num_traits::{FromPrimitive, ToPrimitive};
 use serde_json::{Value, json};
@@ -149,10 +151,26 @@ pub fn parse(text: &str) -> Result<Vec<MISSION_ITEM_INT_DATA>, QgcPlanError> {
         Ok((d * 1e7).round() as i32)
     };
     let at = "mission.plannedHomePosition";
+    let home_z = number(&home[2], at)?;
+    let home_amsl = items::home_amsl(MavFrame::MAV_FRAME_GLOBAL, home_z);
+    let home_numbers = items::Numbers {
+        params: [0.0; 4],
+        x: number(&home[0], at)?,
+        y: number(&home[1], at)?,
+        z: home_z,
+    };
+    items::check(
+        0,
+        MavCmd::MAV_CMD_NAV_WAYPOINT,
+        MavFrame::MAV_FRAME_GLOBAL,
+        &home_numbers,
+        home_amsl,
+    )
+    .map_err(|m| err(at, m))?;
     let mut items = vec![MISSION_ITEM_INT_DATA {
         x: degrees(&home[0], at, 90.0)?,
         y: degrees(&home[1], at, 180.0)?,
-        z: number(&home[2], at)? as f32,
+        z: home_z as f32,
         command: MavCmd::MAV_CMD_NAV_WAYPOINT,
         frame: MavFrame::MAV_FRAME_GLOBAL,
         current: 1,
@@ -163,6 +181,10 @@ pub fn parse(text: &str) -> Result<Vec<MISSION_ITEM_INT_DATA>, QgcPlanError> {
     let list = mission["items"]
         .as_array()
         .ok_or_else(|| err("mission.items", "is missing or not an array".into()))?;
+    // Home is item 0, so the file's items number one fewer than MISSION_COUNT carries.
+    if list.len() >= limits::MISSION_ITEMS {
+        return Err(err("mission.items", items::too_many(list.len() + 1)));
+    }
     for (i, it) in list.iter().enumerate() {
         let at = format!("mission.items[{i}]");
         if it["type"] != "SimpleItem" {
@@ -201,29 +223,35 @@ pub fn parse(text: &str) -> Result<Vec<MISSION_ITEM_INT_DATA>, QgcPlanError> {
             .filter(|p| p.len() == 7)
             .ok_or_else(|| err(&format!("{at}.params"), "must be 7 numbers or nulls".into()))?;
         let pat = format!("{at}.params");
+        let numbers = items::Numbers {
+            params: [
+                number(&p[0], &pat)?,
+                number(&p[1], &pat)?,
+                number(&p[2], &pat)?,
+                number(&p[3], &pat)?,
+            ],
+            x: number(&p[4], &pat)?,
+            y: number(&p[5], &pat)?,
+            z: number(&p[6], &pat)?,
+        };
+        items::check(i + 1, command, frame, &numbers, home_amsl).map_err(|m| err(&pat, m))?;
         let (x, y) = if is_global(frame) {
             (degrees(&p[4], &pat, 90.0)?, degrees(&p[5], &pat, 180.0)?)
         } else {
-            let int = |x: &Value| -> Result<i32, QgcPlanError> {
-                let v = number(x, &pat)?;
-                let v = if v.is_nan() { 0.0 } else { v.round() };
-                if v.abs() > f64::from(i32::MAX) {
-                    return Err(err(&pat, format!("{v} does not fit the integer encoding")));
-                }
-                Ok(v as i32)
-            };
-            (int(&p[4])?, int(&p[5])?)
+            // In range (checked above); NaN (null) is an unset coordinate, encoded as 0.
+            let int = |v: f64| if v.is_nan() { 0 } else { v.round() as i32 };
+            (int(numbers.x), int(numbers.y))
         };
+        let [param1, param2, param3, param4] = numbers.params.map(|v| v as f32);
         items.push(MISSION_ITEM_INT_DATA {
-            param1: number(&p[0], &pat)? as f32,
-            param2: number(&p[1], &pat)? as f32,
-            param3: number(&p[2], &pat)? as f32,
-            param4: number(&p[3], &pat)? as f32,
+            param1,
+            param2,
+            param3,
+            param4,
             x,
             y,
-            z: number(&p[6], &pat)? as f32,
-            seq: u16::try_from(i + 1)
-                .map_err(|_| err(&at, "more items than MAVLink numbers (65535)".into()))?,
+            z: numbers.z as f32,
+            seq: (i + 1) as u16,
             command,
             frame,
             autocontinue: u8::from(it["autoContinue"].as_bool().unwrap_or(true)),

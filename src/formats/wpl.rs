@@ -11,6 +11,8 @@
 //! The reader is as lenient as pymavlink's (any whitespace, `#` comment lines, blank lines) and
 //! names the line of anything it cannot take.
 
+use super::items;
+use crate::limits;
 use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavCmd, MavFrame, MavMissionType};
 use num_traits::{FromPrimitive, ToPrimitive};
 use std::fmt::Write;
@@ -95,12 +97,18 @@ pub fn parse(text: &str) -> Result<Vec<MISSION_ITEM_INT_DATA>, WplError> {
             });
         }
     }
-    let mut items = Vec::new();
+    let mut items: Vec<MISSION_ITEM_INT_DATA> = Vec::new();
+    let mut home = None;
     for (n, line) in lines {
         if line.is_empty() || line.starts_with('#') {
             continue;
         }
         let err = |message: String| WplError { line: n, message };
+        // Refused as the row past the limit arrives: MISSION_COUNT could not carry it, and a
+        // file of millions of rows is not read into memory first.
+        if items.len() >= limits::MISSION_ITEMS {
+            return Err(err(items::too_many(items.len() + 1)));
+        }
         let fields: Vec<&str> = line.split_whitespace().collect();
         if fields.len() != 12 {
             return Err(err(format!("expected 12 fields, found {}", fields.len())));
@@ -136,21 +144,6 @@ pub fn parse(text: &str) -> Result<Vec<MISSION_ITEM_INT_DATA>, WplError> {
                     "command {cmd_no} is not a MAV_CMD this dialect knows"
                 ))
             })?;
-        let coord = |i: usize, what: &str, limit: f64| -> Result<i32, WplError> {
-            let v = num(i, what)?;
-            let scaled = if is_global(frame) {
-                if v.is_nan() || v.abs() > limit {
-                    return Err(err(format!("{what} {v} is outside ±{limit}°")));
-                }
-                (v * 1e7).round()
-            } else {
-                v.round()
-            };
-            if scaled.abs() > i32::MAX as f64 {
-                return Err(err(format!("{what} {v} does not fit the integer encoding")));
-            }
-            Ok(scaled as i32)
-        };
         let flag = |i: usize, what: &str| -> Result<u8, WplError> {
             match int(i, what)? {
                 0 => Ok(0),
@@ -158,15 +151,40 @@ pub fn parse(text: &str) -> Result<Vec<MISSION_ITEM_INT_DATA>, WplError> {
                 v => Err(err(format!("{what} must be 0 or 1, found {v}"))),
             }
         };
+        let numbers = items::Numbers {
+            params: [
+                num(4, "param1")?,
+                num(5, "param2")?,
+                num(6, "param3")?,
+                num(7, "param4")?,
+            ],
+            x: num(8, "latitude")?,
+            y: num(9, "longitude")?,
+            z: num(10, "altitude")?,
+        };
+        if items.is_empty() {
+            home = items::home_amsl(frame, numbers.z);
+        }
+        items::check(items.len(), command, frame, &numbers, home).map_err(err)?;
+        let coord = |v: f64| -> i32 {
+            // In range (checked above): degrees to degE7, or a plain integer (NaN unset: 0).
+            let scaled = if is_global(frame) { v * 1e7 } else { v };
+            if scaled.is_nan() {
+                0
+            } else {
+                scaled.round() as i32
+            }
+        };
+        let [param1, param2, param3, param4] = numbers.params.map(|p| p as f32);
         items.push(MISSION_ITEM_INT_DATA {
-            param1: num(4, "param1")? as f32,
-            param2: num(5, "param2")? as f32,
-            param3: num(6, "param3")? as f32,
-            param4: num(7, "param4")? as f32,
-            x: coord(8, "latitude", 90.0)?,
-            y: coord(9, "longitude", 180.0)?,
-            z: num(10, "altitude")? as f32,
-            seq: seq as u16,
+            param1,
+            param2,
+            param3,
+            param4,
+            x: coord(numbers.x),
+            y: coord(numbers.y),
+            z: numbers.z as f32,
+            seq: items.len() as u16,
             command,
             target_system: 0,
             target_component: 0,
@@ -225,6 +243,7 @@ mod tests {
         for it in &mut items {
             it.param1 = 15.5;
         }
+        items[2].param2 = 22.0;
         let text = write(&items);
         assert!(text.starts_with("QGC WPL 110\n"));
         for row in text.lines().skip(1) {
