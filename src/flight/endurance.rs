@@ -33,12 +33,13 @@
 
 use super::FlightOptions;
 use super::bank::{self, Bank};
+use crate::formats::items;
 use crate::geo::LocalFrame;
+use crate::limits::SPEED_DEFAULT;
 use crate::plan::Plan;
 use crate::scenario::{AirframeType, Options, Scenario};
 use crate::units::{Degrees, Hours, Km, KmPerHour, LatLon, Metres};
-use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavCmd, MavFrame};
-use num_traits::ToPrimitive;
+use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavCmd};
 use std::fmt::Write;
 
 /// Relative excess over the inscribed-polygon turn that chord sampling may need.
@@ -291,31 +292,9 @@ fn latlon(it: &MISSION_ITEM_INT_DATA) -> LatLon {
     LatLon::new(it.x as f64 / 1e7, it.y as f64 / 1e7)
 }
 
-/// Frame 0, or 5 (GLOBAL_INT, deprecated as a synonym but still sent by vehicles).
-fn is_global_amsl(frame: MavFrame) -> bool {
-    matches!(frame.to_u8(), Some(0 | 5))
-}
-
-/// Frame 3, or 6 (GLOBAL_RELATIVE_ALT_INT, the same).
-fn is_relative(frame: MavFrame) -> bool {
-    matches!(frame.to_u8(), Some(3 | 6))
-}
-
 /// A NAV_LOITER_TIME param3 at or under this is a direction (±1, as ArduPilot returns it),
 /// not a radius.
 const DIRECTION_ONLY_M: f64 = 1.0;
-
-fn is_nav_position(it: &MISSION_ITEM_INT_DATA) -> bool {
-    matches!(
-        it.command,
-        MavCmd::MAV_CMD_NAV_WAYPOINT
-            | MavCmd::MAV_CMD_NAV_TAKEOFF
-            | MavCmd::MAV_CMD_NAV_LOITER_TURNS
-            | MavCmd::MAV_CMD_NAV_LOITER_TIME
-            | MavCmd::MAV_CMD_NAV_LOITER_UNLIM
-            | MavCmd::MAV_CMD_NAV_LAND
-    ) && crate::formats::wpl::is_global(it.frame)
-}
 
 /// Check one mission before it flies: can an airframe with `limits` fly `items` as they stand?
 ///
@@ -344,9 +323,14 @@ pub fn check_mission(
     opts: &CheckOptions,
 ) -> MissionCheck {
     let mut problems = Vec::new();
+    // The readers refuse such items; a mission handed over through the library (or built by
+    // hand) gets the same verdict here rather than figures computed from them.
+    if let Err(e) = items::check_all(items) {
+        problems.push(e);
+    }
     let home = items.first();
     let home_alt = match home {
-        Some(h) if is_global_amsl(h.frame) => h.z as f64,
+        Some(h) if items::is_amsl(h.frame) => h.z as f64,
         Some(h) => {
             problems.push(format!(
                 "item 0 (home) is in frame {:?}, not GLOBAL (0 or 5)",
@@ -385,13 +369,17 @@ pub fn check_mission(
                 speed = KmPerHour(it.param2 as f64 * 3.6);
                 fastest = Some(fastest.map_or(speed, |f| if speed > f { speed } else { f }));
             }
+            // MAVLink's "return to default vehicle speed": the airframe's cruise.
+            MavCmd::MAV_CMD_DO_CHANGE_SPEED if it.param2 == SPEED_DEFAULT => {
+                speed = limits.cruise;
+            }
             MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH => rtl = true,
             _ => {}
         }
-        if !is_nav_position(it) {
+        if !items::is_flown_position(it.command, it.frame) {
             continue;
         }
-        let relative = is_relative(it.frame);
+        let relative = items::is_relative(it.frame);
         let h = if relative {
             home_alt + it.z as f64
         } else {
