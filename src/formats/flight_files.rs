@@ -28,9 +28,16 @@ pub enum FormatsError {
     NameClash { a: String, b: String, file: String },
     #[error("{}: {message}", path.display())]
     Parse { path: PathBuf, message: String },
+    /// Not a `#[source]`: the message says it whole, and a chain would repeat it.
+    #[error("{}: {error}", path.display())]
+    OutOfRange {
+        path: PathBuf,
+        error: crate::plan::ranges::RangeError,
+    },
 }
 
-/// Read a `plan.json`, refusing one of another schema before reading any further.
+/// Read a `plan.json`, refusing one of another schema before reading any further, and one
+/// whose numbers are out of range ([`crate::plan::ranges`]).
 pub fn read_plan(path: &Path) -> Result<Plan, FormatsError> {
     let parse = |message: String| FormatsError::Parse {
         path: path.to_path_buf(),
@@ -55,7 +62,15 @@ pub fn read_plan(path: &Path) -> Result<Plan, FormatsError> {
             )));
         }
     }
-    serde_json::from_value(value).map_err(|e| parse(format!("not a valid plan: {e}")))
+    let plan: Plan =
+        serde_json::from_value(value).map_err(|e| parse(format!("not a valid plan: {e}")))?;
+    // Before anything is flown from it: the missions, waits and files computed from these
+    // numbers trust them.
+    crate::plan::ranges::check(&plan).map_err(|error| FormatsError::OutOfRange {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    Ok(plan)
 }
 
 /// A sortie id as a file name: characters outside `[A-Za-z0-9._-]` become `_`.

@@ -44,6 +44,7 @@ pub mod exposure;
 pub mod model;
 mod notes;
 pub mod paper;
+pub mod ranges;
 pub mod relay;
 pub mod routes;
 mod search;
