@@ -29,7 +29,8 @@
 //! Coordinates: x/y = round(degrees × 1e7); seq 0 is `current` (MAVSDK and QGC expect one
 //! current item), the others are not; every item autocontinues; `mission_type` is MISSION.
 
-use super::{FlightOptions, FlownSortie, PointKind};
+use super::{FlightError, FlightOptions, FlownSortie, PointKind};
+use crate::limits;
 use crate::scenario::{AirframeType, Scenario};
 use crate::units::LatLon;
 use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavCmd, MavFrame, MavMissionType};
@@ -58,18 +59,49 @@ fn positioned(command: MavCmd, frame: MavFrame, at: LatLon, z: f32) -> MISSION_I
     }
 }
 
+/// NAV_LOITER_TIME items a wait of `seconds` takes: ArduPilot stores loiter time as 16-bit
+/// seconds, so longer waits are split.
+fn loiter_items(seconds: f64) -> usize {
+    (seconds.ceil() / f64::from(u16::MAX)).ceil() as usize
+}
+
 /// The mission of a flown sortie (its `points` must start at the base).
+///
+/// Refused before anything is allocated: a wait that is not a number of seconds within
+/// [`limits::PLAN_TIME_H`], or more items than MISSION_COUNT carries.
 pub fn build(
     flown: &FlownSortie,
     scenario: &Scenario,
     airframe: &AirframeType,
     opts: &FlightOptions,
-) -> Vec<MISSION_ITEM_INT_DATA> {
+) -> Result<Vec<MISSION_ITEM_INT_DATA>, FlightError> {
     let alt = airframe.altitude.0 as f32;
     let Some(base) = flown.points.first() else {
-        return Vec::new();
+        return Ok(Vec::new());
     };
-    let mut items = Vec::with_capacity(flown.points.len() + 8);
+    let longest_wait_s = limits::PLAN_TIME_H.hi * 3600.0;
+    // home, take-off, speed, RTL
+    let mut count: usize = 4;
+    for (i, p) in flown.points.iter().enumerate() {
+        if !(p.loiter_s.is_finite() && (0.0..=longest_wait_s).contains(&p.loiter_s)) {
+            return Err(FlightError::BadWait {
+                sortie: flown.sortie_id.clone(),
+                point: i,
+                seconds: p.loiter_s,
+            });
+        }
+        if i > 0 {
+            count += 1 + usize::from(matches!(p.kind, PointKind::Observation(_)));
+            count += loiter_items(p.loiter_s);
+        }
+    }
+    if count > limits::MISSION_ITEMS {
+        return Err(FlightError::TooManyItems {
+            sortie: flown.sortie_id.clone(),
+            items: count,
+        });
+    }
+    let mut items = Vec::with_capacity(count);
     let mut home = positioned(
         MavCmd::MAV_CMD_NAV_WAYPOINT,
         MavFrame::MAV_FRAME_GLOBAL,
@@ -131,8 +163,9 @@ pub fn build(
         MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH,
         MavFrame::MAV_FRAME_MISSION,
     ));
+    debug_assert_eq!(items.len(), count);
     for (seq, it) in items.iter_mut().enumerate() {
         it.seq = seq as u16;
     }
-    items
+    Ok(items)
 }

@@ -89,6 +89,17 @@ pub enum FlightError {
     BadPoint { sortie: String, what: String },
     #[error("sortie {sortie}: {items} mission items; MAVLink numbers at most 65535")]
     TooManyItems { sortie: String, items: usize },
+    #[error(
+        "sortie {sortie}: a wait of {} s at point {point} of the flown path; waits must lie within 0..={} s (the plan's {} h)",
+        crate::limits::show(*seconds),
+        crate::limits::PLAN_TIME_H.hi * 3600.0,
+        crate::limits::PLAN_TIME_H.hi
+    )]
+    BadWait {
+        sortie: String,
+        point: usize,
+        seconds: f64,
+    },
     #[error("option {option}: {message}")]
     BadOption {
         option: &'static str,
@@ -149,16 +160,21 @@ pub fn fly_plan(plan: &Plan, opts: &FlightOptions) -> Result<Vec<FlownSortie>, F
 }
 
 fn check_options(opts: &FlightOptions) -> Result<(), FlightError> {
-    if !(opts.arc_tolerance.0.is_finite() && opts.arc_tolerance.0 > 0.0) {
+    let tolerance = crate::limits::ARC_TOLERANCE_M;
+    if !tolerance.contains(opts.arc_tolerance.0) {
         return Err(FlightError::BadOption {
             option: "--arc-tolerance",
-            message: format!("{} m; it must be a positive number", opts.arc_tolerance.0),
+            message: tolerance.refusal(opts.arc_tolerance.0, "it"),
         });
     }
-    if opts.headings < 4 {
+    let (lo, hi) = crate::limits::HEADINGS;
+    if !(lo..=hi).contains(&opts.headings) {
         return Err(FlightError::BadOption {
             option: "--headings",
-            message: format!("{}; at least 4 (16 or more recommended)", opts.headings),
+            message: format!(
+                "{}; it must be within {lo}..={hi} (16 or more recommended)",
+                opts.headings
+            ),
         });
     }
     if !(opts.climb_angle_deg > 0.0 && opts.climb_angle_deg < 90.0) {
@@ -168,6 +184,12 @@ fn check_options(opts: &FlightOptions) -> Result<(), FlightError> {
                 "{}°; it must lie strictly between 0 and 90",
                 opts.climb_angle_deg
             ),
+        });
+    }
+    if !(-90.0..=90.0).contains(&opts.takeoff_pitch_deg) {
+        return Err(FlightError::BadOption {
+            option: "take-off pitch",
+            message: format!("{}°; it must lie within -90..=90", opts.takeoff_pitch_deg),
         });
     }
     Ok(())
@@ -482,13 +504,7 @@ pub fn fly_sortie(
         straight_length,
         items: Vec::new(),
     };
-    flown.items = mission::build(&flown, scenario, af, opts);
-    if flown.items.len() > usize::from(u16::MAX) {
-        return Err(FlightError::TooManyItems {
-            sortie: sortie.id.clone(),
-            items: flown.items.len(),
-        });
-    }
+    flown.items = mission::build(&flown, scenario, af, opts)?;
     Ok(flown)
 }
 
