@@ -387,3 +387,55 @@ fn sortie_ids_become_safe_file_names_and_clashes_are_refused() {
         "nothing written"
     );
 }
+
+/// A saved plan edited by hand: times that would make a relay loiter for 1e308 s (whose
+/// mission once took all memory and aborted), or lie before the plan's start, are refused as
+/// input, with the sortie, the field and the range named, and nothing is written.
+#[test]
+fn export_refuses_times_out_of_range_naming_the_sortie_and_writing_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let planned = dir.path().join("p");
+    let o = sortie_cmd(&[
+        "plan",
+        root().join("missions/paper.toml").to_str().unwrap(),
+        "--out",
+        planned.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(planned.join("plan.json")).unwrap();
+    let plan: Value = serde_json::from_str(&text).unwrap();
+    let (i, relay) = plan["sorties"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .enumerate()
+        .find(|(_, s)| s["times_h"].is_array())
+        .expect("the paper's plan has a relay with a timetable");
+    let id = relay["id"].as_str().unwrap().to_owned();
+    let last = relay["times_h"].as_array().unwrap().len() - 1;
+    for (k, t, shown) in [
+        (0, -1e308, "-1e308 h"),
+        (0, -1e9, "-1e9 h"),
+        (last, 9.2e18, "9.2e18 h"),
+    ] {
+        let mut edited = plan.clone();
+        edited["sorties"][i]["times_h"][k] = serde_json::json!(t);
+        let q = dir.path().join("q");
+        std::fs::create_dir_all(&q).unwrap();
+        std::fs::write(q.join("plan.json"), edited.to_string()).unwrap();
+        let out = dir.path().join("qo");
+        let o = sortie_cmd(&[
+            "export",
+            q.join("plan.json").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "times_h[{k}] = {t}: {err}");
+        let named = format!("q/plan.json: sorties[{i}] \"{id}\" times_h[{k}]: {shown}; ");
+        assert!(err.contains(&named), "`{named}` in {err}");
+        assert!(err.contains("0..=10000 h"), "{err}");
+        assert!(!out.exists(), "export wrote {}", out.display());
+    }
+}

@@ -283,3 +283,198 @@ fn turns_beyond_the_bank_limit_warn_and_with_strict_fail() {
     assert_eq!(r.code, 0, "{}", r.stderr);
     assert!(!r.stderr.contains("warning"), "{}", r.stderr);
 }
+
+const FIGURES: [&str; 6] = [
+    "--speed-kmh",
+    "200",
+    "--endurance-h",
+    "10",
+    "--turn-radius-m",
+    "70",
+];
+
+/// `text` with field `col` of the row of item `seq` (a .waypoints file) set to `value`.
+fn with_field(text: &str, seq: usize, col: usize, value: &str) -> String {
+    text.lines()
+        .map(|l| {
+            let mut f: Vec<&str> = l.split('\t').collect();
+            if f.len() == 12 && f[0] == seq.to_string() {
+                f[col] = value;
+            }
+            f.join("\t")
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// Speeds and altitudes no airframe flies, in a `.waypoints` file edited by hand: once
+/// measured as "0.000 h ... ok" or replaced by the cruise speed, now bad input (exit 2) that
+/// names the file, the line, the item and the range.
+#[test]
+fn a_waypoints_speed_or_altitude_out_of_range_is_refused_with_file_line_item_and_range() {
+    let s = setup();
+    let text = std::fs::read_to_string(s.planned.join("FY1-01.waypoints")).unwrap();
+    let row = |seq: usize| text.lines().nth(seq + 1).unwrap().to_owned();
+    assert!(
+        row(2).contains("\t178\t"),
+        "item 2 is DO_CHANGE_SPEED: {}",
+        row(2)
+    );
+    assert!(
+        row(3).starts_with("3\t0\t3\t16\t"),
+        "item 3 is a waypoint: {}",
+        row(3)
+    );
+    let file = s.lone.join("m.waypoints");
+    let path = file.to_str().unwrap().to_owned();
+    let run = |edited: String| {
+        std::fs::write(&file, edited).unwrap();
+        let mut args = vec![path.as_str()];
+        args.extend(FIGURES);
+        validate(&args)
+    };
+    for speed in ["inf", "1e39", "0", "-5", "nan", "NaN"] {
+        let r = run(with_field(&text, 2, 5, speed));
+        assert_eq!(r.code, 2, "speed {speed}: {}{}", r.stdout, r.stderr);
+        assert!(
+            r.stderr
+                .contains("m.waypoints: line 4: item 2 DO_CHANGE_SPEED param2 (speed): ")
+                && r.stderr.contains("within 1..=850 m/s"),
+            "speed {speed}: {}",
+            r.stderr
+        );
+        assert!(!r.stdout.contains("ok"), "{}", r.stdout);
+    }
+    let inf = run(with_field(&text, 2, 5, "1e39"));
+    assert!(inf.stderr.contains(": 1e39 m/s; "), "{}", inf.stderr);
+    // MAVLink's "no change" stays what it means: the airframe's cruise speed.
+    let unchanged = run(with_field(&text, 2, 5, "-1"));
+    assert_eq!(unchanged.code, 0, "{}", unchanged.stderr);
+    for (alt, words) in [
+        ("nan", "NaN m; it must be finite and within -9500..=30000 m"),
+        (
+            "-1e39",
+            "-1e39 m; it must be finite and within -9500..=30000 m",
+        ),
+        (
+            "-5000",
+            "-5000 m above home (584 m AMSL) is -4416 m AMSL; altitudes must lie within -500..=39000 m AMSL",
+        ),
+    ] {
+        let r = run(with_field(&text, 3, 10, alt));
+        assert_eq!(r.code, 2, "altitude {alt}: {}{}", r.stdout, r.stderr);
+        let named =
+            format!("m.waypoints: line 5: item 3 NAV_WAYPOINT altitude (relative): {words}");
+        assert!(r.stderr.contains(&named), "`{named}` in {}", r.stderr);
+    }
+}
+
+/// The same in a QGroundControl `.plan`: JSON has no infinity, but 1e39 overflows MAVLink's
+/// f32 to one, and null is NaN.
+#[test]
+fn a_qgc_plans_speed_or_altitude_out_of_range_is_refused_with_file_item_and_range() {
+    let s = setup();
+    let text = std::fs::read_to_string(s.planned.join("FY1-01.plan")).unwrap();
+    let plan: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(plan["mission"]["items"][1]["command"], 178);
+    let file = s.lone.join("m.plan");
+    let path = file.to_str().unwrap().to_owned();
+    let run = |edited: &serde_json::Value| {
+        std::fs::write(&file, edited.to_string()).unwrap();
+        let mut args = vec![path.as_str()];
+        args.extend(FIGURES);
+        validate(&args)
+    };
+    for speed in [
+        serde_json::json!(1e39),
+        serde_json::json!(0),
+        serde_json::json!(-5),
+        serde_json::Value::Null,
+    ] {
+        let mut edited = plan.clone();
+        edited["mission"]["items"][1]["params"][1] = speed.clone();
+        let r = run(&edited);
+        assert_eq!(r.code, 2, "speed {speed}: {}{}", r.stdout, r.stderr);
+        assert!(
+            r.stderr.contains(
+                "m.plan: mission.items[1].params: item 2 DO_CHANGE_SPEED param2 (speed): "
+            ) && r.stderr.contains("within 1..=850 m/s"),
+            "speed {speed}: {}",
+            r.stderr
+        );
+    }
+    for alt in [
+        serde_json::Value::Null,
+        serde_json::json!(-1e39),
+        serde_json::json!(-5000),
+    ] {
+        let mut edited = plan.clone();
+        edited["mission"]["items"][2]["params"][6] = alt.clone();
+        let r = run(&edited);
+        assert_eq!(r.code, 2, "altitude {alt}: {}{}", r.stdout, r.stderr);
+        assert!(
+            r.stderr.contains(
+                "m.plan: mission.items[2].params: item 3 NAV_WAYPOINT altitude (relative): "
+            ) && (r.stderr.contains("m AMSL") || r.stderr.contains("-9500..=30000 m")),
+            "altitude {alt}: {}",
+            r.stderr
+        );
+    }
+}
+
+/// MISSION_COUNT carries at most 65 535 items: a longer mission is refused when its file is
+/// read, at the row past the limit, not after a vehicle has been reached.
+#[test]
+fn a_mission_of_65536_items_is_refused_when_read() {
+    let s = setup();
+    let mut wpl =
+        String::from("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t-35.3632620\t149.1652370\t584\t1\n");
+    wpl.push_str("1\t0\t3\t22\t15\t0\t0\t0\t-35.3632620\t149.1652370\t300\t1\n");
+    for seq in 2..65_536 {
+        wpl.push_str(&format!(
+            "{seq}\t0\t3\t16\t0\t0\t0\t0\t-35.36\t149.16\t300\t1\n"
+        ));
+    }
+    let file = s.lone.join("big.waypoints");
+    std::fs::write(&file, &wpl).unwrap();
+    let mut args = vec![file.to_str().unwrap()];
+    args.extend(FIGURES);
+    let r = validate(&args);
+    assert_eq!(r.code, 2, "{}{}", r.stdout, r.stderr);
+    assert!(
+        r.stderr
+            .contains("big.waypoints: line 65537: 65536 items or more")
+            && r.stderr.contains("at most 65535 items"),
+        "{}",
+        r.stderr
+    );
+    // One row fewer is a mission MAVLink can carry.
+    let cut = wpl.trim_end().rsplit_once('\n').unwrap().0.to_owned();
+    std::fs::write(&file, cut).unwrap();
+    let r = validate(&args);
+    assert_ne!(r.code, 2, "{}", r.stderr);
+
+    let mut items: Vec<serde_json::Value> = Vec::new();
+    for _ in 0..65_535 {
+        items.push(serde_json::json!({
+            "type": "SimpleItem", "command": 16, "frame": 3, "autoContinue": true,
+            "params": [0, 0, 0, null, -35.36, 149.16, 300],
+        }));
+    }
+    let plan = serde_json::json!({
+        "fileType": "Plan",
+        "mission": { "plannedHomePosition": [-35.363262, 149.165237, 584], "items": items },
+    });
+    let file = s.lone.join("big.plan");
+    std::fs::write(&file, plan.to_string()).unwrap();
+    let mut args = vec![file.to_str().unwrap()];
+    args.extend(FIGURES);
+    let r = validate(&args);
+    assert_eq!(r.code, 2, "{}{}", r.stdout, r.stderr);
+    assert!(
+        r.stderr
+            .contains("big.plan: mission.items: 65536 items or more"),
+        "{}",
+        r.stderr
+    );
+}

@@ -1,6 +1,7 @@
 //! Options shared by the subcommands that talk to vehicles (upload, download, clear).
 
 use anyhow::Context;
+use sortie::limits;
 use sortie::link::fleet::Options;
 use sortie::link::{SigningKey, Strategy, Timing};
 use std::path::PathBuf;
@@ -24,6 +25,12 @@ impl VehicleArgs {
     pub fn options(&self) -> Result<Options, super::Failure> {
         sortie::formats::fleet::check_endpoint(&self.connect)
             .map_err(|e| super::Failure::input(anyhow::anyhow!("--connect {e}")))?;
+        // As the fleet file's: 0 is MAVLink's broadcast, 255 a ground station's own.
+        if let Some(id) = self.sysid.filter(|id| !(1..=254).contains(id)) {
+            return Err(super::Failure::input(anyhow::anyhow!(
+                "--sysid {id}: a vehicle's system id is within 1..=254"
+            )));
+        }
         self.link.options(false).map_err(super::Failure::input)
     }
 }
@@ -75,11 +82,22 @@ impl LinkArgs {
             Some(p) => Some(SigningKey::load(p)?),
             None => None,
         };
-        anyhow::ensure!(self.timeout_ms > 0, "--timeout-ms must be positive");
+        let (lo, hi) = limits::TIMEOUT_MS;
         anyhow::ensure!(
-            self.heartbeat_s.is_finite() && self.heartbeat_s > 0.0,
-            "--heartbeat-s must be a positive number of seconds"
+            (lo..=hi).contains(&self.timeout_ms),
+            "--timeout-ms {}: it must be within {lo}..={hi} ms",
+            self.timeout_ms
         );
+        anyhow::ensure!(
+            self.retries <= limits::RETRIES,
+            "--retries {}: it must be within 0..={}",
+            self.retries,
+            limits::RETRIES
+        );
+        // Also what keeps Duration::from_secs_f64 from panicking on an enormous number.
+        limits::HEARTBEAT_S
+            .check(self.heartbeat_s, "it")
+            .map_err(|m| anyhow::anyhow!("--heartbeat-s {m}"))?;
         let timing = Timing {
             timeout: Duration::from_millis(self.timeout_ms),
             retries: self.retries,

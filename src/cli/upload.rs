@@ -334,12 +334,9 @@ fn refuse_failing(args: &Args, report: &Report) -> Result<Vec<String>, Failure> 
 pub fn run(args: Args) -> Outcome {
     let targets = targets(&args).map_err(Failure::input)?;
     let mut opts = args.link.options(args.verify).map_err(Failure::input)?;
-    if !(args.home_tolerance_m.is_finite() && args.home_tolerance_m > 0.0) {
-        return Err(Failure::input(anyhow!(
-            "--home-tolerance-m {}: it must be a positive number of metres",
-            args.home_tolerance_m
-        )));
-    }
+    sortie::limits::EARTH_DISTANCE_M
+        .check(args.home_tolerance_m, "it")
+        .map_err(|m| Failure::input(anyhow!("--home-tolerance-m {m}")))?;
     opts.checks = Checks {
         enforce: !args.no_checks,
         home_tolerance: Metres(args.home_tolerance_m),

@@ -10,6 +10,7 @@
 //! `udpout:HOST:PORT` reaches a vehicle that listens. Other keys are allowed and ignored here
 //! (the mock launcher reads its own, e.g. `home`), so the format can grow compatibly.
 
+use crate::limits;
 use serde::Deserialize;
 use std::collections::HashMap;
 use thiserror::Error;
@@ -46,6 +47,32 @@ struct Entry {
     id: String,
     connect: String,
     sysid: i64,
+    /// The mock launcher's start position; checked here so that a typo is refused before any
+    /// process starts.
+    #[serde(default)]
+    home: Option<toml::Value>,
+}
+
+/// `home = [lat, lon, alt_m]`: degrees and metres above mean sea level, within range.
+fn check_home(home: &toml::Value) -> Result<(), String> {
+    let shape = || "home must be [latitude, longitude, altitude m AMSL]".to_owned();
+    let list = home.as_array().filter(|a| a.len() == 3).ok_or_else(shape)?;
+    let mut v = [0.0; 3];
+    for (slot, x) in v.iter_mut().zip(list) {
+        *slot = match x {
+            toml::Value::Float(f) => *f,
+            toml::Value::Integer(i) => *i as f64,
+            _ => return Err(shape()),
+        };
+    }
+    let named = |what: &str, x: f64, range: &limits::Range| {
+        range
+            .check(x, "it")
+            .map_err(|m| format!("home {what}: {m}"))
+    };
+    named("latitude", v[0], &limits::LATITUDE_DEG)?;
+    named("longitude", v[1], &limits::LONGITUDE_DEG)?;
+    named("altitude (AMSL)", v[2], &limits::ALTITUDE_AMSL_M)
 }
 
 /// Check a connection string: `udpin:` or `udpout:` followed by HOST:PORT.
@@ -90,6 +117,9 @@ pub fn parse(text: &str) -> Result<Vec<Vehicle>, FleetError> {
             return Err(err("the id is empty".into()));
         }
         check_endpoint(&e.connect).map_err(err)?;
+        if let Some(home) = &e.home {
+            check_home(home).map_err(err)?;
+        }
         let sysid = u8::try_from(e.sysid)
             .ok()
             .filter(|s| (1..=254).contains(s))
@@ -142,6 +172,22 @@ mod tests {
                 .to_string()
                 .contains("udpin or udpout")
         );
+        for (home, words) in [
+            (
+                "[95, 2, 3]",
+                "home latitude: 95°; it must be finite and within -90..=90°",
+            ),
+            ("[1, 2, nan]", "home altitude (AMSL): NaN m"),
+            ("[1, 2, -1e9]", "within -500..=39000 m"),
+            ("[1, 2]", "home must be [latitude"),
+        ] {
+            let bad_home = ok.replace("home = [1, 2, 3]", &format!("home = {home}"));
+            let e = parse(&bad_home).unwrap_err().to_string();
+            assert!(
+                e.starts_with("vehicle 1 (`P01-FY-1-1`): ") && e.contains(words),
+                "{e}"
+            );
+        }
         assert_eq!(parse(""), Err(FleetError::Empty));
         assert!(matches!(
             parse("[[vehicle]]\nid = 3"),

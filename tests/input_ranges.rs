@@ -1,0 +1,214 @@
+//! Numbers a vehicle command is given that no flight or link has: refused as bad input
+//! (exit 2) with the range named, before any socket opens or process starts.
+
+use std::net::UdpSocket;
+use std::path::Path;
+use std::process::Command;
+use std::time::Duration;
+
+struct Run {
+    code: Option<i32>,
+    stderr: String,
+}
+
+fn sortie(args: &[&str]) -> Run {
+    let out = Command::new(env!("CARGO_BIN_EXE_sortie"))
+        .args(args)
+        .output()
+        .expect("runs");
+    Run {
+        code: out.status.code(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+/// A socket standing for a vehicle that listens: whatever sortie sends it, it has.
+fn vehicle() -> (UdpSocket, String) {
+    let sock = UdpSocket::bind("127.0.0.1:0").expect("binds");
+    sock.set_read_timeout(Some(Duration::from_millis(300)))
+        .expect("timeout");
+    let url = format!("udpout:{}", sock.local_addr().expect("addr"));
+    (sock, url)
+}
+
+fn heard(sock: &UdpSocket) -> bool {
+    let mut buf = [0u8; 512];
+    sock.recv(&mut buf).is_ok()
+}
+
+fn waypoints(dir: &Path, items: usize) -> String {
+    let mut text = String::from(
+        "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t-35.3632620\t149.1652370\t584\t1\n\
+         1\t0\t3\t22\t15\t0\t0\t0\t-35.3632620\t149.1652370\t300\t1\n",
+    );
+    for seq in 2..items {
+        text.push_str(&format!(
+            "{seq}\t0\t3\t16\t0\t0\t0\t0\t-35.36\t149.16\t300\t1\n"
+        ));
+    }
+    let file = dir.join(format!("m{items}.waypoints"));
+    std::fs::write(&file, text).expect("write");
+    file.to_string_lossy().into_owned()
+}
+
+/// 65 536 items cannot be counted by MISSION_COUNT: the file is refused when read, so no
+/// vehicle is ever reached (it once failed only after the connection, exit 1).
+#[test]
+fn upload_refuses_65536_items_before_any_socket_opens() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = waypoints(dir.path(), 65_536);
+    let (sock, url) = vehicle();
+    let target = format!("A={url}");
+    let r = sortie(&[
+        "upload",
+        &file,
+        "--vehicle",
+        &target,
+        "--no-checks",
+        "--heartbeat-s",
+        "1",
+    ]);
+    assert_eq!(r.code, Some(2), "{}", r.stderr);
+    assert!(
+        r.stderr
+            .contains("m65536.waypoints: line 65537: 65536 items or more")
+            && r.stderr.contains("at most 65535 items"),
+        "{}",
+        r.stderr
+    );
+    assert!(!r.stderr.contains("waiting for heartbeat"), "{}", r.stderr);
+    assert!(!heard(&sock), "sortie sent the vehicle something");
+}
+
+/// Link flags out of range: refused before the vehicle is reached. A heartbeat wait of 1e300 s
+/// once panicked in `Duration::from_secs_f64` (exit 101).
+#[test]
+fn link_flags_out_of_range_are_refused_before_any_socket_opens() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = waypoints(dir.path(), 5);
+    let out = dir.path().join("back.waypoints");
+    for (flag, value, words) in [
+        (
+            "--heartbeat-s",
+            "1e300",
+            "--heartbeat-s 1e300 s; it must be finite and above 0 and at most 3600 s",
+        ),
+        (
+            "--heartbeat-s",
+            "inf",
+            "--heartbeat-s inf s; it must be finite",
+        ),
+        (
+            "--timeout-ms",
+            "999999999",
+            "--timeout-ms 999999999: it must be within 1..=60000 ms",
+        ),
+        (
+            "--retries",
+            "4000000000",
+            "--retries 4000000000: it must be within 0..=100",
+        ),
+    ] {
+        let (sock, url) = vehicle();
+        let target = format!("A={url}");
+        let up = sortie(&[
+            "upload",
+            &file,
+            "--vehicle",
+            &target,
+            "--no-checks",
+            flag,
+            value,
+        ]);
+        assert_eq!(up.code, Some(2), "upload {flag} {value}: {}", up.stderr);
+        assert!(up.stderr.contains(words), "`{words}` in {}", up.stderr);
+        let down = sortie(&[
+            "download",
+            "--connect",
+            &url,
+            "--out",
+            out.to_str().unwrap(),
+            flag,
+            value,
+        ]);
+        assert_eq!(
+            down.code,
+            Some(2),
+            "download {flag} {value}: {}",
+            down.stderr
+        );
+        assert!(down.stderr.contains(words), "`{words}` in {}", down.stderr);
+        assert!(
+            !heard(&sock),
+            "{flag} {value}: sortie sent the vehicle something"
+        );
+        assert!(!out.exists());
+    }
+    let (sock, url) = vehicle();
+    let down = sortie(&[
+        "download",
+        "--connect",
+        &url,
+        "--out",
+        out.to_str().unwrap(),
+        "--sysid",
+        "0",
+        "--heartbeat-s",
+        "1",
+    ]);
+    assert_eq!(down.code, Some(2), "{}", down.stderr);
+    assert!(
+        down.stderr
+            .contains("--sysid 0: a vehicle's system id is within 1..=254"),
+        "{}",
+        down.stderr
+    );
+    assert!(!heard(&sock));
+    let target = format!("A={url}");
+    let up = sortie(&[
+        "upload",
+        &file,
+        "--vehicle",
+        &target,
+        "--no-checks",
+        "--home-tolerance-m",
+        "1e30",
+    ]);
+    assert_eq!(up.code, Some(2), "{}", up.stderr);
+    assert!(
+        up.stderr.contains(
+            "--home-tolerance-m 1e30 m; it must be finite and above 0 and at most 20000000 m"
+        ),
+        "{}",
+        up.stderr
+    );
+    assert!(!heard(&sock));
+}
+
+/// A fleet file's `home` (the simulated vehicle's start) is a position on the Earth.
+#[test]
+fn a_fleet_files_home_out_of_range_is_refused_naming_the_vehicle() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = waypoints(dir.path(), 5);
+    let (sock, url) = vehicle();
+    let fleet = dir.path().join("fleet.toml");
+    std::fs::write(
+        &fleet,
+        format!("[[vehicle]]\nid = \"A\"\nconnect = \"{url}\"\nsysid = 3\nhome = [-35.36, 149.16, -1e39]\n"),
+    )
+    .expect("write");
+    let r = sortie(&[
+        "upload",
+        &file,
+        "--fleet",
+        fleet.to_str().unwrap(),
+        "--no-checks",
+    ]);
+    assert_eq!(r.code, Some(2), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("fleet.toml: vehicle 1 (`A`): home altitude (AMSL): -1e39 m; it must be finite and within -500..=39000 m"),
+        "{}",
+        r.stderr
+    );
+    assert!(!heard(&sock));
+}
