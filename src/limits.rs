@@ -4,7 +4,8 @@
 //! A number outside these ranges is a typing error, a unit mix-up or a corrupted file, never a
 //! flight, and it is refused where it enters, naming the range. They build on the scenario's
 //! own [`crate::scenario::limits`], so that everything `sortie plan` writes from a valid
-//! scenario reads back; see docs/flight.md ("Accepted ranges") for the same table in prose.
+//! scenario reads back. docs/plan-json.md, docs/flight.md and docs/link.md ("Accepted ranges")
+//! list them for users.
 
 use crate::scenario::limits as scenario;
 
