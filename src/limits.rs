@@ -146,10 +146,12 @@ pub const LOITER_RADIUS_M: Range =
 /// Items of one mission: MISSION_COUNT carries the count in 16 bits.
 pub const MISSION_ITEMS: usize = u16::MAX as usize;
 
-/// Any time of a plan, hours from its start: over a year of operations, longer than any
-/// campaign a plan describes (a scenario's sortie lasts at most 1 000 h), so a time beyond it
-/// is a unit mix-up or a corrupted file. It also bounds the waits a sortie loiters for.
-pub const PLAN_TIME_H: Range = Range::closed(0.0, 10_000.0, "h");
+/// Any time of a plan, hours from its start (time 0, when reconnaissance begins): over a year
+/// of operations after it, longer than any campaign a plan describes, so a time beyond it is a
+/// unit mix-up or a corrupted file. Relays take off before time 0 to be on station when the
+/// first reconnaissance UAV needs them, never earlier than a scenario's longest endurance
+/// (1 000 h) before it. The span also bounds the waits a sortie loiters for.
+pub const PLAN_TIME_H: Range = Range::closed(-scenario::ENDURANCE_H, 10_000.0, "h");
 
 /// A sortie's flight time, hours: a scenario's longest endurance.
 pub const SORTIE_TIME_H: Range = Range::closed(0.0, scenario::ENDURANCE_H, "h");

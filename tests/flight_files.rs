@@ -389,7 +389,7 @@ fn sortie_ids_become_safe_file_names_and_clashes_are_refused() {
 }
 
 /// A saved plan edited by hand: times that would make a relay loiter for 1e308 s (whose
-/// mission once took all memory and aborted), or lie before the plan's start, are refused as
+/// mission once took all memory and aborted), or lie long before the plan's start, are refused as
 /// input, with the sortie, the field and the range named, and nothing is written.
 #[test]
 fn export_refuses_times_out_of_range_naming_the_sortie_and_writing_nothing() {
@@ -435,7 +435,10 @@ fn export_refuses_times_out_of_range_naming_the_sortie_and_writing_nothing() {
         assert_eq!(o.status.code(), Some(2), "times_h[{k}] = {t}: {err}");
         let named = format!("q/plan.json: sorties[{i}] \"{id}\" times_h[{k}]: {shown}; ");
         assert!(err.contains(&named), "`{named}` in {err}");
-        assert!(err.contains("0..=10000 h"), "{err}");
+        assert!(
+            err.contains("within -1000..=10000 h of the plan's start"),
+            "{err}"
+        );
         assert!(!out.exists(), "export wrote {}", out.display());
     }
 }

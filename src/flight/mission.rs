@@ -79,7 +79,7 @@ pub fn build(
     let Some(base) = flown.points.first() else {
         return Ok(Vec::new());
     };
-    let longest_wait_s = limits::PLAN_TIME_H.hi * 3600.0;
+    let longest_wait_s = (limits::PLAN_TIME_H.hi - limits::PLAN_TIME_H.lo) * 3600.0;
     // home, take-off, speed, RTL
     let mut count: usize = 4;
     for (i, p) in flown.points.iter().enumerate() {

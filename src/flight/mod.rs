@@ -90,10 +90,10 @@ pub enum FlightError {
     #[error("sortie {sortie}: {items} mission items; MAVLink numbers at most 65535")]
     TooManyItems { sortie: String, items: usize },
     #[error(
-        "sortie {sortie}: a wait of {} s at point {point} of the flown path; waits must lie within 0..={} s (the plan's {} h)",
+        "sortie {sortie}: a wait of {} s at point {point} of the flown path; waits must lie within 0..={} s (the span of a plan's times, {} h)",
         crate::limits::show(*seconds),
-        crate::limits::PLAN_TIME_H.hi * 3600.0,
-        crate::limits::PLAN_TIME_H.hi
+        (crate::limits::PLAN_TIME_H.hi - crate::limits::PLAN_TIME_H.lo) * 3600.0,
+        crate::limits::PLAN_TIME_H.hi - crate::limits::PLAN_TIME_H.lo
     )]
     BadWait {
         sortie: String,

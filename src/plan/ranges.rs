@@ -35,7 +35,7 @@ fn time(at: &dyn Fn() -> String, v: f64) -> Result<(), RangeError> {
     Err(RangeError {
         at: at(),
         message: format!(
-            "{} h; times must lie {} h of the plan's start",
+            "{} h; times must lie {} h of the plan's start (relays may take off before it)",
             show(v),
             limits::PLAN_TIME_H.describe().trim_end_matches(" h")
         ),
@@ -385,7 +385,7 @@ mod tests {
         for (t, words) in [
             (
                 -1e308,
-                "-1e308 h; times must lie within 0..=10000 h of the plan's start",
+                "-1e308 h; times must lie within -1000..=10000 h of the plan's start",
             ),
             (f64::NAN, "NaN h; times must lie"),
             (9.2e18, "9.2e18 h"),
