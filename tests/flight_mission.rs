@@ -399,6 +399,45 @@ fn a_non_finite_path_point_is_an_error_not_a_panic() {
     assert!(e.to_string().contains("path_km[2]"), "{e}");
 }
 
+/// Through the library, with no plan.json reader in between: a timetable that asks for a wait
+/// of 1e308 s (or infinitely long) is an error, not a mission that takes all memory, and an
+/// item that no vehicle flies fails the pre-takeoff check instead of being measured.
+#[test]
+fn waits_and_items_out_of_range_are_errors_through_the_library() {
+    let plan = common::plan();
+    for late in [1e308, f64::INFINITY, 1e9] {
+        let mut s = plan.sorties[0].clone();
+        let mut times: Vec<Hours> = (0..s.path_km.len()).map(|k| Hours(k as f64)).collect();
+        times[1] = Hours(late);
+        for t in times.iter_mut().skip(2) {
+            *t = Hours(late);
+        }
+        s.times_h = Some(times);
+        let e = fly_sortie(&plan.scenario, &s, &opts()).unwrap_err();
+        assert!(
+            e.to_string().contains("waits must lie within 0..="),
+            "{late}: {e}"
+        );
+    }
+    let f = fly_sortie(&plan.scenario, &plan.sorties[0], &opts()).unwrap();
+    let limits = (&plan.scenario.airframes[0]).into();
+    let mut items = f.items.clone();
+    let speed = items
+        .iter_mut()
+        .find(|i| i.command == MavCmd::MAV_CMD_DO_CHANGE_SPEED)
+        .unwrap();
+    speed.param2 = f32::INFINITY;
+    let m = check_mission("S", "-", &limits, &items, &CheckOptions::default());
+    assert!(!m.passes());
+    assert!(
+        m.problems
+            .iter()
+            .any(|p| p.contains("DO_CHANGE_SPEED param2 (speed): inf m/s")),
+        "{:?}",
+        m.problems
+    );
+}
+
 /// Relay sorties from the relay planner fly on their timetable: loiters make up for the speed
 /// difference, so the mission's time (climb and descent aside) is the sortie's time.
 #[test]
