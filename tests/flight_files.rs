@@ -374,8 +374,8 @@ fn write_files_for_a_look() {
 fn sortie_ids_become_safe_file_names_and_clashes_are_refused() {
     use sortie::formats::flight_files::file_stem;
     assert_eq!(file_stem("P01-FY-1-1-S1"), "P01-FY-1-1-S1");
-    assert_eq!(file_stem("a/b c"), "a_b_c");
-    assert_eq!(file_stem("../x"), "_.._x");
+    assert_eq!(file_stem("a/b c"), "a_b c");
+    assert_eq!(file_stem("../x"), "___x");
     let mut plan = common::plan();
     plan.sorties[1].id = "FY1/01".into();
     plan.sorties[0].id = "FY1_01".into();

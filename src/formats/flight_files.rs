@@ -58,19 +58,41 @@ pub fn read_plan(path: &Path) -> Result<Plan, FormatsError> {
     serde_json::from_value(value).map_err(|e| parse(format!("not a valid plan: {e}")))
 }
 
-/// A sortie id as a file name: characters outside `[A-Za-z0-9._-]` become `_`.
+/// A sortie id as a file name that means the same file on Linux, macOS and Windows. Letters
+/// and digits of every script stay as written, so a file is found by the id the report shows;
+/// what a file system refuses or reads otherwise becomes `_`: `/ \ : * ? " < > |`, control and
+/// bidirectional-control characters, and dots and spaces at either end (a leading dot hides
+/// the file, Windows drops trailing ones). A Windows device name (`CON`, `NUL`, `COM1`, ...)
+/// gets a leading `_`. Nothing is shortened, so distinct ids stay distinct unless they differ
+/// only where `_` replaced something, or in case (which macOS and Windows ignore); the
+/// scenario loader refuses names that would make two such ids.
 pub fn file_stem(sortie_id: &str) -> String {
-    let s: String = sortie_id
+    let unsafe_char = |c: char| {
+        matches!(c, '/' | '\\' | ':' | '*' | '?' | '"' | '<' | '>' | '|')
+            || crate::scenario::error::unprintable(c)
+    };
+    let mut chars: Vec<char> = sortie_id
         .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
-                c
-            } else {
-                '_'
-            }
-        })
+        .map(|c| if unsafe_char(c) { '_' } else { c })
         .collect();
-    if s.is_empty() || s.starts_with('.') {
+    let at_end = |c: &&mut char| matches!(**c, '.' | ' ');
+    for c in chars.iter_mut().take_while(at_end) {
+        *c = '_';
+    }
+    for c in chars.iter_mut().rev().take_while(at_end) {
+        *c = '_';
+    }
+    let s: String = chars.into_iter().collect();
+    // Windows takes `CON.plan` and `con .waypoints` for the console, whatever follows the dot.
+    let head = s.split('.').next().unwrap_or("").trim_end().to_uppercase();
+    let device = matches!(head.as_str(), "CON" | "PRN" | "AUX" | "NUL")
+        || ((head.starts_with("COM") || head.starts_with("LPT"))
+            && head.chars().count() == 4
+            && head
+                .chars()
+                .nth(3)
+                .is_some_and(|d| d.is_ascii_digit() || matches!(d, '¹' | '²' | '³')));
+    if s.is_empty() || device {
         format!("_{s}")
     } else {
         s

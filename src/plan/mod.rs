@@ -684,11 +684,9 @@ impl<'a> Ctx<'a> {
         let a = &self.sc.airframes[airframe_type];
         let radars: Vec<crate::scenario::Radar> =
             self.sc.groups.iter().map(|g| g.radar.clone()).collect();
-        let airframe_id = format!("{}-{}-{}", self.sc.bases[base].name, a.name, airframe_no);
-        let mut id = format!("{}-{}", airframe_id, sensor.replace('-', ""));
-        if flight > 1 {
-            id.push_str(&format!("-f{flight}"));
-        }
+        let airframe_id =
+            crate::scenario::ids::airframe(&self.sc.bases[base].name, &a.name, airframe_no);
+        let id = crate::scenario::ids::recon(&airframe_id, sensor, flight);
         let length = exposure::path_length(&route.path);
         let time = length / a.speed;
         let inside = exposure::inside_length(&route.path, &radars);

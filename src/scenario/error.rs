@@ -1,7 +1,8 @@
 //! What can be wrong with a scenario file, said so that a person can fix it.
 
+use std::borrow::Cow;
 use std::fmt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 /// One thing wrong with a scenario: where (line/column when known), which item, which field.
@@ -16,17 +17,65 @@ pub struct Problem {
     pub message: String,
 }
 
+impl Problem {
+    /// The problem as a diagnostic line of `path`: `FILE:LINE:COL: item: field: what`, or
+    /// `FILE: what` when it has no place in the file (a table that is missing).
+    pub fn in_file(&self, path: &Path) -> String {
+        match self.line {
+            Some(_) => format!("{}:{self}", path.display()),
+            None => format!("{}: {self}", path.display()),
+        }
+    }
+}
+
 impl fmt::Display for Problem {
+    // Names, keys and messages quote the file; escaped, they cannot start a line of their own
+    // or restyle the terminal, so every diagnostic stays one line that says where it is from.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         if let Some(line) = self.line {
             write!(f, "{line}:{}: ", self.column.unwrap_or(1))?;
         }
-        write!(f, "{}", self.item)?;
-        if let Some(field) = &self.field {
-            write!(f, ": {field}")?;
+        let parts = [Some(self.item.as_str()), self.field.as_deref()];
+        for p in parts.into_iter().flatten().filter(|p| !p.is_empty()) {
+            write!(f, "{}: ", printable(p))?;
         }
-        write!(f, ": {}", self.message)
+        write!(f, "{}", printable(&self.message))
     }
+}
+
+/// Whether `c` may not appear in a name: a control character (ESC, CR, LF, TAB, DEL, C1
+/// controls), a line or paragraph separator, or a bidirectional override, embedding, isolate
+/// or mark (which reorder how the text around them is shown).
+pub fn unprintable(c: char) -> bool {
+    c.is_control()
+        || matches!(
+            c,
+            '\u{061C}'
+                | '\u{200E}'
+                | '\u{200F}'
+                | '\u{2028}'
+                | '\u{2029}'
+                | '\u{202A}'..='\u{202E}'
+                | '\u{2066}'..='\u{2069}'
+        )
+}
+
+/// `s` with every [`unprintable`] character written as an escape (`\n`, `\u{1b}`).
+pub fn printable(s: &str) -> Cow<'_, str> {
+    if !s.chars().any(unprintable) {
+        return Cow::Borrowed(s);
+    }
+    let mut out = String::with_capacity(s.len() + 8);
+    for c in s.chars() {
+        match c {
+            '\n' => out.push_str("\\n"),
+            '\r' => out.push_str("\\r"),
+            '\t' => out.push_str("\\t"),
+            c if unprintable(c) => out.extend(c.escape_unicode()),
+            c => out.push(c),
+        }
+    }
+    Cow::Owned(out)
 }
 
 /// What a warning is about, so that a command which reports the same thing its own way (`plan`
@@ -39,6 +88,8 @@ pub enum WarningKind {
     NoRelay,
     /// A turn radius tighter than the airframe turns at cruise speed within its bank limit.
     Bank,
+    /// More targets, in one group or in all, than `plan` takes without `--force`.
+    Size,
 }
 
 /// Something doubtful in a scenario that does not stop it being planned.
@@ -62,6 +113,21 @@ pub enum ScenarioError {
         #[source]
         source: std::io::Error,
     },
+    #[error(
+        "{}: byte {offset}: invalid UTF-8 (line {line}); a scenario is UTF-8 text",
+        path.display()
+    )]
+    NotUtf8 {
+        path: PathBuf,
+        /// Offset of the first byte that is not UTF-8, from 0.
+        offset: usize,
+        line: usize,
+    },
+    #[error(
+        "{}: more than {limit} bytes: refused unread, as no scenario sortie can plan is that large (a target takes about 60 bytes)",
+        path.display()
+    )]
+    TooLarge { path: PathBuf, limit: u64 },
     #[error("{}", render_invalid(path, problems))]
     Invalid {
         path: PathBuf,
@@ -79,7 +145,7 @@ fn render_invalid(path: &std::path::Path, problems: &[Problem]) -> String {
     // A generated file can have thousands of the same problem; the first ones tell the story.
     const SHOWN: usize = 50;
     for p in problems.iter().take(SHOWN) {
-        s.push_str(&format!("\n  {}:{p}", path.display()));
+        s.push_str(&format!("\n  {}", p.in_file(path)));
     }
     if n > SHOWN {
         s.push_str(&format!("\n  ... and {} more", n - SHOWN));

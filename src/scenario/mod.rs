@@ -4,6 +4,7 @@
 
 pub mod error;
 pub mod generate;
+pub mod ids;
 mod load;
 pub mod model;
 mod raw;

@@ -342,7 +342,7 @@ pub fn plan_relays(
             })
             .collect();
         sorties.push(Sortie {
-            id: format!("{}-R{}", af.id, flown[leg.airframe]),
+            id: crate::scenario::ids::relay(&af.id, flown[leg.airframe]),
             airframe_type: ty.name.clone(),
             airframe_id: af.id.clone(),
             base: base.name.clone(),
@@ -484,7 +484,7 @@ fn fleet_of(scenario: &Scenario, ty: &AirframeType) -> Vec<Airframe> {
     for (b, base) in scenario.bases.iter().enumerate() {
         for n in 1..=base.owns(&ty.name) {
             fleet.push(Airframe {
-                id: format!("{}-{}-{n}", base.name, ty.name),
+                id: crate::scenario::ids::airframe(&base.name, &ty.name, n),
                 base: b,
                 busy: vec![],
             });
