@@ -27,6 +27,9 @@ const GROUP_RADIUS_KM: f64 = 12.0;
 const MIN_TARGET_GAP_KM: f64 = 2.0;
 const MAX_ROWS: usize = 6;
 const FRONT_KM: f64 = 100.0;
+/// The most groups a front of [`MAX_ROWS`] rows holds within the loader's 5 000 km of the
+/// origin (its south-west corner): 112 columns, 4 480 km wide.
+const MAX_GROUPS: usize = MAX_ROWS * 112;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct GenerateParams {
@@ -44,7 +47,8 @@ impl GenerateParams {
     /// Paper-like defaults for a number of targets: about 7 targets a group, a base per 4
     /// airframes, an airframe per 50 targets (at least 8).
     pub fn for_targets(targets: usize, seed: u64) -> Self {
-        let groups = targets.div_ceil(7).max(1);
+        // Past the widest front the plane holds, groups grow instead of the front.
+        let groups = targets.div_ceil(7).clamp(1, MAX_GROUPS);
         let airframes = (targets / 50).max(8);
         GenerateParams {
             targets,
@@ -63,6 +67,14 @@ pub enum GenerateError {
     Zero(&'static str),
     #[error("{groups} groups need at least {groups} targets, got {targets}")]
     TooFewTargets { groups: usize, targets: usize },
+    #[error(
+        "{groups} groups make a front {width_km:.0} km wide, and positions must lie within 5000 km of the origin: give at most {max} groups (--groups), with up to 81 targets each"
+    )]
+    TooWide {
+        groups: usize,
+        width_km: f64,
+        max: usize,
+    },
     #[error("{per_group} targets per group cannot be {gap} km apart within {radius} km")]
     Crowded {
         per_group: usize,
@@ -104,6 +116,14 @@ pub fn generate(p: &GenerateParams) -> Result<Scenario, GenerateError> {
     let rows = ((p.groups as f64).sqrt().ceil() as usize).clamp(1, MAX_ROWS);
     let cols = p.groups.div_ceil(rows);
     let width = cols as f64 * GROUP_SPACING_KM;
+    // A scenario that `check` would refuse is no scenario to write.
+    if p.groups > MAX_GROUPS {
+        return Err(GenerateError::TooWide {
+            groups: p.groups,
+            width_km: width,
+            max: MAX_GROUPS,
+        });
+    }
     let gw = digits(p.groups);
     let tw = digits(per_group_max);
     let mut groups = Vec::with_capacity(p.groups);
