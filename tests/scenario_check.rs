@@ -434,7 +434,10 @@ fn a_scenario_without_sensors_is_refused() {
     let err = refused(&text);
     has(
         &err,
-        &["bad.toml:sensors: is required", "no target can be observed"],
+        &[
+            "bad.toml: no [[sensors]] table",
+            "no target can be observed",
+        ],
     );
 }
 
@@ -704,4 +707,398 @@ fn the_readmes_taste_is_a_complete_scenario_that_checks_and_plans() {
     let summary: serde_json::Value = serde_json::from_str(&plan.stdout).unwrap();
     assert!(summary["sorties"].as_u64().unwrap() >= 2, "{summary}");
     assert!(summary["totals"]["distance_km"].as_f64().unwrap() > 0.0);
+}
+
+/// `sortie plan` of `text` (written to `bad.toml`) into a fresh directory: the outcome, and
+/// whether the output directory exists afterwards.
+fn plan_of(text: &str, extra: &[&str]) -> (Checked, bool) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, text).unwrap();
+    let out = dir.path().join("out");
+    let mut args = vec![
+        "plan",
+        path.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let run = run(&args);
+    let written = out.exists() || dir.path().join("out.rejected").exists();
+    (run, written)
+}
+
+/// No line of `stderr` may start with what a name tried to forge.
+fn nothing_forged(stderr: &str, forged: &str) {
+    for line in stderr.lines() {
+        assert!(
+            !line.trim_start().starts_with(forged),
+            "a name forged the line `{line}` in:\n{stderr}"
+        );
+    }
+}
+
+#[test]
+fn names_with_control_characters_are_refused_at_their_line_and_echoed_escaped() {
+    let forged = "manual/esc.toml:1:1: ok";
+    let bad = [
+        ("\\n  ", "a line feed (U+000A)"),
+        ("\\r", "a carriage return (U+000D)"),
+        ("\\t", "a tab (U+0009)"),
+        ("\\u001b[2K", "an escape character (U+001B)"),
+        ("\\u007f", "a delete character (U+007F)"),
+        ("\\u202e", "a bidirectional text control (U+202E)"),
+        ("\\u2066", "a bidirectional text control (U+2066)"),
+    ];
+    let places = [
+        ("name = \"P01\"", "name = \"P0{}\"", "bases[0]", "base name"),
+        (
+            "name = \"FY-2\"",
+            "name = \"FY-2{}\"",
+            "airframes[1]",
+            "airframe type name",
+        ),
+        (
+            "name = \"S-2\"",
+            "name = \"S-2{}\"",
+            "sensors[1]",
+            "sensor name",
+        ),
+        (
+            "name = \"A02\"",
+            "name = \"A0{}\"",
+            "groups[1]",
+            "group name",
+        ),
+        (
+            "name = \"T3\"",
+            "name = \"T{}\"",
+            "targets[0]",
+            "target name",
+        ),
+        (
+            "name = \"small\"",
+            "name = \"sm{}\"",
+            "top level",
+            "scenario name",
+        ),
+    ];
+    for (from, to, item, kind) in places {
+        for (esc, what) in bad {
+            let value = to.replace("{}", &format!("{esc}{forged}"));
+            let text = edit(from, &value);
+            let line = line_of(&text, &value);
+            let err = refused(&text);
+            has(
+                &err,
+                &[&format!("bad.toml:{line}:"), item, kind, what, "printable"],
+            );
+            nothing_forged(&err, forged);
+            nothing_forged(&err, "[2K");
+            assert!(
+                !err.contains('\u{1b}') && !err.contains('\u{202e}'),
+                "{err:?}"
+            );
+        }
+    }
+    // A description runs over lines, but restyles no terminal.
+    accepted(&edit(
+        "name = \"small\"",
+        "name = \"small\"\ndescription = \"\"\"two\nlines\"\"\"",
+    ));
+    let err = refused(&edit(
+        "name = \"small\"",
+        "name = \"small\"\ndescription = \"red \\u001b[31m\"",
+    ));
+    has(&err, &["bad.toml:3:", "description", "escape character"]);
+}
+
+#[test]
+fn unicode_names_keep_their_letters_in_the_files_and_ids_match_file_names() {
+    let text =
+        edit("name = \"P01\"", "name = \"基地一\"").replace("name = \"P02\"", "name = \"Базa-Ω\"");
+    accepted(&text);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("uni.toml");
+    std::fs::write(&path, &text).unwrap();
+    let out = dir.path().join("out");
+    let plan = run(&[
+        "plan",
+        path.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(plan.code, 0, "{}", plan.stderr);
+    let json = std::fs::read_to_string(out.join("plan.json")).unwrap();
+    let plan: sortie::plan::Plan = serde_json::from_str(&json).unwrap();
+    let bases: Vec<&str> = plan.sorties.iter().map(|s| s.base.as_str()).collect();
+    assert!(
+        bases.contains(&"基地一") && bases.contains(&"Базa-Ω"),
+        "{bases:?}"
+    );
+    for s in &plan.sorties {
+        for ext in ["plan", "waypoints"] {
+            let file = out.join(format!("{}.{ext}", s.id));
+            assert!(file.exists(), "no {} for sortie {}", file.display(), s.id);
+        }
+    }
+}
+
+#[test]
+fn file_name_rule_keeps_letters_and_replaces_what_file_systems_refuse() {
+    use sortie::formats::flight_files::file_stem;
+    assert_eq!(file_stem("基地一-FY-1-1-S1"), "基地一-FY-1-1-S1");
+    assert_eq!(file_stem("Базa-Ω-FY-1-1-S1"), "Базa-Ω-FY-1-1-S1");
+    assert_eq!(file_stem("a/b\\c:d*e?f\"g<h>i|j"), "a_b_c_d_e_f_g_h_i_j");
+    assert_eq!(file_stem("x\u{1b}y\u{202e}z\n"), "x_y_z_");
+    assert_eq!(file_stem("..hidden. "), "__hidden__");
+    assert_eq!(file_stem("CON"), "_CON");
+    assert_eq!(file_stem("com1.x"), "_com1.x");
+    assert_eq!(file_stem("CONSOLE"), "CONSOLE");
+    assert_eq!(file_stem(""), "_");
+}
+
+#[test]
+fn names_that_would_share_a_file_name_are_refused_naming_both() {
+    let dir = tempfile::tempdir().unwrap();
+    for (a, b, why) in [
+        ("Alpha", "alpha", "differ only in case"),
+        ("A/B", "A:B", "become _"),
+        ("Ω", "ω", "differ only in case"),
+    ] {
+        let text = edit("name = \"P01\"", &format!("name = \"{a}\""))
+            .replace("name = \"P02\"", &format!("name = \"{b}\""));
+        let (la, lb) = (
+            line_of(&text, &format!("name = \"{a}\"")),
+            line_of(&text, &format!("name = \"{b}\"")),
+        );
+        let err = refused(&text);
+        has(
+            &err,
+            &[
+                &format!("bad.toml:{lb}:"),
+                &format!("bases[1] \"{b}\""),
+                &format!("bases[0] \"{a}\" (line {la})"),
+                "same files",
+                why,
+            ],
+        );
+        let (plan, written) = plan_of(&text, &[]);
+        assert_eq!(plan.code, 2, "{}", plan.stderr);
+        assert!(!written, "a refused scenario wrote files");
+        let _ = &dir;
+    }
+    // Sortie ids leave the dashes out of sensor names.
+    let text =
+        edit("name = \"S-2\"", "name = \"S1\"").replace("\"S-1\", \"S-2\"", "\"S-1\", \"S1\"");
+    let err = refused(&text);
+    has(
+        &err,
+        &[
+            &format!("bad.toml:{}:", line_of(&text, "name = \"S1\"")),
+            "sensors[1] \"S1\"",
+            &format!(
+                "sensors[0] \"S-1\" (line {})",
+                line_of(&text, "name = \"S-1\"")
+            ),
+            "same files",
+        ],
+    );
+    // Too long for a file name on any file system.
+    let long = "基".repeat(90);
+    let err = refused(&edit("name = \"P01\"", &format!("name = \"{long}\"")));
+    has(&err, &["bases[0]", "fleet.FY-1", "bytes", "at most 255"]);
+}
+
+#[test]
+fn invalid_utf8_names_its_byte_and_line() {
+    let text = SMALL.replacen("name = \"T3\"", "name = \"T\u{1}3\"", 1);
+    let offset = text.find('\u{1}').unwrap();
+    let line = line_of(&text, "\u{1}");
+    let mut bytes = text.into_bytes();
+    bytes[offset] = 0xff;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, &bytes).unwrap();
+    let out = run(&["check", path.to_str().unwrap()]);
+    assert_eq!(out.code, 2, "{}", out.stderr);
+    has(
+        &out.stderr,
+        &[&format!(
+            "bad.toml: byte {offset}: invalid UTF-8 (line {line})"
+        )],
+    );
+}
+
+#[test]
+fn a_missing_table_is_said_to_have_no_line() {
+    let text = without(
+        SMALL,
+        "[origin]\nlat_deg = -35.363262\nlon_deg = 149.165237\nalt_m = 584.0\n",
+    );
+    let err = refused(&text);
+    has(&err, &["bad.toml: no [origin] table (it is required)"]);
+    assert!(!err.contains("bad.toml:origin"), "{err}");
+    let err = refused("name = \"empty\"\n");
+    has(
+        &err,
+        &[
+            "bad.toml: no [[airframes]] table",
+            "bad.toml: no [[bases]] table",
+            "bad.toml: no [[groups]] table",
+            "bad.toml: no [[sensors]] table",
+        ],
+    );
+}
+
+#[test]
+fn one_missing_brace_is_one_syntax_problem_at_its_line() {
+    let text = edit(
+        "fleet = { FY-1 = 2, FY-2 = 1 }",
+        "fleet = { FY-1 = 2, FY-2 = 1",
+    );
+    let err = refused(&text);
+    // The parser notices at the next key, two lines on; the message names both places.
+    let line = line_of(&text, "fleet = { FY-1 = 2, FY-2 = 1\n");
+    has(
+        &err,
+        &[
+            "has 1 problem:",
+            &format!("bad.toml:{}:1: TOML syntax", line + 2),
+            &format!("the inline table opened at {line}:9 is not closed"),
+        ],
+    );
+    assert_eq!(err.matches("TOML syntax").count(), 1, "{err}");
+}
+
+#[test]
+fn a_file_larger_than_any_scenario_is_refused_unread() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    let f = std::fs::File::create(&path).unwrap();
+    f.set_len(sortie::scenario::limits::FILE_BYTES + 1).unwrap();
+    let out = run(&["check", path.to_str().unwrap()]);
+    assert_eq!(out.code, 2, "{}", out.stderr);
+    has(&out.stderr, &["bad.toml: more than", "refused unread"]);
+}
+
+/// SMALL with its group A02 holding `n` targets 100 m apart on a grid.
+fn with_group_of(n: usize) -> String {
+    let targets: Vec<String> = (0..n)
+        .map(|i| {
+            format!(
+                "  {{ name = \"G{i}\", x_km = {:.1}, y_km = {:.1} }},",
+                20.0 + (i % 100) as f64 * 0.1,
+                230.0 + (i / 100) as f64 * 0.1
+            )
+        })
+        .collect();
+    edit(
+        "targets = [ { name = \"T3\", x_km = 52.0, y_km = 249.0 } ]",
+        &format!("targets = [\n{}\n]", targets.join("\n")),
+    )
+}
+
+#[test]
+fn plan_refuses_a_group_larger_than_it_takes_unless_forced() {
+    let n = sortie::scenario::limits::GROUP_TARGETS + 1;
+    let text = with_group_of(n);
+    let line = line_of(&text, "targets = [\n  { name = \"G0\"");
+    let started = std::time::Instant::now();
+    let (plan, written) = plan_of(&text, &[]);
+    assert_eq!(plan.code, 2, "{}", plan.stderr);
+    assert!(!written, "a refused plan wrote files");
+    has(
+        &plan.stderr,
+        &[
+            &format!("bad.toml:{line}:"),
+            "groups[1] \"A02\"",
+            &format!("{n} targets in one group"),
+            "--force",
+            "MB",
+        ],
+    );
+    assert!(
+        started.elapsed().as_secs() < 20,
+        "refusing took {:?}",
+        started.elapsed()
+    );
+    // check only warns: the scenario is valid, just large.
+    let warned = accepted(&text);
+    has(&warned, &["warning:", &format!("{n} targets in one group")]);
+}
+
+#[test]
+fn plan_refuses_more_targets_in_all_than_it_takes_unless_forced() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("big.toml");
+    let n = sortie::scenario::limits::PLAN_TARGETS + 1;
+    let generated = run(&[
+        "scenario",
+        "generate",
+        "--targets",
+        &n.to_string(),
+        "--groups",
+        "400",
+        "--force",
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(generated.code, 0, "{}", generated.stderr);
+    let out = dir.path().join("out");
+    let plan = run(&[
+        "plan",
+        path.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(plan.code, 2, "{}", plan.stderr);
+    has(
+        &plan.stderr,
+        &[
+            "big.toml: ",
+            &format!("{n} targets in all"),
+            "--force",
+            "min",
+        ],
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn generate_refuses_more_targets_than_plan_takes_unless_forced() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("huge.toml");
+    let started = std::time::Instant::now();
+    let generated = run(&[
+        "scenario",
+        "generate",
+        "--targets",
+        "100000000",
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(generated.code, 2, "{}", generated.stderr);
+    has(
+        &generated.stderr,
+        &["--targets 100000000", "--force", "days and", "GB"],
+    );
+    assert!(!path.exists());
+    assert!(started.elapsed().as_secs() < 10);
+    // Within the limit, the default layout is one check accepts: the front stops widening.
+    let path = dir.path().join("wide.toml");
+    let generated = run(&[
+        "scenario",
+        "generate",
+        "--targets",
+        "12000",
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(generated.code, 0, "{}", generated.stderr);
+    let check = run(&["check", path.to_str().unwrap()]);
+    assert_eq!(check.code, 0, "{}", check.stderr);
 }

@@ -86,7 +86,7 @@ fn summarise(s: &Scenario) -> Summary {
 /// Print a scenario's warnings on stderr, as `warning: FILE:LINE:COL: item: field: what`.
 pub fn print_warnings<'a>(path: &Path, warnings: impl IntoIterator<Item = &'a Warning>) {
     for w in warnings {
-        eprintln!("warning: {}:{w}", path.display());
+        eprintln!("warning: {}", w.at.in_file(path));
     }
 }
 
@@ -98,7 +98,7 @@ pub fn run(args: Args) -> Outcome {
     s.warnings = loaded
         .warnings
         .iter()
-        .map(|w| format!("{}:{w}", args.scenario.display()))
+        .map(|w| w.at.in_file(&args.scenario))
         .collect();
     if args.json {
         let text = serde_json::to_string_pretty(&s).map_err(Failure::work)?;

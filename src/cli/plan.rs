@@ -18,6 +18,7 @@ use super::{Failure, Outcome};
 use anyhow::Context;
 use sortie::formats::{out_dir, report};
 use sortie::plan::{self, Objective, PlanError, PlanOptions, Progress};
+use sortie::scenario::WarningKind;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -70,6 +71,10 @@ pub struct Args {
     /// Plan no communication relays.
     #[arg(long)]
     no_relays: bool,
+    /// Plan a scenario larger than plan takes otherwise (a group of more than 2 000 targets,
+    /// more than 20 000 in all); the refusal estimates the time and memory it would take.
+    #[arg(long)]
+    force: bool,
     /// The most a reconnaissance take-off may be delayed so that fewer relays serve (0: never).
     #[arg(long, value_name = "HOURS", default_value_t = 4.0)]
     relay_delay_max: f64,
@@ -79,13 +84,26 @@ pub struct Args {
 
 pub fn run(args: Args) -> Outcome {
     let loaded = sortie::scenario::load_with_warnings(&args.scenario).map_err(Failure::input)?;
+    let too_large: Vec<String> = loaded
+        .warnings
+        .iter()
+        .filter(|w| w.kind == WarningKind::Size)
+        .map(|w| format!("\n  {}", w.at.in_file(&args.scenario)))
+        .collect();
+    if !too_large.is_empty() && !args.force {
+        return Err(Failure::input(anyhow::anyhow!(
+            "{}: larger than plan takes without --force; nothing was planned or written:{}",
+            args.scenario.display(),
+            too_large.concat()
+        )));
+    }
     // The bank warning comes back per sortie from the mission checks, at the speed each flies.
     super::check::print_warnings(
         &args.scenario,
         loaded
             .warnings
             .iter()
-            .filter(|w| w.kind != sortie::scenario::WarningKind::Bank),
+            .filter(|w| w.kind != WarningKind::Bank),
     );
     let scenario = loaded.scenario;
     let opts = PlanOptions {

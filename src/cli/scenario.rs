@@ -43,13 +43,24 @@ struct GenerateArgs {
     /// Write here instead of stdout (refuses to overwrite unless --force).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Overwrite --out if it exists.
+    /// Overwrite --out if it exists, and generate more targets than `sortie plan` takes
+    /// without its own --force (20 000).
     #[arg(long)]
     force: bool,
 }
 
 pub fn run(args: Args) -> Outcome {
     let Sub::Generate(a) = args.command;
+    let most = sortie::scenario::limits::PLAN_TARGETS;
+    if a.targets > most && !a.force {
+        // A target is about 70 bytes of TOML, and the whole text is built in memory.
+        return Err(Failure::input(anyhow::anyhow!(
+            "--targets {}: more than the {most} sortie plan takes without --force; planning them would take {}, and the file would be some {}; pass --force to generate it anyway",
+            a.targets,
+            sortie::scenario::plan_estimate(a.targets),
+            sortie::scenario::bytes(a.targets as f64 * 70.0)
+        )));
+    }
     let mut p = GenerateParams::for_targets(a.targets, a.seed);
     if let Some(g) = a.groups {
         p.groups = g;

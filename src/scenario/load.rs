@@ -5,14 +5,17 @@
 //! "P03"`) and the key. The document is parsed once into toml's spanned tree; each item is
 //! deserialised from its own subtree, which keeps the spans of the original text.
 
-use super::error::{Problem, ScenarioError, Warning, WarningKind};
+use super::error::{Problem, ScenarioError, Warning, WarningKind, unprintable};
+use super::ids;
 use super::model::*;
 use super::raw::*;
 use crate::flight::bank;
+use crate::formats::flight_files::file_stem;
 use crate::geo::LocalFrame;
 use crate::units::{Degrees, Hours, Km, KmPerHour, LatLon, Metres, Point2};
 use serde::de::DeserializeOwned;
 use std::collections::{BTreeMap, HashMap};
+use std::io::Read;
 use std::ops::Range;
 use std::path::Path;
 use toml::Spanned;
@@ -45,6 +48,17 @@ pub mod limits {
     pub const PLANE_KM: f64 = 5000.0;
     /// Ground time between sorties, hours.
     pub const TURNAROUND_H: f64 = 1000.0;
+    /// Targets in one group, for `plan` without `--force`. A group is one route per sensor,
+    /// whose route engine keeps an n × n table of 8-byte distances (20 000 targets: 3.2 GB,
+    /// as measured), and one sortie flies it, at about 15 mission items a target where MAVLink
+    /// numbers 65 535 at most: beyond some 4 000 targets no mission can hold the group.
+    pub const GROUP_TARGETS: usize = 2000;
+    /// Targets in all, for `plan` without `--force`: about 3 min and 650 MB on a 2-core
+    /// machine ([`super::plan_estimate`]); the time grows faster than the count.
+    pub const PLAN_TARGETS: usize = 20_000;
+    /// Size of a scenario file, bytes: a target takes about 70, so this is some 900 000
+    /// targets, far more than the planner takes; `check` still reads and judges such a file.
+    pub const FILE_BYTES: u64 = 64 << 20;
 }
 
 /// A scenario and the doubtful things found in it.
@@ -63,9 +77,33 @@ pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
 
 /// Load and validate the scenario at `path`, with its warnings.
 pub fn load_with_warnings(path: &Path) -> Result<Loaded, ScenarioError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+    let read = |source| ScenarioError::Read {
         path: path.to_owned(),
         source,
+    };
+    // Bounded, so that a device or an enormous file is refused instead of filling memory.
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(limits::FILE_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(read)?;
+    if bytes.len() as u64 > limits::FILE_BYTES {
+        return Err(ScenarioError::TooLarge {
+            path: path.to_owned(),
+            limit: limits::FILE_BYTES,
+        });
+    }
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let offset = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..offset]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+            + 1;
+        ScenarioError::NotUtf8 {
+            path: path.to_owned(),
+            offset,
+            line,
+        }
     })?;
     parse_with_warnings(&text, path)
 }
@@ -84,12 +122,28 @@ pub fn parse_with_warnings(text: &str, path: &Path) -> Result<Loaded, ScenarioEr
     };
     let scenario = match DeTable::parse_recoverable(text) {
         (_, errors) if !errors.is_empty() => {
-            for e in errors {
+            // The parser recovers after an error by guessing, and one missing `}` or `]` sets
+            // off a guess per line after it: only the first error is certainly the file's.
+            if let Some(e) = errors
+                .iter()
+                .min_by_key(|e| e.span().map_or(usize::MAX, |s| s.start))
+            {
+                let opened = e
+                    .span()
+                    .and_then(|s| unclosed_brace(text, s.start))
+                    .map(|at| {
+                        let (l, c) = cx.line_col(at);
+                        format!("; the inline table opened at {l}:{c} is not closed")
+                    })
+                    .unwrap_or_default();
                 cx.push(
                     e.span(),
                     "TOML syntax".into(),
                     None,
-                    e.message().trim().to_owned(),
+                    format!(
+                        "{}{opened} (the file is read no further than its first syntax error)",
+                        e.message().trim()
+                    ),
                 );
             }
             None
@@ -114,6 +168,39 @@ pub fn parse_with_warnings(text: &str, path: &Path) -> Result<Loaded, ScenarioEr
             })
         }
     }
+}
+
+/// The offset of the `{` still open at `end`, when it opened on an earlier line: an inline
+/// table must close on its own line, and the parser only notices on the next one.
+fn unclosed_brace(text: &str, end: usize) -> Option<usize> {
+    let before = text.get(..end)?;
+    let mut open: Vec<usize> = Vec::new();
+    let mut chars = before.char_indices();
+    while let Some((i, c)) = chars.next() {
+        match c {
+            '{' => open.push(i),
+            '}' => {
+                open.pop();
+            }
+            '#' => {
+                chars.by_ref().find(|(_, c)| *c == '\n');
+            }
+            '"' | '\'' => {
+                let mut escaped = false;
+                for (_, d) in chars.by_ref() {
+                    match d {
+                        '\\' if c == '"' && !escaped => escaped = true,
+                        d if d == c && !escaped => break,
+                        '\n' => break,
+                        _ => escaped = false,
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    let at = *open.last()?;
+    before[at..].contains('\n').then_some(at)
 }
 
 type Value<'i> = Spanned<DeValue<'i>>;
@@ -226,6 +313,31 @@ impl Cx<'_> {
                 self.push(span, item.label.clone(), field, message);
                 None
             }
+        }
+    }
+
+    /// A name the scenario gives something (`kind`: "base", ...), at `field` of `item`: not
+    /// blank, and printable text on one line, since it is echoed in messages, reports and
+    /// sortie ids and becomes part of file names.
+    fn name(&mut self, item: &Item<'_, '_>, field: &[&str], kind: &str, name: &str) -> bool {
+        if name.trim().is_empty() {
+            self.bad(item, field, format!("{kind} name must not be empty"));
+            return false;
+        }
+        match name.chars().enumerate().find(|(_, c)| unprintable(*c)) {
+            Some((i, c)) => {
+                self.bad(
+                    item,
+                    field,
+                    format!(
+                        "{kind} name holds {} at character {}: a name must be printable text on one line (it is echoed in messages and reports and becomes part of file names)",
+                        describe(c),
+                        i + 1
+                    ),
+                );
+                false
+            }
+            None => true,
         }
     }
 
@@ -396,6 +508,60 @@ impl Cx<'_> {
     }
 }
 
+/// A character a name may not hold, for a message.
+fn describe(c: char) -> String {
+    let what = match c {
+        '\n' => "a line feed",
+        '\r' => "a carriage return",
+        '\t' => "a tab",
+        '\u{1b}' => "an escape character",
+        '\u{7f}' => "a delete character",
+        '\u{2028}' | '\u{2029}' => "a line break",
+        c if c.is_control() => "a control character",
+        _ => "a bidirectional text control",
+    };
+    format!("{what} (U+{:04X})", u32::from(c))
+}
+
+/// What planning `targets` targets takes: "about 3 min and 650 MB on a 2-core machine".
+///
+/// Measured with `sortie plan` of generated scenarios (40 targets a group, relays included) on
+/// a 2-core machine: 4 000 targets 29 s and 143 MB, 8 000 51 s and 270 MB, 16 000 137 s and
+/// 508 MB, 32 000 415 s and 963 MB. Time fits 51 s × (n / 8 000)^1.45, memory 32 kB a target.
+pub fn plan_estimate(targets: usize) -> String {
+    let n = targets as f64;
+    format!(
+        "about {} and {} on a 2-core machine",
+        duration(51.0 * (n / 8000.0).powf(1.45)),
+        bytes(n * 32e3)
+    )
+}
+
+/// A size in bytes, to two significant figures or so: 3.2 GB.
+pub fn bytes(b: f64) -> String {
+    let (v, unit) = match b {
+        b if b >= 1e12 => (b / 1e12, "TB"),
+        b if b >= 1e9 => (b / 1e9, "GB"),
+        b if b >= 1e6 => (b / 1e6, "MB"),
+        b => (b / 1e3, "kB"),
+    };
+    if v >= 10.0 {
+        format!("{v:.0} {unit}")
+    } else {
+        format!("{v:.1} {unit}")
+    }
+}
+
+/// A duration in seconds, as a person says it: 40 s, 12 min, 3.5 h.
+fn duration(s: f64) -> String {
+    match s {
+        s if s >= 3.0 * 86400.0 => format!("{:.0} days", s / 86400.0),
+        s if s >= 5400.0 => format!("{:.1} h", s / 3600.0),
+        s if s >= 90.0 => format!("{:.0} min", s / 60.0),
+        s => format!("{s:.0} s"),
+    }
+}
+
 /// A number as a person reads it: 1e308, not 309 digits.
 fn show(v: f64) -> String {
     if v != 0.0 && !(1e-3..1e6).contains(&v.abs()) {
@@ -501,11 +667,12 @@ fn array<'a, 'i>(
 ) -> Vec<&'a Value<'i>> {
     match doc.get(key) {
         None if required => {
+            // No line of the file is to blame: say so rather than point at one.
             cx.push(
                 None,
-                key.into(),
+                String::new(),
                 None,
-                format!("is required: add at least one [[{key}]] table"),
+                format!("no [[{key}]] table (at least one is required)"),
             );
             vec![]
         }
@@ -566,21 +733,38 @@ fn build(cx: &mut Cx<'_>, doc: &DeTable<'_>, path: &Path) -> Option<Scenario> {
             }
         }
     };
-    let name = text_field(cx, "name").unwrap_or_else(|| {
+    let name = text_field(cx, "name");
+    if let Some(n) = &name {
+        cx.name(&top, &["name"], "scenario", n);
+    }
+    let name = name.unwrap_or_else(|| {
         path.file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "scenario".into())
     });
     let description = text_field(cx, "description").unwrap_or_default();
+    // Free text over lines is what a description is for; only what restyles a terminal or
+    // reorders text is refused.
+    if let Some(c) = description
+        .chars()
+        .find(|c| unprintable(*c) && !matches!(c, '\n' | '\r' | '\t'))
+    {
+        cx.bad(
+            &top,
+            &["description"],
+            format!("holds {}: a description is printable text", describe(c)),
+        );
+    }
 
     // Origin first: lat/lon positions elsewhere need its frame.
     let origin = match doc.get("origin") {
         None => {
             cx.push(
                 None,
-                "origin".into(),
+                String::new(),
                 None,
-                "is required: add an [origin] table with lat_deg, lon_deg, alt_m".into(),
+                "no [origin] table (it is required): add one with lat_deg, lon_deg and alt_m"
+                    .into(),
             );
             None
         }
@@ -623,6 +807,15 @@ fn build(cx: &mut Cx<'_>, doc: &DeTable<'_>, path: &Path) -> Option<Scenario> {
     let sensors = sensors(cx, doc);
     let required_sensors = requirements(cx, doc.get("requirements"), &sensors, &sensor_names);
     let bases = bases(cx, doc, frame.as_ref(), &airframe_names);
+    let fleet: u64 = bases
+        .iter()
+        .flat_map(|b| b.fleet.values())
+        .map(|&n| u64::from(n))
+        .sum();
+    // Over the limit, the fleet is refused already and its ids are too many to list.
+    if fleet <= limits::FLEET {
+        file_names(cx, doc, &bases, &sensors);
+    }
     let groups = groups(cx, doc, frame.as_ref());
     plannable(cx, doc, &airframes, &bases);
 
@@ -639,19 +832,150 @@ fn build(cx: &mut Cx<'_>, doc: &DeTable<'_>, path: &Path) -> Option<Scenario> {
     })
 }
 
+/// Sortie ids are made of the base, airframe type and sensor names ([`super::ids`]) and name
+/// the mission files ([`file_stem`]). Refused here, before any planning: names that would give
+/// the sorties of two airframes, or of two sensors, one file on some file system, where file
+/// names are compared as macOS and Windows compare them, ignoring case; and names that make
+/// file names longer than file systems take.
+fn file_names(cx: &mut Cx<'_>, doc: &DeTable<'_>, bases: &[Base], sensors: &[Sensor]) {
+    let key = |id: &str| file_stem(id).to_lowercase();
+    let why = |a: &str, b: &str| {
+        if a == b {
+            "the sortie ids are the same".to_string()
+        } else if file_stem(a) == file_stem(b) {
+            "/ \\ : * ? \" < > | and control characters become _ in file names".to_string()
+        } else {
+            "macOS and Windows take file names that differ only in case for one file".to_string()
+        }
+    };
+    let sensor_items = items_of(doc, "sensors");
+    let base_items = items_of(doc, "bases");
+    // A name used twice is refused as a duplicate already, and says nothing about files.
+    let named = |items: &'_ [Item<'_, '_>], name: &str| {
+        let mut with = items
+            .iter()
+            .enumerate()
+            .filter(|(_, i)| name_of(i.value).as_deref() == Some(name));
+        match (with.next(), with.next()) {
+            (Some((i, _)), None) => Some(i),
+            _ => None,
+        }
+    };
+    // The first sensor of each file-name key: its name, label and line.
+    let mut tags: HashMap<String, (String, String, usize)> = HashMap::new();
+    for s in sensors {
+        let Some(i) = named(&sensor_items, &s.name) else {
+            continue;
+        };
+        let item = &sensor_items[i];
+        let tag = ids::sensor_tag(&s.name);
+        match tags.get(&key(&tag)) {
+            Some((first, label, line)) if *first != s.name => {
+                let (a, b) = (
+                    ids::recon("P-T-1", &s.name, 1),
+                    ids::recon("P-T-1", first, 1),
+                );
+                let message = format!(
+                    "sensor \"{}\" and {label} (line {line}) would give sorties the same files (sortie ids drop the dashes of sensor names, so both end in \"-{}\"; {}): rename one",
+                    s.name,
+                    ids::sensor_tag(first),
+                    why(&a, &b)
+                );
+                cx.bad(item, &["name"], message);
+            }
+            Some(_) => {}
+            None => {
+                let line = cx.line_col(item.span_of(&["name"]).start).0;
+                tags.insert(key(&tag), (s.name.clone(), item.label.clone(), line));
+            }
+        }
+    }
+    let longest_sensor = sensors
+        .iter()
+        .map(|s| s.name.as_str())
+        .max_by_key(|n| ids::sensor_tag(n).len())
+        .unwrap_or("");
+    let first_sensor = sensors.first().map_or("S", |s| s.name.as_str());
+    // The first airframe of each file-name key: its base, type, id, base label and line.
+    let mut owners: HashMap<String, (usize, String, String, String, usize)> = HashMap::new();
+    let mut reported: Vec<(usize, String, usize, String)> = Vec::new();
+    for (bi, b) in bases.iter().enumerate() {
+        let Some(i) = named(&base_items, &b.name) else {
+            continue;
+        };
+        let item = &base_items[i];
+        for (ty, &n) in &b.fleet {
+            // Flights are numbered as they are planned; three digits leave room for any plan.
+            let longest = format!(
+                "{}.waypoints",
+                file_stem(&ids::recon(
+                    &ids::airframe(&b.name, ty, n),
+                    longest_sensor,
+                    999
+                ))
+            );
+            if longest.len() > FILE_NAME_BYTES {
+                cx.bad(
+                    item,
+                    &["fleet", ty],
+                    format!(
+                        "the mission files of this base's {ty} airframes would have names of {} bytes, such as \"{longest}\"; file systems take at most {FILE_NAME_BYTES}: shorten the base, airframe type or sensor names",
+                        longest.len()
+                    ),
+                );
+            }
+            for k in 1..=n {
+                let id = ids::airframe(&b.name, ty, k);
+                match owners.get(&key(&id)) {
+                    Some((fb, fty, fid, label, line)) if (*fb, fty.as_str()) != (bi, ty) => {
+                        let pair = (*fb, fty.clone(), bi, ty.clone());
+                        if reported.contains(&pair) {
+                            continue;
+                        }
+                        let (a, b) = (
+                            ids::recon(&id, first_sensor, 1),
+                            ids::recon(fid, first_sensor, 1),
+                        );
+                        let message = format!(
+                            "airframe {id} of this base and airframe {fid} of {label} (line {line}) would write their sorties to the same files, such as \"{}.plan\" ({}): rename a base or an airframe type",
+                            file_stem(&ids::recon(fid, first_sensor, 1)),
+                            why(&a, &b)
+                        );
+                        cx.bad(item, &["name"], message);
+                        reported.push(pair);
+                    }
+                    Some(_) => {}
+                    None => {
+                        let line = cx.line_col(item.span_of(&["name"]).start).0;
+                        owners.insert(key(&id), (bi, ty.clone(), id, item.label.clone(), line));
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The longest file name, in bytes, that Linux, macOS and Windows file systems all take.
+const FILE_NAME_BYTES: usize = 255;
+
 /// What the planner cannot do without: a sensor, a reconnaissance airframe type and a base that
 /// owns one; and what it plans only with `--no-relays` when missing: a relay airframe.
 fn plannable(cx: &mut Cx<'_>, doc: &DeTable<'_>, airframes: &[AirframeType], bases: &[Base]) {
-    let no_sensors = doc
-        .get("sensors")
-        .is_none_or(|v| v.get_ref().as_array().is_some_and(|a| a.is_empty()));
-    if no_sensors {
-        cx.push(
+    let why = "add one (name, kind = \"side-looking\" or \"optical\", ...); without a sensor no target can be observed";
+    match doc.get("sensors") {
+        None => cx.push(
             None,
+            String::new(),
+            None,
+            format!("no [[sensors]] table (at least one is required): {why}"),
+        ),
+        Some(v) if v.get_ref().as_array().is_some_and(|a| a.is_empty()) => cx.push(
+            Some(v.span()),
             "sensors".into(),
             None,
-            "is required: add at least one [[sensors]] table (name, kind = \"side-looking\" or \"optical\", ...); without a sensor no target can be observed".into(),
-        );
+            format!("is empty (at least one is required): {why}"),
+        ),
+        Some(_) => {}
     }
     let airframe_items = items_of(doc, "airframes");
     let base_items = items_of(doc, "bases");
@@ -892,9 +1216,7 @@ fn airframes(cx: &mut Cx<'_>, doc: &DeTable<'_>, strict: bool) -> Vec<AirframeTy
             }
             (Role::Recon, None) => None,
         };
-        if a.name.trim().is_empty() {
-            cx.bad(item, &["name"], "must not be empty");
-        }
+        cx.name(item, &["name"], "airframe type", &a.name);
         names.push((a.name.clone(), item));
         out.push(AirframeType {
             name: a.name,
@@ -924,6 +1246,7 @@ fn sensors(cx: &mut Cx<'_>, doc: &DeTable<'_>) -> Vec<Sensor> {
         let Some(s) = cx.de::<RawSensor>(item, SENSOR_KEYS) else {
             continue;
         };
+        cx.name(item, &["name"], "sensor", &s.name);
         let kind = match s.kind {
             RawSensorKind::SideLooking => {
                 if s.range_km.is_some() {
@@ -1061,6 +1384,7 @@ fn bases(
         let Some(b) = cx.de::<RawBase>(item, &keys) else {
             continue;
         };
+        cx.name(item, &["name"], "base", &b.name);
         let position = cx.position(item, b.position(), frame);
         for ty in b.fleet.keys() {
             if !defined.contains(&ty.as_str()) {
@@ -1197,6 +1521,21 @@ fn groups(cx: &mut Cx<'_>, doc: &DeTable<'_>, frame: Option<&LocalFrame>) -> Vec
                 );
             }
             Some((_, Some(a))) => {
+                if a.len() > limits::GROUP_TARGETS {
+                    let n = a.len() as f64;
+                    cx.warn(
+                        WarningKind::Size,
+                        item,
+                        &["targets"],
+                        format!(
+                            "{} targets in one group: plan takes at most {} in a group without --force (its route keeps an n × n distance table, {} here, and its sortie would fly some {} mission items, where MAVLink numbers 65 535 at most)",
+                            a.len(),
+                            limits::GROUP_TARGETS,
+                            bytes(8.0 * n * n),
+                            15 * a.len()
+                        ),
+                    );
+                }
                 for (ti, tv) in a.iter().enumerate() {
                     target_items.push((
                         Item::new(format!("{} {}", item.label, label("targets", ti, tv)), tv),
@@ -1206,6 +1545,7 @@ fn groups(cx: &mut Cx<'_>, doc: &DeTable<'_>, frame: Option<&LocalFrame>) -> Vec
             }
         }
         if let Some(n) = &name {
+            cx.name(item, &["name"], "group", n);
             group_names.push((n.clone(), item));
         }
         heads.push((name, radar));
@@ -1218,6 +1558,7 @@ fn groups(cx: &mut Cx<'_>, doc: &DeTable<'_>, frame: Option<&LocalFrame>) -> Vec
         let Some(t) = cx.de::<RawTarget>(titem, &target_keys) else {
             continue;
         };
+        cx.name(titem, &["name"], "target", &t.name);
         let position = cx.position(titem, t.position(), frame);
         if let (Some(at), (Some(group), Some(radar))) = (position, &heads[*gi]) {
             let d = at.distance(radar.position).0;
@@ -1244,6 +1585,23 @@ fn groups(cx: &mut Cx<'_>, doc: &DeTable<'_>, frame: Option<&LocalFrame>) -> Vec
         }
     }
     unique(cx, "target", &target_names);
+    let total = target_items.len();
+    if total > limits::PLAN_TARGETS {
+        let at = cx.problem(
+            None,
+            String::new(),
+            None,
+            format!(
+                "{total} targets in all: plan takes at most {} without --force (planning them would take {})",
+                limits::PLAN_TARGETS,
+                plan_estimate(total)
+            ),
+        );
+        cx.warnings.push(Warning {
+            kind: WarningKind::Size,
+            at,
+        });
+    }
 
     for ((name, radar), targets) in heads.into_iter().zip(targets) {
         if let (Some(name), Some(radar)) = (name, radar) {

@@ -10,7 +10,9 @@ pub mod model;
 mod raw;
 
 pub use error::{Problem, ScenarioError, Warning, WarningKind};
-pub use load::{Loaded, limits, load, load_with_warnings, parse, parse_with_warnings};
+pub use load::{
+    Loaded, bytes, limits, load, load_with_warnings, parse, parse_with_warnings, plan_estimate,
+};
 pub use model::{
     AirframeType, Base, Options, Origin, Radar, RelayCoverage, Role, Scenario, Sensor, SensorKind,
     Side, Target, TargetGroup,
