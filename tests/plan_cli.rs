@@ -430,3 +430,67 @@ fn turns_the_airframe_cannot_bank_for_warn_and_with_strict_refuse() {
     );
     assert!(!String::from_utf8_lossy(&run.stderr).contains("warning"));
 }
+
+#[test]
+fn every_output_gives_a_sortie_the_length_and_time_its_mission_flies() {
+    // plan.json, report.md, map.svg and `validate` print one figure per sortie: the mission's
+    // own, measured on its items (WGS84, every arc), to the metre.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    succeeds(sortie().args(["plan", &paper_toml(), "--out"]).arg(&out));
+    let plan: sortie::plan::Plan =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
+    let run = succeeds(sortie().arg("validate").arg(&out));
+    let table = String::from_utf8_lossy(&run.stdout).into_owned();
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let map = std::fs::read_to_string(out.join("map.svg")).unwrap();
+    let mut recon_rows = report
+        .lines()
+        .filter(|l| l.starts_with("| ") && l.contains(" | recon | "));
+    for s in &plan.sorties {
+        let f = s
+            .flown
+            .as_ref()
+            .unwrap_or_else(|| panic!("{}: no flown figures", s.id));
+        let km = format!("{:.3}", f.length_km.0);
+        let row = table
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(s.id.as_str()))
+            .unwrap_or_else(|| panic!("{} not in validate's table:\n{table}", s.id));
+        let cols: Vec<&str> = row.split_whitespace().collect();
+        assert_eq!(
+            (cols[3], cols[4]),
+            (km.as_str(), format!("{:.3}", f.time_h.0).as_str()),
+            "{}: validate says {row}",
+            s.id
+        );
+        let in_report = match s.role {
+            sortie::scenario::Role::Recon => recon_rows.next().unwrap_or(""),
+            sortie::scenario::Role::Relay => report
+                .lines()
+                .find(|l| l.contains(&format!("| {} |", s.id)))
+                .unwrap_or(""),
+        };
+        assert!(
+            in_report.contains(&format!("| {km} |")),
+            "{}: {km} km not in report row {in_report:?}",
+            s.id
+        );
+        assert!(
+            map.contains(&format!("{km} km")),
+            "{}: {km} km not in map.svg",
+            s.id
+        );
+        assert!(f.margin_h.0 >= 0.0, "{}: {f:?}", s.id);
+    }
+    let total: f64 = plan
+        .sorties
+        .iter()
+        .filter(|s| s.role == sortie::scenario::Role::Recon)
+        .map(|s| s.flown.as_ref().unwrap().length_km.0)
+        .sum();
+    assert!(
+        report.contains(&format!("| Distance flown | {total:.3} km |")),
+        "total {total:.3} not in the report"
+    );
+}

@@ -66,6 +66,7 @@ fn recon(id: &str, takeoff: f64, path: &[(f64, f64)]) -> Sortie {
         time_h: Hours(length / 200.0),
         exposure_h: Hours(0.0),
         covers: vec![],
+        flown: None,
     }
 }
 

@@ -183,9 +183,6 @@ pub fn run(args: Args) -> Outcome {
             | PlanError::Relay(_) => Failure::work(what),
         }
     })?;
-    let json = serde_json::to_vec_pretty(&plan)
-        .context("serialising the plan")
-        .map_err(Failure::work)?;
     let (flight_files, checks) =
         sortie::formats::flight_files::flight_files_and_checks(&plan, &args.flight.options())
             .map_err(|e| {
@@ -197,6 +194,11 @@ pub fn run(args: Args) -> Outcome {
     for w in checks.warnings() {
         eprintln!("warning: {w}");
     }
+    let mut plan = plan;
+    sortie::flight::endurance::record_flown(&mut plan, &checks);
+    let json = serde_json::to_vec_pretty(&plan)
+        .context("serialising the plan")
+        .map_err(Failure::work)?;
     let report = if checks.passes() {
         report::render(&plan)
     } else {
@@ -230,8 +232,8 @@ pub fn run(args: Args) -> Outcome {
             args.scenario.display(),
             plan.clusters.len(),
             plan.sorties.len(),
-            t.distance_km.0,
-            t.flight_time_h.0,
+            t.flown_km.unwrap_or(t.distance_km).0,
+            t.flown_time_h.unwrap_or(t.flight_time_h).0,
             t.exposure_h.0,
             t.makespan_h.0
         );

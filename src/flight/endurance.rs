@@ -553,3 +553,31 @@ fn check_missions(
     }
     report
 }
+
+/// Write each checked mission's figures into its sortie ([`crate::plan::Flown`]) and the
+/// reconnaissance totals, so that plan.json, report.md and map.svg print what `validate`
+/// prints. A sortie without a check keeps none (and the totals none when any lacks one).
+pub fn record_flown(plan: &mut Plan, report: &Report) {
+    for s in &mut plan.sorties {
+        s.flown = report
+            .missions
+            .iter()
+            .find(|m| m.sortie == s.id)
+            .map(|m| crate::plan::Flown {
+                length_km: m.path,
+                time_h: m.required,
+                margin_h: Hours(m.available.0 - m.required.0),
+            });
+    }
+    let recon: Vec<_> = plan
+        .sorties
+        .iter()
+        .filter(|s| s.role == crate::scenario::Role::Recon)
+        .map(|s| s.flown.as_ref())
+        .collect();
+    let all: Option<Vec<_>> = recon.into_iter().collect();
+    plan.totals.flown_km = all
+        .as_ref()
+        .map(|f| Km(f.iter().map(|f| f.length_km.0).sum()));
+    plan.totals.flown_time_h = all.map(|f| Hours(f.iter().map(|f| f.time_h.0).sum()));
+}

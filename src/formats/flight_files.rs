@@ -147,7 +147,7 @@ pub fn flight_files_and_checks(
     opts: &FlightOptions,
 ) -> Result<(Vec<(String, String)>, Report), FormatsError> {
     let (flown, report) = fly_and_report(plan, opts)?;
-    Ok((render(plan, &flown)?, report))
+    Ok((render(&with_flown(plan, &report), &flown)?, report))
 }
 
 /// The files of a flown plan, as (file name, contents): per sortie `<id>.plan` and
@@ -184,7 +184,14 @@ pub fn flight_files(
     opts: &FlightOptions,
 ) -> Result<(Vec<(String, String)>, Report), FormatsError> {
     let (flown, report) = fly_and_check(plan, opts)?;
-    Ok((render(plan, &flown)?, report))
+    Ok((render(&with_flown(plan, &report), &flown)?, report))
+}
+
+/// `plan` with the checked missions' figures in it, for the files that print them.
+fn with_flown(plan: &Plan, report: &Report) -> Plan {
+    let mut plan = plan.clone();
+    endurance::record_flown(&mut plan, report);
+    plan
 }
 
 /// Write `files` into `dir` all or nothing (temporary names, then renames).

@@ -56,11 +56,11 @@ fn render_with(plan: &Plan, rejected: Option<&Report>) -> String {
     let _ = writeln!(out, "\n## Table 5. Sorties\n");
     let _ = writeln!(
         out,
-        "| Airframe | Take-off base | Role | Sensor | Flight path | Mileage (km) | Flight time (h) | Take-off (h) | Landing (h) | In radar range t1 (h) | Outside t2 (h) | Observations |"
+        "| Airframe | Take-off base | Role | Sensor | Flight path | Mileage (km) | Flight time (h) | Endurance margin (h) | Take-off (h) | Landing (h) | In radar range t1 (h) | Outside t2 (h) | Observations |"
     );
     let _ = writeln!(
         out,
-        "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|"
+        "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     let group_of: HashMap<&str, &str> = sc
         .groups
@@ -72,9 +72,10 @@ fn render_with(plan: &Plan, rejected: Option<&Report>) -> String {
         })
         .collect();
     for s in plan.sorties.iter().filter(|s| s.role == Role::Recon) {
+        let (km, h, margin) = flown(s);
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {:.2} | {:.4} | {:.2} | {:.2} | {:.4} | {:.4} | {} |",
+            "| {} | {} | {} | {} | {} | {km} | {h:.4} | {margin} | {:.2} | {:.2} | {:.4} | {:.4} | {} |",
             s.airframe_id,
             s.base,
             match s.role {
@@ -83,15 +84,22 @@ fn render_with(plan: &Plan, rejected: Option<&Report>) -> String {
             },
             s.sensor.as_deref().unwrap_or("—"),
             flight_path(s, &group_of),
-            s.length_km.0,
-            s.time_h.0,
             s.takeoff_h.0,
             s.landing_h.0,
             s.exposure_h.0,
-            s.time_h.0 - s.exposure_h.0,
+            h - s.exposure_h.0,
             s.observations.len()
         );
     }
+    let _ = writeln!(
+        out,
+        "\n{FLOWN_NOTE} Endurance margin: endurance less its reserve, less the flight time. t1 and t2 split the flight time at the radars' detection radii (the paper's Eq. 11).{}",
+        if plan.sorties.iter().any(|s| s.flown.is_none()) {
+            " Where no margin is given the mission was not built: the figures are the planner's model of the route."
+        } else {
+            ""
+        }
+    );
     relays(&mut out, plan);
     let t = &plan.totals;
     let _ = writeln!(
@@ -99,14 +107,16 @@ fn render_with(plan: &Plan, rejected: Option<&Report>) -> String {
         "\n## Totals (reconnaissance sorties; relays in Table 6)\n"
     );
     let _ = writeln!(out, "| | |\n|---|---:|");
-    let _ = writeln!(out, "| Distance flown | {:.2} km |", t.distance_km.0);
+    let distance = t.flown_km.unwrap_or(t.distance_km).0;
+    let time = t.flown_time_h.unwrap_or(t.flight_time_h).0;
+    let _ = writeln!(out, "| Distance flown | {distance:.3} km |");
+    let _ = writeln!(out, "| Flight time (Eq. 11, t1 + t2) | {time:.4} h |");
+    let _ = writeln!(out, "| Inside radar range (t1) | {:.4} h |", t.exposure_h.0);
     let _ = writeln!(
         out,
-        "| Flight time (Eq. 11, t1 + t2) | {:.4} h |",
-        t.flight_time_h.0
+        "| Outside radar range (t2) | {:.4} h |",
+        time - t.exposure_h.0
     );
-    let _ = writeln!(out, "| Inside radar range (t1) | {:.4} h |", t.exposure_h.0);
-    let _ = writeln!(out, "| Outside radar range (t2) | {:.4} h |", t.outside_h.0);
     let _ = writeln!(out, "| Makespan (last landing) | {:.2} h |", t.makespan_h.0);
     for (ty, n) in &t.airframes_used {
         let owned = sc.fleet_size(ty);
@@ -202,10 +212,14 @@ fn relays(out: &mut String, plan: &Plan) {
     let _ = writeln!(out, "\n## Table 6. Communication relays\n");
     let _ = writeln!(
         out,
-        "| Take-off base | Relay | External flight mileage (km) | Internal flight mileage (km) | Flight time (h) | Take-off (h) | Landing (h) | Covers (sortie, from–to h) |"
+        "| Take-off base | Relay | Mileage (km) | External flight mileage (km) | Internal flight mileage (km) | Flight time (h) | Endurance margin (h) | Take-off (h) | Landing (h) | Covers (sortie, from–to h) |"
     );
-    let _ = writeln!(out, "|---|---|---:|---:|---:|---:|---:|---|");
+    let _ = writeln!(out, "|---|---|---:|---:|---:|---:|---:|---:|---:|---|");
+    let (mut all_km, mut all_h) = (0.0, 0.0);
     for s in plan.sorties.iter().filter(|s| s.role == Role::Relay) {
+        let (km, h, margin) = flown(s);
+        all_km += s.flown.as_ref().map_or(s.length_km.0, |f| f.length_km.0);
+        all_h += h;
         let inside = crate::plan::exposure::inside_length(&s.path_km, &radars).0;
         let covers: Vec<String> = s
             .covers
@@ -214,12 +228,11 @@ fn relays(out: &mut String, plan: &Plan) {
             .collect();
         let _ = writeln!(
             out,
-            "| {} | {} | {:.2} | {:.2} | {:.4} | {:.2} | {:.2} | {} |",
+            "| {} | {} | {km} | {:.2} | {:.2} | {h:.4} | {margin} | {:.2} | {:.2} | {} |",
             s.base,
             s.id,
-            s.length_km.0 - inside,
+            (s.length_km.0 - inside).max(0.0),
             inside,
-            s.time_h.0,
             s.takeoff_h.0,
             s.landing_h.0,
             covers.join("; ")
@@ -227,8 +240,8 @@ fn relays(out: &mut String, plan: &Plan) {
     }
     let _ = writeln!(
         out,
-        "\n{} relay airframes, {:.2} km, {:.4} h in all. Lower bound: {} — {}.",
-        r.airframes, r.distance_km.0, r.flight_time_h.0, r.lower_bound, r.bound_reason
+        "\n{FLOWN_NOTE} External and internal flight mileage split the planner's model of the route at the radars' detection radii (outside every radar; inside one).\n\n{} relay airframes, {all_km:.3} km, {all_h:.4} h in all. Lower bound: {} — {}.",
+        r.airframes, r.lower_bound, r.bound_reason
     );
     for d in &r.delays {
         let _ = writeln!(
@@ -255,4 +268,20 @@ fn flight_path(s: &Sortie, group_of: &HashMap<&str, &str>) -> String {
     }
     parts.push(s.base.as_str());
     parts.join("-")
+}
+
+/// What Table 5 and 6 say their mileage and flight time are.
+const FLOWN_NOTE: &str = "Mileage and flight time are the mission as flown: its ground track on WGS84 with every Dubins arc, and the time that track, the climb and descent and the loiters take at cruise speed (what `sortie validate` prints).";
+
+/// A sortie's mileage (to the metre), flight time and endurance margin as its mission flies
+/// them, or the planner's model when the mission was not built.
+fn flown(s: &crate::plan::Sortie) -> (String, f64, String) {
+    match &s.flown {
+        Some(f) => (
+            format!("{:.3}", f.length_km.0),
+            f.time_h.0,
+            format!("{:.3}", f.margin_h.0),
+        ),
+        None => (format!("{:.2}", s.length_km.0), s.time_h.0, "—".into()),
+    }
 }

@@ -245,13 +245,13 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
             .collect();
         let _ = writeln!(
             s,
-            r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="1.8" stroke-linejoin="round" data-airframe="{}"><title>{} ({}, {}): {:.1} km flown</title></polyline>"#,
+            r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="1.8" stroke-linejoin="round" data-airframe="{}"><title>{} ({}, {}): {} km flown</title></polyline>"#,
             d.join(" "),
             esc(&f.airframe_id),
             esc(&f.sortie_id),
             esc(&f.airframe_type),
             esc(&f.airframe_id),
-            f.dubins_length.0
+            flown_km(plan, f)
         );
         for p in &f.points {
             if let PointKind::Observation(_) = p.kind {
@@ -411,7 +411,7 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
             .unwrap_or_else(|| "relay".into());
         let _ = writeln!(
             s,
-            r#"<line x1="{lx:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{colour}" stroke-width="3"/><text x="{:.1}" y="{ly:.1}">{} · {} · {} · {:.1} km</text>"#,
+            r#"<line x1="{lx:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{colour}" stroke-width="3"/><text x="{:.1}" y="{ly:.1}">{} · {} · {} · {} km</text>"#,
             ly - 4.0,
             lx + 16.0,
             ly - 4.0,
@@ -419,7 +419,7 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
             esc(&f.sortie_id),
             esc(&f.airframe_id),
             esc(&what),
-            f.dubins_length.0
+            flown_km(plan, f)
         );
         ly += 18.0;
     }
@@ -435,4 +435,17 @@ fn seg_dist(p: Point2, a: Point2, b: Point2) -> f64 {
         0.0
     };
     p.distance(a.lerp(b, t)).0
+}
+
+/// A sortie's length as its mission flies it (what report.md and `validate` print, to the
+/// metre), or the drawn path's while the mission has not been checked.
+fn flown_km(plan: &Plan, f: &FlownSortie) -> String {
+    plan.sorties
+        .iter()
+        .find(|s| s.id == f.sortie_id)
+        .and_then(|s| s.flown.as_ref())
+        .map_or_else(
+            || format!("{:.1}", f.dubins_length.0),
+            |fl| format!("{:.3}", fl.length_km.0),
+        )
 }

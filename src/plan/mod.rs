@@ -53,7 +53,7 @@ pub mod timeline;
 
 pub use allocate::Objective;
 pub use model::{
-    Cluster, Cover, Delay, Observation, PLAN_SCHEMA, Plan, RelaySummary, Sortie, Totals,
+    Cluster, Cover, Delay, Flown, Observation, PLAN_SCHEMA, Plan, RelaySummary, Sortie, Totals,
 };
 
 use crate::scenario::{Role, Scenario, SensorKind};
@@ -708,6 +708,7 @@ impl<'a> Ctx<'a> {
             time_h: time,
             exposure_h: inside / a.speed,
             covers: vec![],
+            flown: None,
         }
     }
 
@@ -873,6 +874,8 @@ pub(crate) fn finish(
         outside_h: recon().map(|s| s.time_h - s.exposure_h).sum(),
         makespan_h: Hours(sorties.iter().map(|s| s.landing_h.0).fold(0.0, f64::max)),
         airframes_used: used.into_iter().map(|(k, v)| (k, v.len() as u32)).collect(),
+        flown_km: None,
+        flown_time_h: None,
     };
     Plan {
         schema: PLAN_SCHEMA.to_string(),

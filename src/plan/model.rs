@@ -88,6 +88,24 @@ pub struct Sortie {
     /// Relays: which reconnaissance sortie this one covers, when.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub covers: Vec<Cover>,
+    /// The sortie as its mission flies it, once the mission is built and checked.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flown: Option<Flown>,
+}
+
+/// A sortie as its MAVLink mission flies it: what `sortie validate` prints for it, and what
+/// report.md and map.svg print. `length_km` and `time_h` of the [`Sortie`] are the planner's
+/// model of the route (the local plane, the arcs it allows for); these are measured on the
+/// mission's items (WGS84, every Dubins arc, climb and descent), which is what the endurance
+/// check holds against the airframe.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Flown {
+    /// The ground track, on WGS84, climb and descent excluded.
+    pub length_km: Km,
+    /// What endurance must cover: the track with climb and descent at cruise, and loiters.
+    pub time_h: Hours,
+    /// Endurance less its reserve, less `time_h`; negative when the mission fails its check.
+    pub margin_h: Hours,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -122,4 +140,9 @@ pub struct Totals {
     pub makespan_h: Hours,
     /// Distinct physical airframes flown, by airframe type.
     pub airframes_used: BTreeMap<String, u32>,
+    /// `distance_km` and `flight_time_h` as the missions fly them ([`Flown`]), once built.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flown_km: Option<Km>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flown_time_h: Option<Hours>,
 }

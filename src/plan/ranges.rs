@@ -100,6 +100,12 @@ pub fn check(plan: &Plan) -> Result<(), RangeError> {
     let hours = Range::closed(0.0, limits::SORTIE_TIME_H.hi * n, "h");
     let t = &plan.totals;
     within(&|| "totals.distance_km".into(), t.distance_km.0, km, "it")?;
+    if let Some(v) = t.flown_km {
+        within(&|| "totals.flown_km".into(), v.0, km, "it")?;
+    }
+    if let Some(v) = t.flown_time_h {
+        within(&|| "totals.flown_time_h".into(), v.0, hours, "it")?;
+    }
     for (name, v) in [
         ("flight_time_h", t.flight_time_h.0),
         ("exposure_h", t.exposure_h.0),
@@ -203,6 +209,27 @@ fn check_sortie(i: usize, s: &Sortie) -> Result<(), RangeError> {
         limits::SORTIE_TIME_H,
         "a sortie's exposure",
     )?;
+    if let Some(f) = &s.flown {
+        within(
+            &|| at("flown.length_km"),
+            f.length_km.0,
+            limits::SORTIE_LENGTH_KM,
+            "a sortie's length",
+        )?;
+        within(
+            &|| at("flown.time_h"),
+            f.time_h.0,
+            limits::SORTIE_TIME_H,
+            "a sortie's flight time",
+        )?;
+        let hi = limits::SORTIE_TIME_H.hi;
+        within(
+            &|| at("flown.margin_h"),
+            f.margin_h.0,
+            limits::Range::closed(-hi, hi, "h"),
+            "an endurance margin",
+        )?;
+    }
     for (k, c) in s.covers.iter().enumerate() {
         let at_cover = |field: &str| at(&format!("covers[{k}] \"{}\" {field}", c.sortie));
         time(&|| at_cover("from_h"), c.from_h.0)?;
@@ -369,6 +396,7 @@ mod tests {
                 time_h: Hours(0.1),
                 exposure_h: Hours(0.0),
                 covers: Vec::new(),
+                flown: None,
             }],
             scenario: sc,
             clusters: Vec::new(),

@@ -99,6 +99,7 @@ pub fn sortie(
         time_h: Hours(len / 200.0),
         exposure_h: Hours(0.0),
         covers: Vec::new(),
+        flown: None,
     }
 }
 

@@ -358,6 +358,7 @@ pub fn plan_relays(
             time_h: Hours(leg.landing - leg.takeoff),
             exposure_h: Hours(tl.time_inside(&radars)),
             covers,
+            flown: None,
         });
     }
     let airframes = flown.iter().filter(|&&n| n > 0).count() as u32;
