@@ -155,9 +155,12 @@ fn flown_polyline_stays_within_the_tolerance_of_the_curve() {
             let poly: Vec<[f64; 2]> = f
                 .points
                 .iter()
-                .map(|p| [p.local.x * 1000.0, p.local.y * 1000.0])
+                .map(|p| {
+                    let q = f.plane.to_local(p.latlon);
+                    [q.x * 1000.0, q.y * 1000.0]
+                })
                 .collect();
-            // The curve: base → climb-out straight, then the Dubins legs, sampled every 0.25 m.
+            // The curve (drawn in the sortie's own plane): base → climb-out straight, then the Dubins legs, sampled every 0.25 m.
             let mut curve = vec![poly[0]];
             let p0 = f.route.poses[0];
             curve.push([p0.x, p0.y]);
@@ -194,16 +197,11 @@ fn flown_polyline_stays_within_the_tolerance_of_the_curve() {
             // Long straights get no extra points: no two consecutive chords longer than the
             // longest chord an arc may have, unless collinear.
             let chord = 2.0 * 70.0 * (max_chord_angle(tol * 0.8, 70.0) / 2.0).sin() + 1e-6;
-            for w in poly.windows(3) {
+            for (i, w) in poly.windows(3).enumerate() {
                 let (a, b) = (seg_len(w[0], w[1]), seg_len(w[1], w[2]));
                 if a > chord + 1.0 && b > chord + 1.0 {
                     // Both legs straight: the middle point must be a plan point, not an arc point.
-                    assert!(
-                        f.points
-                            .iter()
-                            .any(|p| [p.local.x * 1000.0, p.local.y * 1000.0] == w[1]
-                                && p.kind != sortie::flight::PointKind::Arc)
-                    );
+                    assert_ne!(f.points[i + 1].kind, sortie::flight::PointKind::Arc);
                 }
             }
             let flown: f64 = poly.windows(2).map(|w| seg_len(w[0], w[1])).sum();

@@ -115,17 +115,23 @@ fn side_looking_imaging_legs_are_flown_straight() {
     let plan = common::plan();
     let s = &plan.sorties[1];
     let f = fly_sortie(&plan.scenario, s, &opts()).unwrap();
-    let (a, b) = (s.path_km[1], s.path_km[2]);
-    let ia = f.points.iter().position(|p| p.local == a).unwrap();
-    let ib = f.points.iter().position(|p| p.local == b).unwrap();
+    // In the plane the sortie was drawn in (tangent at its own middle).
+    let own = |p: sortie::units::Point2| f.plane.to_local(plan.scenario.frame().to_latlon(p));
+    let (a, b) = (own(s.path_km[1]), own(s.path_km[2]));
+    let flown: Vec<_> = f
+        .points
+        .iter()
+        .map(|p| f.plane.to_local(p.latlon))
+        .collect();
+    let at = |q: sortie::units::Point2| flown.iter().position(|p| p.distance(q).0 < 1e-6);
+    let (ia, ib) = (at(a).unwrap(), at(b).unwrap());
     assert!(ib > ia);
-    for p in &f.points[ia..=ib] {
+    for (p, fp) in flown[ia..=ib].iter().zip(&f.points[ia..=ib]) {
         // Every flown point of the leg is on the segment, to a millimetre.
-        let t = ((p.local.x - a.x) * (b.x - a.x) + (p.local.y - a.y) * (b.y - a.y))
-            / a.distance(b).0.powi(2);
-        let off = p.local.distance(a.lerp(b, t.clamp(0.0, 1.0))).0 * 1e6;
-        assert!(off < 1.0, "{:?} is {off} mm off the imaging leg", p.local);
-        assert!(p.kind != PointKind::Arc, "no arc points on an imaging leg");
+        let t = ((p.x - a.x) * (b.x - a.x) + (p.y - a.y) * (b.y - a.y)) / a.distance(b).0.powi(2);
+        let off = p.distance(a.lerp(b, t.clamp(0.0, 1.0))).0 * 1e6;
+        assert!(off < 1.0, "{p:?} is {off} mm off the imaging leg");
+        assert!(fp.kind != PointKind::Arc, "no arc points on an imaging leg");
     }
     // The chosen heading at the leg's ends is the leg's own direction.
     let dir = (b.y - a.y).atan2(b.x - a.x);

@@ -494,3 +494,43 @@ fn every_output_gives_a_sortie_the_length_and_time_its_mission_flies() {
         "total {total:.3} not in the report"
     );
 }
+
+#[test]
+fn a_theatre_far_from_its_origin_plans_missions_that_fly_as_planned() {
+    // The paper's theatre moved 1 500 km east of its origin. The scenario's plane, tangent at
+    // the origin, shrinks ground distances along the radius there by 5 %: turns drawn in it at
+    // 70 m were 67 m on the ground (three of five missions failed their turn checks), and
+    // lengths measured in it fall short of what the missions fly.
+    let text = std::fs::read_to_string(paper_toml()).unwrap();
+    let mut far = String::new();
+    for line in text.lines() {
+        let mut out = line.to_owned();
+        if let Some(i) = line.find("x_km = ") {
+            let rest = &line[i + 7..];
+            let end = rest.find([',', ' ', '}']).unwrap_or(rest.len());
+            let x: f64 = rest[..end].parse().unwrap();
+            out = format!("{}x_km = {:.2}{}", &line[..i], x + 1500.0, &rest[end..]);
+        }
+        far.push_str(&out);
+        far.push('\n');
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scenario = dir.path().join("far.toml");
+    std::fs::write(&scenario, far).unwrap();
+    let out = dir.path().join("out");
+    succeeds(sortie().arg("plan").arg(&scenario).arg("--out").arg(&out));
+    let run = succeeds(sortie().arg("validate").arg(&out));
+    let table = String::from_utf8_lossy(&run.stdout);
+    let rows: Vec<&str> = table
+        .lines()
+        .filter(|l| {
+            l.split_whitespace()
+                .next()
+                .is_some_and(|id| id.contains("-FY-"))
+        })
+        .collect();
+    assert!(rows.len() >= 5, "{table}");
+    for row in rows {
+        assert!(row.ends_with("  ok"), "{row}");
+    }
+}

@@ -124,6 +124,7 @@ pub enum PointKind {
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct FlownPoint {
+    /// In the scenario's plane (for maps drawn in it).
     pub local: Point2,
     pub latlon: LatLon,
     pub kind: PointKind,
@@ -139,8 +140,11 @@ pub struct FlownSortie {
     pub airframe_id: String,
     /// The polyline the autopilot flies, base (take-off) first, base last.
     pub points: Vec<FlownPoint>,
-    /// The chosen poses and Dubins legs (metres, local plane), for checks and drawings.
+    /// The chosen poses and Dubins legs (metres, in `plane`), for checks and drawings.
     pub route: Route,
+    /// The plane the route was drawn in: tangent at the middle of the sortie's path, so that
+    /// its turns are the ground's (see [`in_own_plane`]).
+    pub plane: crate::geo::LocalFrame,
     /// Length of the take-off climb-out leg.
     pub climb_out: Metres,
     /// Climb-out plus the Dubins legs, in the local plane.
@@ -396,6 +400,9 @@ pub fn fly_sortie(
             what: format!("the observation of {}", o.target),
         });
     }
+    let scenario_frame = scenario.frame();
+    let (frame, own) = in_own_plane(scenario, sortie);
+    let sortie = &own;
     let radius = af.turn_radius.0;
     let nodes = nodes_of(scenario, sortie, af.speed)?;
     let waypoints: Vec<Waypoint> = nodes
@@ -412,7 +419,6 @@ pub fn fly_sortie(
     let tol = opts.arc_tolerance.0;
     let min_leg = tol / 5.0;
     let sagitta = tol - min_leg;
-    let frame = scenario.frame();
     let mut pts: Vec<(Point2, PointKind, f64)> = vec![(nodes[0].at, PointKind::Base, 0.0)];
     let first = route.poses[0];
     let first_km = Point2::new(first.x / 1000.0, first.y / 1000.0);
@@ -484,11 +490,14 @@ pub fn fly_sortie(
     }
     let points: Vec<FlownPoint> = pts
         .into_iter()
-        .map(|(local, kind, loiter_s)| FlownPoint {
-            local,
-            latlon: frame.to_latlon(local),
-            kind,
-            loiter_s,
+        .map(|(local, kind, loiter_s)| {
+            let latlon = frame.to_latlon(local);
+            FlownPoint {
+                local: scenario_frame.to_local(latlon),
+                latlon,
+                kind,
+                loiter_s,
+            }
         })
         .collect();
     let straight_length = Km(cum_length(&sortie.path_km));
@@ -499,6 +508,7 @@ pub fn fly_sortie(
         airframe_id: sortie.airframe_id.clone(),
         points,
         route,
+        plane: frame,
         climb_out: Metres(climb_out),
         dubins_length,
         straight_length,
@@ -506,6 +516,37 @@ pub fn fly_sortie(
     };
     flown.items = mission::build(&flown, scenario, af, opts)?;
     Ok(flown)
+}
+
+/// The sortie in a plane tangent at the middle of its own path, and that plane. Turns and legs
+/// are drawn in the plane and flown on the ground; the scenario's plane, tangent at its origin,
+/// shrinks ground distances along the radius by the cosine of the angle from the origin, so at
+/// 1 700 km out a 70 m turn drawn there is 67 m on the ground, past what the turn check allows.
+/// Within a sortie's own reach of the middle of its path (under 900 km for an airframe of 1 800
+/// km range) the shrink is under 1 %, and under 0.1 % within 300 km.
+fn in_own_plane(scenario: &Scenario, sortie: &Sortie) -> (crate::geo::LocalFrame, Sortie) {
+    let plane = scenario.frame();
+    let (lo, hi) = sortie.path_km.iter().fold(
+        (
+            Point2::new(f64::INFINITY, f64::INFINITY),
+            Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY),
+        ),
+        |(lo, hi), p| {
+            (
+                Point2::new(lo.x.min(p.x), lo.y.min(p.y)),
+                Point2::new(hi.x.max(p.x), hi.y.max(p.y)),
+            )
+        },
+    );
+    let middle = plane.to_latlon(Point2::new((lo.x + hi.x) / 2.0, (lo.y + hi.y) / 2.0));
+    let own = crate::geo::LocalFrame::new(middle, scenario.origin.alt);
+    let to_own = |p: Point2| own.to_local(plane.to_latlon(p));
+    let mut s = sortie.clone();
+    s.path_km = sortie.path_km.iter().map(|&p| to_own(p)).collect();
+    for o in &mut s.observations {
+        o.at_km = to_own(o.at_km);
+    }
+    (own, s)
 }
 
 fn cum_length(path: &[Point2]) -> f64 {

@@ -69,10 +69,28 @@ use thiserror::Error;
 /// How many of the bases nearest a target group get their own routes to it.
 pub const MAX_BASES: usize = 4;
 
-/// Share of a sortie's planned time added for what the flown mission has on top of the
-/// planning polyline: Dubins turns (about 0.3 % on the paper's S-1 routes) and WGS84 legs,
-/// which the plane under-states by up to 0.2 % at 700 km from the origin.
+/// Share of a sortie's planned time added, at least, for what the flown mission has on top of
+/// the planning polyline: Dubins turns (about 0.3 % on the paper's S-1 routes) and WGS84 legs.
+/// Scenarios that reach far from their origin get more (see [`flown_allowance`]).
 pub const FLOWN_ALLOWANCE: f64 = 0.01;
+
+/// The turns' share of [`flown_allowance`], with room over the 0.3 % measured.
+const TURN_ALLOWANCE: f64 = 0.005;
+
+/// Mean Earth radius, km: the plane's shrink below is a sphere's, 0.3 % off the ellipsoid's.
+const EARTH_RADIUS_KM: f64 = 6371.0;
+
+/// Share of a sortie's planned time added for what its flown mission has on top: the turns,
+/// and the plane's shrink. The scenario's plane is tangent at its origin, and a ground distance
+/// r km out projects onto it shortened along the radius by cos(asin(r / R)); so a route whose
+/// every point lies within `r` of the origin flies at most 1 / cos(asin(r / R)) times its
+/// plane length (0.6 % at 700 km, 4.6 % at 1 900 km). `reach_km` is the farthest a route can
+/// go: the farthest base or target, and a sensor's range beyond.
+pub fn flown_allowance(reach_km: f64) -> f64 {
+    let s = (reach_km / EARTH_RADIUS_KM).clamp(0.0, 0.99);
+    let shrink = 1.0 / (1.0 - s * s).sqrt() - 1.0;
+    (TURN_ALLOWANCE + shrink).max(FLOWN_ALLOWANCE)
+}
 
 /// The climb and descent angle the pre-takeoff check assumes (`sortie export`'s default).
 pub const CLIMB_ANGLE_DEG: f64 = 8.0;
@@ -204,6 +222,8 @@ pub(crate) struct Ctx<'a> {
     pub relays: bool,
     /// Zero when take-offs must stay where allocation put them (the makespan objective).
     pub relay_max_delay: Hours,
+    /// What a sortie's flown mission adds to its planned time ([`flown_allowance`]).
+    pub flown_allowance: f64,
 }
 
 /// One way to fly a target group from one base: the order, and one route per sensor.
@@ -341,16 +361,17 @@ impl<'a> Ctx<'a> {
             } else {
                 opts.relay_max_delay
             },
+            flown_allowance: flown_allowance(reach_km(sc)),
         })
     }
 
     /// The flight time the pre-takeoff check will count for a sortie planned at `time`:
-    /// with [`FLOWN_ALLOWANCE`] for Dubins turns and WGS84 distances, and the climb and
+    /// with [`flown_allowance`] for Dubins turns and WGS84 distances, and the climb and
     /// descent at [`CLIMB_ANGLE_DEG`] to and from cruise altitude.
     pub(crate) fn needed(&self, airframe_type: usize, time: Hours) -> Hours {
         let a = &self.sc.airframes[airframe_type];
         let climb = Km(2.0 * a.altitude.to_km().0 / CLIMB_ANGLE_DEG.to_radians().sin());
-        time * (1.0 + FLOWN_ALLOWANCE) + climb / a.speed
+        time * (1.0 + self.flown_allowance) + climb / a.speed
     }
 
     pub(crate) fn usable(&self, airframe_type: usize) -> Hours {
@@ -850,6 +871,27 @@ impl<'a> Ctx<'a> {
             names.join(", ")
         }
     }
+}
+
+/// How far from the scenario's origin a route can go, km: its farthest base or target, and the
+/// longest sensor reach (an S-2 range, an S-1 swath) and a kilometre of turning beyond.
+pub(crate) fn reach_km(sc: &Scenario) -> f64 {
+    let origin = Point2::new(0.0, 0.0);
+    let places = sc.bases.iter().map(|b| b.position).chain(
+        sc.groups
+            .iter()
+            .flat_map(|g| g.targets.iter().map(|t| t.position)),
+    );
+    let farthest = places.map(|p| p.distance(origin).0).fold(0.0, f64::max);
+    let sensor = sc
+        .sensors
+        .iter()
+        .map(|s| match s.kind {
+            SensorKind::SideLooking { swath, .. } => swath.0,
+            SensorKind::Optical { range } => range.0,
+        })
+        .fold(0.0, f64::max);
+    farthest + sensor + 1.0
 }
 
 /// Totals and the Plan value.

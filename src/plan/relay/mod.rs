@@ -183,8 +183,11 @@ pub fn plan_relays(
     // the climb and descent, less the allowance for turns and WGS84 legs (as for reconnaissance).
     let climb_h =
         2.0 * ty.altitude.to_km().0 / super::CLIMB_ANGLE_DEG.to_radians().sin() / ty.speed.0;
-    let budget = (ty.endurance.0 * (1.0 - scenario.options.reserve_fraction) - climb_h)
-        / (1.0 + RELAY_FLOWN_ALLOWANCE);
+    // Far from the origin the plane's shrink comes on top (see `super::flown_allowance`).
+    let allowance = RELAY_FLOWN_ALLOWANCE + super::flown_allowance(super::reach_km(scenario))
+        - super::FLOWN_ALLOWANCE;
+    let budget =
+        (ty.endurance.0 * (1.0 - scenario.options.reserve_fraction) - climb_h) / (1.0 + allowance);
     let turnaround = scenario.options.turnaround.0;
     let speed = ty.speed.0;
     let (lower_bound, bound_reason) = {
