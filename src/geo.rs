@@ -126,7 +126,9 @@ impl LocalFrame {
             let delta = inv * r;
             ll = LatLon::new(ll.lat_deg - delta.x, ll.lon_deg - delta.y);
         }
-        ll
+        // Newton's steps may carry the longitude past ±180° (a theatre across the antimeridian);
+        // every reader of a position wants it within.
+        LatLon::new(ll.lat_deg, (ll.lon_deg + 180.0).rem_euclid(360.0) - 180.0)
     }
 
     /// Straight-line (chord) distance between two geodetic positions at given heights.
@@ -142,6 +144,19 @@ mod tests {
 
     fn canberra() -> LocalFrame {
         LocalFrame::new(LatLon::new(-35.363262, 149.165237), Metres(584.0))
+    }
+
+    #[test]
+    fn a_point_across_the_antimeridian_has_a_longitude_within_180_degrees() {
+        // 3 000 km east of Canberra lies past 180°E: a generated 5 000-target theatre wrote
+        // -180.0002° there, which every mission reader refuses.
+        let f = canberra();
+        for x in [2_500.0, 3_000.0, 3_500.0] {
+            let p = Point2::new(x, -200.0);
+            let ll = f.to_latlon(p);
+            assert!((-180.0..180.0).contains(&ll.lon_deg), "{x} km: {ll:?}");
+            assert!(f.to_local(ll).distance(p).0 < 1e-6, "{x} km: {ll:?}");
+        }
     }
 
     #[test]
