@@ -24,6 +24,8 @@
 mod colour;
 mod graticule;
 mod labels;
+#[cfg(test)]
+mod tests;
 
 use crate::flight::{FlownSortie, PointKind};
 use crate::plan::{Plan, Sortie};
@@ -890,7 +892,7 @@ fn legend(rows: &[Row], lx: f64, top: f64, max_h: f64) -> (String, f64, f64) {
             Row::Title(t) => {
                 let _ = writeln!(
                     s,
-                    r#"<text x="{x:.1}" y="{y:.1}" font-weight="bold">{}</text>"#,
+                    r#"<text class="legend-row" data-col="{c}" x="{x:.1}" y="{y:.1}" font-weight="bold">{}</text>"#,
                     esc(t)
                 );
             }
@@ -903,7 +905,7 @@ fn legend(rows: &[Row], lx: f64, top: f64, max_h: f64) -> (String, f64, f64) {
                     .replace("{x2}", &format!("{:.1}", x + 16.0));
                 let _ = writeln!(
                     s,
-                    r#"{shape}<text x="{:.1}" y="{y:.1}">{label}</text>"#,
+                    r#"{shape}<text class="legend-row" data-col="{c}" x="{:.1}" y="{y:.1}">{label}</text>"#,
                     x + 22.0
                 );
             }
@@ -919,7 +921,7 @@ fn legend(rows: &[Row], lx: f64, top: f64, max_h: f64) -> (String, f64, f64) {
                 };
                 let _ = writeln!(
                     s,
-                    r#"<line class="swatch" x1="{x:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{colour}" {style}/><text x="{:.1}" y="{y:.1}">{}</text>"#,
+                    r#"<line class="swatch" x1="{x:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{colour}" {style}/><text class="legend-row" data-col="{c}" x="{:.1}" y="{y:.1}">{}</text>"#,
                     y - 4.0,
                     x + 16.0,
                     y - 4.0,
@@ -930,7 +932,7 @@ fn legend(rows: &[Row], lx: f64, top: f64, max_h: f64) -> (String, f64, f64) {
             Row::Note(t) => {
                 let _ = writeln!(
                     s,
-                    r##"<text x="{x:.1}" y="{y:.1}" font-size="11" fill="#444">{}</text>"##,
+                    r##"<text class="legend-row legend-note" data-col="{c}" x="{x:.1}" y="{y:.1}" font-size="11" fill="#444">{}</text>"##,
                     esc(t)
                 );
             }
