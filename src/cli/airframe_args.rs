@@ -149,8 +149,7 @@ impl AirframeArgs {
 /// A mission file, `.waypoints` (QGC WPL 110) or `.plan` (QGroundControl JSON), told apart by
 /// content, not name: Mission Planner saves WPL files as .txt too.
 pub fn read_mission(path: &Path) -> Result<Vec<MISSION_ITEM_INT_DATA>, Failure> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Failure::input(anyhow!("{}: {e}", path.display())))?;
+    let text = sortie::formats::flight_files::read_text(path).map_err(Failure::input)?;
     let bad = |e: &dyn std::fmt::Display| Failure::input(anyhow!("{}: {e}", path.display()));
     if text.trim_start().starts_with('{') {
         qgc_plan::parse(&text).map_err(|e| bad(&e))

@@ -19,10 +19,17 @@ pub enum FormatsError {
     Flight(#[from] FlightError),
     #[error("missions fail the pre-takeoff checks; nothing was written:\n{}", .0.table(false))]
     Refused(Box<Report>),
-    #[error("{}: {source}", path.display())]
+    /// Not a `#[source]`: the message says it whole, and a chain would repeat it.
+    #[error("{}: {error}", path.display())]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
+    },
+    #[error("{}: byte {offset}: invalid UTF-8 (line {line})", path.display())]
+    NotUtf8 {
+        path: PathBuf,
+        offset: usize,
+        line: usize,
     },
     #[error("sortie ids `{a}` and `{b}` give the same file name `{file}`")]
     NameClash { a: String, b: String, file: String },
@@ -39,21 +46,34 @@ pub enum FormatsError {
 /// Read a `plan.json`, refusing one of another schema before reading any further, and one
 /// whose numbers are out of range ([`crate::plan::ranges`]).
 pub fn read_plan(path: &Path) -> Result<Plan, FormatsError> {
+    parse_plan(&read_text(path)?, path)
+}
+
+/// [`read_plan`] of text already read; `path` names it in messages.
+pub fn parse_plan(text: &str, path: &Path) -> Result<Plan, FormatsError> {
     let parse = |message: String| FormatsError::Parse {
         path: path.to_path_buf(),
         message,
     };
-    let text = fs::read_to_string(path).map_err(|source| FormatsError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
     let value: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| parse(format!("not JSON: {e}")))?;
+        serde_json::from_str(text).map_err(|e| parse(format!("not JSON: {e}")))?;
     match value.get("schema").and_then(|s| s.as_str()) {
         Some(PLAN_SCHEMA) => {}
         Some(other) => {
+            // Clipped: whatever the file holds there is echoed, a megabyte or a terminal escape.
+            let shown: String = other
+                .chars()
+                .take(40)
+                .collect::<String>()
+                .escape_debug()
+                .to_string();
+            let more = if other.chars().count() > 40 {
+                "..."
+            } else {
+                ""
+            };
             return Err(parse(format!(
-                "schema `{other}` is not `{PLAN_SCHEMA}`, the plan format this sortie reads"
+                "schema `{shown}{more}` is not `{PLAN_SCHEMA}`, the plan format this sortie reads"
             )));
         }
         None => {
@@ -62,8 +82,9 @@ pub fn read_plan(path: &Path) -> Result<Plan, FormatsError> {
             )));
         }
     }
+    // From the text, not from `value`: a value has lost the line and column an error names.
     let plan: Plan =
-        serde_json::from_value(value).map_err(|e| parse(format!("not a valid plan: {e}")))?;
+        serde_json::from_str(text).map_err(|e| parse(format!("not a valid plan: {e}")))?;
     // Before anything is flown from it: the missions, waits and files computed from these
     // numbers trust them.
     crate::plan::ranges::check(&plan).map_err(|error| FormatsError::OutOfRange {
@@ -71,6 +92,28 @@ pub fn read_plan(path: &Path) -> Result<Plan, FormatsError> {
         error,
     })?;
     Ok(plan)
+}
+
+/// A text file's contents; invalid UTF-8 is refused at its byte and line, which a person
+/// can go to (`read_to_string` says only that there is some).
+pub fn read_text(path: &Path) -> Result<String, FormatsError> {
+    let bytes = fs::read(path).map_err(|error| FormatsError::Io {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    String::from_utf8(bytes).map_err(|e| {
+        let offset = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..offset]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+            + 1;
+        FormatsError::NotUtf8 {
+            path: path.to_path_buf(),
+            offset,
+            line,
+        }
+    })
 }
 
 /// A sortie id as a file name: characters outside `[A-Za-z0-9._-]` become `_`.
@@ -169,7 +212,7 @@ pub fn flight_files(
 pub fn write_all(dir: &Path, files: &[(String, String)]) -> Result<Vec<PathBuf>, FormatsError> {
     let io = |path: &Path| {
         let path = path.to_path_buf();
-        move |source| FormatsError::Io { path, source }
+        move |error| FormatsError::Io { path, error }
     };
     fs::create_dir_all(dir).map_err(io(dir))?;
     let mut temps = Vec::new();
@@ -211,7 +254,7 @@ pub fn write_flight_files(
     let (mut files, report) = flight_files(plan, opts)?;
     let mut json = serde_json::to_string_pretty(plan).map_err(|e| FormatsError::Io {
         path: dir.join("plan.json"),
-        source: e.into(),
+        error: e.into(),
     })?;
     json.push('\n');
     files.push(("plan.json".into(), json));
