@@ -55,6 +55,8 @@ pub struct Args {
 }
 
 struct Target {
+    /// Where the vehicle was given, for messages: `FLEET.toml: vehicle 2` or `--vehicle ID=URL`.
+    from: String,
     id: String,
     url: String,
     sysid: Option<u8>,
@@ -63,9 +65,10 @@ struct Target {
 fn targets(args: &Args) -> anyhow::Result<Vec<Target>> {
     let mut out = Vec::new();
     if let Some(path) = &args.fleet {
-        let text = std::fs::read_to_string(path).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        let text = formats::flight_files::read_text(path)?;
         let vehicles = fleet::parse(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
-        out.extend(vehicles.into_iter().map(|v| Target {
+        out.extend(vehicles.into_iter().enumerate().map(|(i, v)| Target {
+            from: format!("{}: vehicle {}", path.display(), i + 1),
             id: v.id,
             url: v.connect,
             sysid: Some(v.sysid),
@@ -82,6 +85,7 @@ fn targets(args: &Args) -> anyhow::Result<Vec<Target>> {
             ));
         }
         out.push(Target {
+            from: format!("--vehicle `{spec}`"),
             id: id.to_owned(),
             url: url.to_owned(),
             sysid: None,
@@ -100,10 +104,9 @@ fn mission(
     id: &str,
 ) -> anyhow::Result<Vec<mavlink::dialects::common::MISSION_ITEM_INT_DATA>> {
     let path = dir.join(format!("{}.waypoints", file_stem(id)));
-    let text = std::fs::read_to_string(&path).map_err(|e| {
+    let text = formats::flight_files::read_text(&path).map_err(|e| {
         anyhow!(
-            "{}: {e} (plan.json lists sortie `{id}`; write the plan again with `sortie plan` or `sortie export`)",
-            path.display(),
+            "{e} (plan.json lists sortie `{id}`; write the plan again with `sortie plan` or `sortie export`)"
         )
     })?;
     let items = wpl::parse(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
@@ -139,7 +142,8 @@ fn match_fleet<'p>(
             None => {
                 let ids: Vec<&str> = plan.sorties.iter().map(|s| s.id.as_str()).collect();
                 return Err(anyhow!(
-                    "vehicle `{}`: {} has no sortie `{}` (its sorties: {})",
+                    "{} (`{}`): {} has no sortie `{}` (its sorties: {})",
+                    t.from,
                     t.id,
                     dir.join("plan.json").display(),
                     t.id,
