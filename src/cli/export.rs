@@ -66,6 +66,10 @@ pub fn run(args: Args) -> Outcome {
             args.out.display(),
             r.table(false)
         )),
+        // A sortie that cannot be flown is the plan file's fault: say which file.
+        e @ (FormatsError::Flight(_) | FormatsError::NameClash { .. }) => {
+            Failure::input(anyhow!("{}: {e}", args.plan.display()))
+        }
         e => failure(e),
     })?;
     let names: Vec<String> = written

@@ -94,7 +94,7 @@ fn validate_plan(
     let stem_of = |p: &Path| p.file_stem().map(|s| s.to_string_lossy().into_owned());
     let only_stem = only.and_then(stem_of);
     let mut missions = Vec::new();
-    for s in &plan.sorties {
+    for (i, s) in plan.sorties.iter().enumerate() {
         let stem = file_stem(&s.id);
         match (only, &only_stem) {
             (Some(file), Some(o)) if o == &stem => {
@@ -103,6 +103,15 @@ fn validate_plan(
             (Some(_), _) => {}
             (None, _) => {
                 let file = dir.join(format!("{stem}.waypoints"));
+                // Said so, as the missing file alone does not say why it was looked for.
+                if !file.exists() {
+                    return Err(Failure::input(anyhow!(
+                        "{}: sorties[{i}] `{}`: its mission {} is missing (write the plan again with `sortie plan` or `sortie export`)",
+                        plan_path.display(),
+                        s.id,
+                        file.display(),
+                    )));
+                }
                 missions.push((s.id.clone(), read_mission(&file)?));
             }
         }
