@@ -92,6 +92,7 @@ fn fleet_48() -> &'static Drawn {
                             time_h: Hours(1.0),
                             exposure_h: Hours(0.0),
                             covers: Vec::new(),
+                            flown: None,
                         });
                     }
                     k += 1;
