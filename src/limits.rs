@@ -182,3 +182,8 @@ pub const TIMEOUT_MS: (u64, u64) = (1, 60_000);
 pub const RETRIES: u32 = 100;
 /// Wait for a vehicle's first heartbeat, seconds: at most an hour.
 pub const HEARTBEAT_S: Range = Range::above(0.0, 3600.0, "s");
+
+/// `plan --time-limit`, seconds: a week; more is no limit, and the clock cannot add it.
+pub const PLAN_TIME_LIMIT_S: Range = Range::closed(0.0, 7.0 * 24.0 * 3600.0, "s");
+/// `plan --relay-delay-max`, hours: no take-off waits longer than a sortie can fly.
+pub const RELAY_DELAY_H: Range = SORTIE_TIME_H;

@@ -212,3 +212,35 @@ fn a_fleet_files_home_out_of_range_is_refused_naming_the_vehicle() {
     );
     assert!(!heard(&sock));
 }
+
+#[test]
+fn plan_flags_out_of_range_are_refused_before_planning() {
+    // A time limit or a relay delay the clock cannot add panicked in Duration (exit 101).
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let scenario = format!("{}/missions/paper.toml", env!("CARGO_MANIFEST_DIR"));
+    for (flag, value, range) in [
+        ("--time-limit", "1e308", "within 0..=604800 s"),
+        ("--time-limit", "-1", "within 0..=604800 s"),
+        ("--time-limit", "nan", "within 0..=604800 s"),
+        ("--relay-delay-max", "1e308", "within 0..=1000 h"),
+        ("--relay-delay-max", "inf", "within 0..=1000 h"),
+    ] {
+        let arg = format!("{flag}={value}");
+        let run = sortie(&[
+            "plan",
+            &scenario,
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            &arg,
+        ]);
+        assert_eq!(run.code, Some(2), "{flag} {value}: {}", run.stderr);
+        assert!(
+            run.stderr.contains(flag) && run.stderr.contains(range),
+            "{flag} {value}: {}",
+            run.stderr
+        );
+        assert!(!out.exists(), "{flag} {value}: wrote {}", out.display());
+    }
+}

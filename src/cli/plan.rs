@@ -119,17 +119,23 @@ pub fn run(args: Args) -> Outcome {
         relay_max_delay: sortie::units::Hours(args.relay_delay_max),
         ..PlanOptions::default()
     };
-    if !(args.relay_delay_max.is_finite() && args.relay_delay_max >= 0.0) {
+    use sortie::limits::{PLAN_TIME_LIMIT_S, RELAY_DELAY_H, show};
+    if !RELAY_DELAY_H.contains(args.relay_delay_max) {
         return Err(Failure::input(anyhow::anyhow!(
-            "--relay-delay-max {}: must be a non-negative number of hours",
-            args.relay_delay_max
+            "--relay-delay-max {}: a delay in hours must be {}",
+            show(args.relay_delay_max),
+            RELAY_DELAY_H.describe()
         )));
     }
     let deadline = match args.time_limit {
-        Some(s) if s.is_finite() && s >= 0.0 => Some(Instant::now() + Duration::from_secs_f64(s)),
+        Some(s) if PLAN_TIME_LIMIT_S.contains(s) => {
+            Some(Instant::now() + Duration::from_secs_f64(s))
+        }
         Some(s) => {
             return Err(Failure::input(anyhow::anyhow!(
-                "--time-limit {s}: must be a non-negative number of seconds"
+                "--time-limit {}: a time limit must be {}",
+                show(s),
+                PLAN_TIME_LIMIT_S.describe()
             )));
         }
         None => None,
