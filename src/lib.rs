@@ -13,3 +13,4 @@ pub mod link;
 pub mod plan;
 pub mod scenario;
 pub mod units;
+pub mod utf8;

@@ -94,25 +94,16 @@ pub fn parse_plan(text: &str, path: &Path) -> Result<Plan, FormatsError> {
     Ok(plan)
 }
 
-/// A text file's contents; invalid UTF-8 is refused at its byte and line, which a person
-/// can go to (`read_to_string` says only that there is some).
+/// A text file's contents; invalid UTF-8 is refused at its byte and line.
 pub fn read_text(path: &Path) -> Result<String, FormatsError> {
     let bytes = fs::read(path).map_err(|error| FormatsError::Io {
         path: path.to_path_buf(),
         error,
     })?;
-    String::from_utf8(bytes).map_err(|e| {
-        let offset = e.utf8_error().valid_up_to();
-        let line = e.as_bytes()[..offset]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
-            + 1;
-        FormatsError::NotUtf8 {
-            path: path.to_path_buf(),
-            offset,
-            line,
-        }
+    crate::utf8::decode(bytes).map_err(|e| FormatsError::NotUtf8 {
+        path: path.to_path_buf(),
+        offset: e.offset,
+        line: e.line,
     })
 }
 

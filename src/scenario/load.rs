@@ -92,18 +92,10 @@ pub fn load_with_warnings(path: &Path) -> Result<Loaded, ScenarioError> {
             limit: limits::FILE_BYTES,
         });
     }
-    let text = String::from_utf8(bytes).map_err(|e| {
-        let offset = e.utf8_error().valid_up_to();
-        let line = e.as_bytes()[..offset]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
-            + 1;
-        ScenarioError::NotUtf8 {
-            path: path.to_owned(),
-            offset,
-            line,
-        }
+    let text = crate::utf8::decode(bytes).map_err(|e| ScenarioError::NotUtf8 {
+        path: path.to_owned(),
+        offset: e.offset,
+        line: e.line,
     })?;
     parse_with_warnings(&text, path)
 }
