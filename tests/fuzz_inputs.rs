@@ -500,28 +500,7 @@ fn json_mutate(rng: &mut ChaCha8Rng, v: &mut serde_json::Value, at: String) -> S
             }
             json_mutate(rng, m.get_mut(&k).unwrap(), format!("{at}.{k}"))
         }
-        Value::Array(a) if !a.is_empty() && descend => {
-            let i = rng.random_range(0..a.len());
-            match rng.random_range(0..10) {
-                0 => {
-                    let x = a[i].clone();
-                    let times = *pick(rng, &[1usize, 1, 100]);
-                    for _ in 0..times {
-                        a.insert(i, x.clone());
-                    }
-                    format!("duplicate {at}[{i}] {times} time(s)")
-                }
-                1 => {
-                    a.remove(i);
-                    format!("drop {at}[{i}]")
-                }
-                2 => {
-                    a.clear();
-                    format!("empty {at}")
-                }
-                _ => json_mutate(rng, &mut a[i], format!("{at}[{i}]")),
-            }
-        }
+        Value::Array(a) if !a.is_empty() && descend => array_mutate(rng, a, at, json_mutate),
         _ => {
             let with = match rng.random_range(0..12) {
                 0 => Value::from(f64::MAX),
@@ -544,34 +523,43 @@ fn json_mutate(rng: &mut ChaCha8Rng, v: &mut serde_json::Value, at: String) -> S
     }
 }
 
+/// One mutation of a non-empty array of JSON or TOML values: an element duplicated, dropped,
+/// the array emptied, or an element mutated by `inner`.
+fn array_mutate<T: Clone>(
+    rng: &mut ChaCha8Rng,
+    a: &mut Vec<T>,
+    at: String,
+    inner: fn(&mut ChaCha8Rng, &mut T, String) -> String,
+) -> String {
+    let i = rng.random_range(0..a.len());
+    match rng.random_range(0..10) {
+        0 => {
+            let x = a[i].clone();
+            let times = *pick(rng, &[1usize, 1, 100]);
+            for _ in 0..times {
+                a.insert(i, x.clone());
+            }
+            format!("duplicate {at}[{i}] {times} time(s)")
+        }
+        1 => {
+            a.remove(i);
+            format!("drop {at}[{i}]")
+        }
+        2 => {
+            a.clear();
+            format!("empty {at}")
+        }
+        _ => inner(rng, &mut a[i], format!("{at}[{i}]")),
+    }
+}
+
 fn toml_mutate(rng: &mut ChaCha8Rng, t: &mut toml::Table) -> String {
     fn value(rng: &mut ChaCha8Rng, v: &mut toml::Value, at: String) -> String {
         use toml::Value;
         let descend = rng.random_bool(0.8);
         match v {
             Value::Table(t) if !t.is_empty() && descend => table(rng, t, at),
-            Value::Array(a) if !a.is_empty() && descend => {
-                let i = rng.random_range(0..a.len());
-                match rng.random_range(0..10) {
-                    0 => {
-                        let x = a[i].clone();
-                        let times = *pick(rng, &[1usize, 1, 100]);
-                        for _ in 0..times {
-                            a.insert(i, x.clone());
-                        }
-                        format!("duplicate {at}[{i}] {times} time(s)")
-                    }
-                    1 => {
-                        a.remove(i);
-                        format!("drop {at}[{i}]")
-                    }
-                    2 => {
-                        a.clear();
-                        format!("empty {at}")
-                    }
-                    _ => value(rng, &mut a[i], format!("{at}[{i}]")),
-                }
-            }
+            Value::Array(a) if !a.is_empty() && descend => array_mutate(rng, a, at, value),
             _ => {
                 let with = match rng.random_range(0..13) {
                     0 => Value::Float(f64::MAX),

@@ -36,6 +36,20 @@ fn heard(sock: &UdpSocket) -> bool {
     sock.recv(&mut buf).is_ok()
 }
 
+/// `sortie upload FILE --vehicle A=URL --no-checks` with `extra`.
+fn upload(file: &str, url: &str, extra: &[&str]) -> Run {
+    let target = format!("A={url}");
+    let mut args = vec!["upload", file, "--vehicle", &target, "--no-checks"];
+    args.extend_from_slice(extra);
+    sortie(&args)
+}
+
+/// Refused as bad input, saying `words`.
+fn refused(run: &Run, words: &str) {
+    assert_eq!(run.code, Some(2), "{}", run.stderr);
+    assert!(run.stderr.contains(words), "`{words}` in {}", run.stderr);
+}
+
 fn waypoints(dir: &Path, items: usize) -> String {
     let mut text = String::from(
         "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t-35.3632620\t149.1652370\t584\t1\n\
@@ -58,24 +72,9 @@ fn upload_refuses_65536_items_before_any_socket_opens() {
     let dir = tempfile::tempdir().expect("tempdir");
     let file = waypoints(dir.path(), 65_536);
     let (sock, url) = vehicle();
-    let target = format!("A={url}");
-    let r = sortie(&[
-        "upload",
-        &file,
-        "--vehicle",
-        &target,
-        "--no-checks",
-        "--heartbeat-s",
-        "1",
-    ]);
-    assert_eq!(r.code, Some(2), "{}", r.stderr);
-    assert!(
-        r.stderr
-            .contains("m65536.waypoints: line 65537: 65536 items or more")
-            && r.stderr.contains("at most 65535 items"),
-        "{}",
-        r.stderr
-    );
+    let r = upload(&file, &url, &["--heartbeat-s", "1"]);
+    refused(&r, "m65536.waypoints: line 65537: 65536 items or more");
+    assert!(r.stderr.contains("at most 65535 items"), "{}", r.stderr);
     assert!(!r.stderr.contains("waiting for heartbeat"), "{}", r.stderr);
     assert!(!heard(&sock), "sortie sent the vehicle something");
 }
@@ -110,18 +109,7 @@ fn link_flags_out_of_range_are_refused_before_any_socket_opens() {
         ),
     ] {
         let (sock, url) = vehicle();
-        let target = format!("A={url}");
-        let up = sortie(&[
-            "upload",
-            &file,
-            "--vehicle",
-            &target,
-            "--no-checks",
-            flag,
-            value,
-        ]);
-        assert_eq!(up.code, Some(2), "upload {flag} {value}: {}", up.stderr);
-        assert!(up.stderr.contains(words), "`{words}` in {}", up.stderr);
+        refused(&upload(&file, &url, &[flag, value]), words);
         let down = sortie(&[
             "download",
             "--connect",
@@ -164,23 +152,9 @@ fn link_flags_out_of_range_are_refused_before_any_socket_opens() {
         down.stderr
     );
     assert!(!heard(&sock));
-    let target = format!("A={url}");
-    let up = sortie(&[
-        "upload",
-        &file,
-        "--vehicle",
-        &target,
-        "--no-checks",
-        "--home-tolerance-m",
-        "1e30",
-    ]);
-    assert_eq!(up.code, Some(2), "{}", up.stderr);
-    assert!(
-        up.stderr.contains(
-            "--home-tolerance-m 1e30 m; it must be finite and above 0 and at most 20000000 m"
-        ),
-        "{}",
-        up.stderr
+    refused(
+        &upload(&file, &url, &["--home-tolerance-m", "1e30"]),
+        "--home-tolerance-m 1e30 m; it must be finite and above 0 and at most 20000000 m",
     );
     assert!(!heard(&sock));
 }
@@ -235,12 +209,8 @@ fn plan_flags_out_of_range_are_refused_before_planning() {
             "--quiet",
             &arg,
         ]);
-        assert_eq!(run.code, Some(2), "{flag} {value}: {}", run.stderr);
-        assert!(
-            run.stderr.contains(flag) && run.stderr.contains(range),
-            "{flag} {value}: {}",
-            run.stderr
-        );
+        refused(&run, range);
+        assert!(run.stderr.contains(flag), "{}", run.stderr);
         assert!(!out.exists(), "{flag} {value}: wrote {}", out.display());
     }
 }

@@ -177,7 +177,7 @@ pub fn run(args: Args) -> Outcome {
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let plan = result.map_err(|e| {
+    let mut plan = result.map_err(|e| {
         let what = anyhow::anyhow!("{}: cannot plan: {e}", args.scenario.display());
         match e {
             PlanError::BadClusterCount { .. }
@@ -190,18 +190,16 @@ pub fn run(args: Args) -> Outcome {
         }
     })?;
     let (flight_files, checks) =
-        sortie::formats::flight_files::flight_files_and_checks(&plan, &args.flight.options())
+        sortie::formats::flight_files::flight_files_and_checks(&mut plan, &args.flight.options())
             .map_err(|e| {
-                Failure::work(anyhow::anyhow!(
-                    "{}: the plan's missions cannot be written: {e}",
-                    args.scenario.display()
-                ))
-            })?;
+            Failure::work(anyhow::anyhow!(
+                "{}: the plan's missions cannot be written: {e}",
+                args.scenario.display()
+            ))
+        })?;
     for w in checks.warnings() {
         eprintln!("warning: {w}");
     }
-    let mut plan = plan;
-    sortie::flight::endurance::record_flown(&mut plan, &checks);
     let json = serde_json::to_vec_pretty(&plan)
         .context("serialising the plan")
         .map_err(Failure::work)?;

@@ -174,14 +174,16 @@ fn fly_and_report(
     Ok((flown, report))
 }
 
-/// Fly and check a plan and render its flight files whether or not its missions pass, so
-/// that a rejected plan can be looked at; the caller reads the verdict off the report.
+/// Fly and check a plan, write each mission's figures into it ([`endurance::record_flown`]) for
+/// the plan.json the caller writes, and render its flight files whether or not its missions
+/// pass, so that a rejected plan can be looked at; the caller reads the verdict off the report.
 pub fn flight_files_and_checks(
-    plan: &Plan,
+    plan: &mut Plan,
     opts: &FlightOptions,
 ) -> Result<(Vec<(String, String)>, Report), FormatsError> {
     let (flown, report) = fly_and_report(plan, opts)?;
-    Ok((render(&with_flown(plan, &report), &flown)?, report))
+    endurance::record_flown(plan, &report);
+    Ok((render(plan, &flown)?, report))
 }
 
 /// The files of a flown plan, as (file name, contents): per sortie `<id>.plan` and

@@ -218,7 +218,7 @@ fn relays(out: &mut String, plan: &Plan) {
     let (mut all_km, mut all_h) = (0.0, 0.0);
     for s in plan.sorties.iter().filter(|s| s.role == Role::Relay) {
         let (km, h, margin) = flown(s);
-        all_km += s.flown.as_ref().map_or(s.length_km.0, |f| f.length_km.0);
+        all_km += mileage(s);
         all_h += h;
         let inside = crate::plan::exposure::inside_length(&s.path_km, &radars).0;
         let covers: Vec<String> = s
@@ -284,4 +284,9 @@ fn flown(s: &crate::plan::Sortie) -> (String, f64, String) {
         ),
         None => (format!("{:.2}", s.length_km.0), s.time_h.0, "—".into()),
     }
+}
+
+/// The mileage [`flown`] prints, as a number.
+fn mileage(s: &crate::plan::Sortie) -> f64 {
+    s.flown.as_ref().map_or(s.length_km, |f| f.length_km).0
 }

@@ -147,6 +147,17 @@ pub struct Failed {
     pub accepted: Option<UploadReport>,
 }
 
+impl Failed {
+    /// A failure before the vehicle accepted anything.
+    fn at(stage: Stage, error: LinkError) -> Self {
+        Failed {
+            stage,
+            error,
+            accepted: None,
+        }
+    }
+}
+
 impl std::fmt::Display for Failed {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         if self.accepted.is_some() {
@@ -256,19 +267,14 @@ async fn upload_one(
     events: &Events,
     at: &mut Attempt,
 ) -> Result<Summary, Failed> {
-    let failed = |stage, error| Failed {
-        stage,
-        error,
-        accepted: None,
-    };
     events(index, Event::Stage(Stage::Connecting));
     let mut link = Link::open(&job.url, opts.key.as_ref())
         .await
-        .map_err(|e| failed(Stage::Connecting, e))?;
+        .map_err(|e| Failed::at(Stage::Connecting, e))?;
     let found = link
         .find_vehicle(job.sysid, opts.heartbeat_wait)
         .await
-        .map_err(|e| failed(Stage::Connecting, e))?;
+        .map_err(|e| Failed::at(Stage::Connecting, e))?;
     at.sysid = Some(found.peer.system);
     at.autopilot = Some(found.autopilot);
     events(index, Event::Stage(Stage::Checking));
@@ -280,7 +286,7 @@ async fn upload_one(
             &mut |_| {},
         )
         .await;
-    let reported = r.map_err(|e| failed(Stage::Checking, e))?;
+    let reported = r.map_err(|e| Failed::at(Stage::Checking, e))?;
     let facts = vehicle_facts(&reported);
     let mut warnings = Vec::new();
     let findings = vehicle::check(
@@ -295,7 +301,7 @@ async fn upload_one(
         .map(|f| f.text.clone())
         .collect();
     if !refusals.is_empty() && opts.checks.enforce {
-        return Err(failed(
+        return Err(Failed::at(
             Stage::Checking,
             LinkError::Refused(refusals.join("; ")),
         ));
@@ -378,19 +384,15 @@ async fn upload_settled(
     events: &Events,
     at: &mut Attempt,
 ) -> Result<(UploadReport, Carried, Option<VerifyReport>), Failed> {
-    let failed = |stage, error| Failed {
-        stage,
-        error,
-        accepted: None,
-    };
-    let mut again = 0;
+    // Uploads started again after a read-back that did not hold the mission.
+    let mut restarted = 0;
     loop {
         events(index, Event::Stage(Stage::Uploading));
         let mut on_up = |p| events(index, Event::Progress(Stage::Uploading, p));
         let (r, n) = upload_to(link, found, mission, opts, &mut on_up).await;
         at.retries += n;
-        let (mut upload, carried) = r.map_err(|e| failed(Stage::Uploading, e))?;
-        upload.restarts += again;
+        let (mut upload, carried) = r.map_err(|e| Failed::at(Stage::Uploading, e))?;
+        upload.restarts += restarted;
         if !upload.unconfirmed {
             return Ok((upload, carried, None));
         }
@@ -408,14 +410,14 @@ async fn upload_settled(
                     ),
                     retries: at.retries,
                 };
-                return Err(failed(Stage::Uploading, e));
+                return Err(Failed::at(Stage::Uploading, e));
             }
             Err(e) => {
                 tracing::info!(
                     system = found.peer.system,
                     "the read-back after an unacknowledged upload does not hold the mission ({e}): uploading again"
                 );
-                again = upload.restarts + 1;
+                restarted = upload.restarts + 1;
             }
         }
     }

@@ -666,7 +666,7 @@ impl Upload {
         }
     }
 
-    fn finished(&mut self, opaque_id: u32) {
+    fn finished(&mut self, opaque_id: u32, unconfirmed: bool) {
         self.phase = Phase::Done;
         self.result = Some(Ok(UploadReport {
             items: self.items.len(),
@@ -675,7 +675,7 @@ impl Upload {
             reboots: std::mem::take(&mut self.reboots),
             opaque_id,
             fell_back: self.fell_back.take(),
-            unconfirmed: false,
+            unconfirmed,
         }));
     }
 
@@ -693,10 +693,7 @@ impl Upload {
             system = self.peer.system,
             "no MISSION_ACK after the last item: the read-back decides"
         );
-        self.finished(0);
-        if let Some(Ok(r)) = self.result.as_mut() {
-            r.unconfirmed = true;
-        }
+        self.finished(0, true);
     }
 
     fn on_ack(&mut self, now: Duration, a: &MISSION_ACK_DATA, out: &mut Vec<MavMessage>) {
@@ -705,7 +702,7 @@ impl Upload {
         let last_sent = self.phase == Phase::Items && self.sent_end == count && count > 0;
         match a.mavtype {
             MAV_MISSION_ACCEPTED if last_sent || (count == 0 && self.phase == Phase::Count) => {
-                self.finished(a.opaque_id)
+                self.finished(a.opaque_id, false)
             }
             // Stale (an attempt before, duplicated).
             MAV_MISSION_ACCEPTED => {}
