@@ -58,7 +58,7 @@ def wait_for(path: Path, proc: subprocess.Popen, what: str) -> None:
 
 
 def run_one(kind: str, loss: float, seed: int, mission: Path, n: int, faults: bool,
-            tmp: Path) -> tuple[bool, float | None, int | None]:
+            tmp: Path, sortie: Path = SORTIE) -> tuple[bool, float | None, int | None]:
     gcs, vport = free_port(), free_port()
     procs = []
     try:
@@ -87,7 +87,7 @@ def run_one(kind: str, loss: float, seed: int, mission: Path, n: int, faults: bo
         p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         procs.append(p)
         wait_for(ready, p, kind)
-        r = subprocess.run([str(SORTIE), "upload", str(mission), "--vehicle",
+        r = subprocess.run([str(sortie), "upload", str(mission), "--vehicle",
                             f"B=udpin:127.0.0.1:{gcs}", "--no-checks", "--verify"],
                            capture_output=True, text=True, timeout=300)
         row = next((l for l in r.stdout.splitlines() if l.startswith("B ")), "")
@@ -116,6 +116,8 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--losses", type=float, nargs="+", default=[0.0, 0.2])
     ap.add_argument("--kinds", nargs="+", default=["ardupilot", "px4", "mavsdk"])
+    ap.add_argument("--sortie", type=Path, default=SORTIE,
+                    help="the sortie binary to measure (default: target/release/sortie)")
     ap.add_argument("--faults", action="store_true",
                     help="lossy runs also duplicate and reorder 10 %% of the datagrams")
     a = ap.parse_args()
@@ -134,7 +136,7 @@ def main() -> None:
                 runs = a.seeds if loss > 0 else max(3, a.seeds // 4)
                 for seed in range(runs):
                     good, s, retries = run_one(kind, loss, seed + 1, mission, a.items, a.faults,
-                                               tmp)
+                                               tmp, a.sortie)
                     ok += good
                     if good and s is not None and retries is not None:
                         times.append(s)

@@ -90,6 +90,26 @@ const BURST: u16 = 4;
 /// a vehicle that held 5 past the wanted item rejected the same 4-item burst for 1 s.
 const BURST_DOUBLINGS: u32 = 2;
 
+/// The share of item copies answered, of those the vehicle has worked through, below which
+/// every item goes twice, back to back. ArduPilot takes items only in order and drops all after one it lacks, so each
+/// loss costs the window behind it and two round trips; a second copy makes a loss of both 4 %
+/// at 20 % loss each way, where one copy is lost 20 % of the time. On `examples/upload_sim`'s
+/// ArduPilot rows at 20 % loss, 1 000 items, window 8 (median of 20 seeds): 0.18 s where one
+/// copy took 0.62 s, mock-like 0.46 s from 0.83, over a 20 ms radio 13.4 s from 40 s, with
+/// fewer items sent (3.4 an item from 4.0): the windows lost behind a lost item cost more
+/// than the twins. 0.8 is 10 % loss each way; lossless (and at 5 %) every item goes once.
+const TWIN_BELOW: f64 = 0.8;
+
+/// ... and at or above which: on a link that loses most messages every item waits on
+/// timeouts, twinned or not, and twins only add to what is lost. The share is measured against
+/// a lower bound on the copies worked through, so it reads high where much is lost; over seeds
+/// 0-11 of 100 items to the simulated ArduPilot, twins from 0.25 up sent a median 18.4 copies
+/// an item at 60 % loss each way (10.5 without), from 0.4 up 9.5.
+const TWIN_FLOOR: f64 = 0.4;
+
+/// Copies worked through before their answers say whether to send twins: fewer say little.
+const TWIN_AFTER: usize = 16;
+
 /// Items past the wanted one a timeout sends at the spec's pace, at most (see
 /// [`Upload::probe_after_timeout`]).
 const PROBE_REACH: u32 = 3;
@@ -111,6 +131,9 @@ pub struct UploadReport {
     /// The vehicle had every item but its MISSION_ACK never came (lost, or the upload dropped
     /// at the end): what it holds is for a read-back to say (see [`Upload::settled_by_readback`]).
     pub unconfirmed: bool,
+    /// Items sent twice back to back because the vehicle was seen to lose copies (see
+    /// [`TWIN_BELOW`]); counted among the retries too.
+    pub twins: u32,
 }
 
 /// How many items go ahead of the vehicle's requests, whether its rejections are read, and
@@ -216,6 +239,11 @@ pub struct Upload {
     /// number of each item's latest copy.
     copy_log: Vec<u16>,
     latest_copy: Vec<usize>,
+    /// Answers to items in this attempt (requests, ACKs, rejections), and the share of copies
+    /// answered as last measured (see [`Upload::twinned`]).
+    answers: usize,
+    answered_share: Option<f64>,
+    twins: u32,
     /// A lower bound on the number of the copy the vehicle last took, and its rejections
     /// since (see [`Upload::on_rejection`]).
     pin: usize,
@@ -284,6 +312,9 @@ impl Upload {
             burst_reach: BURST,
             copy_log: Vec::new(),
             latest_copy: vec![0; n],
+            answers: 0,
+            answered_share: None,
+            twins: 0,
             pin: 0,
             rejections: 0,
             last_progress: Duration::ZERO,
@@ -342,6 +373,7 @@ impl Upload {
         self.latest_copy.iter_mut().for_each(|c| *c = 0);
         self.pin = 0;
         self.rejections = 0;
+        self.answers = 0;
         self.lone_copy = None;
         self.burst = false;
         self.reset_burst();
@@ -375,6 +407,56 @@ impl Upload {
         self.sent_end = self.sent_end.max(seq + 1);
     }
 
+    /// `seq`, and on a lossy link a second copy right behind it (see [`TWIN_BELOW`]); never the
+    /// last item twice, whose copy after the vehicle finished it answers ERROR. The second copy
+    /// is no resend for the round-trip timer: the two left together.
+    fn send_item_twinned(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
+        self.send_item(now, seq, out);
+        if seq + 1 < self.count() && self.twinned() {
+            let i = usize::from(seq);
+            out.push(MavMessage::MISSION_ITEM_INT(self.items[i].clone()));
+            self.retries += 1;
+            self.twins += 1;
+            self.copy_log.push(seq);
+            self.latest_copy[i] = self.copy_log.len();
+        }
+    }
+
+    /// Whether ArduPilot, which answers every copy it gets, in the order sent, answered fewer
+    /// than [`TWIN_BELOW`] (and at least [`TWIN_FLOOR`]) of the copies it has worked through,
+    /// as last measured.
+    fn twinned(&self) -> bool {
+        self.pace.fast_retransmit
+            && self
+                .answered_share
+                .is_some_and(|s| (TWIN_FLOOR..TWIN_BELOW).contains(&s))
+    }
+
+    /// On a request, the copies before the pin are those the vehicle has worked through (it
+    /// took the one at the pin), and the answers so far answer those: their share is how much
+    /// of the link delivers both ways. Measured so, a vehicle that pauses is not a lossy link
+    /// (it answers late, not less: counted against the copies sent a timeout ago,
+    /// `examples/upload_sim`'s stalling row went from 1.4 to 1.8 copies an item), and twins
+    /// do not hide the loss they make up for (counted from go-backs, twinning stopped itself).
+    fn measure_answers(&mut self) {
+        if self.pace.fast_retransmit && self.pin >= TWIN_AFTER {
+            let was = self.twinned();
+            self.answered_share = Some(self.answers as f64 / self.pin as f64);
+            if was != self.twinned() {
+                tracing::debug!(
+                    share = self.answered_share,
+                    item = self.wanted,
+                    "{}",
+                    if was {
+                        "items go once again"
+                    } else {
+                        "items go twice: the link loses copies"
+                    }
+                );
+            }
+        }
+    }
+
     /// Send the items after `next` up to the window past the wanted one.
     fn fill(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         let end = self
@@ -384,7 +466,7 @@ impl Upload {
         self.next = self.next.max(self.wanted + 1);
         while self.next < end {
             let seq = self.next;
-            self.send_item(now, seq, out);
+            self.send_item_twinned(now, seq, out);
             self.next += 1;
         }
         self.arm();
@@ -405,9 +487,11 @@ impl Upload {
     /// the items after in its queue) only this item goes.
     fn resend_wanted(&mut self, now: Duration, go_back: bool, out: &mut Vec<MavMessage>) {
         let w = self.wanted;
-        self.send_item(now, w, out);
         if go_back {
+            self.send_item_twinned(now, w, out);
             self.next = w + 1;
+        } else {
+            self.send_item(now, w, out);
         }
         self.arm();
     }
@@ -560,6 +644,7 @@ impl Upload {
     /// The vehicle asked for `seq` for the first time: it holds every item before.
     fn take(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
         self.advance_pin(self.wanted, seq);
+        self.measure_answers();
         self.burst = false;
         self.reset_burst();
         self.answered_timeouts = 0;
@@ -579,7 +664,7 @@ impl Upload {
             self.next = seq;
         }
         if self.next == seq {
-            self.send_item(now, seq, out);
+            self.send_item_twinned(now, seq, out);
             self.next = seq + 1;
         }
         self.fill(now, out);
@@ -640,13 +725,22 @@ impl Upload {
             .copy_log
             .last()
             .and_then(|&h| self.sent_at[usize::from(h)]);
+        // By time only when the copy before left long enough ago for its own answer to be in:
+        // the copies of a window leave together, and the first rejection of any of them comes a
+        // round trip after the latest (read so, a lost item drew a probe past the window for
+        // each rejection of the items after it: 3.8 copies an item in `examples/upload_sim`'s
+        // 20 % ArduPilot row).
+        let before_left = last
+            .checked_sub(2)
+            .and_then(|i| self.sent_at[usize::from(self.copy_log[i])]);
+        let stands_apart = before_left.is_none_or(|t| now - t >= self.rto.current());
         // A copy sent alone (the timer's, which went once every answer to the copies before
         // had had a timeout to come back, or a probe sent on the rejection of one) is the one
         // a rejection answers while it is the latest.
         let lone = self.lone_copy == Some(last);
         let of_latest = self.pin + self.rejections >= last
             || lone
-            || latest_left.is_some_and(|t| self.rto.answerable(now - t));
+            || (stands_apart && latest_left.is_some_and(|t| self.rto.answerable(now - t)));
         if let Some(&held) = self.copy_log.last()
             && held >= self.wanted
             && held + 1 < count
@@ -676,6 +770,7 @@ impl Upload {
             opaque_id,
             fell_back: self.fell_back.take(),
             unconfirmed,
+            twins: self.twins,
         }));
     }
 
@@ -923,6 +1018,11 @@ impl Transfer for Upload {
             }
             _ => None,
         };
+        if self.phase == Phase::Items
+            && (request.is_some() || matches!(msg, MavMessage::MISSION_ACK(_)))
+        {
+            self.answers += 1;
+        }
         if let Some(seq) = request {
             self.last_answer = Some(now);
             self.unanswered = 0;

@@ -552,3 +552,60 @@ fn a_lost_final_ack_ends_unconfirmed_for_a_read_back_when_asked_not_restarted() 
         }
     }
 }
+
+#[test]
+fn on_a_link_losing_a_fifth_each_way_ardupilot_is_sent_twins_and_loses_fewer_windows() {
+    // ArduPilot drops every item after one it lacks, so at 20 % loss one copy of each item
+    // costs the window behind a lost one; twins make that 4 %. Simulated time, not wall time.
+    // With one copy an item the median of these seeds was 0.62 s; twinned it is under 0.25 s.
+    let link = LinkModel {
+        loss: 0.2,
+        ..Default::default()
+    };
+    let timing = Timing {
+        measured_rtt: Some(link.idle_round_trip()),
+        ..Timing::default()
+    };
+    let mut times = Vec::new();
+    for seed in 0..9 {
+        let items = sim::mission(1000);
+        let mut v = [Vehicle::new(VEHICLE, VehicleOptions::like(Kind::ArduPilot))];
+        let up = Upload::new(VEHICLE, &items, timing, Pace::pipelined(8))
+            .unwrap()
+            .settled_by_readback();
+        let run = sim::run(up, &mut v, link, seed, LIMIT);
+        let report = run.result.as_ref().unwrap();
+        if !report.unconfirmed {
+            holds(&v[0], 1000);
+        }
+        assert!(report.twins > 500, "seed {seed}: {} twins", report.twins);
+        times.push(run.elapsed.as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    assert!(times[4] < 0.25, "median {:.3} s", times[4]);
+}
+
+#[test]
+fn a_vehicle_that_pauses_on_a_clean_link_is_sent_no_twins() {
+    // It answers late, not less: the share of copies answered is counted against those it has
+    // worked through, not those sent a timeout ago.
+    let link = LinkModel {
+        stall: Some((40, Duration::from_millis(20))),
+        ..LinkModel::mock_like(0.0)
+    };
+    let timing = Timing {
+        measured_rtt: Some(link.idle_round_trip()),
+        ..Timing::default()
+    };
+    let (run, v) = run_timed(
+        500,
+        VehicleOptions::like(Kind::ArduPilot),
+        link,
+        Pace::pipelined(8),
+        1,
+        timing,
+    );
+    let report = run.result.as_ref().unwrap();
+    holds(&v, 500);
+    assert_eq!(report.twins, 0);
+}
