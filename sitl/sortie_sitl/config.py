@@ -28,6 +28,7 @@ class FlightConfig:
     airspeed_min: float = 9.0  # ArduPlane's AIRSPEED_MIN / AIRSPEED_MAX bound DO_CHANGE_SPEED
     airspeed_max: float = 22.0
     turn_radius_m: float = 80.0
+    loiter_radius_m: float = 60.0  # WP_LOITER_RAD (px4 NAV_LOITER_RAD)
     time_scale: float = 1.0
     acceptance_m: float = 30.0
     climb_rate_ms: float = 5.0
@@ -57,6 +58,7 @@ class Config:
     signing_key: Optional[str] = None
     fly: bool = False
     fly_on_upload: bool = False
+    refuse_arm: Optional[str] = None
     flight: FlightConfig = field(default_factory=FlightConfig)
     verbose: bool = False
 
@@ -200,7 +202,11 @@ def build_parser() -> argparse.ArgumentParser:
     g = p.add_argument_group("flight")
     g.add_argument("--fly", action="store_true",
                    help="fly the stored mission on MAV_CMD_MISSION_START (or with --fly-on-upload)")
-    g.add_argument("--fly-on-upload", action="store_true", help="start flying when an upload is accepted")
+    g.add_argument("--fly-on-upload", action="store_true",
+                   help="arm and start flying when an upload is accepted")
+    g.add_argument("--refuse-arm", metavar="REASON",
+                   help="fail the pre-arm checks: COMMAND_ACK FAILED to an arm request, "
+                        "with STATUSTEXT 'PreArm: REASON'")
     d = FlightConfig()
     g.add_argument("--speed-ms", type=_positive,
                    help="cruise airspeed m/s, also the value of AIRSPEED_CRUISE (px4 FW_AIRSPD_TRIM); "
@@ -289,6 +295,7 @@ def parse_args(argv: Optional[list[str]] = None) -> Config:
         signing_key=a.signing_key,
         fly=a.fly,
         fly_on_upload=a.fly_on_upload,
+        refuse_arm=a.refuse_arm,
         flight=FlightConfig(
             autopilot=a.autopilot,
             speed_ms=values[cruise],
@@ -296,6 +303,7 @@ def parse_args(argv: Optional[list[str]] = None) -> Config:
             airspeed_min=values.get("AIRSPEED_MIN", 0.0),
             airspeed_max=values.get("AIRSPEED_MAX", math.inf),
             turn_radius_m=a.turn_radius_m,
+            loiter_radius_m=values.get("WP_LOITER_RAD", values.get("NAV_LOITER_RAD", 60.0)),
             time_scale=a.time_scale,
             acceptance_m=a.acceptance_m,
             climb_rate_ms=a.climb_rate_ms,

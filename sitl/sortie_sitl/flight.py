@@ -7,8 +7,13 @@ radius or when the finish line through it is crossed (as ArduPlane does),
 altitude moving at the climb rate. `FlightRun` maps it onto wall time and
 turns its events into MAVLink messages.
 
-Not simulated: wind, loiter circles (loiters are flown as waypoints), the
-landing flare, terrain.
+NAV_LOITER_TIME holds for its time (param1) once its point is reached,
+circling it at WP_LOITER_RAD or the turn radius, whichever is wider (ArduPlane
+flies WP_LOITER_RAD: it keeps only the loiter's direction). Not simulated:
+wind, the landing flare, terrain.
+
+Steps grow with the time scale (up to 1 simulated second at 1000x and more),
+so a fleet of mocks flying hours of missions in a minute stays cheap.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from .mav import MAV
 from .mission import Home, MissionItem
 
 STEP_S = 0.05
+MAX_STEP_S = 1.0
 # Above this the position stream thins out (a very high --time-scale).
 MAX_WALL_POSITION_HZ = 400.0
 TRACK_SPACING_M = 10.0
@@ -36,6 +42,24 @@ NAV_COMMANDS = {
     MAV.MAV_CMD_NAV_VTOL_TAKEOFF, MAV.MAV_CMD_NAV_VTOL_LAND,
 }
 TAKEOFFS = {MAV.MAV_CMD_NAV_TAKEOFF, MAV.MAV_CMD_NAV_VTOL_TAKEOFF}
+
+# AP_Mission::Mission_Command::type(): the names in STATUSTEXT "Mission: N NAME".
+COMMAND_NAMES = {
+    MAV.MAV_CMD_NAV_WAYPOINT: "WP", MAV.MAV_CMD_NAV_SPLINE_WAYPOINT: "SplineWP",
+    MAV.MAV_CMD_NAV_RETURN_TO_LAUNCH: "RTL", MAV.MAV_CMD_NAV_LOITER_UNLIM: "LoitUnlim",
+    MAV.MAV_CMD_NAV_LOITER_TIME: "LoitTime", MAV.MAV_CMD_NAV_LOITER_TURNS: "LoitTurns",
+    MAV.MAV_CMD_NAV_LOITER_TO_ALT: "LoitAltitude", MAV.MAV_CMD_NAV_TAKEOFF: "Takeoff",
+    MAV.MAV_CMD_NAV_LAND: "Land", MAV.MAV_CMD_NAV_VTOL_TAKEOFF: "VTOLTakeoff",
+    MAV.MAV_CMD_NAV_VTOL_LAND: "VTOLLand", MAV.MAV_CMD_DO_CHANGE_SPEED: "ChangeSpeed",
+    MAV.MAV_CMD_DO_DIGICAM_CONTROL: "DigiCamCtrl", MAV.MAV_CMD_DO_DIGICAM_CONFIGURE: "DigiCamCfg",
+    MAV.MAV_CMD_DO_SET_HOME: "SetHome", MAV.MAV_CMD_CONDITION_DELAY: "CondDelay",
+    MAV.MAV_CMD_DO_SET_ROI: "SetROI", MAV.MAV_CMD_DO_LAND_START: "LandStart",
+}
+
+
+def step_for(time_scale: float) -> float:
+    """The simulated step: 50 ms up to 20x, then a thousandth of the scale, at most 1 s."""
+    return min(MAX_STEP_S, max(STEP_S, time_scale / 1000.0))
 LANDINGS = {MAV.MAV_CMD_NAV_LAND, MAV.MAV_CMD_NAV_VTOL_LAND}
 
 
@@ -59,6 +83,8 @@ class Leg:
     accept_m: float
     start: Optional[tuple[float, float]] = None  # the planned segment's start
     before: Optional[tuple[float, float]] = None  # the previous segment's start
+    hold_s: float = 0.0  # NAV_LOITER_TIME: how long to circle once there
+    held_s: Optional[float] = None  # time circled so far (None until there)
 
 
 @dataclass
@@ -146,7 +172,9 @@ class FlightSim:
                     self.pc += 1
                 continue
             if cmd not in NAV_COMMANDS:
-                self._set_current(item.seq)
+                # AP_Mission::start_command announces DO items too, but MISSION_CURRENT
+                # carries the nav item (GCS_MAVLINK::send_mission_current).
+                self.events.append(("start", (item.seq, cmd)))
                 if cmd == mav.CMD_DO_CHANGE_SPEED:
                     self._change_speed(item)
                 self.pc += 1
@@ -156,6 +184,7 @@ class FlightSim:
             if leg is None:
                 continue
             self._set_current(item.seq)
+            self.events.append(("start", (item.seq, cmd)))
             self.leg = leg
             return
         self._finish("mission complete")
@@ -202,8 +231,9 @@ class FlightSim:
             kind = "land"
         elif item.command == MAV.MAV_CMD_NAV_LOITER_UNLIM:
             kind = "loiter_unlim"
+        hold = max(0.0, item.param1) if item.command == MAV.MAV_CMD_NAV_LOITER_TIME else 0.0
         return Leg(item.seq, kind, target, self._alt_of(item), accept, start=self.last_nav or here,
-                   before=self.prev_nav)
+                   before=self.prev_nav, hold_s=hold)
 
     def _finish(self, why: str) -> None:
         self.finished = True
@@ -220,6 +250,9 @@ class FlightSim:
             return
         leg = self.leg
         assert leg is not None
+        if leg.held_s is not None:
+            self._circle(leg, dt)
+            return
         if leg.kind == "takeoff":
             want = self.heading
         else:
@@ -237,18 +270,39 @@ class FlightSim:
         self._record_track()
         self._measure(leg)
         if self._leg_done(leg):
-            self.reached.append(leg.seq)
-            self.events.append(("reached", leg.seq))
-            if leg.kind in ("takeoff", "waypoint"):
-                self.prev_nav = leg.start if leg.kind == "waypoint" else None
-                self.last_nav = leg.target if leg.kind == "waypoint" else (self.e, self.n)
-                self._next_leg()
-            elif leg.kind == "land":
-                self._finish("landed")
-            elif leg.kind == "rtl":
-                self._finish("returned to launch")
-            else:
-                self._finish("loitering (unlimited)")
+            if leg.hold_s > 0.0:
+                leg.held_s = 0.0
+                self._orbit = math.atan2(self.e - leg.target[0], self.n - leg.target[1])
+                return
+            self._complete(leg)
+
+    def _circle(self, leg: Leg, dt: float) -> None:
+        """Circle the loiter point until its time is up (ArduPlane's verify_loiter_time)."""
+        radius = max(self.config.loiter_radius_m, self.radius)
+        self._orbit = wrap_pi(self._orbit + self.speed / radius * dt)
+        self.e = leg.target[0] + radius * math.sin(self._orbit)
+        self.n = leg.target[1] + radius * math.cos(self._orbit)
+        self.heading = wrap_pi(self._orbit + math.pi / 2.0)
+        self.distance += self.speed * dt
+        self.t += dt
+        leg.held_s = (leg.held_s or 0.0) + dt
+        self._record_track()
+        if leg.held_s >= leg.hold_s:
+            self._complete(leg)
+
+    def _complete(self, leg: Leg) -> None:
+        self.reached.append(leg.seq)
+        self.events.append(("reached", leg.seq))
+        if leg.kind in ("takeoff", "waypoint"):
+            self.prev_nav = leg.start if leg.kind == "waypoint" else None
+            self.last_nav = leg.target if leg.kind == "waypoint" else (self.e, self.n)
+            self._next_leg()
+        elif leg.kind == "land":
+            self._finish("landed")
+        elif leg.kind == "rtl":
+            self._finish("returned to launch")
+        else:
+            self._finish("loitering (unlimited)")
 
     def _guidance(self, leg: Leg) -> float:
         a = leg.start if leg.start is not None else (self.e, self.n)
@@ -350,13 +404,14 @@ class FlightRun:
         self._window_count = 0
         self.total = max(len(items) - self.sim.first, 0)  # without ArduPilot's home
         self.last_current_wall = -math.inf
+        self.reported: list[int] = []  # the MISSION_ITEM_REACHED sent
 
     @property
     def finished(self) -> bool:
         return self.sim.finished
 
     def result(self) -> dict:
-        return self.sim.result()
+        return {**self.sim.result(), "reported_reached": list(self.reported)}
 
     def summary(self) -> str:
         return self.sim.summary()
@@ -373,20 +428,32 @@ class FlightRun:
         out = []
         sim_target = (now - self.start) * self.config.time_scale
         period = 1.0 / self.config.position_hz
-        while self.sim.t + STEP_S <= sim_target and not self.sim.finished:
-            self.sim.step(STEP_S)
+        step = step_for(self.config.time_scale)
+        reached = None
+        while self.sim.t + step <= sim_target and not self.sim.finished:
+            self.sim.step(step)
             for kind, value in self.sim.events:
                 if kind == "current":
                     out.append(self._mission_current(value))
                     self.last_current_wall = now
+                elif kind == "start":
+                    seq, cmd = value
+                    out.append(_text(MAV.MAV_SEVERITY_INFO, f"Mission: {seq} {COMMAND_NAMES.get(cmd, '?')}"))
                 elif kind == "text":
-                    out.append(MAV.MAVLink_statustext_message(MAV.MAV_SEVERITY_INFO, value.encode()))
+                    out.append(_text(MAV.MAV_SEVERITY_INFO, value))
                 else:
-                    out.append(MAV.MAVLink_mission_item_reached_message(value))
+                    # One MISSION_ITEM_REACHED pending per link, the newest winning
+                    # (GCS_MAVLINK::send_mission_item_reached_message keeps a single
+                    # mission_item_reached_index): items reached within one loop of ours
+                    # (20 ms of wall time) are reported as the last of them only.
+                    reached = value
             self.sim.events.clear()
             if self.sim.t >= self.next_position_sim and self._budget(now):
                 out.append(self._position(now))
                 self.next_position_sim += period
+        if reached is not None:
+            out.append(MAV.MAVLink_mission_item_reached_message(reached))
+            self.reported.append(reached)
         if self.sim.t >= self.next_position_sim and self._budget(now):
             out.append(self._position(now))
             self.next_position_sim = self.sim.t + period
@@ -418,3 +485,7 @@ class FlightRun:
             int(s.t * 1000) & 0xFFFFFFFF, round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
             round((alt - s.home.alt_amsl) * 1000), round(vn * 100), round(ve * 100), 0,
             round(math.degrees(s.heading) % 360.0 * 100) % 36000)
+
+
+def _text(severity: int, text: str):
+    return MAV.MAVLink_statustext_message(severity, text.encode()[:50])

@@ -85,7 +85,8 @@ class Runner:
             sysid=config.sysid, home=config.home, protocol=config.protocol, nacks=config.nacks,
             autopilot=config.autopilot, params=tuple(config.params), boot_busy_s=config.boot_busy_s, silent_after=config.silent_after, reboot_at=config.reboot_at,
             reboot_quiet_s=config.reboot_quiet_s, reboot_busy_s=config.reboot_busy_s,
-            fly=config.fly, fly_on_upload=config.fly_on_upload, flight=config.flight,
+            fly=config.fly, fly_on_upload=config.fly_on_upload, refuse_arm=config.refuse_arm,
+            flight=config.flight,
         ), self.log, now)
         self.rejected = {"unsigned": 0, "bad_signature": 0, "replay": 0}
         self._seen_reboots = 0
@@ -125,6 +126,11 @@ class Runner:
         }
         if self.vehicle.flight_result is not None:
             data["flight"] = self.vehicle.flight_result
+        # Wall-clock (Unix) times, so that a test can hold a start against a schedule.
+        mono, wall = time.monotonic(), time.time()
+        data["armed"] = self.vehicle.armed
+        data["arm_requests"] = self.vehicle.arm_requests
+        data["flight_starts_unix"] = [wall - (mono - t) for t in self.vehicle.flight_starts]
         return data
 
     def write_dump(self) -> None:

@@ -23,6 +23,10 @@ HEARTBEAT_PERIOD_S = 1.0
 # MANUAL, and AUTO with sub mode MISSION (px4_custom_mode: main mode in
 # byte 2, sub mode in byte 3).
 CUSTOM_MODES = {"ardupilot": (0, 10), "px4": (1 << 16, (4 << 16) | (4 << 24))}
+# MAV_CMD_COMPONENT_ARM_DISARM param2 that skips the checks (GCS_MAVLINK::
+# handle_command_component_arm_disarm: magic_force_arm_value / magic_force_disarm_value).
+FORCE_ARM = 2989.0
+FORCE_DISARM = 21196.0
 AUTOPILOT_IDS = {"ardupilot": MAV.MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": MAV.MAV_AUTOPILOT_PX4}
 REQUESTS = (MAV.MAV_CMD_REQUEST_MESSAGE, MAV.MAV_CMD_GET_HOME_POSITION)
 
@@ -42,6 +46,7 @@ class VehicleConfig:
     reboot_busy_s: float = 1.0
     fly: bool = False
     fly_on_upload: bool = False
+    refuse_arm: Optional[str] = None
     flight: Optional[object] = None  # flight.FlightConfig when fly is set
 
 
@@ -64,6 +69,10 @@ class Vehicle:
         self.gcs: Optional[tuple[int, int]] = None
         self.flight = None  # a flight.FlightRun while flying or after a flight
         self.flight_result: Optional[dict] = None
+        self.armed = False
+        self.auto = False  # in AUTO (the mission mode), else MANUAL
+        self.arm_requests = 0
+        self.flight_starts: list[float] = []  # `now` of each flight's start
 
     # -- state seen by the runner ------------------------------------------
 
@@ -113,6 +122,7 @@ class Vehicle:
         if self.server.mission_accepted:
             self.server.mission_accepted = False
             if self.config.fly and self.config.fly_on_upload:
+                self.armed = self.auto = True
                 self._start_flight(now)
         return out
 
@@ -137,22 +147,95 @@ class Vehicle:
             return [ack(MAV.MAV_RESULT_FAILED)]
         if cmd in REQUESTS:
             return requests.answer(self.config.autopilot, cmd, self._requested(msg, now), ack)
-        result = MAV.MAV_RESULT_UNSUPPORTED
+        if cmd == mav.CMD_MISSION_START:
+            return self._mission_start(now, ack)
+        if cmd == mav.CMD_ARM_DISARM:
+            return self._arm_disarm(msg, now, ack)
+        if cmd == MAV.MAV_CMD_DO_SET_MODE:
+            return self._set_mode(msg, now, ack)
+        return [ack(MAV.MAV_RESULT_UNSUPPORTED)]
+
+    def _flying(self) -> bool:
+        return self.flight is not None and not self.flight.finished
+
+    def _mission_start(self, now: float, ack) -> list:
+        """GCS_MAVLINK_Plane::handle_command_int_packet, MAV_CMD_MISSION_START: the mode
+        becomes AUTO and the mission starts from its first item; a disarmed plane
+        waits in AUTO and takes off once armed."""
         # A flight needs a nav item: after ArduPilot's home, from seq 0 on PX4.
         first = 0 if self.config.autopilot == "px4" else 1
-        if cmd == mav.CMD_MISSION_START:
-            if not self.config.fly:
-                result = MAV.MAV_RESULT_DENIED
-                self.log.add("mission start denied: not started with --fly")
-            elif len(self.server.mission()) <= first:
-                result = MAV.MAV_RESULT_DENIED
-                self.log.add("mission start denied: no mission")
-            else:
-                result = MAV.MAV_RESULT_ACCEPTED
+        if not self.config.fly:
+            self.log.add("mission start denied: not started with --fly")
+            return [ack(MAV.MAV_RESULT_DENIED)]
+        if len(self.server.mission()) <= first:
+            self.log.add("mission start denied: no mission")
+            return [ack(MAV.MAV_RESULT_DENIED)]
+        self.auto = True
+        if self.armed:
+            self._start_flight(now)
+        else:
+            self.log.add("mission start: AUTO, waiting to be armed")
+        return [ack(MAV.MAV_RESULT_ACCEPTED)]
+
+    def _arm_disarm(self, msg, now: float, ack) -> list:
+        """GCS_MAVLINK::handle_command_component_arm_disarm: param1 1 arms after the
+        pre-arm checks (AP_Arming::arm; a failure is FAILED, its reason a STATUSTEXT
+        "PreArm: ..." from AP_Arming::check_failed), 0 disarms, which ArduPlane
+        refuses in flight unless forced (AP_Arming_Plane::disarm); arming or disarming
+        what already is so is ACCEPTED."""
+        if msg.param1 == 1.0:
+            self.arm_requests += 1
+            if self.armed:
+                return [ack(MAV.MAV_RESULT_ACCEPTED)]
+            if self.config.refuse_arm is not None and msg.param2 != FORCE_ARM:
+                self.log.add(f"arm refused: {self.config.refuse_arm}")
+                text = MAV.MAVLink_statustext_message(
+                    MAV.MAV_SEVERITY_CRITICAL, f"PreArm: {self.config.refuse_arm}".encode()[:50])
+                return [text, ack(MAV.MAV_RESULT_FAILED)]
+            self.armed = True
+            self.log.add("armed")
+            if self.auto and self.config.fly and len(self.server.mission()) > (0 if self.config.autopilot == "px4" else 1):
                 self._start_flight(now)
-        elif cmd == mav.CMD_ARM_DISARM:
-            result = MAV.MAV_RESULT_ACCEPTED
-        return [ack(result)]
+            return [ack(MAV.MAV_RESULT_ACCEPTED)]
+        if msg.param1 == 0.0:
+            if not self.armed:
+                return [ack(MAV.MAV_RESULT_ACCEPTED)]
+            if self._flying() and msg.param2 != FORCE_DISARM:
+                self.log.add("disarm refused: flying")
+                return [ack(MAV.MAV_RESULT_FAILED)]
+            self._disarm("disarmed by the GCS")
+            return [ack(MAV.MAV_RESULT_ACCEPTED)]
+        return [ack(MAV.MAV_RESULT_UNSUPPORTED)]
+
+    def _set_mode(self, msg, now: float, ack) -> list:
+        """MAV_CMD_DO_SET_MODE with MAV_MODE_FLAG_CUSTOM_MODE_ENABLED in param1: AUTO
+        (ArduPlane custom mode 10; PX4 main mode 4, sub mode 4 MISSION) starts the
+        mission as MISSION_START does; MANUAL (0; PX4 1) leaves it. Others: DENIED."""
+        if not int(msg.param1) & MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return [ack(MAV.MAV_RESULT_DENIED)]
+        px4 = self.config.autopilot == "px4"
+        want_auto = (int(msg.param2), int(msg.param3)) == (4, 4) if px4 else int(msg.param2) == 10
+        want_manual = int(msg.param2) == (1 if px4 else 0)
+        if want_manual:
+            self.auto = False
+            if self._flying():
+                self.flight_result = self.flight.result()
+                self.flight = None
+                self.server.running_nav_index = None
+            return [ack(MAV.MAV_RESULT_ACCEPTED)]
+        if not want_auto:
+            return [ack(MAV.MAV_RESULT_DENIED)]
+        if self.auto:
+            return [ack(MAV.MAV_RESULT_ACCEPTED)]
+        return self._mission_start(now, ack)
+
+    def _disarm(self, why: str) -> None:
+        self.armed = False
+        self.log.add(why)
+        if self._flying():
+            self.flight_result = self.flight.result()
+            self.flight = None
+            self.server.running_nav_index = None
 
     def _requested(self, msg, now: float) -> list:
         """The messages a REQUEST_MESSAGE or GET_HOME_POSITION asks for; none
@@ -185,6 +268,7 @@ class Vehicle:
 
         self.flight = FlightRun(self.config.flight, self.config.home, self.server.mission(), now)
         self.flight_result = None
+        self.flight_starts.append(now)
         self.log.add("flight started")
 
     # -- timers ---------------------------------------------------------------
@@ -208,17 +292,23 @@ class Vehicle:
                 self.log.add("flight finished: " + self.flight.summary())
                 out.append(MAV.MAVLink_statustext_message(MAV.MAV_SEVERITY_INFO,
                                                           self.flight.summary()[:50].encode()))
+                # Landed (or home, where RTL ends the mock's flight): ArduPlane disarms
+                # once landed (LAND_DISARMDELAY); the mode stays AUTO.
+                self.armed = False
+                self.log.add("disarmed: flight over")
         return out
 
     def _heartbeat(self):
-        flying = self.flight is not None and not self.flight.finished
+        flying = self._flying()
         base = MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-        if flying:
-            base |= MAV.MAV_MODE_FLAG_SAFETY_ARMED | MAV.MAV_MODE_FLAG_AUTO_ENABLED
+        if self.armed:
+            base |= MAV.MAV_MODE_FLAG_SAFETY_ARMED
+        if self.auto:
+            base |= MAV.MAV_MODE_FLAG_AUTO_ENABLED
         manual, auto = CUSTOM_MODES[self.config.autopilot]
         return MAV.MAVLink_heartbeat_message(
             MAV.MAV_TYPE_FIXED_WING, AUTOPILOT_IDS[self.config.autopilot], base,
-            auto if flying else manual, MAV.MAV_STATE_ACTIVE if flying else MAV.MAV_STATE_STANDBY, 3)
+            auto if self.auto else manual, MAV.MAV_STATE_ACTIVE if flying else MAV.MAV_STATE_STANDBY, 3)
 
     def finish_flight(self) -> None:
         """At exit: record an unfinished flight as it stands."""

@@ -1,6 +1,7 @@
 """--fly: the kinematic flight reaches every nav item, keeps to the planned
 track and respects the turn radius; checked from the wire and the dump."""
 
+import dataclasses
 import math
 import time
 
@@ -146,6 +147,7 @@ def test_fly_over_mavlink_streams_and_reports(start_mock):
     items.append(Item(5, 3, 20, 0, 0, 0.0))
     assert gcs.upload(mock.sysid, items).result == M.MAV_MISSION_ACCEPTED
 
+    assert _command(gcs, mock.sysid, M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == M.MAV_RESULT_ACCEPTED
     gcs.conn.mav.command_long_send(mock.sysid, 1, M.MAV_CMD_MISSION_START, 0, 0, 0, 0, 0, 0, 0, 0)
     reached, currents, positions = [], [], []
     ack = None
@@ -205,8 +207,126 @@ def test_mission_start_as_command_int_flies(start_mock):
     x, y = _ll(0, 600)
     items = [Item(0, 0, 16, round(HOME.lat * 1e7), round(HOME.lon * 1e7), 584.0), Item(1, 6, 16, x, y, 50.0)]
     assert gcs.upload(mock.sysid, items).result == M.MAV_MISSION_ACCEPTED
+    assert _command(gcs, mock.sysid, M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == M.MAV_RESULT_ACCEPTED
     gcs.conn.mav.command_int_send(mock.sysid, 1, 0, M.MAV_CMD_MISSION_START, 0, 0, 0, 0, 0, 0, 0, 0, 0)
     ack = gcs.recv(["COMMAND_ACK"], 2)
     assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
     m = gcs.recv(["MISSION_ITEM_REACHED"], 5)
     assert m is not None and m.seq == 1
+
+
+def _command(gcs, sysid, cmd, p1=0.0, p2=0.0, p3=0.0):
+    gcs.conn.mav.command_long_send(sysid, 1, cmd, 0, p1, p2, p3, 0, 0, 0, 0)
+    deadline = time.monotonic() + 3
+    while time.monotonic() < deadline:
+        m = gcs.recv(["COMMAND_ACK"], 1)
+        if m is not None and m.command == cmd:
+            return m
+    raise AssertionError(f"no COMMAND_ACK for {cmd}")
+
+
+def _line(n_points=2, spacing=600.0, speed=None):
+    items = [Item(0, 0, 16, round(HOME.lat * 1e7), round(HOME.lon * 1e7), 584.0), Item(1, 3, 22, 0, 0, 50.0)]
+    if speed is not None:
+        items.append(Item(2, 2, 178, 0, 0, 0.0, param2=speed))
+    for i in range(n_points):
+        x, y = _ll(0, spacing * (i + 1))
+        items.append(Item(len(items), 6, 16, x, y, 50.0))
+    return items
+
+
+def _heartbeat(gcs, sysid):
+    deadline = time.monotonic() + 3
+    while time.monotonic() < deadline:
+        m = gcs.recv(["HEARTBEAT"], 1)
+        if m is not None and m.get_srcSystem() == sysid:
+            return m
+    raise AssertionError("no heartbeat")
+
+
+def test_start_waits_for_arming_and_the_heartbeat_says_so(start_mock):
+    mock, gcs = start_mock("--fly", "--time-scale", "50")
+    assert gcs.upload(mock.sysid, _line()).result == M.MAV_MISSION_ACCEPTED
+    assert _command(gcs, mock.sysid, M.MAV_CMD_MISSION_START).result == M.MAV_RESULT_ACCEPTED
+    assert gcs.recv(["MISSION_ITEM_REACHED"], 1.5) is None  # AUTO but disarmed: on the ground
+    hb = _heartbeat(gcs, mock.sysid)
+    assert hb.custom_mode == 10 and not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+    assert _command(gcs, mock.sysid, M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == M.MAV_RESULT_ACCEPTED
+    hb = _heartbeat(gcs, mock.sysid)
+    assert hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+    # ArduPlane refuses a disarm in flight unless forced.
+    assert _command(gcs, mock.sysid, M.MAV_CMD_COMPONENT_ARM_DISARM, 0).result == M.MAV_RESULT_FAILED
+    m = gcs.recv(["MISSION_ITEM_REACHED"], 5)
+    assert m is not None
+
+
+def test_refused_arm_says_why(start_mock):
+    mock, gcs = start_mock("--fly", "--refuse-arm", "Battery 1 below minimum")
+    assert gcs.upload(mock.sysid, _line()).result == M.MAV_MISSION_ACCEPTED
+    gcs.conn.mav.command_long_send(mock.sysid, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
+    texts, ack = [], None
+    deadline = time.monotonic() + 3
+    while ack is None and time.monotonic() < deadline:
+        m = gcs.recv(["COMMAND_ACK", "STATUSTEXT"], 1)
+        if m is None:
+            continue
+        if m.get_type() == "STATUSTEXT":
+            texts.append(m.text)
+        else:
+            ack = m
+    assert ack is not None and ack.result == M.MAV_RESULT_FAILED
+    assert "PreArm: Battery 1 below minimum" in texts
+    assert not _heartbeat(gcs, mock.sysid).base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+    dump = mock.stop()
+    assert dump["armed"] is False and dump["arm_requests"] == 1 and dump["flight_starts_unix"] == []
+
+
+def test_every_item_is_announced_in_order_and_the_plane_lands_disarmed(start_mock):
+    mock, gcs = start_mock("--fly", "--time-scale", "200", "--param", "AIRSPEED_MAX=40")
+    items = _line(n_points=6, spacing=400.0, speed=30.0)
+    items.append(Item(len(items), 3, 20, 0, 0, 0.0))
+    assert gcs.upload(mock.sysid, items).result == M.MAV_MISSION_ACCEPTED
+    assert _command(gcs, mock.sysid, M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == M.MAV_RESULT_ACCEPTED
+    assert _command(gcs, mock.sysid, M.MAV_CMD_MISSION_START).result == M.MAV_RESULT_ACCEPTED
+    announced, disarmed = [], False
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and not disarmed:
+        m = gcs.recv(["STATUSTEXT", "HEARTBEAT"], 1)
+        if m is None:
+            continue
+        if m.get_type() == "STATUSTEXT" and m.text.startswith("Mission: "):
+            announced.append(m.text)
+        elif m.get_type() == "HEARTBEAT" and announced and m.get_srcSystem() == mock.sysid:
+            disarmed = not m.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+    assert disarmed
+    want = ["Mission: 1 Takeoff", "Mission: 2 ChangeSpeed"] + [f"Mission: {i} WP" for i in range(3, 9)] + ["Mission: 9 RTL"]
+    assert announced == want
+    flight = mock.stop()["flight"]
+    assert flight["speed_ms"] == 12.0 and flight["end"] == "returned to launch"
+    # Airspeed 30 m/s from item 2: 2 x 2400 m out and back in well under the 12 m/s time.
+    assert flight["flight_time_s"] < 2 * 2400 / 20
+
+
+def test_item_reached_coalesces_at_a_high_time_scale(start_mock):
+    # 40 waypoints 100 m apart at 12 m/s and 2000x: several are reached within one
+    # 20 ms loop, and only the newest of them is reported, as ArduPilot's one pending
+    # MISSION_ITEM_REACHED per link does.
+    mock, gcs = start_mock("--fly", "--time-scale", "2000", "--acceptance-m", "20")
+    items = _line(n_points=40, spacing=100.0)
+    assert gcs.upload(mock.sysid, items).result == M.MAV_MISSION_ACCEPTED
+    assert _command(gcs, mock.sysid, M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == M.MAV_RESULT_ACCEPTED
+    assert _command(gcs, mock.sysid, M.MAV_CMD_MISSION_START).result == M.MAV_RESULT_ACCEPTED
+    time.sleep(2.0)
+    flight = mock.stop()["flight"]
+    assert flight["reached"] == list(range(1, 42))
+    reported = flight["reported_reached"]
+    assert reported == sorted(reported) and set(reported) <= set(flight["reached"])
+    assert len(reported) < len(flight["reached"])
+
+
+def test_loiter_time_is_held():
+    at = dataclasses.replace(_wp(2, 0, 1000, cmd=19), param1=300.0)
+    held = _fly([_takeoff(1), at, _wp(3, 0, 2000)], speed_ms=20.0)
+    plain = _fly([_takeoff(1), _wp(2, 0, 1000), _wp(3, 0, 2000)], speed_ms=20.0)
+    assert held.reached == [1, 2, 3] and plain.reached == [1, 2, 3]
+    assert abs(held.t - plain.t - 300.0) < 30.0
