@@ -7,13 +7,17 @@ mod check;
 mod clear;
 mod download;
 mod export;
+mod fleet_view;
+mod fly;
 mod link_args;
 mod plan;
 mod scenario;
 mod sitl;
 mod tsp;
 mod upload;
+mod utc;
 mod validate;
+mod watch;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -33,6 +37,10 @@ enum Command {
     Upload(upload::Args),
     /// Read a vehicle's mission into a .waypoints file.
     Download(download::Args),
+    /// Start every vehicle at its planned take-off time and watch the fleet against the plan.
+    Fly(fly::Args),
+    /// Watch the fleet against the plan: items, timeline, relay range, links.
+    Watch(watch::Args),
     /// Erase a vehicle's mission.
     Clear(clear::Args),
     /// Mock autopilots for trying the flow on one machine.
@@ -81,6 +89,8 @@ pub fn main() -> ExitCode {
         Command::Upload(args) => upload::run(args),
         Command::Download(args) => download::run(args),
         Command::Clear(args) => clear::run(args),
+        Command::Fly(args) => fly::run(args),
+        Command::Watch(args) => watch::run(args),
         Command::Sitl(args) => sitl::run(args),
         Command::Plan(args) => plan::run(args),
         Command::Scenario(args) => scenario::run(args),

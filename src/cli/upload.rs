@@ -99,7 +99,7 @@ fn targets(args: &Args) -> anyhow::Result<Vec<Target>> {
     Ok(out)
 }
 
-fn mission(
+pub(super) fn mission(
     dir: &Path,
     id: &str,
 ) -> anyhow::Result<Vec<mavlink::dialects::common::MISSION_ITEM_INT_DATA>> {
@@ -117,7 +117,7 @@ fn mission(
 }
 
 /// The plan of DIR, which says what may be sent.
-fn manifest(dir: &Path) -> anyhow::Result<Plan> {
+pub(super) fn manifest(dir: &Path) -> anyhow::Result<Plan> {
     let path = dir.join("plan.json");
     if !path.is_file() {
         return Err(anyhow!(

@@ -35,6 +35,7 @@ pub mod dubins;
 pub mod endurance;
 pub mod headings;
 pub mod mission;
+pub mod progress;
 pub mod vehicle;
 
 use crate::plan::{Plan, Sortie};

@@ -152,6 +152,29 @@ impl Link {
         }
     }
 
+    /// The next message from anyone, or `None` once `until` has passed; our heartbeat goes out
+    /// meanwhile. For watching a vehicle between transfers.
+    pub async fn next_message(
+        &mut self,
+        until: Instant,
+    ) -> Result<Option<(MavHeader, MavMessage)>, LinkError> {
+        loop {
+            self.heartbeat_if_due().await?;
+            if Instant::now() >= until {
+                return Ok(None);
+            }
+            tokio::select! {
+                biased;
+                r = self.conn.recv() => {
+                    let (h, msg) = r.map_err(|e| LinkError::Receive(format!("{}: {e}", self.url)))?;
+                    return Ok(Some((h, msg)));
+                }
+                _ = sleep_until(self.next_heartbeat) => {}
+                _ = sleep_until(until) => return Ok(None),
+            }
+        }
+    }
+
     /// Run a transfer to its end, reporting progress whenever it changes. Returns the result
     /// and the resends it took.
     pub async fn run<T: Transfer>(

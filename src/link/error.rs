@@ -43,6 +43,13 @@ pub enum LinkError {
         sent: String,
         got: String,
     },
+    /// The vehicle answered a command with anything but ACCEPTED; `reason` is what it said.
+    #[error("the vehicle refused {command} ({result}): {reason}")]
+    CommandRefused {
+        command: String,
+        result: String,
+        reason: String,
+    },
     #[error("no heartbeat from {who} on {url} within {seconds:.1} s{hint}")]
     NoHeartbeat {
         who: String,

@@ -278,42 +278,13 @@ async fn upload_one(
     at.sysid = Some(found.peer.system);
     at.autopilot = Some(found.autopilot);
     events(index, Event::Stage(Stage::Checking));
-    // Not counted in the retries: a parameter a firmware does not have is asked for three
-    // times by design (ArduPlane's old and new names are both tried).
-    let (r, _) = link
-        .run(
-            Probe::new(found.peer, found.autopilot, opts.timing),
-            &mut |_| {},
-        )
-        .await;
-    let reported = r.map_err(|e| Failed::at(Stage::Checking, e))?;
-    let facts = vehicle_facts(&reported);
-    let mut warnings = Vec::new();
-    let findings = vehicle::check(
-        &job.mission,
-        &facts,
-        opts.checks.home_tolerance,
-        job.turn_radius,
-    );
-    let refusals: Vec<String> = findings
-        .iter()
-        .filter(|f| f.refuse)
-        .map(|f| f.text.clone())
-        .collect();
-    if !refusals.is_empty() && opts.checks.enforce {
-        return Err(Failed::at(
-            Stage::Checking,
-            LinkError::Refused(refusals.join("; ")),
-        ));
-    }
-    warnings.extend(findings.into_iter().map(|f| f.text));
-    if !reported.unanswered.is_empty() {
-        tracing::debug!(
-            system = found.peer.system,
-            "parameters not answered: {:?}",
-            reported.unanswered
-        );
-    }
+    let Checked {
+        reported,
+        facts,
+        warnings,
+    } = pre_takeoff(&mut link, found, &job.mission, job.turn_radius, opts)
+        .await
+        .map_err(|e| Failed::at(Stage::Checking, e))?;
     let home_note = if !found.autopilot.replaces_home() {
         Some(format!(
             "item 0 (home) not sent: {} takes item 0 as the first to fly; the vehicle uses its own home",
@@ -369,6 +340,57 @@ async fn upload_one(
         facts,
         warnings,
         home: home_note,
+    })
+}
+
+/// What the pre-takeoff checks found on a vehicle that passed them (or, with the checks not
+/// enforced, failed them: the failures are its warnings).
+pub struct Checked {
+    pub reported: Facts,
+    pub facts: VehicleFacts,
+    pub warnings: Vec<String>,
+}
+
+/// The pre-takeoff checks against what the vehicle reports: where it stands and what it can fly
+/// (`link::probe`, `flight::vehicle`). A refusal is [`LinkError::Refused`] naming every failed
+/// check, unless the options say the checks are warnings.
+pub async fn pre_takeoff(
+    link: &mut Link,
+    found: Found,
+    mission: &[MISSION_ITEM_INT_DATA],
+    turn_radius: Option<Metres>,
+    opts: &Options,
+) -> Result<Checked, LinkError> {
+    // Not counted in the retries: a parameter a firmware does not have is asked for three
+    // times by design (ArduPlane's old and new names are both tried).
+    let (r, _) = link
+        .run(
+            Probe::new(found.peer, found.autopilot, opts.timing),
+            &mut |_| {},
+        )
+        .await;
+    let reported = r?;
+    let facts = vehicle_facts(&reported);
+    let findings = vehicle::check(mission, &facts, opts.checks.home_tolerance, turn_radius);
+    let refusals: Vec<String> = findings
+        .iter()
+        .filter(|f| f.refuse)
+        .map(|f| f.text.clone())
+        .collect();
+    if !refusals.is_empty() && opts.checks.enforce {
+        return Err(LinkError::Refused(refusals.join("; ")));
+    }
+    if !reported.unanswered.is_empty() {
+        tracing::debug!(
+            system = found.peer.system,
+            "parameters not answered: {:?}",
+            reported.unanswered
+        );
+    }
+    Ok(Checked {
+        reported,
+        facts,
+        warnings: findings.into_iter().map(|f| f.text).collect(),
     })
 }
 

@@ -77,6 +77,14 @@ impl Proc {
         Proc { child }
     }
 
+    /// Send a signal by name (`USR1`: the mock writes its dump).
+    pub fn signal(&self, name: &str) {
+        let _ = Command::new("kill")
+            .args([&format!("-{name}"), &self.child.id().to_string()])
+            .stderr(Stdio::null())
+            .status();
+    }
+
     /// SIGTERM, and SIGKILL if it has not ended within 10 s.
     pub fn stop(&mut self) {
         if let Ok(Some(_)) = self.child.try_wait() {

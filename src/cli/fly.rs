@@ -1,0 +1,271 @@
+//! `sortie fly DIR --fleet FLEET.toml [--start-at UTC|now] [--time-scale K] [--dry-run] [--yes]`:
+//! start every vehicle of the fleet at its sortie's planned take-off and watch the fleet to the
+//! last landing.
+//!
+//! The schedule comes first (`--dry-run` stops there). Nothing is armed without `--yes` or a
+//! typed `yes` on a terminal. Every mission then passes the checks `sortie validate` runs, and
+//! every vehicle the pre-takeoff checks of `sortie upload` (where it stands, what it can fly)
+//! and a read-back showing it holds the mission of DIR; a read-back again just before its
+//! take-off; then it is armed and its mission started. A vehicle that refuses is named with the
+//! autopilot's reason, and the others go on.
+
+use super::fleet_view::{self, Alerts, Clock, Seen};
+use super::link_args::{LinkArgs, runtime};
+use super::{Failure, Outcome, utc};
+use anyhow::anyhow;
+use sortie::flight::FlightOptions;
+use sortie::flight::endurance;
+use sortie::link::fleet::Checks;
+use sortie::link::flying::{self, Phase, Sortie};
+use sortie::units::Metres;
+use std::io::{BufRead, IsTerminal, Write};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The plan's output directory (`sortie plan --out DIR`).
+    dir: PathBuf,
+    /// The fleet file (TOML): which vehicle flies which sortie, and where it is.
+    #[arg(long, value_name = "FLEET.toml")]
+    fleet: PathBuf,
+    /// Plan hour 0 in UTC: now, now+SECONDS, YYYY-MM-DDTHH:MM[:SS]Z, or HH:MM[:SS] (the next).
+    #[arg(long, default_value = "now", value_name = "UTC")]
+    start_at: String,
+    /// Plan hours per wall-clock hour (simulated vehicles flying at the same scale).
+    #[arg(long, default_value_t = 1.0, value_name = "K")]
+    time_scale: f64,
+    /// Print the schedule and stop.
+    #[arg(long)]
+    dry_run: bool,
+    /// Arm and start without asking.
+    #[arg(long)]
+    yes: bool,
+    /// Hold one vehicle's take-off back by MIN plan minutes: ID=MIN (repeatable).
+    #[arg(long = "delay", value_name = "ID=MIN")]
+    delays: Vec<String>,
+    /// While flying, one JSON line per vehicle per second on stdout instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Alert when a vehicle is later than its plan by more than this, in plan minutes.
+    #[arg(long, default_value_t = 5.0, value_name = "MIN")]
+    behind_min: f64,
+    /// Alert when a vehicle's heartbeat has not come for this long, in seconds.
+    #[arg(long, default_value_t = 5.0, value_name = "S")]
+    silent_s: f64,
+    /// Where the flight logs go (default DIR/flown).
+    #[arg(long, value_name = "DIR")]
+    log_dir: Option<PathBuf>,
+    /// How far from its mission's take-off a vehicle may stand, in metres.
+    #[arg(long, default_value_t = 500.0, value_name = "M")]
+    home_tolerance_m: f64,
+    #[command(flatten)]
+    link: LinkArgs,
+}
+
+pub fn scale(k: f64) -> Result<f64, Failure> {
+    if k.is_finite() && k > 0.0 && k <= 100_000.0 {
+        Ok(k)
+    } else {
+        Err(Failure::input(anyhow!(
+            "--time-scale {k}: it must be above 0 and at most 100000"
+        )))
+    }
+}
+
+pub fn run(args: Args) -> Outcome {
+    let k = scale(args.time_scale)?;
+    let now = utc::now_unix();
+    let start = utc::parse_start(&args.start_at, now)
+        .map_err(|e| Failure::input(anyhow!("--start-at {e}")))?;
+    let mut fleet = fleet_view::load(&args.dir, &args.fleet)?;
+    for d in &args.delays {
+        let (id, min) = d
+            .split_once('=')
+            .ok_or_else(|| Failure::input(anyhow!("--delay `{d}`: expected ID=MINUTES")))?;
+        let min: f64 = min
+            .parse()
+            .ok()
+            .filter(|m: &f64| m.is_finite() && (0.0..=10_080.0).contains(m))
+            .ok_or_else(|| Failure::input(anyhow!("--delay `{d}`: minutes within 0..=10080")))?;
+        let e = fleet
+            .entries
+            .iter_mut()
+            .find(|e| e.id == id)
+            .ok_or_else(|| {
+                Failure::input(anyhow!(
+                    "--delay `{d}`: no vehicle `{id}` in the fleet file"
+                ))
+            })?;
+        e.delay_h = min / 60.0;
+    }
+    let mut opts = args.link.options(false).map_err(Failure::input)?;
+    sortie::limits::EARTH_DISTANCE_M
+        .check(args.home_tolerance_m, "it")
+        .map_err(|m| Failure::input(anyhow!("--home-tolerance-m {m}")))?;
+    opts.checks = Checks {
+        enforce: true,
+        home_tolerance: Metres(args.home_tolerance_m),
+    };
+    let clock = Clock {
+        start_unix: start,
+        scale: k,
+    };
+    // With --json, stdout carries the JSON lines only.
+    let schedule = fleet_view::schedule(&fleet, &clock);
+    if args.json {
+        eprint!("{schedule}");
+    } else {
+        print!("{schedule}");
+    }
+    if args.dry_run {
+        return Ok(());
+    }
+    // The checks of `sortie validate`, on the files as they are now: a failing mission flies
+    // nowhere.
+    let missions: Vec<_> = fleet
+        .entries
+        .iter()
+        .map(|e| (e.id.clone(), e.mission.clone()))
+        .collect();
+    let report = endurance::check_plan(&fleet.plan, &missions, &FlightOptions::default());
+    if !report.passes() {
+        return Err(Failure::work(anyhow!(
+            "missions fail their pre-takeoff checks; nothing was armed:\n{}",
+            report.table(false)
+        )));
+    }
+    confirm(args.yes, fleet.entries.len())?;
+    let sorties: Vec<Sortie> = fleet
+        .entries
+        .iter()
+        .map(|e| Sortie {
+            id: e.id.clone(),
+            url: e.url.clone(),
+            sysid: Some(e.sysid),
+            mission: e.mission.clone(),
+            turn_radius: e.turn_radius,
+            takeoff_at: Some(clock.instant_at(e.takeoff_h())),
+        })
+        .collect();
+    let log_dir = args
+        .log_dir
+        .clone()
+        .unwrap_or_else(|| args.dir.join("flown"));
+    let alerts = Alerts {
+        behind_min: args.behind_min,
+        silent_s: args.silent_s,
+    };
+    let statuses = drive(&fleet, sorties, opts, &clock, &alerts, args.json)?;
+    let table = fleet_view::finish(&fleet, &statuses, &clock, &log_dir)?;
+    eprint!("{table}");
+    let bad: Vec<String> = fleet
+        .entries
+        .iter()
+        .zip(&statuses)
+        .filter(|(_, s)| !matches!(s.phase, Phase::Landed))
+        .map(|(e, s)| format!("{}: {}", e.id, s.phase.reason().unwrap_or(s.phase.name())))
+        .collect();
+    if bad.is_empty() {
+        Ok(())
+    } else {
+        Err(Failure::work(anyhow!(
+            "{} of {} vehicles did not fly their sortie:\n  {}",
+            bad.len(),
+            statuses.len(),
+            bad.join("\n  ")
+        )))
+    }
+}
+
+fn confirm(yes: bool, n: usize) -> Result<(), Failure> {
+    if yes {
+        return Ok(());
+    }
+    if !std::io::stdin().is_terminal() {
+        return Err(Failure::input(anyhow!(
+            "nothing was armed: standard input is not a terminal; pass --yes to arm and start {n} vehicles on this schedule"
+        )));
+    }
+    eprint!("Arm and start {n} vehicles on this schedule? Type yes: ");
+    let _ = std::io::stderr().flush();
+    let mut line = String::new();
+    std::io::stdin()
+        .lock()
+        .read_line(&mut line)
+        .map_err(|e| Failure::work(anyhow!("reading the answer: {e}")))?;
+    if line.trim() == "yes" {
+        Ok(())
+    } else {
+        Err(Failure::work(anyhow!("not confirmed: nothing was armed")))
+    }
+}
+
+/// Run the vehicles' tasks, drawing the fleet once a second, until every task has ended (or
+/// Ctrl-C). The statuses at the end.
+pub fn drive(
+    fleet: &fleet_view::Fleet,
+    sorties: Vec<Sortie>,
+    opts: sortie::link::fleet::Options,
+    clock: &Clock,
+    alerts: &Alerts,
+    json: bool,
+) -> Result<Vec<flying::Status>, Failure> {
+    let rt = runtime().map_err(Failure::work)?;
+    let board = flying::board(&sorties);
+    let stop = Arc::new(AtomicBool::new(false));
+    let table = !json;
+    rt.block_on(async {
+        let tasks = tokio::spawn(flying::fly_all(
+            sorties,
+            opts,
+            Arc::clone(&board),
+            Arc::clone(&stop),
+        ));
+        let mut seen = Seen::default();
+        let mut tick = tokio::time::interval(Duration::from_secs(1));
+        let mut n = 0u64;
+        let ctrl_c = tokio::signal::ctrl_c();
+        tokio::pin!(ctrl_c);
+        loop {
+            tokio::select! {
+                _ = tick.tick() => {}
+                _ = &mut ctrl_c => {
+                    eprintln!("stopping: the vehicles fly on; sortie no longer watches them");
+                    stop.store(true, Ordering::Relaxed);
+                }
+            }
+            let snapshot = board.lock().unwrap_or_else(|e| e.into_inner()).clone();
+            for c in seen.changes(fleet, &snapshot) {
+                eprintln!("{c}");
+            }
+            let rows = fleet_view::rows(fleet, &snapshot, clock, alerts, &mut seen);
+            if table {
+                if n.is_multiple_of(10) || rows.iter().any(|r| !r.alerts.is_empty()) {
+                    println!("plan {:.2} h\n{}", clock.now_h(), fleet_view::header());
+                    for r in &rows {
+                        println!("{}", r.line);
+                    }
+                }
+            } else {
+                for r in &rows {
+                    println!("{}", r.json);
+                }
+            }
+            n += 1;
+            if tasks.is_finished()
+                || stop.load(Ordering::Relaxed) && snapshot.iter().all(|s| s.phase.ended())
+            {
+                break;
+            }
+            if stop.load(Ordering::Relaxed) {
+                break;
+            }
+        }
+        let _ = tasks.await;
+    });
+    let out = board.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    Ok(out)
+}

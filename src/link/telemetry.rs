@@ -1,0 +1,270 @@
+//! What one vehicle reports in flight, kept from its messages: the heartbeat (armed, mode), the
+//! current item (MISSION_CURRENT), the items it starts (STATUSTEXT "Mission: N ..." and changes
+//! of MISSION_CURRENT: ArduPlane coalesces MISSION_ITEM_REACHED and misses items, these two miss
+//! none), its position (GLOBAL_POSITION_INT) and its warnings. Pure: time is passed in.
+
+use super::Autopilot;
+use crate::units::{LatLon, Metres};
+use mavlink::MavHeader;
+use mavlink::dialects::common::{MavAutopilot, MavMessage, MavModeFlag, MavSeverity, MavType};
+use std::time::Instant;
+
+/// Texts kept (the newest).
+const TEXTS: usize = 20;
+
+#[derive(Debug, Clone)]
+pub struct Telemetry {
+    system: u8,
+    pub autopilot: Option<Autopilot>,
+    pub last_heartbeat: Option<Instant>,
+    pub armed: bool,
+    pub custom_mode: u32,
+    /// When it was first seen armed, and when it was next seen disarmed after that.
+    pub armed_at: Option<Instant>,
+    pub disarmed_at: Option<Instant>,
+    /// MISSION_CURRENT: the nav item being flown, the mission's size (without ArduPilot's home),
+    /// and the mission's id where the autopilot sets one.
+    pub current: Option<u16>,
+    pub total: Option<u16>,
+    pub mission_id: Option<u32>,
+    pub mission_complete: bool,
+    pub position: Option<(LatLon, Metres)>,
+    /// Ground track flown while armed, metres (summed from the positions).
+    pub flown_m: f64,
+    /// Items in the order the vehicle started them, with when.
+    pub items: Vec<(u16, Instant)>,
+    /// MISSION_ITEM_REACHED as received (coalesced by ArduPilot: not every item).
+    pub reached: Vec<(u16, Instant)>,
+    /// Warnings and worse, the newest last.
+    pub texts: Vec<(Instant, String)>,
+}
+
+impl Telemetry {
+    pub fn new(system: u8) -> Self {
+        Telemetry {
+            system,
+            autopilot: None,
+            last_heartbeat: None,
+            armed: false,
+            custom_mode: 0,
+            armed_at: None,
+            disarmed_at: None,
+            current: None,
+            total: None,
+            mission_id: None,
+            mission_complete: false,
+            position: None,
+            flown_m: 0.0,
+            items: Vec::new(),
+            reached: Vec::new(),
+            texts: Vec::new(),
+        }
+    }
+
+    /// The flight mode's name as the autopilot calls it.
+    pub fn mode(&self) -> String {
+        match self.autopilot {
+            Some(Autopilot::ArduPilot) => arduplane_mode(self.custom_mode),
+            Some(Autopilot::Px4) => px4_mode(self.custom_mode),
+            _ => format!("{}", self.custom_mode),
+        }
+    }
+
+    /// Flown and back on the ground: armed once, disarmed since.
+    pub fn landed(&self) -> bool {
+        self.disarmed_at.is_some()
+    }
+
+    fn started(&mut self, seq: u16, now: Instant) {
+        // A repeat of one of the last few (MISSION_CURRENT after "Mission: N", or a
+        // streamed MISSION_CURRENT after the DO items that followed its nav item) is not new.
+        if !self.items.iter().rev().take(4).any(|(s, _)| *s == seq) {
+            self.items.push((seq, now));
+        }
+    }
+
+    pub fn on_message(&mut self, now: Instant, header: &MavHeader, msg: &MavMessage) {
+        if header.system_id != u32::from(self.system) {
+            return;
+        }
+        match msg {
+            MavMessage::HEARTBEAT(hb)
+                if hb.mavtype != MavType::MAV_TYPE_GCS
+                    && hb.autopilot != MavAutopilot::MAV_AUTOPILOT_INVALID =>
+            {
+                self.autopilot = Some(Autopilot::from_heartbeat(hb.autopilot));
+                self.last_heartbeat = Some(now);
+                self.custom_mode = hb.custom_mode;
+                let armed = hb
+                    .base_mode
+                    .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
+                if armed && self.armed_at.is_none() {
+                    self.armed_at = Some(now);
+                }
+                if !armed && self.armed && self.armed_at.is_some() {
+                    self.disarmed_at = Some(now);
+                }
+                self.armed = armed;
+            }
+            MavMessage::MISSION_CURRENT(mc) => {
+                if self.current != Some(mc.seq) && self.armed_at.is_some() {
+                    self.started(mc.seq, now);
+                }
+                self.current = Some(mc.seq);
+                if mc.total != 0 {
+                    self.total = Some(mc.total);
+                }
+                if mc.mission_id != 0 {
+                    self.mission_id = Some(mc.mission_id);
+                }
+                self.mission_complete = mc.mission_state
+                    == mavlink::dialects::common::MissionState::MISSION_STATE_COMPLETE;
+            }
+            MavMessage::MISSION_ITEM_REACHED(r) => self.reached.push((r.seq, now)),
+            MavMessage::GLOBAL_POSITION_INT(p) => {
+                let at = LatLon::new(f64::from(p.lat) / 1e7, f64::from(p.lon) / 1e7);
+                if let Some((before, _)) = self.position
+                    && self.armed
+                {
+                    self.flown_m += crate::flight::vehicle::ground_distance(before, at).0;
+                }
+                self.position = Some((at, Metres(f64::from(p.alt) / 1000.0)));
+            }
+            MavMessage::STATUSTEXT(t) => {
+                let text = t.text.to_str().unwrap_or("").trim().to_owned();
+                if let Some(seq) = mission_item(&text) {
+                    self.started(seq, now);
+                } else if (t.severity as u32) <= MavSeverity::MAV_SEVERITY_WARNING as u32
+                    && !text.is_empty()
+                {
+                    self.texts.push((now, text));
+                    if self.texts.len() > TEXTS {
+                        self.texts.remove(0);
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+/// N of ArduPilot's "Mission: N NAME" (AP_Mission::start_command).
+pub fn mission_item(text: &str) -> Option<u16> {
+    let rest = text.strip_prefix("Mission: ")?;
+    rest.split_whitespace().next()?.parse().ok()
+}
+
+/// ArduPlane's flight modes (ArduPlane/mode.h, enum Mode::Number).
+fn arduplane_mode(m: u32) -> String {
+    let name = match m {
+        0 => "MANUAL",
+        1 => "CIRCLE",
+        2 => "STABILIZE",
+        3 => "TRAINING",
+        4 => "ACRO",
+        5 => "FBWA",
+        6 => "FBWB",
+        7 => "CRUISE",
+        8 => "AUTOTUNE",
+        10 => "AUTO",
+        11 => "RTL",
+        12 => "LOITER",
+        13 => "TAKEOFF",
+        14 => "AVOID_ADSB",
+        15 => "GUIDED",
+        _ => return format!("mode {m}"),
+    };
+    name.to_owned()
+}
+
+/// PX4's main mode (byte 2) and auto sub mode (byte 3) of px4_custom_mode.
+fn px4_mode(m: u32) -> String {
+    let main = (m >> 16) & 0xFF;
+    let sub = (m >> 24) & 0xFF;
+    let name = match (main, sub) {
+        (1, _) => "MANUAL",
+        (2, _) => "ALTCTL",
+        (3, _) => "POSCTL",
+        (4, 2) => "TAKEOFF",
+        (4, 3) => "LOITER",
+        (4, 4) => "MISSION",
+        (4, 5) => "RTL",
+        (4, 6) => "LAND",
+        (4, _) => "AUTO",
+        (5, _) => "ACRO",
+        (6, _) => "OFFBOARD",
+        (7, _) => "STABILIZED",
+        _ => return format!("mode {m:#x}"),
+    };
+    name.to_owned()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mavlink::dialects::common::{HEARTBEAT_DATA, MISSION_CURRENT_DATA, STATUSTEXT_DATA};
+
+    fn h(system: u32) -> MavHeader {
+        MavHeader {
+            system_id: system,
+            component_id: 1,
+            sequence: 0,
+        }
+    }
+
+    fn hb(armed: bool) -> MavMessage {
+        MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            custom_mode: 10,
+            mavtype: MavType::MAV_TYPE_FIXED_WING,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+            base_mode: if armed {
+                MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED
+            } else {
+                MavModeFlag::empty()
+            },
+            ..Default::default()
+        })
+    }
+
+    fn text(s: &str) -> MavMessage {
+        MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+            severity: MavSeverity::MAV_SEVERITY_INFO,
+            text: s.into(),
+            ..Default::default()
+        })
+    }
+
+    fn current(seq: u16) -> MavMessage {
+        MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+            seq,
+            total: 9,
+            ..Default::default()
+        })
+    }
+
+    #[test]
+    fn items_come_in_order_from_texts_and_mission_current_without_repeats() {
+        let mut t = Telemetry::new(3);
+        let now = Instant::now();
+        t.on_message(now, &h(3), &hb(true));
+        for m in [
+            current(1),
+            text("Mission: 1 Takeoff"),
+            text("Mission: 2 ChangeSpeed"),
+            current(1), // streamed again after the DO item
+            current(3), // its text lost
+            current(3),
+            text("Mission: 4 WP"),
+            current(4),
+        ] {
+            t.on_message(now, &h(3), &m);
+        }
+        // Another vehicle's traffic never counts.
+        t.on_message(now, &h(4), &text("Mission: 7 WP"));
+        let seqs: Vec<u16> = t.items.iter().map(|(s, _)| *s).collect();
+        assert_eq!(seqs, vec![1, 2, 3, 4]);
+        assert_eq!(t.mode(), "AUTO");
+        t.on_message(now, &h(3), &hb(false));
+        assert!(t.landed());
+    }
+}

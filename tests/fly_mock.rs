@@ -1,0 +1,375 @@
+//! End-to-end: `sortie fly` against the Python mock autopilots flying the paper plan over
+//! loopback UDP at a high time scale. What is checked comes from the mocks' own records (when
+//! each flight started, what it held, what it was asked) and from `--json`'s lines, against
+//! the plan: starts on the planned hour within a tolerance of one wall-clock second (so K plan
+//! seconds at K times), every item reported in order, a relay held back flagged out of range,
+//! a refused arm named with the autopilot's reason while the others fly, and nothing armed
+//! without --yes.
+
+mod link_common;
+
+use link_common::{Proc, free_port, planned, root, setup, sortie};
+use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavCmd};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// Starts may miss their planned wall-clock instant by this much (read-back, arm and start
+/// round trips on a loaded machine); the tolerance in plan time is K times that.
+const WALL_TOLERANCE_S: f64 = 1.0;
+
+struct Vehicle {
+    id: String,
+    proc: Proc,
+    dump: PathBuf,
+}
+
+fn haversine_m(a: (f64, f64), b: (f64, f64)) -> f64 {
+    let (la, lb) = (a.0.to_radians(), b.0.to_radians());
+    let h = ((lb - la) / 2.0).sin().powi(2)
+        + la.cos() * lb.cos() * ((b.1 - a.1).to_radians() / 2.0).sin().powi(2);
+    2.0 * 6_371_008.8 * h.sqrt().asin()
+}
+
+/// A mock for sortie `id` of the plan in `dir`, standing at its home with the airframe's
+/// limits, flying at `scale` times; its climb rate puts it at altitude at the plan's climb-out
+/// point (the first waypoint). Returns the vehicle and its fleet-file entry.
+fn start_vehicle(
+    dir: &Path,
+    plan: &Value,
+    id: &str,
+    sysid: u8,
+    scale: f64,
+    tmp: &Path,
+    extra: &[&str],
+) -> (Vehicle, String) {
+    let s = plan["sorties"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["id"] == id)
+        .unwrap();
+    let af = plan["scenario"]["airframes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|a| a["name"] == s["airframe_type"])
+        .unwrap();
+    let v = af["speed"].as_f64().unwrap() / 3.6;
+    let text = std::fs::read_to_string(dir.join(format!("{id}.waypoints"))).unwrap();
+    let items: Vec<MISSION_ITEM_INT_DATA> = sortie::formats::wpl::parse(&text).unwrap();
+    let ll = |i: &MISSION_ITEM_INT_DATA| (f64::from(i.x) / 1e7, f64::from(i.y) / 1e7);
+    let home = &items[0];
+    let first = items[2..]
+        .iter()
+        .find(|i| i.command == MavCmd::MAV_CMD_NAV_WAYPOINT)
+        .unwrap();
+    let alt = f64::from(items[1].z);
+    let d = haversine_m(ll(home), ll(first));
+    let climb = v * alt / d.hypot(alt);
+    let port = free_port();
+    let dump = tmp.join(format!("{id}.json"));
+    let ready = tmp.join(format!("{id}.ready"));
+    let mut args: Vec<OsString> = vec![root().join("sitl/mock_autopilot.py").into()];
+    let own = [
+        "--sysid".to_owned(),
+        sysid.to_string(),
+        "--link".into(),
+        format!("udpout:127.0.0.1:{port}"),
+        format!("--home={:.7},{:.7},{}", ll(home).0, ll(home).1, home.z),
+        "--fly".into(),
+        "--time-scale".into(),
+        scale.to_string(),
+        "--position-hz".into(),
+        "0.05".into(),
+        "--max-flight-s".into(),
+        "86400".into(),
+        "--climb-rate-ms".into(),
+        format!("{climb:.2}"),
+        "--turn-radius-m".into(),
+        af["turn_radius"].as_f64().unwrap().to_string(),
+        "--param".into(),
+        format!("AIRSPEED_CRUISE={}", v.ceil()),
+        "--param".into(),
+        format!("AIRSPEED_MAX={}", (v * 1.1).ceil()),
+        "--param".into(),
+        "ROLL_LIMIT_DEG=85".into(),
+        "--dump".into(),
+        dump.display().to_string(),
+        "--ready-file".into(),
+        ready.display().to_string(),
+    ];
+    args.extend(own.iter().map(OsString::from));
+    args.extend(extra.iter().map(OsString::from));
+    let proc = Proc::start(&args, &ready);
+    let entry = format!(
+        "[[vehicle]]\nid = \"{id}\"\nconnect = \"udpin:127.0.0.1:{port}\"\nsysid = {sysid}\n\n"
+    );
+    (
+        Vehicle {
+            id: id.to_owned(),
+            proc,
+            dump,
+        },
+        entry,
+    )
+}
+
+fn stop(v: &mut Vehicle) -> Value {
+    v.proc.stop();
+    serde_json::from_str(&std::fs::read_to_string(&v.dump).expect("dump")).expect("dump json")
+}
+
+/// `sortie ARGS` with its output in files (a pipe would fill with the JSON lines and stall it),
+/// killed after `limit`: exit code, stdout, stderr.
+fn sortie_to_files(args: &[&str], limit: Duration, tmp: &Path) -> (i32, String, String) {
+    let (out, err) = (tmp.join("fly.stdout"), tmp.join("fly.stderr"));
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_sortie"))
+        .args(args)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::fs::File::create(&out).unwrap())
+        .stderr(std::fs::File::create(&err).unwrap())
+        .spawn()
+        .expect("run sortie");
+    let t0 = std::time::Instant::now();
+    let code = loop {
+        if let Ok(Some(status)) = child.try_wait() {
+            break status.code().unwrap_or(-1);
+        }
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!(
+                "sortie {args:?} ran longer than {limit:?}: {}",
+                std::fs::read_to_string(&err).unwrap_or_default()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let read = |p: &Path| std::fs::read_to_string(p).unwrap_or_default();
+    (code, read(&out), read(&err))
+}
+
+fn json_lines(stdout: &str) -> Vec<Value> {
+    stdout
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("not a JSON line ({e}): {l}")))
+        .collect()
+}
+
+/// Plan hour 0 in Unix seconds, from the lines' own clock.
+fn plan_start(lines: &[Value], scale: f64) -> f64 {
+    let l = &lines[0];
+    l["unix"].as_f64().unwrap() - l["t_h"].as_f64().unwrap() * 3600.0 / scale
+}
+
+#[test]
+fn the_paper_plan_flies_on_time_and_a_late_relay_is_flagged() {
+    setup();
+    const K: f64 = 800.0;
+    let (tmp, _) = planned("paper.toml");
+    let dir = tmp.path().join("plan");
+    let plan: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    let ids = [
+        "P01-FY-1-2-S2",
+        "P06-FY-2-1-R1",
+        "P01-FY-1-1-S1",
+        "P01-FY-2-1-R1",
+    ];
+    let mut fleet = String::new();
+    let mut vehicles = Vec::new();
+    for (i, id) in ids.iter().enumerate() {
+        let (v, entry) = start_vehicle(&dir, &plan, id, 21 + i as u8, K, tmp.path(), &[]);
+        fleet.push_str(&entry);
+        vehicles.push(v);
+    }
+    let fleet_path = tmp.path().join("fleet.toml");
+    std::fs::write(&fleet_path, &fleet).unwrap();
+    let (d, f) = (dir.to_str().unwrap(), fleet_path.to_str().unwrap());
+    let up = sortie(
+        &["upload", d, "--fleet", f, "--verify"],
+        Duration::from_secs(60),
+    );
+    assert_eq!(up.code, 0, "{}{}", up.stdout, up.stderr);
+
+    // The relay of P01-FY-1-1-S1 held back 90 plan minutes: its cover starts at 5.01 h and it
+    // takes off at 5.84 h, standing at its base while S1 is far out.
+    const LATE: &str = "P01-FY-2-1-R1";
+    let (code, stdout, stderr) = sortie_to_files(
+        &[
+            "fly",
+            d,
+            "--fleet",
+            f,
+            "--time-scale",
+            "800",
+            "--start-at",
+            "now+4",
+            "--yes",
+            "--json",
+            "--delay",
+            "P01-FY-2-1-R1=90",
+        ],
+        Duration::from_secs(240),
+        tmp.path(),
+    );
+    assert_eq!(code, 0, "{stderr}");
+    let lines = json_lines(&stdout);
+    let start = plan_start(&lines, K);
+    let dumps: BTreeMap<String, Value> = vehicles
+        .iter_mut()
+        .map(|v| (v.id.clone(), stop(v)))
+        .collect();
+
+    for id in ids {
+        let s = plan["sorties"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["id"] == id)
+            .unwrap();
+        let delay_h = if id == LATE { 1.5 } else { 0.0 };
+        let planned_unix = start + (s["takeoff_h"].as_f64().unwrap() + delay_h) * 3600.0 / K;
+        let started = dumps[id]["flight_starts_unix"].as_array().unwrap();
+        assert_eq!(started.len(), 1, "{id}: {started:?}");
+        let off = started[0].as_f64().unwrap() - planned_unix;
+        assert!(
+            off.abs() <= WALL_TOLERANCE_S,
+            "{id} started {:.1} plan minutes off its take-off (tolerance {:.1})",
+            off * K / 60.0,
+            WALL_TOLERANCE_S * K / 60.0
+        );
+        // Every item, in order, as the watch saw them started: what the vehicle flew.
+        let seen: Vec<u64> = lines
+            .iter()
+            .filter(|l| l["vehicle"] == id)
+            .flat_map(|l| {
+                l["started"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_u64().unwrap())
+            })
+            .collect();
+        let n = dumps[id]["mission"].as_array().unwrap().len() as u64;
+        assert_eq!(seen, (1..n).collect::<Vec<_>>(), "{id}");
+        let flight = &dumps[id]["flight"];
+        assert_eq!(flight["finished"], true, "{id}: {flight}");
+        // The mock coalesced MISSION_ITEM_REACHED, as ArduPlane does: the watch did not rely on it.
+        let reported = flight["reported_reached"].as_array().unwrap().len();
+        let reached = flight["reached"].as_array().unwrap().len();
+        assert!(reported < reached, "{id}: {reported} of {reached} reported");
+        assert!(dir.join("flown").join(format!("{id}.csv")).is_file());
+    }
+
+    let alerts = |id: &str, what: &str| -> Vec<f64> {
+        lines
+            .iter()
+            .filter(|l| {
+                l["vehicle"] == id
+                    && l["alerts"]
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .any(|a| a.as_str().unwrap().starts_with(what))
+            })
+            .map(|l| l["t_h"].as_f64().unwrap())
+            .collect()
+    };
+    let late = alerts(LATE, "relay out of range");
+    assert!(
+        late.iter().any(|t| (5.01..5.8).contains(t)),
+        "the late relay was never flagged while it stood at its base: {late:?}"
+    );
+    let on_time = alerts("P06-FY-2-1-R1", "relay out of range");
+    assert!(
+        on_time.is_empty(),
+        "the relay on time was flagged at {on_time:?}"
+    );
+}
+
+#[test]
+fn a_refused_arm_is_named_and_the_others_fly_and_nothing_arms_without_yes() {
+    setup();
+    const K: f64 = 2000.0;
+    let (tmp, _) = planned("paper.toml");
+    let dir = tmp.path().join("plan");
+    let plan: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    let (mut s2, e1) = start_vehicle(&dir, &plan, "P01-FY-1-2-S2", 31, K, tmp.path(), &[]);
+    let (mut r1, e2) = start_vehicle(
+        &dir,
+        &plan,
+        "P06-FY-2-1-R1",
+        32,
+        K,
+        tmp.path(),
+        &["--refuse-arm", "Throttle below failsafe"],
+    );
+    let fleet_path = tmp.path().join("fleet.toml");
+    std::fs::write(&fleet_path, format!("{e1}{e2}")).unwrap();
+    let (d, f) = (dir.to_str().unwrap(), fleet_path.to_str().unwrap());
+    let up = sortie(
+        &["upload", d, "--fleet", f, "--verify"],
+        Duration::from_secs(60),
+    );
+    assert_eq!(up.code, 0, "{}{}", up.stdout, up.stderr);
+
+    // Without --yes, and no terminal to ask on: nothing is armed.
+    let no = sortie(
+        &["fly", d, "--fleet", f, "--time-scale", "2000"],
+        Duration::from_secs(30),
+    );
+    assert_eq!(no.code, 2, "{}", no.stderr);
+    assert!(no.stderr.contains("nothing was armed"), "{}", no.stderr);
+    for v in [&s2, &r1] {
+        v.proc.signal("USR1");
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    for v in [&s2, &r1] {
+        let dump: Value = serde_json::from_str(&std::fs::read_to_string(&v.dump).unwrap()).unwrap();
+        assert_eq!(dump["arm_requests"], 0, "{}", v.id);
+    }
+
+    let (code, stdout, stderr) = sortie_to_files(
+        &[
+            "fly",
+            d,
+            "--fleet",
+            f,
+            "--time-scale",
+            "2000",
+            "--start-at",
+            "now+3",
+            "--yes",
+            "--json",
+        ],
+        Duration::from_secs(120),
+        tmp.path(),
+    );
+    assert_eq!(code, 1, "{stderr}");
+    assert!(
+        stderr.contains("P06-FY-2-1-R1") && stderr.contains("PreArm: Throttle below failsafe"),
+        "{stderr}"
+    );
+    let lines = json_lines(&stdout);
+    let refused = lines
+        .iter()
+        .find(|l| l["vehicle"] == "P06-FY-2-1-R1" && l["phase"] == "REFUSED")
+        .expect("a REFUSED line");
+    assert!(
+        refused["reason"]
+            .as_str()
+            .unwrap()
+            .contains("PreArm: Throttle below failsafe")
+    );
+    let s2_dump = stop(&mut s2);
+    let r1_dump = stop(&mut r1);
+    assert_eq!(s2_dump["flight"]["finished"], true, "{}", s2_dump["flight"]);
+    assert_eq!(r1_dump["armed"], false);
+    assert!(r1_dump["arm_requests"].as_u64().unwrap() >= 1);
+    assert!(r1_dump["flight_starts_unix"].as_array().unwrap().is_empty());
+}
