@@ -373,3 +373,88 @@ fn a_refused_arm_is_named_and_the_others_fly_and_nothing_arms_without_yes() {
     assert!(r1_dump["arm_requests"].as_u64().unwrap() >= 1);
     assert!(r1_dump["flight_starts_unix"].as_array().unwrap().is_empty());
 }
+
+/// The README's fly commands as written, from the repository: plan the bundled scenario, start
+/// the simulated fleet flying at 600x, upload, fly, stop it. Only `cargo run --release --`
+/// becomes the built binary and `out/paper` a scratch directory.
+#[test]
+fn the_readme_fly_commands_work_as_written() {
+    setup();
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let commands = link_common::readme_commands(&readme);
+    let plan = commands
+        .iter()
+        .find(|c| c.contains("plan missions/paper.toml"))
+        .expect("the README plans the paper scenario");
+    let at = commands
+        .iter()
+        .position(|c| c.contains(" fly "))
+        .expect("the README flies the fleet");
+    // The block of the fly command: from its `sitl up` to its `sitl down`.
+    let first = commands[..at]
+        .iter()
+        .rposition(|c| c.contains("sitl up"))
+        .unwrap();
+    let last = at
+        + commands[at..]
+            .iter()
+            .position(|c| c.contains("sitl down"))
+            .unwrap();
+    let scratch = tempfile::tempdir().unwrap();
+    let out = scratch.path().join("paper");
+    let run = |command: &str, limit: Duration| -> (i32, String, String) {
+        let args: Vec<String> = command
+            .trim_start_matches("cargo run --release -- ")
+            .split_whitespace()
+            .map(|a| {
+                if a == "out/paper" {
+                    out.display().to_string()
+                } else {
+                    a.to_owned()
+                }
+            })
+            .collect();
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            sortie_in_root(&args, limit, scratch.path())
+        }));
+        match r {
+            Ok(r) => r,
+            Err(e) => {
+                sitl_down();
+                std::panic::resume_unwind(e)
+            }
+        }
+    };
+    let (code, _, err) = run(plan, Duration::from_secs(60));
+    assert_eq!(code, 0, "{err}");
+    for c in &commands[first..=last] {
+        let (code, stdout, stderr) = run(c, Duration::from_secs(240));
+        if code != 0 {
+            sitl_down();
+            panic!("`{c}` failed:\n{stdout}{stderr}");
+        }
+        if c.contains(" fly ") {
+            // Exit 0 says every vehicle landed; the summary, that S1 flew all its items.
+            assert!(stderr.contains("478/478"), "{stderr}");
+        }
+    }
+}
+
+fn sitl_down() {
+    let _ = std::process::Command::new(env!("CARGO_BIN_EXE_sortie"))
+        .args(["sitl", "down", "--fleet", "missions/paper-fleet.toml"])
+        .current_dir(root())
+        .output();
+}
+
+/// [`sortie_to_files`] run from the repository's root (the README's relative paths).
+fn sortie_in_root(args: &[&str], limit: Duration, tmp: &Path) -> (i32, String, String) {
+    let cwd = std::env::current_dir().unwrap();
+    assert_eq!(
+        cwd,
+        root(),
+        "cargo runs integration tests from the package root"
+    );
+    sortie_to_files(args, limit, tmp)
+}

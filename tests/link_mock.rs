@@ -996,22 +996,14 @@ fn the_readme_fly_commands_work_as_written() {
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("paper");
     let mut commands: Vec<String> = Vec::new();
-    let mut in_block = false;
-    for line in readme.lines() {
-        if line.starts_with("```sh") {
-            in_block = true;
-            continue;
+    for line in link_common::readme_commands(&readme) {
+        // The first upload block (the fly block after it is tests/fly_mock.rs's).
+        if commands.len() == 4 {
+            break;
         }
-        if line.starts_with("```") {
-            in_block = false;
-            continue;
-        }
-        let line = line.split('#').next().unwrap_or("").trim();
-        if in_block && line.starts_with("cargo run --release -- ") {
-            let wanted = ["plan missions/paper.toml", "sitl up", "upload", "sitl down"];
-            if wanted.iter().any(|w| line.contains(w)) {
-                commands.push(line.to_owned());
-            }
+        let wanted = ["plan missions/paper.toml", "sitl up", "upload", "sitl down"];
+        if wanted.iter().any(|w| line.contains(w)) {
+            commands.push(line);
         }
     }
     assert_eq!(

@@ -220,6 +220,8 @@ pub struct Alerts {
 pub struct Row {
     pub json: serde_json::Value,
     pub line: String,
+    /// The line's columns, as [`COLUMNS`] names them.
+    pub cells: Vec<String>,
     pub alerts: Vec<String>,
 }
 
@@ -371,43 +373,55 @@ pub fn rows(
         let relay_s = relay.as_ref().map_or("-".to_owned(), |(served, d, r)| {
             format!("{} {}/{} km", served, fmt(*d, 1), fmt(*r, 0))
         });
-        let line = format!(
-            "{:14} {:5} {:12} {:7} {:5} {:>9} {:>8} {:>8} {:26} {:>5}  {}",
-            e.id,
-            role(e.sortie.role),
-            s.phase.name(),
+        let cells = vec![
+            e.id.clone(),
+            role(e.sortie.role).to_owned(),
+            s.phase.name().to_owned(),
             mode,
-            if t.armed { "ARMED" } else { "-" },
+            if t.armed { "ARMED" } else { "-" }.to_owned(),
             item,
             fmt(dist_next.map(|d| d.0), 1),
             fmt(behind, 1),
             relay_s,
             fmt(hb_age, 1),
-            warn.join("; ")
-        );
+            warn.join("; "),
+        ];
+        let line = columns(&cells);
         out.push(Row {
             json,
             line,
+            cells,
             alerts: warn,
         });
     }
     out
 }
 
-pub fn header() -> String {
+/// The columns of a row.
+pub const COLUMNS: [&str; 11] = [
+    "vehicle",
+    "role",
+    "phase",
+    "mode",
+    "armed",
+    "item",
+    "next km",
+    "late min",
+    "relay to served / range",
+    "hb s",
+    "alerts",
+];
+
+fn columns<S: AsRef<str>>(c: &[S]) -> String {
+    let c: Vec<&str> = c.iter().map(AsRef::as_ref).collect();
     format!(
-        "{:14} {:5} {:12} {:7} {:5} {:>9} {:>8} {:>8} {:26} {:>5}  alerts",
-        "vehicle",
-        "role",
-        "phase",
-        "mode",
-        "armed",
-        "item",
-        "next km",
-        "late min",
-        "relay to served / range",
-        "hb s"
+        "{:14} {:5} {:12} {:7} {:5} {:>9} {:>8} {:>8} {:26} {:>5}  {}",
+        c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10]
     )
+}
+
+pub fn header() -> String {
+    columns(&COLUMNS)
 }
 
 /// The flight log of each vehicle (`<dir>/<id>.csv`: every item it started, planned against

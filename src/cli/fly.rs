@@ -11,7 +11,7 @@
 
 use super::fleet_view::{self, Alerts, Clock, Seen};
 use super::link_args::{LinkArgs, runtime};
-use super::{Failure, Outcome, utc};
+use super::{Failure, Outcome, tui, utc};
 use anyhow::anyhow;
 use sortie::flight::FlightOptions;
 use sortie::flight::endurance;
@@ -216,7 +216,10 @@ pub fn drive(
     let rt = runtime().map_err(Failure::work)?;
     let board = flying::board(&sorties);
     let stop = Arc::new(AtomicBool::new(false));
-    let table = !json;
+    // The live view on a terminal; plain lines otherwise (a log, a pipe).
+    let live = !json && std::io::stdout().is_terminal();
+    let mut terminal = live.then(ratatui::init);
+    let mut log: Vec<String> = Vec::new();
     rt.block_on(async {
         let tasks = tokio::spawn(flying::fly_all(
             sorties,
@@ -238,34 +241,44 @@ pub fn drive(
                 }
             }
             let snapshot = board.lock().unwrap_or_else(|e| e.into_inner()).clone();
-            for c in seen.changes(fleet, &snapshot) {
-                eprintln!("{c}");
-            }
+            let changes = seen.changes(fleet, &snapshot);
             let rows = fleet_view::rows(fleet, &snapshot, clock, alerts, &mut seen);
-            if table {
-                if n.is_multiple_of(10) || rows.iter().any(|r| !r.alerts.is_empty()) {
+            if let Some(term) = terminal.as_mut() {
+                let stamp = format!("plan {:.2} h", clock.now_h());
+                log.extend(changes.into_iter().map(|c| format!("{stamp}  {c}")));
+                let title = format!("{stamp}, {}x", clock.scale);
+                if term.draw(|f| tui::draw(f, &title, &rows, &log)).is_err() || tui::quit_pressed()
+                {
+                    stop.store(true, Ordering::Relaxed);
+                }
+            } else {
+                for c in changes {
+                    eprintln!("{c}");
+                }
+                if json {
+                    for r in &rows {
+                        println!("{}", r.json);
+                    }
+                } else if n.is_multiple_of(10) || rows.iter().any(|r| !r.alerts.is_empty()) {
                     println!("plan {:.2} h\n{}", clock.now_h(), fleet_view::header());
                     for r in &rows {
                         println!("{}", r.line);
                     }
                 }
-            } else {
-                for r in &rows {
-                    println!("{}", r.json);
-                }
             }
             n += 1;
-            if tasks.is_finished()
-                || stop.load(Ordering::Relaxed) && snapshot.iter().all(|s| s.phase.ended())
-            {
-                break;
-            }
-            if stop.load(Ordering::Relaxed) {
+            if tasks.is_finished() || stop.load(Ordering::Relaxed) {
                 break;
             }
         }
         let _ = tasks.await;
     });
+    if terminal.take().is_some() {
+        ratatui::restore();
+        for line in &log {
+            eprintln!("{line}");
+        }
+    }
     let out = board.lock().unwrap_or_else(|e| e.into_inner()).clone();
     Ok(out)
 }

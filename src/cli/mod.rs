@@ -14,6 +14,7 @@ mod plan;
 mod scenario;
 mod sitl;
 mod tsp;
+mod tui;
 mod upload;
 mod utc;
 mod validate;

@@ -172,3 +172,36 @@ pub fn planned(scenario: &str) -> (tempfile::TempDir, Vec<(String, Vec<MISSION_I
         .collect();
     (dir, sorties)
 }
+
+/// The `cargo run --release -- ...` lines of README.md's `sh` blocks, in order, a line ending in
+/// `\\` joined with the next, comments dropped.
+pub fn readme_commands(readme: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut in_block = false;
+    let mut pending = String::new();
+    for line in readme.lines() {
+        if line.starts_with("```sh") {
+            in_block = true;
+            continue;
+        }
+        if line.starts_with("```") {
+            in_block = false;
+            continue;
+        }
+        if !in_block {
+            continue;
+        }
+        let line = line.split('#').next().unwrap_or("").trim();
+        if let Some(head) = line.strip_suffix('\\') {
+            pending.push_str(head);
+            pending.push(' ');
+            continue;
+        }
+        let full = format!("{pending}{line}");
+        pending.clear();
+        if full.starts_with("cargo run --release -- ") {
+            out.push(full);
+        }
+    }
+    out
+}
