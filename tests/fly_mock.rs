@@ -458,3 +458,60 @@ fn sortie_in_root(args: &[&str], limit: Duration, tmp: &Path) -> (i32, String, S
     );
     sortie_to_files(args, limit, tmp)
 }
+
+/// The schedule alone, and bad input refused before any socket opens (exit 2, the flag named).
+#[test]
+fn dry_run_prints_the_schedule_and_bad_flags_are_refused() {
+    let (tmp, _) = planned("paper.toml");
+    let dir = tmp.path().join("plan");
+    let fleet = root().join("missions/paper-fleet.toml");
+    let (d, f) = (dir.to_str().unwrap(), fleet.to_str().unwrap());
+    let t = Duration::from_secs(30);
+    let run = sortie(
+        &[
+            "fly",
+            d,
+            "--fleet",
+            f,
+            "--start-at",
+            "2026-12-22T06:00:00Z",
+            "--time-scale",
+            "2",
+            "--dry-run",
+        ],
+        t,
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    // P01-FY-1-1-S1 takes off at plan hour 4.0: two wall-clock hours after 06:00 at 2x.
+    let s1 = run
+        .stdout
+        .lines()
+        .find(|l| l.starts_with("P01-FY-1-1-S1"))
+        .unwrap();
+    assert!(
+        s1.contains("4.00 h") && s1.contains("2026-12-22 08:00:00"),
+        "{s1}"
+    );
+    assert!(
+        run.stdout.contains("holds P01-FY-1-1-S1 back by 4.0 h"),
+        "{}",
+        run.stdout
+    );
+    assert!(
+        run.stdout.contains("P06-FY-2-1-R2 has no vehicle"),
+        "{}",
+        run.stdout
+    );
+    for (flags, named) in [
+        (&["--time-scale", "0"][..], "--time-scale"),
+        (&["--start-at", "tomorrow"][..], "--start-at"),
+        (&["--delay", "NOPE=5"][..], "--delay"),
+        (&["--delay", "P01-FY-1-1-S1=-5"][..], "--delay"),
+    ] {
+        let mut args = vec!["fly", d, "--fleet", f, "--dry-run"];
+        args.extend_from_slice(flags);
+        let run = sortie(&args, t);
+        assert_eq!(run.code, 2, "{flags:?}: {}", run.stderr);
+        assert!(run.stderr.contains(named), "{flags:?}: {}", run.stderr);
+    }
+}
