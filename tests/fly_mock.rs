@@ -515,3 +515,61 @@ fn dry_run_prints_the_schedule_and_bad_flags_are_refused() {
         assert!(run.stderr.contains(named), "{flags:?}: {}", run.stderr);
     }
 }
+
+/// `watch` on a vehicle something else started (the mock takes off by itself once uploaded):
+/// it follows the flight to the landing, the items it reports in order, and writes the log.
+#[test]
+fn watch_follows_a_flight_it_did_not_start() {
+    setup();
+    const K: f64 = 4000.0;
+    let (tmp, _) = planned("paper.toml");
+    let dir = tmp.path().join("plan");
+    let plan: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    let (mut v, entry) = start_vehicle(
+        &dir,
+        &plan,
+        "P01-FY-1-2-S2",
+        41,
+        K,
+        tmp.path(),
+        &["--fly-on-upload"],
+    );
+    let fleet_path = tmp.path().join("fleet.toml");
+    std::fs::write(&fleet_path, entry).unwrap();
+    let (d, f) = (dir.to_str().unwrap(), fleet_path.to_str().unwrap());
+    let up = sortie(&["upload", d, "--fleet", f], Duration::from_secs(60));
+    assert_eq!(up.code, 0, "{}{}", up.stdout, up.stderr);
+    let (code, stdout, stderr) = sortie_to_files(
+        &["watch", d, "--fleet", f, "--time-scale", "4000", "--json"],
+        Duration::from_secs(60),
+        tmp.path(),
+    );
+    assert_eq!(code, 0, "{stderr}");
+    let lines = json_lines(&stdout);
+    assert_eq!(lines.last().unwrap()["phase"], "landed", "{stderr}");
+    let seen: Vec<u64> = lines
+        .iter()
+        .flat_map(|l| {
+            l["started"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_u64().unwrap())
+        })
+        .collect();
+    let dump = stop(&mut v);
+    let n = dump["mission"].as_array().unwrap().len() as u64;
+    // Joined in flight: the items from then on, in order, to the last.
+    assert!(seen.windows(2).all(|w| w[1] == w[0] + 1), "{seen:?}");
+    assert_eq!(seen.last(), Some(&(n - 1)));
+    assert!(
+        seen.len() as u64 > (n - 1) / 2,
+        "{} of {} items seen",
+        seen.len(),
+        n - 1
+    );
+    assert_eq!(dump["arm_requests"], 0, "watch commands nothing");
+    let log = std::fs::read_to_string(dir.join("flown/P01-FY-1-2-S2.csv")).unwrap();
+    assert_eq!(log.lines().count() as usize, seen.len() + 1, "{log}");
+}
