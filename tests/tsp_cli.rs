@@ -59,3 +59,27 @@ fn missing_file_exits_2() {
         .expect("runs");
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// The stop reason is said in words an operator reads, and as a fixed word in --json.
+#[test]
+fn the_stop_reason_is_plain_words() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/eil51.tsp");
+    let text = sortie()
+        .args(["tsp", file, "--seed", "3", "--iterations", "400"])
+        .output()
+        .expect("runs");
+    assert!(text.status.success());
+    let line = String::from_utf8_lossy(&text.stdout);
+    // 400 iterations are more than eil51 needs: the colony stops once 50 bring nothing shorter.
+    assert!(
+        line.contains("(stopped: no shorter tour in the last 50 iterations)"),
+        "{line}"
+    );
+    assert!(!line.contains("Degenerated"), "{line}");
+    let json = sortie()
+        .args(["tsp", file, "--json", "--seed", "3", "--iterations", "5"])
+        .output()
+        .expect("runs");
+    let v: serde_json::Value = serde_json::from_slice(&json.stdout).expect("JSON");
+    assert_eq!(v["stop"], "iteration-limit");
+}

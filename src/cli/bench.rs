@@ -34,7 +34,9 @@ struct TspArgs {
     /// Seeds per instance above --big-n nodes.
     #[arg(long, default_value_t = 1)]
     big_seeds: u64,
-    #[arg(long, default_value_t = 300)]
+    /// Instances with more nodes than this are "big": they run --big-seeds seeds instead of
+    /// --seeds.
+    #[arg(long, value_name = "NODES", default_value_t = 300)]
     big_n: usize,
     /// Also run the ablation: every variant, with and without local search, and the paper's
     /// own construction.
@@ -46,6 +48,8 @@ struct TspArgs {
     /// Only these instances (comma-separated names).
     #[arg(long, value_delimiter = ',')]
     only: Vec<String>,
+    /// Worker threads per run (a seeded run with an iteration limit gives the same tour
+    /// whatever the count; a time-limited run does more iterations with more).
     #[arg(long, default_value_t = 2)]
     threads: usize,
 }

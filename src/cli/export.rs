@@ -38,7 +38,8 @@ impl FlightArgs {
 pub struct Args {
     /// The plan (plan.json written by `sortie plan`).
     plan: PathBuf,
-    /// Directory to write into (created if missing).
+    /// Directory to write the flight files into: <sortie>.plan and <sortie>.waypoints per
+    /// sortie, plan.geojson and map.svg (created if missing).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
     #[command(flatten)]

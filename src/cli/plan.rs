@@ -38,9 +38,10 @@ pub enum ObjectiveArg {
 pub struct Args {
     /// The scenario (TOML).
     scenario: PathBuf,
-    /// Directory to write the plan into: created if missing; else empty, or holding a
-    /// previous plan (which the new one replaces).
-    #[arg(long)]
+    /// Directory to write the plan into: plan.json, report.md, map.svg, plan.geojson and, per
+    /// sortie, <sortie>.plan (QGroundControl) and <sortie>.waypoints (QGC WPL 110). Created if
+    /// missing; else empty, or holding a previous plan (which the new one replaces).
+    #[arg(long, value_name = "DIR")]
     out: PathBuf,
     /// Where a plan whose missions fail their checks is written for a look (default:
     /// OUT.rejected).

@@ -50,6 +50,8 @@ enum Sub {
     },
     /// Stop the vehicles `sitl up --detach` started for this fleet file.
     Down {
+        /// The fleet file given to `sitl up --detach` (its vehicles' pid and log files are
+        /// found from it).
         #[arg(long, value_name = "FLEET.toml")]
         fleet: PathBuf,
     },

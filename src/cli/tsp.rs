@@ -3,15 +3,19 @@
 use super::{Failure, Outcome};
 use anyhow::Context;
 use sortie::formats::tsplib;
-use sortie::plan::aco::{self, Budget, Construction, Params, Shape, Variant};
+use sortie::plan::aco::{self, Budget, Construction, Params, Shape, StopReason, Variant};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 pub enum VariantArg {
+    /// The paper's colony: Ant System trails with the fuzzy deposit of Table 3.
     PaperFuzzy,
+    /// Ant System trails with a fixed deposit Q.
     Plain,
+    /// MAX-MIN Ant System (bounded trails, restarts on stagnation).
     Mmas,
+    /// MAX-MIN trails with the paper's fuzzy deposit (the default).
     FuzzyMmas,
 }
 
@@ -51,15 +55,21 @@ pub struct Args {
 /// The engine's settings, shared with `sortie bench tsp`.
 #[derive(clap::Args, Clone)]
 pub struct EngineArgs {
+    /// Seed of the colony's random draws: the same seed, iteration limit and instance give the
+    /// same tour whatever --threads.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Stop after this many seconds (then the iteration limit is off unless given).
     #[arg(long)]
     pub time_limit: Option<f64>,
+    /// Stop after this many colony iterations (default 200; none with --time-limit). Without
+    /// --time-limit the search also ends once 50 iterations in a row find no shorter tour.
     #[arg(long)]
     pub iterations: Option<usize>,
+    /// Ants (tours built) per iteration (default 30).
     #[arg(long)]
     pub ants: Option<usize>,
+    /// Which colony updates the trails.
     #[arg(long, value_enum, default_value = "fuzzy-mmas")]
     pub variant: VariantArg,
     /// How ants build tours (default: focused).
@@ -197,14 +207,44 @@ pub fn run(args: Args) -> Outcome {
             "iterations": sol.iterations,
             "variant": Variant::from(args.engine.variant).name(),
             "seed": args.engine.seed,
-            "stop": format!("{:?}", sol.reason),
+            "stop": stop_key(sol.reason),
         });
         println!("{out}");
     } else {
         println!(
-            "{}: n = {}, length {} after {} iterations in {:.2} s ({:?})",
-            inst.name, inst.dimension, sol.cost, sol.iterations, run.seconds, sol.reason
+            "{}: n = {}, length {} after {} iterations in {:.2} s ({})",
+            inst.name,
+            inst.dimension,
+            sol.cost,
+            sol.iterations,
+            run.seconds,
+            stop_text(sol.reason, &args.engine.params()?)
         );
     }
     Ok(())
+}
+
+/// Why the search ended, for `--json`: a fixed word a script can match.
+pub fn stop_key(reason: StopReason) -> &'static str {
+    match reason {
+        StopReason::Exact => "exact",
+        StopReason::IterationLimit => "iteration-limit",
+        StopReason::Stopped => "time-limit",
+        StopReason::Degenerated => "no-improvement",
+    }
+}
+
+/// Why the search ended, in words.
+pub fn stop_text(reason: StopReason, params: &Params) -> String {
+    match reason {
+        StopReason::Exact => "solved exactly: small enough for Held-Karp".into(),
+        StopReason::IterationLimit => {
+            format!("stopped at the limit of {} iterations", params.iterations)
+        }
+        StopReason::Stopped => "stopped at the time limit".into(),
+        StopReason::Degenerated => match params.stall_limit {
+            Some(n) => format!("stopped: no shorter tour in the last {n} iterations"),
+            None => "stopped: no shorter tour for many iterations".into(),
+        },
+    }
 }
