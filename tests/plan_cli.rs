@@ -534,3 +534,126 @@ fn a_theatre_far_from_its_origin_plans_missions_that_fly_as_planned() {
         assert!(row.ends_with("  ok"), "{row}");
     }
 }
+
+/// Run `args`; insist on exit 2 and return stderr's lines.
+fn usage_error(args: &[&std::ffi::OsStr]) -> Vec<String> {
+    let run = sortie().args(args).output().expect("runs");
+    let err = String::from_utf8_lossy(&run.stderr).into_owned();
+    assert_eq!(run.status.code(), Some(2), "{args:?}: {err}");
+    assert!(run.stdout.is_empty(), "{args:?}");
+    err.lines()
+        .filter(|l| !l.starts_with("warning:"))
+        .map(str::to_owned)
+        .collect()
+}
+
+#[test]
+fn usage_errors_exit_2_with_one_sentence_and_a_hint() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "mine").expect("write");
+    let paper = paper_toml();
+    let os = |s: &str| std::ffi::OsString::from(s);
+    // --out names a file.
+    let lines = usage_error(&[&os("plan"), &os(&paper), &os("--out"), file.as_os_str()]);
+    assert_eq!(lines.len(), 2, "{lines:?}");
+    assert!(
+        lines[0].starts_with("error: ")
+            && lines[0].contains("a-file: exists and is not a directory"),
+        "{lines:?}"
+    );
+    assert!(
+        lines[1].starts_with("hint: give --out a directory"),
+        "{lines:?}"
+    );
+    assert_eq!(std::fs::read_to_string(&file).expect("read"), "mine");
+    // --out cannot be created: the user's path is named, not a temporary of ours, and the
+    // refusal comes before any planning.
+    let nested = file.join("plan");
+    let lines = usage_error(&[&os("plan"), &os(&paper), &os("--out"), nested.as_os_str()]);
+    assert!(
+        lines[0].contains(&format!("{}: cannot be created", nested.display())),
+        "{lines:?}"
+    );
+    assert!(!lines.iter().any(|l| l.contains(".partial")), "{lines:?}");
+    assert!(lines[1].starts_with("hint: "), "{lines:?}");
+    // export given the plan's directory instead of its plan.json: the cause once, and a hint
+    // with the command that works.
+    let out = dir.path().join("out");
+    succeeds(
+        sortie()
+            .args(["plan", &paper, "--quiet", "--out"])
+            .arg(&out),
+    );
+    let again = dir.path().join("again");
+    let lines = usage_error(&[
+        &os("export"),
+        out.as_os_str(),
+        &os("--out"),
+        again.as_os_str(),
+    ]);
+    assert_eq!(lines.len(), 2, "{lines:?}");
+    assert!(lines[0].contains("is a directory"), "{lines:?}");
+    assert_eq!(lines[0].matches("directory").count(), 1, "{lines:?}");
+    let suggested = format!(
+        "hint: sortie export {} --out DIR",
+        out.join("plan.json").display()
+    );
+    assert_eq!(lines[1], suggested);
+    assert!(!again.exists());
+}
+
+#[test]
+fn with_json_errors_are_json_on_stdout() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "mine").expect("write");
+    for args in [
+        vec![
+            "plan".to_owned(),
+            paper_toml(),
+            "--json".into(),
+            "--out".into(),
+            file.display().to_string(),
+        ],
+        // clap's own usage errors too.
+        vec!["plan".into(), "--json".into()],
+        vec![
+            "check".into(),
+            "/no/such/scenario.toml".into(),
+            "--json".into(),
+        ],
+    ] {
+        let run = sortie().args(&args).output().expect("runs");
+        assert_eq!(run.status.code(), Some(2), "{args:?}");
+        let v: serde_json::Value = serde_json::from_slice(&run.stdout)
+            .unwrap_or_else(|e| panic!("{args:?}: not JSON ({e}): {:?}", run.stdout));
+        assert_eq!(v["exit_code"], 2, "{v}");
+        let error = v["error"].as_str().expect("error");
+        assert!(!error.is_empty() && !error.starts_with("error:"), "{v}");
+        assert!(v["hint"].is_string() || v["hint"].is_null(), "{v}");
+        assert!(
+            !String::from_utf8_lossy(&run.stderr).contains("error:"),
+            "{args:?}: the error was printed twice"
+        );
+    }
+}
+
+#[test]
+fn an_overflowing_count_says_what_is_wrong_in_words() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = std::fs::read_to_string(paper_toml())
+        .expect("paper")
+        .replacen("FY-1 = 2", "FY-1 = 99999999999999999999", 1);
+    let path = dir.path().join("big.toml");
+    std::fs::write(&path, text).expect("write");
+    let lines = usage_error(&[std::ffi::OsStr::new("check"), path.as_os_str()]);
+    let all = lines.join("\n");
+    assert!(
+        all.contains(
+            "fleet: 99999999999999999999 is too large; expected a whole number from 0 to 4294967295"
+        ),
+        "{all}"
+    );
+    assert!(!all.contains("i128"), "{all}");
+}

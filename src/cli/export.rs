@@ -55,10 +55,37 @@ pub fn failure(e: FormatsError) -> Failure {
     }
 }
 
+/// Why `--out DIR` cannot take a plan, with what to do instead.
+pub fn out_dir_failure(e: formats::out_dir::OutDirError) -> Failure {
+    use formats::out_dir::OutDirError;
+    let hint = match &e {
+        OutDirError::NotADirectory(_) => {
+            "give --out a directory: a missing or empty one, or one holding a previous plan"
+        }
+        OutDirError::Strays { .. } => "give --out a new directory, or move the files named",
+        OutDirError::Unreadable { .. } => {
+            "give --out a new directory, or remove the broken plan.json if the plan is not needed"
+        }
+        OutDirError::CannotCreate { .. } => {
+            "give --out a directory in a place you can write to, e.g. under your home or the working directory"
+        }
+        OutDirError::Io { .. } => "check the directory's permissions",
+    };
+    Failure::input(e).hint(hint)
+}
+
 pub fn run(args: Args) -> Outcome {
+    if args.plan.is_dir() {
+        let inside = args.plan.join("plan.json");
+        return Err(Failure::input(anyhow!(
+            "{}: is a directory; export reads a plan.json",
+            args.plan.display()
+        ))
+        .hint(format!("sortie export {} --out DIR", inside.display())));
+    }
     let plan = formats::read_plan(&args.plan).map_err(Failure::input)?;
     // As `plan` does: the directory holds one plan, never strays mixed with it.
-    let out = formats::out_dir::claim(&args.out).map_err(Failure::input)?;
+    let out = formats::out_dir::claim(&args.out).map_err(out_dir_failure)?;
     let (written, report) = formats::write_flight_files(&plan, &args.flight.options(), &args.out)
         .map_err(|e| match e {
         FormatsError::Refused(r) => Failure::work(anyhow!(

@@ -48,10 +48,11 @@ enum Command {
     Validate(validate::Args),
 }
 
-/// A failure and the exit code it deserves.
+/// A failure, the exit code it deserves and, where one helps, what to do about it.
 pub struct Failure {
     code: u8,
     error: anyhow::Error,
+    hint: Option<String>,
 }
 
 impl Failure {
@@ -60,6 +61,7 @@ impl Failure {
         Failure {
             code: 2,
             error: error.into(),
+            hint: None,
         }
     }
 
@@ -68,14 +70,76 @@ impl Failure {
         Failure {
             code: 1,
             error: error.into(),
+            hint: None,
         }
     }
+
+    /// What the user can do about it, printed on a line of its own.
+    pub fn hint(mut self, hint: impl Into<String>) -> Self {
+        self.hint = Some(hint.into());
+        self
+    }
+}
+
+/// The error and its causes as one line. A cause whose words the message already holds (an
+/// error that prints its source, as most of ours do) is not said twice.
+fn chain_text(error: &anyhow::Error) -> String {
+    let mut text = error.to_string();
+    for cause in error.chain().skip(1) {
+        let c = cause.to_string();
+        if !text.contains(&c) {
+            text.push_str(": ");
+            text.push_str(&c);
+        }
+    }
+    text
+}
+
+/// Whether the command line asks for JSON (before any `--`): then errors are JSON too.
+fn wants_json() -> bool {
+    std::env::args_os()
+        .skip(1)
+        .take_while(|a| a != "--")
+        .any(|a| a == "--json")
+}
+
+/// Say what failed: `error: ...` and `hint: ...` on stderr, or with `--json` one JSON object
+/// `{"error": ..., "hint": ..., "exit_code": ...}` on stdout, where the summary would be.
+fn report(code: u8, message: &str, hint: Option<&str>) -> ExitCode {
+    if wants_json() {
+        println!(
+            "{}",
+            serde_json::json!({ "error": message, "hint": hint, "exit_code": code })
+        );
+    } else {
+        eprintln!("error: {message}");
+        if let Some(h) = hint {
+            eprintln!("hint: {h}");
+        }
+    }
+    ExitCode::from(code)
 }
 
 pub type Outcome = Result<(), Failure>;
 
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => e.exit(), // --help, --version
+        Err(e) if wants_json() => {
+            // clap's text is "error: WHAT\n\nUsage...\n\nFor more information, try '--help'.".
+            let text = e.render().to_string();
+            let what: Vec<&str> = text
+                .lines()
+                .take_while(|l| !l.trim().is_empty())
+                .map(str::trim)
+                .collect();
+            let what = what.join(" ");
+            let what = what.strip_prefix("error: ").unwrap_or(&what);
+            return report(2, what, Some("see `sortie <command> --help`"));
+        }
+        Err(e) => e.exit(),
+    };
     let outcome = match cli.command {
         Command::Check(args) => check::run(args),
         Command::Upload(args) => upload::run(args),
@@ -91,10 +155,11 @@ pub fn main() -> ExitCode {
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
-        Err(failure) => {
-            eprintln!("error: {:#}", failure.error);
-            ExitCode::from(failure.code)
-        }
+        Err(failure) => report(
+            failure.code,
+            &chain_text(&failure.error),
+            failure.hint.as_deref(),
+        ),
     }
 }
 
@@ -133,6 +198,18 @@ mod tests {
             "arguments without help text:\n  {}",
             missing.join("\n  ")
         );
+    }
+
+    #[test]
+    fn a_cause_the_message_already_says_is_not_said_twice() {
+        #[derive(Debug, thiserror::Error)]
+        #[error("out/paper: {0}")]
+        struct Prints(#[source] std::io::Error);
+        let io = || std::io::Error::new(std::io::ErrorKind::IsADirectory, "Is a directory");
+        let e = anyhow::Error::new(Prints(io()));
+        assert_eq!(super::chain_text(&e), "out/paper: Is a directory");
+        let e = anyhow::Error::new(io()).context("reading out/paper");
+        assert_eq!(super::chain_text(&e), "reading out/paper: Is a directory");
     }
 
     #[test]

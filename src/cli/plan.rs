@@ -142,7 +142,7 @@ pub fn run(args: Args) -> Outcome {
         None => None,
     };
     // Before the planning time is spent: is --out ours to write?
-    let out = out_dir::claim(&args.out).map_err(Failure::input)?;
+    let out = out_dir::claim(&args.out).map_err(super::export::out_dir_failure)?;
     if let Some(keep) = &args.keep_rejected
         && same_place(keep, &args.out)
     {
@@ -337,17 +337,21 @@ fn write_all_or_nothing(dir: &Path, files: &[(String, Vec<u8>)]) -> anyhow::Resu
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    std::fs::create_dir_all(&parent).with_context(|| format!("creating {}", parent.display()))?;
+    std::fs::create_dir_all(&parent)
+        .with_context(|| format!("cannot create {}", parent.display()))?;
     let name = dir
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
     let staging = parent.join(format!(".{name}.partial-{}", std::process::id()));
+    // The staging directory is ours, not the user's: errors name the files as they will be
+    // in `dir`.
     let result = (|| -> anyhow::Result<()> {
-        std::fs::create_dir(&staging).with_context(|| format!("creating {}", staging.display()))?;
+        std::fs::create_dir(&staging)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
         for (f, bytes) in files {
-            let p = staging.join(f);
-            std::fs::write(&p, bytes).with_context(|| format!("writing {}", p.display()))?;
+            std::fs::write(staging.join(f), bytes)
+                .with_context(|| format!("writing {}", dir.join(f).display()))?;
         }
         if !dir.exists() {
             std::fs::rename(&staging, dir)

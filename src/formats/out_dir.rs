@@ -37,6 +37,12 @@ pub enum OutDirError {
         #[source]
         source: FormatsError,
     },
+    #[error("{}: cannot be created: {source}", dir.display())]
+    CannotCreate {
+        dir: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     #[error("{}: {source}", path.display())]
     Io {
         path: PathBuf,
@@ -83,6 +89,26 @@ impl PlanDir {
     }
 }
 
+/// Whether a directory `dir` (missing) could be made, found before any planning time is
+/// spent: a directory is made and removed where its nearest existing ancestor is, the place
+/// the write will need.
+fn can_create(dir: &Path) -> std::io::Result<()> {
+    let absolute = std::path::absolute(dir)?;
+    let mut base = absolute.as_path();
+    while !base.exists() {
+        base = base.parent().unwrap_or(Path::new("/"));
+    }
+    if !base.is_dir() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::NotADirectory,
+            format!("{} is a file", base.display()),
+        ));
+    }
+    let probe = base.join(format!(".sortie-probe-{}", std::process::id()));
+    fs::create_dir(&probe)?;
+    fs::remove_dir(&probe)
+}
+
 /// Whether a plan may be written into `dir`; what of it is the previous plan's.
 pub fn claim(dir: &Path) -> Result<PlanDir, OutDirError> {
     let io = |path: &Path| {
@@ -90,6 +116,10 @@ pub fn claim(dir: &Path) -> Result<PlanDir, OutDirError> {
         move |source| OutDirError::Io { path, source }
     };
     if !dir.exists() {
+        can_create(dir).map_err(|source| OutDirError::CannotCreate {
+            dir: dir.to_path_buf(),
+            source,
+        })?;
         return Ok(PlanDir {
             dir: dir.to_path_buf(),
             previous: Vec::new(),

@@ -589,12 +589,40 @@ fn explain(message: &str, allowed: &[&str]) -> (Option<String>, String) {
     if let Some(rest) = message.strip_prefix("unknown variant ") {
         return (None, format!("unknown value {rest}"));
     }
+    if let Some(m) = out_of_range(message) {
+        return (None, m);
+    }
     let m = message
         .replace("expected f64", "expected a number")
         .replace("expected u64", "expected a whole number ≥ 0")
         .replace("expected u32", "expected a whole number ≥ 0")
         .replace("expected a string", "expected a string (in quotes)");
     (None, m)
+}
+
+/// serde's words for a whole number that does not fit ("invalid type: integer `1e20` as i128,
+/// expected u32", "invalid value: integer `-1`, expected u64"), said as what is wrong with it.
+fn out_of_range(message: &str) -> Option<String> {
+    let rest = message
+        .strip_prefix("invalid type: integer `")
+        .or_else(|| message.strip_prefix("invalid value: integer `"))?;
+    let (number, tail) = rest.split_once('`')?;
+    let max = if tail.contains("u8") {
+        u64::from(u8::MAX)
+    } else if tail.contains("u16") {
+        u64::from(u16::MAX)
+    } else if tail.contains("u32") {
+        u64::from(u32::MAX)
+    } else if tail.contains("u64") || tail.contains("as i128") {
+        u64::MAX
+    } else {
+        return None;
+    };
+    Some(if number.starts_with('-') {
+        format!("{number} is negative; expected a whole number ≥ 0")
+    } else {
+        format!("{number} is too large; expected a whole number from 0 to {max}")
+    })
 }
 
 fn suggestion(key: &str, allowed: &[&str]) -> String {
