@@ -657,3 +657,38 @@ fn an_overflowing_count_says_what_is_wrong_in_words() {
     );
     assert!(!all.contains("i128"), "{all}");
 }
+
+#[test]
+fn a_fleet_file_reports_every_problem_at_once() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    succeeds(
+        sortie()
+            .args(["plan", &paper_toml(), "--quiet", "--out"])
+            .arg(&out),
+    );
+    let fleet = dir.path().join("fleet.toml");
+    std::fs::write(
+        &fleet,
+        "[[vehicle]]\nid = \"P01-FY-1-1-S1\"\nconnect = \"tcp:1:2\"\nsysid = 0\n\n[[vehicle]]\nid = \"P01-FY-1-1-S1\"\nconnect = \"udpin:127.0.0.1:14551\"\nsysid = 3\n",
+    )
+    .expect("write");
+    let lines = usage_error(&[
+        std::ffi::OsStr::new("upload"),
+        out.as_os_str(),
+        std::ffi::OsStr::new("--fleet"),
+        fleet.as_os_str(),
+    ]);
+    let f = fleet.display();
+    assert_eq!(
+        lines,
+        [
+            format!("error: {f} has 3 problems:"),
+            format!(
+                "  {f}:3: vehicle 1 (`P01-FY-1-1-S1`): `tcp:1:2`: the scheme must be udpin or udpout, not `tcp`"
+            ),
+            format!("  {f}:4: vehicle 1 (`P01-FY-1-1-S1`): sysid 0 is not 1..254"),
+            format!("  {f}:7: vehicle 2 (`P01-FY-1-1-S1`): the id is also vehicle 1's"),
+        ]
+    );
+}

@@ -144,7 +144,7 @@ fn fleet_for_plan(fleet: &Path, dir: &Path) -> Result<PathBuf, Failure> {
     let text =
         std::fs::read_to_string(fleet).map_err(|e| input(format!("{}: {e}", fleet.display())))?;
     // Checked as `upload` checks it, then edited as TOML so that every other key stays.
-    formats::fleet::parse(&text).map_err(|e| input(format!("{}: {e}", fleet.display())))?;
+    formats::fleet::parse(&text).map_err(|e| input(e.in_file(fleet)))?;
     let mut doc: toml::Table =
         toml::from_str(&text).map_err(|e| input(format!("{}: {e}", fleet.display())))?;
     let plan = formats::read_plan(&dir.join("plan.json")).map_err(Failure::input)?;

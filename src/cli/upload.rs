@@ -66,7 +66,7 @@ fn targets(args: &Args) -> anyhow::Result<Vec<Target>> {
     let mut out = Vec::new();
     if let Some(path) = &args.fleet {
         let text = formats::flight_files::read_text(path)?;
-        let vehicles = fleet::parse(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        let vehicles = fleet::parse(&text).map_err(|e| anyhow!("{}", e.in_file(path)))?;
         out.extend(vehicles.into_iter().enumerate().map(|(i, v)| Target {
             from: format!("{}: vehicle {}", path.display(), i + 1),
             id: v.id,

@@ -14,6 +14,7 @@ use crate::limits;
 use serde::Deserialize;
 use std::collections::HashMap;
 use thiserror::Error;
+use toml::Spanned;
 
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Vehicle {
@@ -22,35 +23,82 @@ pub struct Vehicle {
     pub sysid: u8,
 }
 
+/// One thing wrong with a fleet file: where, which vehicle, what.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FleetProblem {
+    /// 1-based line of the value (or of the vehicle's table, for a missing key).
+    pub line: Option<usize>,
+    /// 1-based index and id (as written, empty when missing) of the vehicle.
+    pub vehicle: Option<(usize, String)>,
+    pub message: String,
+}
+
+impl std::fmt::Display for FleetProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if let Some(line) = self.line {
+            write!(f, "{line}: ")?;
+        }
+        if let Some((index, id)) = &self.vehicle {
+            write!(f, "vehicle {index} (`{}`): ", id.escape_debug())?;
+        }
+        write!(f, "{}", self.message)
+    }
+}
+
 #[derive(Debug, Error, PartialEq)]
 pub enum FleetError {
     #[error("{0}")]
     Toml(String),
-    #[error("vehicle {index} (`{id}`): {message}")]
-    Vehicle {
-        index: usize,
-        id: String,
-        message: String,
-    },
+    /// Every problem of the file, in file order.
+    #[error("{}", problems.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))]
+    Problems { problems: Vec<FleetProblem> },
     #[error("the fleet file lists no [[vehicle]]")]
     Empty,
+}
+
+impl FleetError {
+    /// The error as diagnostics of `path`: `FILE:LINE: vehicle N (`id`): what`, one line per
+    /// problem under a count when there are several.
+    pub fn in_file(&self, path: &std::path::Path) -> String {
+        let file = path.display();
+        match self {
+            FleetError::Problems { problems } if problems.len() > 1 => {
+                let mut s = format!("{file} has {} problems:", problems.len());
+                for p in problems {
+                    s.push_str(&format!("\n  {}", located(&file.to_string(), p)));
+                }
+                s
+            }
+            FleetError::Problems { problems } if problems.len() == 1 => {
+                located(&file.to_string(), &problems[0])
+            }
+            e => format!("{file}: {e}"),
+        }
+    }
+}
+
+fn located(file: &str, p: &FleetProblem) -> String {
+    match p.line {
+        Some(_) => format!("{file}:{p}"),
+        None => format!("{file}: {p}"),
+    }
 }
 
 #[derive(Deserialize)]
 struct File {
     #[serde(default)]
-    vehicle: Vec<Entry>,
+    vehicle: Vec<Spanned<Entry>>,
 }
 
+/// A vehicle's keys as written: each is checked on its own so that every problem is found.
 #[derive(Deserialize)]
 struct Entry {
-    id: String,
-    connect: String,
-    sysid: i64,
+    id: Option<Spanned<toml::Value>>,
+    connect: Option<Spanned<toml::Value>>,
+    sysid: Option<Spanned<toml::Value>>,
     /// The mock launcher's start position; checked here so that a typo is refused before any
     /// process starts.
-    #[serde(default)]
-    home: Option<toml::Value>,
+    home: Option<Spanned<toml::Value>>,
 }
 
 /// `home = [lat, lon, alt_m]`: degrees and metres above mean sea level, within range.
@@ -98,45 +146,114 @@ pub fn check_endpoint(url: &str) -> Result<(), String> {
 }
 
 /// Parse and check a fleet file: ids, endpoints and system ids present, valid and unique.
+/// Every problem is reported, not only the first.
 pub fn parse(text: &str) -> Result<Vec<Vehicle>, FleetError> {
     let file: File = toml::from_str(text).map_err(|e| FleetError::Toml(e.to_string()))?;
     if file.vehicle.is_empty() {
         return Err(FleetError::Empty);
     }
-    let mut ids = HashMap::new();
-    let mut endpoints = HashMap::new();
+    let line = |span: std::ops::Range<usize>| {
+        Some(text.get(..span.start).unwrap_or(text).matches('\n').count() + 1)
+    };
+    let mut problems = Vec::new();
+    let mut ids: HashMap<String, usize> = HashMap::new();
+    let mut endpoints: HashMap<String, usize> = HashMap::new();
     let mut out = Vec::with_capacity(file.vehicle.len());
-    for (i, e) in file.vehicle.into_iter().enumerate() {
+    for (i, spanned) in file.vehicle.into_iter().enumerate() {
         let index = i + 1;
-        let err = |message: String| FleetError::Vehicle {
-            index,
-            id: e.id.clone(),
-            message,
+        let table_line = line(spanned.span());
+        let e = spanned.into_inner();
+        let id_text =
+            e.id.as_ref()
+                .and_then(|v| v.get_ref().as_str())
+                .unwrap_or_default()
+                .to_owned();
+        let mut problem = |at: Option<usize>, message: String| {
+            problems.push(FleetProblem {
+                line: at.or(table_line),
+                vehicle: Some((index, id_text.clone())),
+                message,
+            })
         };
-        if e.id.trim().is_empty() {
-            return Err(err("the id is empty".into()));
+        let string = |key: &str, v: &Option<Spanned<toml::Value>>| match v {
+            None => Err((None, format!("`{key}` is required but missing"))),
+            Some(v) => match v.get_ref().as_str() {
+                Some(s) => Ok((s.to_owned(), line(v.span()))),
+                None => Err((
+                    line(v.span()),
+                    format!("`{key}` must be a string (in quotes)"),
+                )),
+            },
+        };
+        let id = match string("id", &e.id) {
+            Ok((id, at)) if id.trim().is_empty() => {
+                problem(at, "the id is empty".into());
+                None
+            }
+            Ok((id, at)) => {
+                if let Some(j) = ids.insert(id.clone(), index) {
+                    problem(at, format!("the id is also vehicle {j}'s"));
+                }
+                Some(id)
+            }
+            Err((at, m)) => {
+                problem(at, m);
+                None
+            }
+        };
+        let connect = match string("connect", &e.connect) {
+            Ok((url, at)) => match check_endpoint(&url) {
+                Err(m) => {
+                    problem(at, m);
+                    None
+                }
+                Ok(()) => {
+                    if let Some(j) = endpoints.insert(url.clone(), index) {
+                        problem(at, format!("endpoint {url} is also vehicle {j}'s"));
+                    }
+                    Some(url)
+                }
+            },
+            Err((at, m)) => {
+                problem(at, m);
+                None
+            }
+        };
+        let sysid = match &e.sysid {
+            None => {
+                problem(None, "`sysid` is required but missing".into());
+                None
+            }
+            Some(v) => {
+                let at = line(v.span());
+                let n = v.get_ref().as_integer();
+                match n
+                    .and_then(|n| u8::try_from(n).ok())
+                    .filter(|s| (1..=254).contains(s))
+                {
+                    Some(s) => Some(s),
+                    None => {
+                        let shown = n.map_or_else(|| v.get_ref().to_string(), |n| n.to_string());
+                        problem(at, format!("sysid {shown} is not 1..254"));
+                        None
+                    }
+                }
+            }
+        };
+        if let Some(home) = &e.home
+            && let Err(m) = check_home(home.get_ref())
+        {
+            problem(line(home.span()), m);
         }
-        check_endpoint(&e.connect).map_err(err)?;
-        if let Some(home) = &e.home {
-            check_home(home).map_err(err)?;
+        if let (Some(id), Some(connect), Some(sysid)) = (id, connect, sysid) {
+            out.push(Vehicle { id, connect, sysid });
         }
-        let sysid = u8::try_from(e.sysid)
-            .ok()
-            .filter(|s| (1..=254).contains(s))
-            .ok_or_else(|| err(format!("sysid {} is not 1..254", e.sysid)))?;
-        if let Some(j) = ids.insert(e.id.clone(), index) {
-            return Err(err(format!("the id is also vehicle {j}'s")));
-        }
-        if let Some(j) = endpoints.insert(e.connect.clone(), index) {
-            return Err(err(format!("endpoint {} is also vehicle {j}'s", e.connect)));
-        }
-        out.push(Vehicle {
-            id: e.id,
-            connect: e.connect,
-            sysid,
-        });
     }
-    Ok(out)
+    if problems.is_empty() {
+        Ok(out)
+    } else {
+        Err(FleetError::Problems { problems })
+    }
 }
 
 #[cfg(test)]
@@ -184,14 +301,42 @@ mod tests {
             let bad_home = ok.replace("home = [1, 2, 3]", &format!("home = {home}"));
             let e = parse(&bad_home).unwrap_err().to_string();
             assert!(
-                e.starts_with("vehicle 1 (`P01-FY-1-1`): ") && e.contains(words),
+                e.starts_with("5: vehicle 1 (`P01-FY-1-1`): ") && e.contains(words),
                 "{e}"
             );
         }
         assert_eq!(parse(""), Err(FleetError::Empty));
         assert!(matches!(
             parse("[[vehicle]]\nid = 3"),
-            Err(FleetError::Toml(_))
+            Err(FleetError::Problems { .. })
         ));
+        assert!(matches!(parse("[[vehicle]"), Err(FleetError::Toml(_))));
+    }
+
+    #[test]
+    fn every_problem_of_a_fleet_file_is_reported_at_once_with_its_line() {
+        let text = "[[vehicle]]\nid = \"A\"\nconnect = \"tcp:1.2.3.4:5\"\nsysid = 0\n\n[[vehicle]]\nid = \"A\"\nconnect = \"udpin:127.0.0.1:14551\"\n\n[[vehicle]]\nid = 7\nconnect = \"udpin:127.0.0.1:14551\"\nsysid = 99999999999\nhome = [95, 0, 0]\n";
+        let Err(FleetError::Problems { problems }) = parse(text) else {
+            panic!("{:?}", parse(text));
+        };
+        let said: Vec<String> = problems.iter().map(ToString::to_string).collect();
+        assert_eq!(
+            said,
+            [
+                "3: vehicle 1 (`A`): `tcp:1.2.3.4:5`: the scheme must be udpin or udpout, not `tcp`",
+                "4: vehicle 1 (`A`): sysid 0 is not 1..254",
+                "7: vehicle 2 (`A`): the id is also vehicle 1's",
+                "6: vehicle 2 (`A`): `sysid` is required but missing",
+                "11: vehicle 3 (``): `id` must be a string (in quotes)",
+                "12: vehicle 3 (``): endpoint udpin:127.0.0.1:14551 is also vehicle 2's",
+                "13: vehicle 3 (``): sysid 99999999999 is not 1..254",
+                "14: vehicle 3 (``): home latitude: 95°; it must be finite and within -90..=90°",
+            ]
+        );
+        let shown = FleetError::Problems { problems }.in_file(std::path::Path::new("f.toml"));
+        assert!(
+            shown.starts_with("f.toml has 8 problems:\n  f.toml:3: vehicle 1"),
+            "{shown}"
+        );
     }
 }
