@@ -83,3 +83,31 @@ fn the_stop_reason_is_plain_words() {
     let v: serde_json::Value = serde_json::from_slice(&json.stdout).expect("JSON");
     assert_eq!(v["stop"], "iteration-limit");
 }
+
+/// README's `sortie bench tsp DIR` names a folder of the repository, so it runs on a clone.
+#[test]
+fn the_readme_bench_tsp_folder_is_in_the_repository() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).expect("README.md");
+    let dirs: Vec<&str> = readme
+        .match_indices("sortie bench tsp ")
+        .filter_map(|(i, m)| readme[i + m.len()..].split([' ', '`', ')']).next())
+        .collect();
+    assert!(!dirs.is_empty(), "README gives no `sortie bench tsp DIR`");
+    for dir in dirs {
+        let optima = root.join(dir).join("optima.csv");
+        let text = std::fs::read_to_string(&optima).unwrap_or_else(|e| {
+            panic!(
+                "README's `sortie bench tsp {dir}`: {}: {e}",
+                optima.display()
+            )
+        });
+        for line in text.lines().skip(1).filter(|l| !l.trim().is_empty()) {
+            let name = line.split(',').next().expect("name");
+            assert!(
+                root.join(dir).join(format!("{name}.tsp")).is_file(),
+                "{dir}: {name}.tsp"
+            );
+        }
+    }
+}
