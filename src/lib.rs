@@ -14,3 +14,4 @@ pub mod plan;
 pub mod scenario;
 pub mod units;
 pub mod utf8;
+pub mod words;

@@ -995,6 +995,8 @@ fn the_readme_fly_commands_work_as_written() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("paper");
+    // The commands' TMPDIR: `sitl up` keeps its state there and `sitl down` must leave it empty.
+    let tmp = tempfile::tempdir().unwrap();
     let mut commands: Vec<String> = Vec::new();
     let mut in_block = false;
     for line in readme.lines() {
@@ -1033,6 +1035,7 @@ fn the_readme_fly_commands_work_as_written() {
             .collect();
         let out = Command::new(env!("CARGO_BIN_EXE_sortie"))
             .args(&args)
+            .env("TMPDIR", tmp.path())
             .current_dir(root())
             .output()
             .expect("run");
@@ -1045,6 +1048,7 @@ fn the_readme_fly_commands_work_as_written() {
             // Leave no simulated vehicles behind.
             let _ = Command::new(env!("CARGO_BIN_EXE_sortie"))
                 .args(["sitl", "down", "--fleet", "missions/paper-fleet.toml"])
+                .env("TMPDIR", tmp.path())
                 .current_dir(root())
                 .output();
             panic!("`{command}` failed:\n{text}");
@@ -1054,4 +1058,9 @@ fn the_readme_fly_commands_work_as_written() {
             assert_eq!(table.matches("uploaded, verified").count(), 4, "{text}");
         }
     }
+    let left: Vec<_> = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert!(left.is_empty(), "sitl up and down left {left:?} in TMPDIR");
 }

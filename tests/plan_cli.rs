@@ -692,3 +692,77 @@ fn a_fleet_file_reports_every_problem_at_once() {
         ]
     );
 }
+
+/// One vocabulary (docs/scenario.md#words) and counts with their right plurals, in what `plan`
+/// prints and in report.md; each figure says what it counts (relays apart from
+/// reconnaissance, their km apart too).
+#[test]
+fn plan_and_report_count_in_the_papers_words() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let run = succeeds(sortie().args(["plan", &paper_toml(), "--out"]).arg(&out));
+    let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
+    let report = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+    let plan: sortie::plan::Plan =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).expect("plan.json"))
+            .expect("plan");
+    use sortie::scenario::Role;
+    let (relays, recon): (Vec<_>, Vec<_>) =
+        plan.sorties.iter().partition(|s| s.role == Role::Relay);
+    assert_eq!(plan.clusters.len(), 1, "the paper plan is one target group");
+    let head = stdout.lines().next().expect("summary");
+    assert!(
+        head.contains(
+            "1 target group of 10 target subgroups (68 targets); 2 reconnaissance sorties: "
+        ),
+        "{head}"
+    );
+    // The km beside the reconnaissance sorties are theirs, the relays' their own.
+    let recon_km: f64 = recon
+        .iter()
+        .map(|s| s.flown.as_ref().expect("flown").length_km.0)
+        .sum();
+    assert!(
+        head.contains(&format!("sorties: {recon_km:.1} km")),
+        "{head}"
+    );
+    let relay_km: f64 = relays
+        .iter()
+        .map(|s| s.flown.as_ref().expect("flown").length_km.0)
+        .sum();
+    let relay_line = stdout.lines().nth(1).expect("relays line");
+    assert!(
+        relay_line.starts_with(&format!(
+            "relays: {} relay sorties by 2 airframes",
+            relays.len()
+        )) && relay_line.contains(&format!("{relay_km:.1} km")),
+        "{relay_line}"
+    );
+    assert!(
+        report.contains(&format!(
+            "68 targets in 10 target subgroups (one radar each), clustered into 1 target group; 2 reconnaissance sorties and {} relay sorties on 4 airframes.",
+            relays.len()
+        )),
+        "{report}"
+    );
+    for text in [&stdout, &report] {
+        for wrong in [
+            "(s)",
+            "/duties",
+            " 1 sorties",
+            " 1 target groups",
+            " 1 airframes",
+            " 1 missions",
+            " 1 relay sorties",
+            "sub-group",
+        ] {
+            assert!(!text.contains(wrong), "`{wrong}` in:\n{text}");
+        }
+    }
+    // Table 6's mileage columns are defined beneath it.
+    assert!(
+        report.contains(
+            "External flight mileage: the length of the relay's route outside every radar"
+        )
+    );
+}

@@ -145,7 +145,7 @@ fn paper_scenario_summary() {
         &out.stdout,
         &[
             "bases     7",
-            "groups    10",
+            "subgroups 10 (target subgroups: one radar each)",
             "targets   68",
             "8 × FY-1, 7 × FY-2",
         ],

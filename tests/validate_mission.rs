@@ -102,7 +102,7 @@ fn a_lone_mission_validates_against_the_scenarios_airframe_as_in_its_plan() {
     // With the scenario's airframe: the same verdict and figures as in the plan directory.
     let lone = validate(&[&file, "--scenario", &s.scenario, "--airframe", "FY-1"]);
     assert_eq!(lone.code, 0, "{}{}", lone.stdout, lone.stderr);
-    assert!(lone.stdout.contains("1 mission(s) pass"));
+    assert!(lone.stdout.contains("1 mission passes"));
     let planned = validate(&[s.planned.join("FY1-01.waypoints").to_str().unwrap()]);
     assert_eq!(planned.code, 0, "{}", planned.stderr);
     assert_eq!(required_h(&lone.stdout), required_h(&planned.stdout));
@@ -183,7 +183,7 @@ fn a_waypoint_moved_far_away_fails_with_the_endurance_shortfall() {
     let r = validate(&[&file, "--scenario", &s.scenario, "--airframe", "FY-1"]);
     assert_eq!(r.code, 1, "{}{}", r.stdout, r.stderr);
     assert!(
-        r.stderr.contains("1 of 1 mission(s) fail")
+        r.stderr.contains("1 of 1 mission fails")
             && r.stderr
                 .contains("has 9.000 h (10.000 h endurance less 10 % reserve)"),
         "{}",

@@ -111,7 +111,10 @@ pub fn run(args: Args) -> Outcome {
     println!("  scenario  {}", s.name);
     println!("  bases     {}", s.bases);
     println!("  fleet     {}", fleet.join(", "));
-    println!("  groups    {}", s.groups);
+    println!(
+        "  subgroups {} (target subgroups: one radar each)",
+        s.groups
+    );
     println!("  targets   {}", s.targets);
     println!(
         "  sensors   {} (every target observed by {})",

@@ -219,6 +219,21 @@ pub fn run(args: Args) -> Outcome {
     }
     write_plan(&out, &files).map_err(Failure::work)?;
     let elapsed = started.elapsed().as_secs_f64();
+    use sortie::scenario::Role;
+    use sortie::words::of;
+    let flown = |s: &&sortie::plan::Sortie| {
+        s.flown
+            .as_ref()
+            .map_or((s.length_km.0, s.time_h.0), |f| (f.length_km.0, f.time_h.0))
+    };
+    let relays: Vec<_> = plan
+        .sorties
+        .iter()
+        .filter(|s| s.role == Role::Relay)
+        .collect();
+    let relay_km: f64 = relays.iter().map(|s| flown(s).0).sum();
+    let relay_h: f64 = relays.iter().map(|s| flown(s).1).sum();
+    let recon = plan.sorties.len() - relays.len();
     if args.json {
         let summary = serde_json::json!({
             "scenario": args.scenario.display().to_string(),
@@ -226,17 +241,22 @@ pub fn run(args: Args) -> Outcome {
             "seed": plan.seed,
             "clusters": plan.clusters.len(),
             "sorties": plan.sorties.len(),
+            "reconnaissance_sorties": recon,
+            "relay_sorties": relays.len(),
             "totals": plan.totals,
+            "relay_km": relay_km,
             "seconds": elapsed,
         });
         println!("{summary}");
     } else if !args.quiet {
         let t = &plan.totals;
         println!(
-            "{}: {} target groups, {} sorties, {:.1} km, {:.2} h flown ({:.2} h in radar range), last landing {:.2} h",
+            "{}: {} of {} ({} targets); {}: {:.1} km, {:.2} h flown ({:.2} h in radar range), the last landing at {:.2} h",
             args.scenario.display(),
-            plan.clusters.len(),
-            plan.sorties.len(),
+            of(plan.clusters.len(), "target group"),
+            of(scenario.groups.len(), "target subgroup"),
+            scenario.target_count(),
+            of(recon, "reconnaissance sortie"),
             t.flown_km.unwrap_or(t.distance_km).0,
             t.flown_time_h.unwrap_or(t.flight_time_h).0,
             t.exposure_h.0,
@@ -244,22 +264,24 @@ pub fn run(args: Args) -> Outcome {
         );
         if let Some(r) = &plan.relays {
             println!(
-                "relays: {} sorties by {} airframes (lower bound {})",
-                plan.sorties
-                    .iter()
-                    .filter(|s| s.role == sortie::scenario::Role::Relay)
-                    .count(),
-                r.airframes,
+                "relays: {} by {} (lower bound {}): {relay_km:.1} km, {relay_h:.2} h flown",
+                of(relays.len(), "relay sortie"),
+                of(r.airframes as usize, "airframe"),
                 r.lower_bound
             );
         }
         println!(
-            "pre-takeoff checks: {} missions pass",
-            checks.missions.len()
+            "pre-takeoff checks: {} {}",
+            of(checks.missions.len(), "mission"),
+            if checks.missions.len() == 1 {
+                "passes"
+            } else {
+                "pass"
+            }
         );
         println!(
-            "wrote {} files into {}: plan.json, report.md, map.svg, plan.geojson, a .plan and a .waypoints per sortie",
-            files.len(),
+            "wrote {} into {}: plan.json, report.md, map.svg, plan.geojson, a .plan and a .waypoints per sortie",
+            of(files.len(), "file"),
             args.out.display()
         );
     }

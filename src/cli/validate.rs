@@ -155,13 +155,19 @@ fn verdict(report: Report) -> Outcome {
         eprintln!("warning: {w}");
     }
     if report.passes() {
-        println!("{} mission(s) pass", report.missions.len());
+        let n = report.missions.len();
+        println!(
+            "{} {}",
+            sortie::words::of(n, "mission"),
+            if n == 1 { "passes" } else { "pass" }
+        );
         Ok(())
     } else {
         let n = report.failures().count();
         Err(Failure::work(anyhow!(
-            "{n} of {} mission(s) fail:\n{}",
-            report.missions.len(),
+            "{n} of {} {}:\n{}",
+            sortie::words::of(report.missions.len(), "mission"),
+            if n == 1 { "fails" } else { "fail" },
             report.table(false)
         )))
     }

@@ -75,7 +75,7 @@ pub enum FlightError {
     UnknownAirframe { sortie: String, airframe: String },
     #[error("sortie {sortie}: sensor `{sensor}` is not in the scenario")]
     UnknownSensor { sortie: String, sensor: String },
-    #[error("sortie {sortie}: the path has {points} point(s); a sortie flies base to base")]
+    #[error("sortie {sortie}: the path has {}; a sortie flies base to base", crate::words::of(*points, "point"))]
     ShortPath { sortie: String, points: usize },
     #[error(
         "sortie {sortie}: airframe type `{airframe}` has turn radius {radius} m; it must be positive"

@@ -25,15 +25,23 @@ fn render_with(plan: &Plan, rejected: Option<&Report>) -> String {
     let mut out = String::new();
     let sc = &plan.scenario;
     let _ = writeln!(out, "# Mission plan: {}\n", sc.name);
+    use crate::words::of;
+    let relay_count = plan
+        .sorties
+        .iter()
+        .filter(|s| s.role == Role::Relay)
+        .count();
+    let airframes: u32 = plan.totals.airframes_used.values().sum();
     let _ = writeln!(
         out,
-        "Seed {}. {} targets in {} subgroups, {} target groups, {} sorties on {} airframes.\n",
+        "Seed {}. {} targets in {} (one radar each), clustered into {}; {} and {} on {}.\n",
         plan.seed,
         sc.target_count(),
-        sc.groups.len(),
-        plan.clusters.len(),
-        plan.sorties.len(),
-        plan.totals.airframes_used.values().sum::<u32>()
+        of(sc.groups.len(), "target subgroup"),
+        of(plan.clusters.len(), "target group"),
+        of(plan.sorties.len() - relay_count, "reconnaissance sortie"),
+        of(relay_count, "relay sortie"),
+        of(airframes as usize, "airframe")
     );
     if let Some(checks) = rejected {
         failures(&mut out, checks);
@@ -42,7 +50,7 @@ fn render_with(plan: &Plan, rejected: Option<&Report>) -> String {
     let _ = writeln!(out, "## Table 4. Target groups\n");
     let _ = writeln!(
         out,
-        "| Target group | Target sub-group (in route order) | Targets |"
+        "| Target group | Target subgroup (in route order) | Targets |"
     );
     let _ = writeln!(out, "|---|---|---:|");
     for c in &plan.clusters {
@@ -240,8 +248,10 @@ fn relays(out: &mut String, plan: &Plan) {
     }
     let _ = writeln!(
         out,
-        "\n{FLOWN_NOTE} External and internal flight mileage split the planner's model of the route at the radars' detection radii (outside every radar; inside one).\n\n{} relay airframes, {all_km:.3} km, {all_h:.4} h in all. Lower bound: {} — {}.",
-        r.airframes, r.lower_bound, r.bound_reason
+        "\n{FLOWN_NOTE} External flight mileage: the length of the relay's route outside every radar's detection radius; internal flight mileage: the length inside one (the paper's Table 6). Both are measured on the planner's model of the route (straight legs between its turn points, no Dubins arcs), so together they are a little less than the mileage flown.\n\n{}, {all_km:.3} km, {all_h:.4} h in all. Lower bound: {} — {}.",
+        crate::words::of(r.airframes as usize, "relay airframe"),
+        r.lower_bound,
+        r.bound_reason
     );
     for d in &r.delays {
         let _ = writeln!(

@@ -220,10 +220,10 @@ pub(crate) fn comparison(ctx: &Ctx, sorties: &[Sortie]) -> Vec<String> {
     vec![format!(
         "the paper's Table 5 flies 6 {recon} sorties, 5764.26 km, 28.82 h, all at once: 4 from P01, which owns {}, and 2 \
          from P06, which owns {} — it breaks its own Eq. 9. This plan keeps every base within what it owns and flies \
-         {} sorties, {km:.2} km, {h:.2} h ({:+.1} % distance)",
+         {}, {km:.2} km, {h:.2} h ({:+.1} % distance)",
         owned("P01"),
         owned("P06"),
-        sorties.len(),
+        crate::words::of(sorties.len(), "sortie"),
         (km / 5764.26 - 1.0) * 100.0
     )]
 }

@@ -366,10 +366,15 @@ pub fn plan_relays(
     }
     let airframes = flown.iter().filter(|&&n| n > 0).count() as u32;
     let mut notes = vec![format!(
-        "{} relay sortie(s) by {airframes} {} airframe(s) serve {} duty/duties; lower bound {lower_bound}: {bound_reason}",
-        sorties.len(),
+        "{} by {airframes} {} {} serve {}; lower bound {lower_bound}: {bound_reason}",
+        crate::words::of(sorties.len(), "relay sortie"),
         ty.name,
-        duties.len()
+        if airframes == 1 {
+            "airframe"
+        } else {
+            "airframes"
+        },
+        crate::words::count(duties.len() as u64, "duty", "duties")
     )];
     if airframes > lower_bound {
         notes.push(format!(
