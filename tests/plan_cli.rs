@@ -766,3 +766,134 @@ fn plan_and_report_count_in_the_papers_words() {
         )
     );
 }
+
+/// Hour 0 is the scenario's `[mission] start` (given here at +02:00, kept in UTC): plan.json
+/// records it, and report.md and map.svg give each take-off and landing as a UTC time of day
+/// that is that start plus the sortie's hours.
+#[test]
+fn a_mission_start_gives_utc_take_off_and_landing_times() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = std::fs::read_to_string(paper_toml())
+        .expect("paper")
+        .replacen(
+            "[origin]",
+            "[mission]\nstart = \"2026-12-22T08:00:00+02:00\"\n\n[origin]",
+            1,
+        );
+    let scenario = dir.path().join("started.toml");
+    std::fs::write(&scenario, text).expect("write");
+    let out = dir.path().join("out");
+    succeeds(
+        sortie()
+            .arg("plan")
+            .arg(&scenario)
+            .arg("--quiet")
+            .arg("--out")
+            .arg(&out),
+    );
+    let raw: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).expect("plan.json"))
+            .expect("json");
+    assert_eq!(raw["start_utc"], "2026-12-22T06:00:00Z");
+    let report = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+    assert!(
+        report.contains(
+            "Hour 0 (mission start): 2026-12-22 06:00:00 UTC, the scenario's [mission] start."
+        ),
+        "{report}"
+    );
+    let map = std::fs::read_to_string(out.join("map.svg")).expect("map.svg");
+    // 06:00 UTC plus h hours, to the minute, on a 24-hour clock, by hand.
+    let clock = |h: f64| {
+        let minutes = (6.0 * 60.0 + h * 60.0).round() as i64;
+        let (day, m) = (minutes.div_euclid(1440), minutes.rem_euclid(1440));
+        let hm = format!("{:02}:{:02}", m / 60, m % 60);
+        if day == 0 {
+            hm
+        } else {
+            format!("{hm} {day:+}d")
+        }
+    };
+    let sorties = raw["sorties"].as_array().expect("sorties");
+    assert!(sorties.len() >= 2);
+    for s in sorties {
+        let id = s["id"].as_str().expect("id");
+        let (off, on) = (
+            s["takeoff_h"].as_f64().expect("takeoff_h"),
+            s["landing_h"].as_f64().expect("landing_h"),
+        );
+        let span = format!("{}–{}", clock(off), clock(on));
+        let airframe = s["airframe_id"].as_str().expect("airframe");
+        let row = report
+            .lines()
+            .find(|l| {
+                l.contains(&format!("| {id} |"))
+                    || (l.starts_with(&format!("| {airframe} |"))
+                        && l.contains(&format!("| {off:.2} | {on:.2} |")))
+            })
+            .unwrap_or_else(|| panic!("{id}: no row in report.md"));
+        assert!(
+            row.contains(&format!("| {off:.2} | {on:.2} | {span} |")),
+            "{id}: {row}"
+        );
+        assert!(
+            map.contains(&format!("{id} ·"))
+                && map.contains(&format!("{off:.2}–{on:.2} h, {span} UTC")),
+            "{id}: {span} not in map.svg's legend"
+        );
+    }
+}
+
+/// Without a `[mission] start` hour 0 is when the plan was made.
+#[test]
+fn without_a_mission_start_hour_0_is_the_time_the_plan_is_made() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let before = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .expect("clock")
+        .as_secs();
+    succeeds(
+        sortie()
+            .args(["plan", &paper_toml(), "--quiet", "--out"])
+            .arg(&out),
+    );
+    let after = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .expect("clock")
+        .as_secs();
+    let plan: sortie::plan::Plan =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).expect("plan.json"))
+            .expect("plan");
+    let start = plan.start_utc.expect("start_utc").unix_timestamp() as u64;
+    assert!(
+        (before..=after).contains(&start),
+        "{before} ≤ {start} ≤ {after}"
+    );
+    let report = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+    assert!(report.contains("the time the plan was made (the scenario gives no [mission] start)"));
+}
+
+#[test]
+fn a_mission_start_that_is_not_rfc_3339_is_refused_with_its_line() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = std::fs::read_to_string(paper_toml())
+        .expect("paper")
+        .replacen(
+            "[origin]",
+            "[mission]\nstart = \"22/12/2026 06:00\"\n\n[origin]",
+            1,
+        );
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, &text).expect("write");
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("start = "))
+        .expect("line")
+        + 1;
+    let all = usage_error(&[std::ffi::OsStr::new("check"), path.as_os_str()]).join("\n");
+    assert!(
+        all.contains(&format!("bad.toml:{line}:9: mission: start: \"22/12/2026 06:00\" is not an RFC 3339 date and time")),
+        "{all}"
+    );
+}

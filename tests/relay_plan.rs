@@ -43,6 +43,7 @@ fn scenario(relays_at_base: u32) -> Scenario {
             }],
         }],
         options: Options::default(),
+        start: None,
     }
 }
 

@@ -190,6 +190,11 @@ pub fn run(args: Args) -> Outcome {
             | PlanError::Relay(_) => Failure::work(what),
         }
     })?;
+    // Hour 0: the scenario's [mission] start, else now (to the second).
+    if plan.start_utc.is_none() {
+        let now = time::OffsetDateTime::now_utc();
+        plan.start_utc = Some(now.replace_nanosecond(0).unwrap_or(now));
+    }
     let (flight_files, checks) =
         sortie::formats::flight_files::flight_files_and_checks(&mut plan, &args.flight.options())
             .map_err(|e| {

@@ -1,5 +1,6 @@
 //! File formats written and read at the edges: QGroundControl .plan, QGC WPL 110, GeoJSON, SVG, reports.
 
+pub mod clock;
 pub mod fleet;
 pub mod flight_files;
 pub mod geojson;

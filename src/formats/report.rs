@@ -43,6 +43,18 @@ fn render_with(plan: &Plan, rejected: Option<&Report>) -> String {
         of(relay_count, "relay sortie"),
         of(airframes as usize, "airframe")
     );
+    if let Some(start) = plan.start_utc {
+        let _ = writeln!(
+            out,
+            "Hour 0 (mission start): {}, {}. Times are hours from it, with the UTC time of day beside them.\n",
+            super::clock::instant(start),
+            if sc.start.is_some() {
+                "the scenario's [mission] start"
+            } else {
+                "the time the plan was made (the scenario gives no [mission] start)"
+            }
+        );
+    }
     if let Some(checks) = rejected {
         failures(&mut out, checks);
     }
@@ -64,11 +76,11 @@ fn render_with(plan: &Plan, rejected: Option<&Report>) -> String {
     let _ = writeln!(out, "\n## Table 5. Sorties\n");
     let _ = writeln!(
         out,
-        "| Airframe | Take-off base | Role | Sensor | Flight path | Mileage (km) | Flight time (h) | Endurance margin (h) | Take-off (h) | Landing (h) | In radar range t1 (h) | Outside t2 (h) | Observations |"
+        "| Airframe | Take-off base | Role | Sensor | Flight path | Mileage (km) | Flight time (h) | Endurance margin (h) | Take-off (h) | Landing (h) | Take-off–landing (UTC) | In radar range t1 (h) | Outside t2 (h) | Observations |"
     );
     let _ = writeln!(
         out,
-        "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "|---|---|---|---|---|---:|---:|---:|---:|---:|---|---:|---:|---:|"
     );
     let group_of: HashMap<&str, &str> = sc
         .groups
@@ -83,7 +95,7 @@ fn render_with(plan: &Plan, rejected: Option<&Report>) -> String {
         let (km, h, margin) = flown(s);
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {km} | {h:.4} | {margin} | {:.2} | {:.2} | {:.4} | {:.4} | {} |",
+            "| {} | {} | {} | {} | {} | {km} | {h:.4} | {margin} | {:.2} | {:.2} | {} | {:.4} | {:.4} | {} |",
             s.airframe_id,
             s.base,
             match s.role {
@@ -94,6 +106,7 @@ fn render_with(plan: &Plan, rejected: Option<&Report>) -> String {
             flight_path(s, &group_of),
             s.takeoff_h.0,
             s.landing_h.0,
+            utc_span(plan, s),
             s.exposure_h.0,
             h - s.exposure_h.0,
             s.observations.len()
@@ -220,9 +233,9 @@ fn relays(out: &mut String, plan: &Plan) {
     let _ = writeln!(out, "\n## Table 6. Communication relays\n");
     let _ = writeln!(
         out,
-        "| Take-off base | Relay | Mileage (km) | External flight mileage (km) | Internal flight mileage (km) | Flight time (h) | Endurance margin (h) | Take-off (h) | Landing (h) | Covers (sortie, from–to h) |"
+        "| Take-off base | Relay | Mileage (km) | External flight mileage (km) | Internal flight mileage (km) | Flight time (h) | Endurance margin (h) | Take-off (h) | Landing (h) | Take-off–landing (UTC) | Covers (sortie, from–to h) |"
     );
-    let _ = writeln!(out, "|---|---|---:|---:|---:|---:|---:|---:|---:|---|");
+    let _ = writeln!(out, "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---|");
     let (mut all_km, mut all_h) = (0.0, 0.0);
     for s in plan.sorties.iter().filter(|s| s.role == Role::Relay) {
         let (km, h, margin) = flown(s);
@@ -236,13 +249,14 @@ fn relays(out: &mut String, plan: &Plan) {
             .collect();
         let _ = writeln!(
             out,
-            "| {} | {} | {km} | {:.2} | {:.2} | {h:.4} | {margin} | {:.2} | {:.2} | {} |",
+            "| {} | {} | {km} | {:.2} | {:.2} | {h:.4} | {margin} | {:.2} | {:.2} | {} | {} |",
             s.base,
             s.id,
             (s.length_km.0 - inside).max(0.0),
             inside,
             s.takeoff_h.0,
             s.landing_h.0,
+            utc_span(plan, s),
             covers.join("; ")
         );
     }
@@ -299,4 +313,16 @@ fn flown(s: &crate::plan::Sortie) -> (String, f64, String) {
 /// The mileage [`flown`] prints, as a number.
 fn mileage(s: &crate::plan::Sortie) -> f64 {
     s.flown.as_ref().map_or(s.length_km, |f| f.length_km).0
+}
+
+/// "06:00–13:19" (UTC), or "—" for a plan with no start.
+fn utc_span(plan: &Plan, s: &Sortie) -> String {
+    match plan.start_utc {
+        Some(start) => format!(
+            "{}–{}",
+            super::clock::time_of_day(start, s.takeoff_h),
+            super::clock::time_of_day(start, s.landing_h)
+        ),
+        None => "—".into(),
+    }
 }

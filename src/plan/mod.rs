@@ -928,5 +928,6 @@ pub(crate) fn finish(
         totals,
         notes,
         relays,
+        start_utc: ctx.sc.start,
     }
 }

@@ -30,6 +30,14 @@ pub struct Plan {
     /// The communication relays planned (their sorties are in `sorties`, role `relay`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub relays: Option<RelaySummary>,
+    /// Hour 0 of every `_h` figure, UTC: the scenario's `[mission] start`, else the time the
+    /// plan was made (`sortie plan` sets it). None only in plans made before the key existed.
+    #[serde(
+        default,
+        with = "time::serde::rfc3339::option",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub start_utc: Option<time::OffsetDateTime>,
 }
 
 /// What the relay planning found: how many relay airframes, against which lower bound.

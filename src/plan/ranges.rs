@@ -403,6 +403,7 @@ mod tests {
             totals: Default::default(),
             notes: Vec::new(),
             relays: None,
+            start_utc: None,
         }
     }
 

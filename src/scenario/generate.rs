@@ -207,6 +207,7 @@ pub fn generate(p: &GenerateParams) -> Result<Scenario, GenerateError> {
             seed: p.seed,
             ..Options::default()
         },
+        start: None,
     })
 }
 

@@ -822,6 +822,7 @@ fn build(cx: &mut Cx<'_>, doc: &DeTable<'_>, path: &Path) -> Option<Scenario> {
     };
     let (airframe_names, sensor_names) = (declared("airframes"), declared("sensors"));
     let options = options(cx, doc.get("options"));
+    let start = mission_start(cx, doc.get("mission"));
     let strict = options.as_ref().is_some_and(|o| o.strict);
     let airframes = airframes(cx, doc, strict);
     let sensors = sensors(cx, doc);
@@ -849,7 +850,32 @@ fn build(cx: &mut Cx<'_>, doc: &DeTable<'_>, path: &Path) -> Option<Scenario> {
         bases,
         groups,
         options: options?,
+        start: start?,
     })
+}
+
+/// `[mission] start`: an RFC 3339 instant, kept in UTC.
+fn mission_start(cx: &mut Cx<'_>, v: Option<&Value<'_>>) -> Option<Option<time::OffsetDateTime>> {
+    let Some(v) = v else { return Some(None) };
+    let item = Item::new("mission".into(), v);
+    let raw: super::raw::RawMission = cx.de(&item, &["start"])?;
+    let Some(text) = raw.start else {
+        return Some(None);
+    };
+    match time::OffsetDateTime::parse(&text, &time::format_description::well_known::Rfc3339) {
+        Ok(t) => Some(Some(t.to_offset(time::UtcOffset::UTC))),
+        Err(e) => {
+            cx.bad(
+                &item,
+                &["start"],
+                format!(
+                    "\"{}\" is not an RFC 3339 date and time ({e}); write e.g. \"2026-12-22T06:00:00Z\" (UTC) or \"2026-12-22T08:00:00+02:00\"",
+                    text.escape_debug()
+                ),
+            );
+            None
+        }
+    }
 }
 
 /// Sortie ids are made of the base, airframe type and sensor names ([`super::ids`]) and name

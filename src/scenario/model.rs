@@ -21,6 +21,14 @@ pub struct Scenario {
     pub bases: Vec<Base>,
     pub groups: Vec<TargetGroup>,
     pub options: Options,
+    /// The instant (UTC) hour 0 of the plan is: `[mission] start`. None: the plan starts when
+    /// it is made.
+    #[serde(
+        default,
+        with = "time::serde::rfc3339::option",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub start: Option<time::OffsetDateTime>,
 }
 
 /// The geodetic anchor of the local plane. `alt` is the ground's altitude above mean sea level

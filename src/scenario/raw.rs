@@ -11,6 +11,7 @@ pub const TOP_LEVEL_KEYS: &[&str] = &[
     "description",
     "origin",
     "options",
+    "mission",
     "airframes",
     "sensors",
     "requirements",
@@ -25,6 +26,14 @@ pub struct RawOrigin {
     pub lon_deg: f64,
     #[serde(default)]
     pub alt_m: f64,
+}
+
+/// `[mission]`: when hour 0 of the plan is.
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawMission {
+    /// RFC 3339, e.g. "2026-12-22T06:00:00Z".
+    pub start: Option<String>,
 }
 
 #[derive(Deserialize, Default)]

@@ -51,6 +51,7 @@ pub fn scenario() -> Scenario {
             ],
         }],
         options: Options::default(),
+        start: None,
     }
 }
 
@@ -148,5 +149,6 @@ pub fn plan() -> Plan {
         totals,
         notes: Vec::new(),
         relays: None,
+        start_utc: None,
     }
 }

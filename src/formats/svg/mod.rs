@@ -241,7 +241,7 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
 
     // Legend, to the right of the map.
     let lx = map.ox + map.w + MARGIN + 8.0;
-    let rows = legend_rows(sc.name.as_str(), &tracks, &left_off);
+    let rows = legend_rows(sc.name.as_str(), &tracks, &left_off, plan.start_utc);
     let (legend, legend_w, legend_h) = legend(&rows, lx, MARGIN, map.h);
     let width = lx - 8.0 + legend_w + MARGIN;
     let top_h = MARGIN + map.h.max(legend_h) + MARGIN;
@@ -803,8 +803,19 @@ impl Row {
     }
 }
 
-fn legend_rows(name: &str, tracks: &[Track], left_off: &[String]) -> Vec<Row> {
+fn legend_rows(
+    name: &str,
+    tracks: &[Track],
+    left_off: &[String],
+    start: Option<time::OffsetDateTime>,
+) -> Vec<Row> {
     let mut rows = vec![Row::Title(name.to_string())];
+    if let Some(start) = start {
+        rows.push(Row::Note(format!(
+            "hour 0: {}",
+            crate::formats::clock::instant(start)
+        )));
+    }
     for (shape, label) in [
         (
             r##"<rect x="{x}" y="{y}" width="10" height="10" fill="#333"/>"##,
@@ -850,11 +861,21 @@ fn legend_rows(name: &str, tracks: &[Track], left_off: &[String]) -> Vec<Row> {
             colour: t.colour.to_string(),
             relay: t.relay,
             text: format!(
-                "{} · {} · {} · {} km",
+                "{} · {} · {} · {} km{}",
                 t.flown.sortie_id,
                 t.flown.airframe_id,
                 t.what(),
-                t.km()
+                t.km(),
+                match (start, t.sortie) {
+                    (Some(start), Some(s)) => format!(
+                        " · {:.2}–{:.2} h, {}–{} UTC",
+                        s.takeoff_h.0,
+                        s.landing_h.0,
+                        crate::formats::clock::time_of_day(start, s.takeoff_h),
+                        crate::formats::clock::time_of_day(start, s.landing_h)
+                    ),
+                    _ => String::new(),
+                }
             ),
         });
     }

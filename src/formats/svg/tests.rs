@@ -108,6 +108,7 @@ fn fleet_48() -> &'static Drawn {
             totals: Totals::default(),
             notes: Vec::new(),
             relays: None,
+            start_utc: None,
         })
     })
 }
