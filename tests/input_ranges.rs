@@ -180,7 +180,7 @@ fn a_fleet_files_home_out_of_range_is_refused_naming_the_vehicle() {
     ]);
     assert_eq!(r.code, Some(2), "{}", r.stderr);
     assert!(
-        r.stderr.contains("fleet.toml: vehicle 1 (`A`): home altitude (AMSL): -1e39 m; it must be finite and within -500..=39000 m"),
+        r.stderr.contains("fleet.toml:5: vehicle 1 (`A`): home altitude (AMSL): -1e39 m; it must be finite and within -500..=39000 m"),
         "{}",
         r.stderr
     );

@@ -265,7 +265,7 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
         let row_h = 18.0 + PANEL_PX + 6.0 + lines as f64 * PANEL_LINE + PANEL_GAP;
         let _ = writeln!(
             panel_body,
-            r#"<text x="{MARGIN:.1}" y="{:.1}" font-weight="bold" font-size="13">Target groups, zoomed (each panel to its own scale)</text>"#,
+            r#"<text x="{MARGIN:.1}" y="{:.1}" font-weight="bold" font-size="13">Target subgroups, zoomed (each panel to its own scale)</text>"#,
             top_h + 4.0
         );
         let y0 = top_h + 14.0;
@@ -1033,7 +1033,7 @@ fn panel_lines(plan: &Plan, tracks: &[Track], p: &PanelGroup) -> Vec<(String, St
     if let Some(l) = lines.first_mut()
         && !clusters.is_empty()
     {
-        l.1.push_str(&format!(" · cluster {}", clusters.join(", ")));
+        l.1.push_str(&format!(" · target group {}", clusters.join(", ")));
     }
     for t in tracks.iter().filter(|t| !t.relay) {
         let observes = t.sortie.is_some_and(|s| {
