@@ -534,3 +534,366 @@ fn a_theatre_far_from_its_origin_plans_missions_that_fly_as_planned() {
         assert!(row.ends_with("  ok"), "{row}");
     }
 }
+
+/// Run `args`; insist on exit 2 and return stderr's lines.
+fn usage_error(args: &[&std::ffi::OsStr]) -> Vec<String> {
+    let run = sortie().args(args).output().expect("runs");
+    let err = String::from_utf8_lossy(&run.stderr).into_owned();
+    assert_eq!(run.status.code(), Some(2), "{args:?}: {err}");
+    assert!(run.stdout.is_empty(), "{args:?}");
+    err.lines()
+        .filter(|l| !l.starts_with("warning:"))
+        .map(str::to_owned)
+        .collect()
+}
+
+#[test]
+fn usage_errors_exit_2_with_one_sentence_and_a_hint() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "mine").expect("write");
+    let paper = paper_toml();
+    let os = |s: &str| std::ffi::OsString::from(s);
+    // --out names a file.
+    let lines = usage_error(&[&os("plan"), &os(&paper), &os("--out"), file.as_os_str()]);
+    assert_eq!(lines.len(), 2, "{lines:?}");
+    assert!(
+        lines[0].starts_with("error: ")
+            && lines[0].contains("a-file: exists and is not a directory"),
+        "{lines:?}"
+    );
+    assert!(
+        lines[1].starts_with("hint: give --out a directory"),
+        "{lines:?}"
+    );
+    assert_eq!(std::fs::read_to_string(&file).expect("read"), "mine");
+    // --out cannot be created: the user's path is named, not a temporary of ours, and the
+    // refusal comes before any planning.
+    let nested = file.join("plan");
+    let lines = usage_error(&[&os("plan"), &os(&paper), &os("--out"), nested.as_os_str()]);
+    assert!(
+        lines[0].contains(&format!("{}: cannot be created", nested.display())),
+        "{lines:?}"
+    );
+    assert!(!lines.iter().any(|l| l.contains(".partial")), "{lines:?}");
+    assert!(lines[1].starts_with("hint: "), "{lines:?}");
+    // export given the plan's directory instead of its plan.json: the cause once, and a hint
+    // with the command that works.
+    let out = dir.path().join("out");
+    succeeds(
+        sortie()
+            .args(["plan", &paper, "--quiet", "--out"])
+            .arg(&out),
+    );
+    let again = dir.path().join("again");
+    let lines = usage_error(&[
+        &os("export"),
+        out.as_os_str(),
+        &os("--out"),
+        again.as_os_str(),
+    ]);
+    assert_eq!(lines.len(), 2, "{lines:?}");
+    assert!(lines[0].contains("is a directory"), "{lines:?}");
+    assert_eq!(lines[0].matches("directory").count(), 1, "{lines:?}");
+    let suggested = format!(
+        "hint: sortie export {} --out DIR",
+        out.join("plan.json").display()
+    );
+    assert_eq!(lines[1], suggested);
+    assert!(!again.exists());
+}
+
+#[test]
+fn with_json_errors_are_json_on_stdout() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "mine").expect("write");
+    for args in [
+        vec![
+            "plan".to_owned(),
+            paper_toml(),
+            "--json".into(),
+            "--out".into(),
+            file.display().to_string(),
+        ],
+        // clap's own usage errors too.
+        vec!["plan".into(), "--json".into()],
+        vec![
+            "check".into(),
+            "/no/such/scenario.toml".into(),
+            "--json".into(),
+        ],
+    ] {
+        let run = sortie().args(&args).output().expect("runs");
+        assert_eq!(run.status.code(), Some(2), "{args:?}");
+        let v: serde_json::Value = serde_json::from_slice(&run.stdout)
+            .unwrap_or_else(|e| panic!("{args:?}: not JSON ({e}): {:?}", run.stdout));
+        assert_eq!(v["exit_code"], 2, "{v}");
+        let error = v["error"].as_str().expect("error");
+        assert!(!error.is_empty() && !error.starts_with("error:"), "{v}");
+        assert!(v["hint"].is_string() || v["hint"].is_null(), "{v}");
+        assert!(
+            !String::from_utf8_lossy(&run.stderr).contains("error:"),
+            "{args:?}: the error was printed twice"
+        );
+    }
+}
+
+#[test]
+fn an_overflowing_count_says_what_is_wrong_in_words() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = std::fs::read_to_string(paper_toml())
+        .expect("paper")
+        .replacen("FY-1 = 2", "FY-1 = 99999999999999999999", 1);
+    let path = dir.path().join("big.toml");
+    std::fs::write(&path, text).expect("write");
+    let lines = usage_error(&[std::ffi::OsStr::new("check"), path.as_os_str()]);
+    let all = lines.join("\n");
+    assert!(
+        all.contains(
+            "fleet: 99999999999999999999 is too large; expected a whole number from 0 to 4294967295"
+        ),
+        "{all}"
+    );
+    assert!(!all.contains("i128"), "{all}");
+}
+
+#[test]
+fn a_fleet_file_reports_every_problem_at_once() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    succeeds(
+        sortie()
+            .args(["plan", &paper_toml(), "--quiet", "--out"])
+            .arg(&out),
+    );
+    let fleet = dir.path().join("fleet.toml");
+    std::fs::write(
+        &fleet,
+        "[[vehicle]]\nid = \"P01-FY-1-1-S1\"\nconnect = \"tcp:1:2\"\nsysid = 0\n\n[[vehicle]]\nid = \"P01-FY-1-1-S1\"\nconnect = \"udpin:127.0.0.1:14551\"\nsysid = 3\n",
+    )
+    .expect("write");
+    let lines = usage_error(&[
+        std::ffi::OsStr::new("upload"),
+        out.as_os_str(),
+        std::ffi::OsStr::new("--fleet"),
+        fleet.as_os_str(),
+    ]);
+    let f = fleet.display();
+    assert_eq!(
+        lines,
+        [
+            format!("error: {f} has 3 problems:"),
+            format!(
+                "  {f}:3: vehicle 1 (`P01-FY-1-1-S1`): `tcp:1:2`: the scheme must be udpin or udpout, not `tcp`"
+            ),
+            format!("  {f}:4: vehicle 1 (`P01-FY-1-1-S1`): sysid 0 is not 1..254"),
+            format!("  {f}:7: vehicle 2 (`P01-FY-1-1-S1`): the id is also vehicle 1's"),
+        ]
+    );
+}
+
+/// One vocabulary (docs/scenario.md#words) and counts with their right plurals, in what `plan`
+/// prints and in report.md; each figure says what it counts (relays apart from
+/// reconnaissance, their km apart too).
+#[test]
+fn plan_and_report_count_in_the_papers_words() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let run = succeeds(sortie().args(["plan", &paper_toml(), "--out"]).arg(&out));
+    let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
+    let report = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+    let plan: sortie::plan::Plan =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).expect("plan.json"))
+            .expect("plan");
+    use sortie::scenario::Role;
+    let (relays, recon): (Vec<_>, Vec<_>) =
+        plan.sorties.iter().partition(|s| s.role == Role::Relay);
+    assert_eq!(plan.clusters.len(), 1, "the paper plan is one target group");
+    let head = stdout.lines().next().expect("summary");
+    assert!(
+        head.contains(
+            "1 target group of 10 target subgroups (68 targets); 2 reconnaissance sorties: "
+        ),
+        "{head}"
+    );
+    // The km beside the reconnaissance sorties are theirs, the relays' their own.
+    let recon_km: f64 = recon
+        .iter()
+        .map(|s| s.flown.as_ref().expect("flown").length_km.0)
+        .sum();
+    assert!(
+        head.contains(&format!("sorties: {recon_km:.1} km")),
+        "{head}"
+    );
+    let relay_km: f64 = relays
+        .iter()
+        .map(|s| s.flown.as_ref().expect("flown").length_km.0)
+        .sum();
+    let relay_line = stdout.lines().nth(1).expect("relays line");
+    assert!(
+        relay_line.starts_with(&format!(
+            "relays: {} relay sorties by 2 airframes",
+            relays.len()
+        )) && relay_line.contains(&format!("{relay_km:.1} km")),
+        "{relay_line}"
+    );
+    assert!(
+        report.contains(&format!(
+            "68 targets in 10 target subgroups (one radar each), clustered into 1 target group; 2 reconnaissance sorties and {} relay sorties on 4 airframes.",
+            relays.len()
+        )),
+        "{report}"
+    );
+    for text in [&stdout, &report] {
+        for wrong in [
+            "(s)",
+            "/duties",
+            " 1 sorties",
+            " 1 target groups",
+            " 1 airframes",
+            " 1 missions",
+            " 1 relay sorties",
+            "sub-group",
+        ] {
+            assert!(!text.contains(wrong), "`{wrong}` in:\n{text}");
+        }
+    }
+    // Table 6's mileage columns are defined beneath it.
+    assert!(
+        report.contains(
+            "External flight mileage: the length of the relay's route outside every radar"
+        )
+    );
+}
+
+/// Hour 0 is the scenario's `[mission] start` (given here at +02:00, kept in UTC): plan.json
+/// records it, and report.md and map.svg give each take-off and landing as a UTC time of day
+/// that is that start plus the sortie's hours.
+#[test]
+fn a_mission_start_gives_utc_take_off_and_landing_times() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = std::fs::read_to_string(paper_toml())
+        .expect("paper")
+        .replacen(
+            "[origin]",
+            "[mission]\nstart = \"2026-12-22T08:00:00+02:00\"\n\n[origin]",
+            1,
+        );
+    let scenario = dir.path().join("started.toml");
+    std::fs::write(&scenario, text).expect("write");
+    let out = dir.path().join("out");
+    succeeds(
+        sortie()
+            .arg("plan")
+            .arg(&scenario)
+            .arg("--quiet")
+            .arg("--out")
+            .arg(&out),
+    );
+    let raw: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).expect("plan.json"))
+            .expect("json");
+    assert_eq!(raw["start_utc"], "2026-12-22T06:00:00Z");
+    let report = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+    assert!(
+        report.contains(
+            "Hour 0 (mission start): 2026-12-22 06:00:00 UTC, the scenario's [mission] start."
+        ),
+        "{report}"
+    );
+    let map = std::fs::read_to_string(out.join("map.svg")).expect("map.svg");
+    // 06:00 UTC plus h hours, to the minute, on a 24-hour clock, by hand.
+    let clock = |h: f64| {
+        let minutes = (6.0 * 60.0 + h * 60.0).round() as i64;
+        let (day, m) = (minutes.div_euclid(1440), minutes.rem_euclid(1440));
+        let hm = format!("{:02}:{:02}", m / 60, m % 60);
+        if day == 0 {
+            hm
+        } else {
+            format!("{hm} {day:+}d")
+        }
+    };
+    let sorties = raw["sorties"].as_array().expect("sorties");
+    assert!(sorties.len() >= 2);
+    for s in sorties {
+        let id = s["id"].as_str().expect("id");
+        let (off, on) = (
+            s["takeoff_h"].as_f64().expect("takeoff_h"),
+            s["landing_h"].as_f64().expect("landing_h"),
+        );
+        let span = format!("{}–{}", clock(off), clock(on));
+        let airframe = s["airframe_id"].as_str().expect("airframe");
+        let row = report
+            .lines()
+            .find(|l| {
+                l.contains(&format!("| {id} |"))
+                    || (l.starts_with(&format!("| {airframe} |"))
+                        && l.contains(&format!("| {off:.2} | {on:.2} |")))
+            })
+            .unwrap_or_else(|| panic!("{id}: no row in report.md"));
+        assert!(
+            row.contains(&format!("| {off:.2} | {on:.2} | {span} |")),
+            "{id}: {row}"
+        );
+        assert!(
+            map.contains(&format!("{id} ·"))
+                && map.contains(&format!("{off:.2}–{on:.2} h, {span} UTC")),
+            "{id}: {span} not in map.svg's legend"
+        );
+    }
+}
+
+/// Without a `[mission] start` hour 0 is when the plan was made.
+#[test]
+fn without_a_mission_start_hour_0_is_the_time_the_plan_is_made() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let before = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .expect("clock")
+        .as_secs();
+    succeeds(
+        sortie()
+            .args(["plan", &paper_toml(), "--quiet", "--out"])
+            .arg(&out),
+    );
+    let after = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .expect("clock")
+        .as_secs();
+    let plan: sortie::plan::Plan =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).expect("plan.json"))
+            .expect("plan");
+    let start = plan.start_utc.expect("start_utc").unix_timestamp() as u64;
+    assert!(
+        (before..=after).contains(&start),
+        "{before} ≤ {start} ≤ {after}"
+    );
+    let report = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+    assert!(report.contains("the time the plan was made (the scenario gives no [mission] start)"));
+}
+
+#[test]
+fn a_mission_start_that_is_not_rfc_3339_is_refused_with_its_line() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = std::fs::read_to_string(paper_toml())
+        .expect("paper")
+        .replacen(
+            "[origin]",
+            "[mission]\nstart = \"22/12/2026 06:00\"\n\n[origin]",
+            1,
+        );
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, &text).expect("write");
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("start = "))
+        .expect("line")
+        + 1;
+    let all = usage_error(&[std::ffi::OsStr::new("check"), path.as_os_str()]).join("\n");
+    assert!(
+        all.contains(&format!("bad.toml:{line}:9: mission: start: \"22/12/2026 06:00\" is not an RFC 3339 date and time")),
+        "{all}"
+    );
+}

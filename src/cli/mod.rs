@@ -57,10 +57,11 @@ enum Command {
     Validate(validate::Args),
 }
 
-/// A failure and the exit code it deserves.
+/// A failure, the exit code it deserves and, where one helps, what to do about it.
 pub struct Failure {
     code: u8,
     error: anyhow::Error,
+    hint: Option<String>,
 }
 
 impl Failure {
@@ -69,6 +70,7 @@ impl Failure {
         Failure {
             code: 2,
             error: error.into(),
+            hint: None,
         }
     }
 
@@ -77,14 +79,76 @@ impl Failure {
         Failure {
             code: 1,
             error: error.into(),
+            hint: None,
         }
     }
+
+    /// What the user can do about it, printed on a line of its own.
+    pub fn hint(mut self, hint: impl Into<String>) -> Self {
+        self.hint = Some(hint.into());
+        self
+    }
+}
+
+/// The error and its causes as one line. A cause whose words the message already holds (an
+/// error that prints its source, as most of ours do) is not said twice.
+fn chain_text(error: &anyhow::Error) -> String {
+    let mut text = error.to_string();
+    for cause in error.chain().skip(1) {
+        let c = cause.to_string();
+        if !text.contains(&c) {
+            text.push_str(": ");
+            text.push_str(&c);
+        }
+    }
+    text
+}
+
+/// Whether the command line asks for JSON (before any `--`): then errors are JSON too.
+fn wants_json() -> bool {
+    std::env::args_os()
+        .skip(1)
+        .take_while(|a| a != "--")
+        .any(|a| a == "--json")
+}
+
+/// Say what failed: `error: ...` and `hint: ...` on stderr, or with `--json` one JSON object
+/// `{"error": ..., "hint": ..., "exit_code": ...}` on stdout, where the summary would be.
+fn report(code: u8, message: &str, hint: Option<&str>) -> ExitCode {
+    if wants_json() {
+        println!(
+            "{}",
+            serde_json::json!({ "error": message, "hint": hint, "exit_code": code })
+        );
+    } else {
+        eprintln!("error: {message}");
+        if let Some(h) = hint {
+            eprintln!("hint: {h}");
+        }
+    }
+    ExitCode::from(code)
 }
 
 pub type Outcome = Result<(), Failure>;
 
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => e.exit(), // --help, --version
+        Err(e) if wants_json() => {
+            // clap's text is "error: WHAT\n\nUsage...\n\nFor more information, try '--help'.".
+            let text = e.render().to_string();
+            let what: Vec<&str> = text
+                .lines()
+                .take_while(|l| !l.trim().is_empty())
+                .map(str::trim)
+                .collect();
+            let what = what.join(" ");
+            let what = what.strip_prefix("error: ").unwrap_or(&what);
+            return report(2, what, Some("see `sortie <command> --help`"));
+        }
+        Err(e) => e.exit(),
+    };
     let outcome = match cli.command {
         Command::Check(args) => check::run(args),
         Command::Upload(args) => upload::run(args),
@@ -102,9 +166,65 @@ pub fn main() -> ExitCode {
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
-        Err(failure) => {
-            eprintln!("error: {:#}", failure.error);
-            ExitCode::from(failure.code)
+        Err(failure) => report(
+            failure.code,
+            &chain_text(&failure.error),
+            failure.hint.as_deref(),
+        ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Cli;
+    use clap::CommandFactory;
+
+    /// Every argument of every subcommand, as `sortie a b --flag`, that has no help text.
+    fn undocumented(cmd: &clap::Command, path: &str, out: &mut Vec<String>) {
+        for arg in cmd.get_arguments() {
+            let builtin = matches!(arg.get_id().as_str(), "help" | "version");
+            if !builtin && arg.get_help().is_none() && arg.get_long_help().is_none() {
+                let name = arg
+                    .get_long()
+                    .map(|l| format!("--{l}"))
+                    .unwrap_or_else(|| arg.get_id().as_str().to_uppercase());
+                out.push(format!("{path} {name}"));
+            }
         }
+        for sub in cmd.get_subcommands() {
+            if sub.get_about().is_none() && sub.get_long_about().is_none() {
+                out.push(format!("{path} {} (the command itself)", sub.get_name()));
+            }
+            undocumented(sub, &format!("{path} {}", sub.get_name()), out);
+        }
+    }
+
+    #[test]
+    fn every_argument_of_every_subcommand_has_help() {
+        let cmd = Cli::command();
+        let mut missing = Vec::new();
+        undocumented(&cmd, "sortie", &mut missing);
+        assert!(
+            missing.is_empty(),
+            "arguments without help text:\n  {}",
+            missing.join("\n  ")
+        );
+    }
+
+    #[test]
+    fn a_cause_the_message_already_says_is_not_said_twice() {
+        #[derive(Debug, thiserror::Error)]
+        #[error("out/paper: {0}")]
+        struct Prints(#[source] std::io::Error);
+        let io = || std::io::Error::new(std::io::ErrorKind::IsADirectory, "Is a directory");
+        let e = anyhow::Error::new(Prints(io()));
+        assert_eq!(super::chain_text(&e), "out/paper: Is a directory");
+        let e = anyhow::Error::new(io()).context("reading out/paper");
+        assert_eq!(super::chain_text(&e), "reading out/paper: Is a directory");
+    }
+
+    #[test]
+    fn the_command_tree_is_consistent() {
+        Cli::command().debug_assert();
     }
 }

@@ -38,9 +38,10 @@ pub enum ObjectiveArg {
 pub struct Args {
     /// The scenario (TOML).
     scenario: PathBuf,
-    /// Directory to write the plan into: created if missing; else empty, or holding a
-    /// previous plan (which the new one replaces).
-    #[arg(long)]
+    /// Directory to write the plan into: plan.json, report.md, map.svg, plan.geojson and, per
+    /// sortie, <sortie>.plan (QGroundControl) and <sortie>.waypoints (QGC WPL 110). Created if
+    /// missing; else empty, or holding a previous plan (which the new one replaces).
+    #[arg(long, value_name = "DIR")]
     out: PathBuf,
     /// Where a plan whose missions fail their checks is written for a look (default:
     /// OUT.rejected).
@@ -141,7 +142,7 @@ pub fn run(args: Args) -> Outcome {
         None => None,
     };
     // Before the planning time is spent: is --out ours to write?
-    let out = out_dir::claim(&args.out).map_err(Failure::input)?;
+    let out = out_dir::claim(&args.out).map_err(super::export::out_dir_failure)?;
     if let Some(keep) = &args.keep_rejected
         && same_place(keep, &args.out)
     {
@@ -189,6 +190,11 @@ pub fn run(args: Args) -> Outcome {
             | PlanError::Relay(_) => Failure::work(what),
         }
     })?;
+    // Hour 0: the scenario's [mission] start, else now (to the second).
+    if plan.start_utc.is_none() {
+        let now = time::OffsetDateTime::now_utc();
+        plan.start_utc = Some(now.replace_nanosecond(0).unwrap_or(now));
+    }
     let (flight_files, checks) =
         sortie::formats::flight_files::flight_files_and_checks(&mut plan, &args.flight.options())
             .map_err(|e| {
@@ -218,6 +224,21 @@ pub fn run(args: Args) -> Outcome {
     }
     write_plan(&out, &files).map_err(Failure::work)?;
     let elapsed = started.elapsed().as_secs_f64();
+    use sortie::scenario::Role;
+    use sortie::words::of;
+    let flown = |s: &&sortie::plan::Sortie| {
+        s.flown
+            .as_ref()
+            .map_or((s.length_km.0, s.time_h.0), |f| (f.length_km.0, f.time_h.0))
+    };
+    let relays: Vec<_> = plan
+        .sorties
+        .iter()
+        .filter(|s| s.role == Role::Relay)
+        .collect();
+    let relay_km: f64 = relays.iter().map(|s| flown(s).0).sum();
+    let relay_h: f64 = relays.iter().map(|s| flown(s).1).sum();
+    let recon = plan.sorties.len() - relays.len();
     if args.json {
         let summary = serde_json::json!({
             "scenario": args.scenario.display().to_string(),
@@ -225,17 +246,22 @@ pub fn run(args: Args) -> Outcome {
             "seed": plan.seed,
             "clusters": plan.clusters.len(),
             "sorties": plan.sorties.len(),
+            "reconnaissance_sorties": recon,
+            "relay_sorties": relays.len(),
             "totals": plan.totals,
+            "relay_km": relay_km,
             "seconds": elapsed,
         });
         println!("{summary}");
     } else if !args.quiet {
         let t = &plan.totals;
         println!(
-            "{}: {} target groups, {} sorties, {:.1} km, {:.2} h flown ({:.2} h in radar range), last landing {:.2} h",
+            "{}: {} of {} ({} targets); {}: {:.1} km, {:.2} h flown ({:.2} h in radar range), the last landing at {:.2} h",
             args.scenario.display(),
-            plan.clusters.len(),
-            plan.sorties.len(),
+            of(plan.clusters.len(), "target group"),
+            of(scenario.groups.len(), "target subgroup"),
+            scenario.target_count(),
+            of(recon, "reconnaissance sortie"),
             t.flown_km.unwrap_or(t.distance_km).0,
             t.flown_time_h.unwrap_or(t.flight_time_h).0,
             t.exposure_h.0,
@@ -243,22 +269,24 @@ pub fn run(args: Args) -> Outcome {
         );
         if let Some(r) = &plan.relays {
             println!(
-                "relays: {} sorties by {} airframes (lower bound {})",
-                plan.sorties
-                    .iter()
-                    .filter(|s| s.role == sortie::scenario::Role::Relay)
-                    .count(),
-                r.airframes,
+                "relays: {} by {} (lower bound {}): {relay_km:.1} km, {relay_h:.2} h flown",
+                of(relays.len(), "relay sortie"),
+                of(r.airframes as usize, "airframe"),
                 r.lower_bound
             );
         }
         println!(
-            "pre-takeoff checks: {} missions pass",
-            checks.missions.len()
+            "pre-takeoff checks: {} {}",
+            of(checks.missions.len(), "mission"),
+            if checks.missions.len() == 1 {
+                "passes"
+            } else {
+                "pass"
+            }
         );
         println!(
-            "wrote {} files into {}: plan.json, report.md, map.svg, plan.geojson, a .plan and a .waypoints per sortie",
-            files.len(),
+            "wrote {} into {}: plan.json, report.md, map.svg, plan.geojson, a .plan and a .waypoints per sortie",
+            of(files.len(), "file"),
             args.out.display()
         );
     }
@@ -336,17 +364,21 @@ fn write_all_or_nothing(dir: &Path, files: &[(String, Vec<u8>)]) -> anyhow::Resu
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    std::fs::create_dir_all(&parent).with_context(|| format!("creating {}", parent.display()))?;
+    std::fs::create_dir_all(&parent)
+        .with_context(|| format!("cannot create {}", parent.display()))?;
     let name = dir
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
     let staging = parent.join(format!(".{name}.partial-{}", std::process::id()));
+    // The staging directory is ours, not the user's: errors name the files as they will be
+    // in `dir`.
     let result = (|| -> anyhow::Result<()> {
-        std::fs::create_dir(&staging).with_context(|| format!("creating {}", staging.display()))?;
+        std::fs::create_dir(&staging)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
         for (f, bytes) in files {
-            let p = staging.join(f);
-            std::fs::write(&p, bytes).with_context(|| format!("writing {}", p.display()))?;
+            std::fs::write(staging.join(f), bytes)
+                .with_context(|| format!("writing {}", dir.join(f).display()))?;
         }
         if !dir.exists() {
             std::fs::rename(&staging, dir)

@@ -589,12 +589,40 @@ fn explain(message: &str, allowed: &[&str]) -> (Option<String>, String) {
     if let Some(rest) = message.strip_prefix("unknown variant ") {
         return (None, format!("unknown value {rest}"));
     }
+    if let Some(m) = out_of_range(message) {
+        return (None, m);
+    }
     let m = message
         .replace("expected f64", "expected a number")
         .replace("expected u64", "expected a whole number ≥ 0")
         .replace("expected u32", "expected a whole number ≥ 0")
         .replace("expected a string", "expected a string (in quotes)");
     (None, m)
+}
+
+/// serde's words for a whole number that does not fit ("invalid type: integer `1e20` as i128,
+/// expected u32", "invalid value: integer `-1`, expected u64"), said as what is wrong with it.
+fn out_of_range(message: &str) -> Option<String> {
+    let rest = message
+        .strip_prefix("invalid type: integer `")
+        .or_else(|| message.strip_prefix("invalid value: integer `"))?;
+    let (number, tail) = rest.split_once('`')?;
+    let max = if tail.contains("u8") {
+        u64::from(u8::MAX)
+    } else if tail.contains("u16") {
+        u64::from(u16::MAX)
+    } else if tail.contains("u32") {
+        u64::from(u32::MAX)
+    } else if tail.contains("u64") || tail.contains("as i128") {
+        u64::MAX
+    } else {
+        return None;
+    };
+    Some(if number.starts_with('-') {
+        format!("{number} is negative; expected a whole number ≥ 0")
+    } else {
+        format!("{number} is too large; expected a whole number from 0 to {max}")
+    })
 }
 
 fn suggestion(key: &str, allowed: &[&str]) -> String {
@@ -794,6 +822,7 @@ fn build(cx: &mut Cx<'_>, doc: &DeTable<'_>, path: &Path) -> Option<Scenario> {
     };
     let (airframe_names, sensor_names) = (declared("airframes"), declared("sensors"));
     let options = options(cx, doc.get("options"));
+    let start = mission_start(cx, doc.get("mission"));
     let strict = options.as_ref().is_some_and(|o| o.strict);
     let airframes = airframes(cx, doc, strict);
     let sensors = sensors(cx, doc);
@@ -821,7 +850,32 @@ fn build(cx: &mut Cx<'_>, doc: &DeTable<'_>, path: &Path) -> Option<Scenario> {
         bases,
         groups,
         options: options?,
+        start: start?,
     })
+}
+
+/// `[mission] start`: an RFC 3339 instant, kept in UTC.
+fn mission_start(cx: &mut Cx<'_>, v: Option<&Value<'_>>) -> Option<Option<time::OffsetDateTime>> {
+    let Some(v) = v else { return Some(None) };
+    let item = Item::new("mission".into(), v);
+    let raw: super::raw::RawMission = cx.de(&item, &["start"])?;
+    let Some(text) = raw.start else {
+        return Some(None);
+    };
+    match time::OffsetDateTime::parse(&text, &time::format_description::well_known::Rfc3339) {
+        Ok(t) => Some(Some(t.to_offset(time::UtcOffset::UTC))),
+        Err(e) => {
+            cx.bad(
+                &item,
+                &["start"],
+                format!(
+                    "\"{}\" is not an RFC 3339 date and time ({e}); write e.g. \"2026-12-22T06:00:00Z\" (UTC) or \"2026-12-22T08:00:00+02:00\"",
+                    text.escape_debug()
+                ),
+            );
+            None
+        }
+    }
 }
 
 /// Sortie ids are made of the base, airframe type and sensor names ([`super::ids`]) and name

@@ -241,7 +241,7 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
 
     // Legend, to the right of the map.
     let lx = map.ox + map.w + MARGIN + 8.0;
-    let rows = legend_rows(sc.name.as_str(), &tracks, &left_off);
+    let rows = legend_rows(sc.name.as_str(), &tracks, &left_off, plan.start_utc);
     let (legend, legend_w, legend_h) = legend(&rows, lx, MARGIN, map.h);
     let width = lx - 8.0 + legend_w + MARGIN;
     let top_h = MARGIN + map.h.max(legend_h) + MARGIN;
@@ -265,7 +265,7 @@ pub fn write(plan: &Plan, flown: &[FlownSortie]) -> String {
         let row_h = 18.0 + PANEL_PX + 6.0 + lines as f64 * PANEL_LINE + PANEL_GAP;
         let _ = writeln!(
             panel_body,
-            r#"<text x="{MARGIN:.1}" y="{:.1}" font-weight="bold" font-size="13">Target groups, zoomed (each panel to its own scale)</text>"#,
+            r#"<text x="{MARGIN:.1}" y="{:.1}" font-weight="bold" font-size="13">Target subgroups, zoomed (each panel to its own scale)</text>"#,
             top_h + 4.0
         );
         let y0 = top_h + 14.0;
@@ -803,8 +803,19 @@ impl Row {
     }
 }
 
-fn legend_rows(name: &str, tracks: &[Track], left_off: &[String]) -> Vec<Row> {
+fn legend_rows(
+    name: &str,
+    tracks: &[Track],
+    left_off: &[String],
+    start: Option<time::OffsetDateTime>,
+) -> Vec<Row> {
     let mut rows = vec![Row::Title(name.to_string())];
+    if let Some(start) = start {
+        rows.push(Row::Note(format!(
+            "hour 0: {}",
+            crate::formats::clock::instant(start)
+        )));
+    }
     for (shape, label) in [
         (
             r##"<rect x="{x}" y="{y}" width="10" height="10" fill="#333"/>"##,
@@ -850,11 +861,21 @@ fn legend_rows(name: &str, tracks: &[Track], left_off: &[String]) -> Vec<Row> {
             colour: t.colour.to_string(),
             relay: t.relay,
             text: format!(
-                "{} · {} · {} · {} km",
+                "{} · {} · {} · {} km{}",
                 t.flown.sortie_id,
                 t.flown.airframe_id,
                 t.what(),
-                t.km()
+                t.km(),
+                match (start, t.sortie) {
+                    (Some(start), Some(s)) => format!(
+                        " · {:.2}–{:.2} h, {}–{} UTC",
+                        s.takeoff_h.0,
+                        s.landing_h.0,
+                        crate::formats::clock::time_of_day(start, s.takeoff_h),
+                        crate::formats::clock::time_of_day(start, s.landing_h)
+                    ),
+                    _ => String::new(),
+                }
             ),
         });
     }
@@ -1012,7 +1033,7 @@ fn panel_lines(plan: &Plan, tracks: &[Track], p: &PanelGroup) -> Vec<(String, St
     if let Some(l) = lines.first_mut()
         && !clusters.is_empty()
     {
-        l.1.push_str(&format!(" · cluster {}", clusters.join(", ")));
+        l.1.push_str(&format!(" · target group {}", clusters.join(", ")));
     }
     for t in tracks.iter().filter(|t| !t.relay) {
         let observes = t.sortie.is_some_and(|s| {
