@@ -33,6 +33,16 @@ pub enum ObjectiveArg {
     Makespan,
 }
 
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum SplitArg {
+    /// Single linkage, then a local search over which subgroups each sortie flies, by what
+    /// the sorties cost to fly (merge, relocate, exchange, split; each from its best base).
+    Cost,
+    /// Single linkage only, as the paper's Algorithm 1: the fewest groups that fit, each
+    /// split at its longest link.
+    Linkage,
+}
+
 /// Plan a mission: clusters, routes, bases and airframes, sensor geometry, exposure.
 #[derive(clap::Args)]
 pub struct Args {
@@ -62,6 +72,9 @@ pub struct Args {
     /// by S-1 and S-2, capacity not enforced.
     #[arg(long)]
     paper: bool,
+    /// How target subgroups are split into sorties (level 1); `linkage` is the paper's.
+    #[arg(long, value_enum, default_value_t = SplitArg::Cost)]
+    split: SplitArg,
     /// Print a JSON summary on stdout.
     #[arg(long)]
     json: bool,
@@ -115,6 +128,10 @@ pub fn run(args: Args) -> Outcome {
             ObjectiveArg::Makespan => Objective::Makespan,
         },
         paper: args.paper,
+        split: match args.split {
+            SplitArg::Cost => plan::Split::Cost,
+            SplitArg::Linkage => plan::Split::Linkage,
+        },
         relays: !args.no_relays,
         relay_max_delay: sortie::units::Hours(args.relay_delay_max),
         ..PlanOptions::default()

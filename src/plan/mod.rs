@@ -49,6 +49,7 @@ pub mod relay;
 pub mod routes;
 mod search;
 pub mod sensors;
+mod split;
 pub mod timeline;
 
 pub use allocate::Objective;
@@ -65,6 +66,11 @@ use std::collections::{BTreeMap, HashMap};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use thiserror::Error;
+
+/// The colony run that prices the split's moves ([`split`]): a few ants, each tour polished by
+/// the engine's local search; the chosen split's sorties then get the full run.
+const SPLIT_ITERATIONS: usize = 3;
+const SPLIT_ANTS: usize = 4;
 
 /// How many of the bases nearest a target group get their own routes to it.
 pub const MAX_BASES: usize = 4;
@@ -104,6 +110,8 @@ pub struct PlanOptions {
     pub objective: Objective,
     /// Reproduce the paper as written ([`paper`]).
     pub paper: bool,
+    /// How target subgroups are split into sorties (level 1).
+    pub split: Split,
     /// Route engine settings; its seed is derived from the plan's.
     pub colony: aco::Params,
     /// Plan communication relays for the reconnaissance sorties ([`relay`]).
@@ -119,11 +127,23 @@ impl Default for PlanOptions {
             clusters: None,
             objective: Objective::FlightTime,
             paper: false,
+            split: Split::Cost,
             colony: aco::Params::default(),
             relays: true,
             relay_max_delay: Hours(4.0),
         }
     }
+}
+
+/// How level 1 splits the target subgroups into sorties.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Split {
+    /// Single linkage as the paper's Algorithm 1 (the fewest groups that fit, split at their
+    /// longest link), then a local search over the split by what the sorties cost to fly
+    /// ([`split`]); the single-linkage split is kept where it scores better.
+    Cost,
+    /// Single linkage only: the paper's level 1 (the ablation of [`Split::Cost`]).
+    Linkage,
 }
 
 /// What the planner is doing, for a progress bar.
@@ -167,37 +187,59 @@ pub fn plan(
         return paper::plan(&ctx, progress, stop);
     }
     let dendrogram = cluster::Dendrogram::new(&ctx.targets);
-    let (ev, notes) = if opts.clusters.is_none() && ctx.sensors.len() > 1 {
-        // Each sensor gets the grouping that suits it: S-2 routes are shorter than S-1 routes
-        // over the same targets, so they often fit in fewer, larger groups.
-        let mut per = Vec::new();
-        for &s in &ctx.sensors {
-            let sub = Ctx {
+    if opts.clusters.is_some() {
+        let (ev, notes) = search::choose(&ctx, opts, &dendrogram, progress, stop)?;
+        return ctx.assemble(ev, notes, progress, stop);
+    }
+    // Each sensor gets the grouping that suits it: S-2 routes are shorter than S-1 routes over
+    // the same targets, so they often fit in fewer, larger groups.
+    let subs: Vec<Ctx> = if ctx.sensors.len() > 1 {
+        ctx.sensors
+            .iter()
+            .map(|&s| Ctx {
                 sensors: vec![s],
                 ..ctx.clone()
-            };
-            per.push(search::choose(&sub, opts, &dendrogram, progress, stop)?);
-        }
-        if per.iter().all(|(e, _)| e.clusters == per[0].0.clusters) {
-            let clusters = per[0].0.clusters.clone();
-            let ev = ctx
-                .evaluate(
-                    &clusters,
-                    &ctx.params,
-                    &mut Cache::default(),
-                    progress,
-                    stop,
-                )
-                .map_err(|inf| PlanError::Endurance(inf.why))?;
-            let mut notes = per.swap_remove(0).1;
-            notes.push("clusters: the same target groups suit every sensor".to_string());
-            (ev, notes)
-        } else {
-            ctx.merge(per)
-                .map_err(|inf| PlanError::Endurance(inf.why))?
-        }
+            })
+            .collect()
     } else {
-        search::choose(&ctx, opts, &dendrogram, progress, stop)?
+        vec![ctx.clone()]
+    };
+    let mut per = Vec::new();
+    for sub in &subs {
+        per.push(search::choose(sub, opts, &dendrogram, progress, stop)?);
+    }
+    let by_cost = match opts.split {
+        Split::Cost => Some(ctx.by_cost(&subs, &per, progress, stop)),
+        Split::Linkage => None,
+    };
+    let (ev, notes) = ctx.combine(per, progress, stop)?;
+    let (ev, notes) = match by_cost {
+        Some(Ok((better, mut better_notes))) if ctx.score_less(&better, &ev) => {
+            better_notes.push(format!(
+                "sorties: split by cost, {} sorties, {:.1} h of flight, {:.2} h in radar range; single linkage alone: \
+                 {} sorties, {:.1} h, {:.2} h",
+                better.jobs.len(),
+                ctx.totals(&better).0,
+                ctx.totals(&better).1,
+                ev.jobs.len(),
+                ctx.totals(&ev).0,
+                ctx.totals(&ev).1,
+            ));
+            (better, better_notes)
+        }
+        Some(_) => {
+            let mut notes = notes;
+            notes.push(
+                "sorties: the local search over the split by cost found nothing better than single linkage"
+                    .to_string(),
+            );
+            (ev, notes)
+        }
+        None => {
+            let mut notes = notes;
+            notes.push("sorties: single linkage only (--split linkage)".to_string());
+            (ev, notes)
+        }
     };
     ctx.assemble(ev, notes, progress, stop)
 }
@@ -237,6 +279,7 @@ pub(crate) struct Candidate {
 }
 
 /// A plan for one K before it becomes a [`Plan`].
+#[derive(Clone)]
 pub(crate) struct Evaluation {
     pub clusters: Vec<Vec<usize>>,
     pub candidates: Vec<Vec<Candidate>>,
@@ -636,6 +679,135 @@ impl<'a> Ctx<'a> {
             jobs,
             assignments,
         })
+    }
+
+    /// The single-linkage plan from one evaluation per sensor (`per`, from [`search::choose`]):
+    /// one allocation over them all, on common clusters when every sensor chose the same.
+    fn combine(
+        &self,
+        mut per: Vec<(Evaluation, Vec<String>)>,
+        progress: &(dyn Fn(Progress) + Sync),
+        stop: &(dyn Fn() -> bool + Sync),
+    ) -> Result<(Evaluation, Vec<String>), PlanError> {
+        if per.len() > 1 && per.iter().all(|(e, _)| e.clusters == per[0].0.clusters) {
+            let clusters = per[0].0.clusters.clone();
+            let ev = self
+                .evaluate(
+                    &clusters,
+                    &self.params,
+                    &mut Cache::default(),
+                    progress,
+                    stop,
+                )
+                .map_err(|inf| PlanError::Endurance(inf.why))?;
+            let mut notes = per.swap_remove(0).1;
+            notes.push("clusters: the same target groups suit every sensor".to_string());
+            Ok((ev, notes))
+        } else if per.len() > 1 {
+            self.merge(per).map_err(|inf| PlanError::Endurance(inf.why))
+        } else {
+            per.pop()
+                .ok_or_else(|| PlanError::Endurance("no sensor to plan".to_string()))
+        }
+    }
+
+    /// Level 1 by cost ([`split`]): each sensor's single-linkage split improved by the local
+    /// search, its sorties planned with the full route engine, all in one allocation.
+    fn by_cost(
+        &self,
+        subs: &[Ctx],
+        per: &[(Evaluation, Vec<String>)],
+        progress: &(dyn Fn(Progress) + Sync),
+        stop: &(dyn Fn() -> bool + Sync),
+    ) -> Result<(Evaluation, Vec<String>), Infeasible> {
+        let mut out = Vec::new();
+        for (sub, (ev, notes)) in subs.iter().zip(per) {
+            progress(Progress::Stage {
+                name: "sorties by cost".to_string(),
+                total: 0,
+            });
+            // A short colony run prices the moves (most routes here are small enough to be
+            // solved exactly anyway); the chosen split then gets the full one.
+            let quick = aco::Params {
+                iterations: sub.params.iterations.min(SPLIT_ITERATIONS),
+                ants: sub.params.ants.min(SPLIT_ANTS),
+                ..sub.params.clone()
+            };
+            let found = split::improve(sub, &ev.clusters, &quick, stop);
+            let mut notes = notes.clone();
+            let sensor = sub
+                .sensors
+                .iter()
+                .map(|&s| self.sc.sensors[s].name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ");
+            let improved = if found.moves == 0 {
+                None
+            } else {
+                sub.evaluate(
+                    &found.clusters,
+                    &sub.params,
+                    &mut Cache::default(),
+                    progress,
+                    stop,
+                )
+                .ok()
+            };
+            match improved {
+                Some(better) => {
+                    notes.push(format!(
+                        "sorties by cost ({sensor}): {} moves of whole subgroups between sorties (merge, relocate, \
+                         exchange, split) took the {} single-linkage groups to {}, each flown from its best base",
+                        found.moves,
+                        ev.clusters.len(),
+                        better.clusters.len()
+                    ));
+                    out.push((better, notes));
+                }
+                None => out.push((ev.clone(), notes)),
+            }
+        }
+        if out.len() > 1 {
+            self.merge(out)
+        } else {
+            out.pop().ok_or_else(|| Infeasible {
+                failing: vec![],
+                why: "no sensor to plan".to_string(),
+            })
+        }
+    }
+
+    /// Total flight time and time in radar range of an evaluation's sorties, hours.
+    fn totals(&self, ev: &Evaluation) -> (f64, f64) {
+        ev.jobs
+            .iter()
+            .zip(&ev.assignments)
+            .map(|(j, a)| {
+                let o = &j.job.options[a.option];
+                (o.time.0, o.exposure.0)
+            })
+            .fold((0.0, 0.0), |s, x| (s.0 + x.0, s.1 + x.1))
+    }
+
+    /// Whether `a` serves the objective better than `b`: least flight time then exposure,
+    /// least exposure then flight time, or the earliest last landing then flight time.
+    fn score_less(&self, a: &Evaluation, b: &Evaluation) -> bool {
+        let key = |ev: &Evaluation| {
+            let (time, inside) = self.totals(ev);
+            let last = ev
+                .assignments
+                .iter()
+                .map(|x| x.landing.0)
+                .fold(0.0, f64::max);
+            match self.objective {
+                Objective::FlightTime => (time, inside),
+                Objective::Exposure => (inside, time),
+                Objective::Makespan => (last, time),
+            }
+        };
+        let (ka, kb) = (key(a), key(b));
+        const EPS: f64 = 1e-9;
+        ka.0 < kb.0 - EPS || ((ka.0 - kb.0).abs() <= EPS && ka.1 < kb.1 - EPS)
     }
 
     /// One evaluation per sensor (each with its own clusters) into one plan: the clusters are
