@@ -161,7 +161,12 @@ fn auto_k_is_the_fewest_that_fit_and_fewer_are_refused() {
     assert_eq!(one.clusters.len(), 1);
     let mut sc = common::paper();
     sc.airframes[0].endurance = sortie::units::Hours(5.0);
-    let auto = plan(&sc, &PlanOptions::default(), &quiet, &|| false).expect("plans");
+    // Single linkage's own per-sensor grouping (the cost split would move subgroups on).
+    let linkage = PlanOptions {
+        split: sortie::plan::Split::Linkage,
+        ..PlanOptions::default()
+    };
+    let auto = plan(&sc, &linkage, &quiet, &|| false).expect("plans");
     // Each sensor may get its own groups ("S-1 A", …); S-1 routes are the longer ones.
     let s1 = auto
         .clusters
@@ -300,7 +305,12 @@ fn s2_gets_fewer_larger_groups_when_that_fits_and_flies_less() {
     // With 5 h airframes, S-1 routes need more groups than S-2 routes over the same targets.
     let mut sc = common::paper();
     sc.airframes[0].endurance = sortie::units::Hours(5.0);
-    let auto = plan(&sc, &PlanOptions::default(), &quiet, &|| false).expect("plans");
+    // Single linkage's own per-sensor grouping (the cost split would move subgroups on).
+    let linkage = PlanOptions {
+        split: sortie::plan::Split::Linkage,
+        ..PlanOptions::default()
+    };
+    let auto = plan(&sc, &linkage, &quiet, &|| false).expect("plans");
     let count = |prefix: &str| {
         auto.clusters
             .iter()
@@ -315,7 +325,7 @@ fn s2_gets_fewer_larger_groups_when_that_fits_and_flies_less() {
         &sc,
         &PlanOptions {
             clusters: Some(k1),
-            ..PlanOptions::default()
+            ..linkage.clone()
         },
         &quiet,
         &|| false,

@@ -11,6 +11,8 @@
 //!    is searched two ways and the smaller taken: the K-cut of Eq. 12 as written (K = 1, 2, …;
 //!    small scenarios only) and divisive single linkage (split only the groups that do not fit,
 //!    each at its longest link), which avoids single linkage's chaining.
+//!    By default ([`Split::Cost`]) that split is then improved by [`split`]'s local search over
+//!    which subgroups each sortie flies, by what the sorties cost to fly (docs/planner.md).
 //! 2. [`routes`] / [`entry_exit`] — the global route of a group between its subgroups
 //!    (subgroups as points: the centroid of their targets) and each subgroup's entry and exit
 //!    (Algorithm 3).

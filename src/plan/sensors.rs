@@ -6,8 +6,8 @@
 //!   route need only *touch* each target's disc, and a disc already crossed on the way counts
 //!   (Section 3.5). The route starts as the targets in order; each visit point is then moved
 //!   onto its disc where it minimises `dist(prev, p) + dist(p, next)` (no detour at all when
-//!   the straight leg prev→next already crosses the disc), a few sweeps; then visit points
-//!   whose target the path already sees without them are dropped. Visit points are aimed
+//!   the straight leg prev→next already crosses the disc), sweeping until the points settle;
+//!   then visit points whose target the path already sees without them are dropped. Visit points are aimed
 //!   [`OPTICAL_MARGIN`] inside the disc so that Dubins fillets of a few turn radii at the
 //!   vertex (added later by `flight`) do not carry the track out of range.
 //!   The observation is where the path *first* comes within r (`at_km`, `along_km`).
@@ -15,7 +15,9 @@
 //!   target is seen when it passes on that side within w. Each target gets its own straight
 //!   imaging leg of [`imaging_leg_length`] with the target abeam its midpoint at lateral offset
 //!   w/2 (the swath centre, for margin either way), in a direction that suits the flow (along
-//!   previous leg end → next leg start, a few sweeps). Legs are kept exact in the polyline: a
+//!   previous leg end → next leg start, a few sweeps), then turned to the heading that
+//!   shortens the way from the previous leg's end to the next leg's start (an offset leg's
+//!   ends move as it turns). Legs are kept exact in the polyline: a
 //!   leg is one segment of `path_km`, and its midpoint is the observation's `at_km`.
 
 use crate::plan::model::Observation;
@@ -34,6 +36,9 @@ pub fn imaging_leg_length(turn_radius: Metres) -> Km {
 
 const SWEEPS: usize = 4;
 
+/// At most this many sweeps of the S-2 visit points; they usually settle in fewer.
+const OPTICAL_SWEEPS: usize = 12;
+
 /// A sortie's flown polyline (base to base) and what it observes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SensorRoute {
@@ -46,11 +51,19 @@ pub fn optical_route(base: Point2, targets: &[&Target], range: Km, sensor: &str)
     let aim = Km((range.0 - OPTICAL_MARGIN.0).max(range.0 * 0.5));
     let n = targets.len();
     let mut pts: Vec<Point2> = targets.iter().map(|t| t.position).collect();
-    for _ in 0..SWEEPS {
+    // Sweeps until the points settle: each moves a point to its best place between its
+    // neighbours, so the length never grows.
+    for _ in 0..OPTICAL_SWEEPS {
+        let mut moved = 0.0_f64;
         for i in 0..n {
             let prev = if i == 0 { base } else { pts[i - 1] };
             let next = if i + 1 == n { base } else { pts[i + 1] };
-            pts[i] = best_point_on_disc(prev, next, targets[i].position, aim);
+            let p = best_point_on_disc(prev, next, targets[i].position, aim);
+            moved = moved.max(p.distance(pts[i]).0);
+            pts[i] = p;
+        }
+        if moved < 1e-4 {
+            break;
         }
     }
     // Drop visit points whose target the path sees anyway. Only the target itself and targets
@@ -159,6 +172,32 @@ pub fn side_looking_route(
             dirs[i] = unit_or(sub(next_start, prev_end), dirs[i]);
         }
     }
+    // The flow direction is a good heading, not the best: the leg is offset from the target,
+    // so turning it moves its ends. Each heading is then refined where it shortens the way
+    // from the previous leg's end to the next leg's start, a few sweeps.
+    for _ in 0..SWEEPS {
+        for i in 0..n {
+            let prev_end = if i == 0 {
+                base
+            } else {
+                leg_of(i - 1, dirs[i - 1]).2
+            };
+            let next_start = if i + 1 == n {
+                base
+            } else {
+                leg_of(i + 1, dirs[i + 1]).0
+            };
+            let cost = |th: f64| {
+                let (s, _, e) = leg_of(i, Point2::new(th.cos(), th.sin()));
+                prev_end.distance(s).0 + e.distance(next_start).0
+            };
+            let th0 = dirs[i].y.atan2(dirs[i].x);
+            let th = refine_angle(&cost, th0);
+            if cost(th) < cost(th0) - 1e-12 {
+                dirs[i] = Point2::new(th.cos(), th.sin());
+            }
+        }
+    }
     let mut path = vec![base];
     let mut along = 0.0;
     let mut observations = Vec::with_capacity(n);
@@ -181,6 +220,42 @@ pub fn side_looking_route(
     }
     path.push(base);
     SensorRoute { path, observations }
+}
+
+/// The angle near `th0` (radians) that minimises `cost`: the best of a coarse scan of the
+/// circle, then a golden-section search around it. Deterministic.
+fn refine_angle(cost: &dyn Fn(f64) -> f64, th0: f64) -> f64 {
+    const SCAN: usize = 24;
+    let step = std::f64::consts::TAU / SCAN as f64;
+    let mut best = (cost(th0), th0);
+    for k in 1..SCAN {
+        let th = th0 + k as f64 * step;
+        let c = cost(th);
+        if c < best.0 {
+            best = (c, th);
+        }
+    }
+    let (mut lo, mut hi) = (best.1 - step, best.1 + step);
+    let g = 0.5 * (5.0_f64.sqrt() - 1.0);
+    let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+    let (mut f1, mut f2) = (cost(x1), cost(x2));
+    for _ in 0..40 {
+        if f1 <= f2 {
+            hi = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = hi - g * (hi - lo);
+            f1 = cost(x1);
+        } else {
+            lo = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = lo + g * (hi - lo);
+            f2 = cost(x2);
+        }
+    }
+    let th = 0.5 * (lo + hi);
+    if cost(th) < best.0 { th } else { best.1 }
 }
 
 /// Where a segment of `path` passes `target` abeam on `side` within `swath`: the abeam point
