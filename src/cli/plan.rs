@@ -78,6 +78,12 @@ pub struct Args {
     /// The most a reconnaissance take-off may be delayed so that fewer relays serve (0: never).
     #[arg(long, value_name = "HOURS", default_value_t = 4.0)]
     relay_delay_max: f64,
+    /// Fly given routes instead of planning them: a JSON file of sorties, each a base, a
+    /// sensor and its targets in order (docs/plan-json.md). sortie builds the sensor geometry,
+    /// airframes, take-offs, relays and checks as for a plan of its own. For comparing other
+    /// solvers' routes (bench/plan_quality.py).
+    #[arg(long, value_name = "FILE.json", hide = true, conflicts_with_all = ["paper", "clusters"])]
+    routes: Option<PathBuf>,
     #[command(flatten)]
     flight: super::export::FlightArgs,
 }
@@ -172,8 +178,33 @@ pub fn run(args: Args) -> Outcome {
             }
         }
     };
+    let given = match &args.routes {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))
+                .map_err(Failure::input)?;
+            let routes: plan::fixed::Routes = serde_json::from_str(&text)
+                .with_context(|| format!("{}: not a routes file", path.display()))
+                .map_err(Failure::input)?;
+            Some((path, routes))
+        }
+        None => None,
+    };
     let started = Instant::now();
-    let result = plan::plan(&scenario, &opts, &progress, &stop);
+    let result = match &given {
+        Some((path, routes)) => match plan::fixed::plan_routes(&scenario, &opts, routes) {
+            Ok(p) => Ok(p),
+            Err(plan::fixed::RoutesError::Plan(e)) => Err(e),
+            Err(e) => {
+                return Err(Failure::input(anyhow::anyhow!(
+                    "{}: cannot fly the routes on {}: {e}",
+                    path.display(),
+                    args.scenario.display()
+                )));
+            }
+        },
+        None => plan::plan(&scenario, &opts, &progress, &stop),
+    };
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
@@ -226,6 +257,8 @@ pub fn run(args: Args) -> Outcome {
             "clusters": plan.clusters.len(),
             "sorties": plan.sorties.len(),
             "totals": plan.totals,
+            "relay_airframes": plan.relays.as_ref().map_or(0, |r| r.airframes),
+            "bounds": sortie::plan::bounds::sensor_bounds(&plan.scenario, &plan.sorties),
             "seconds": elapsed,
         });
         println!("{summary}");

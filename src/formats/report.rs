@@ -125,14 +125,29 @@ fn render_with(plan: &Plan, rejected: Option<&Report>) -> String {
 
     turns(&mut out, plan);
 
-    if !plan.notes.is_empty() {
+    let (bounds, notes): (Vec<&String>, Vec<&String>) =
+        plan.notes.iter().partition(|n| n.starts_with(BOUND_NOTE));
+    if !bounds.is_empty() {
+        let _ = writeln!(out, "\n## Lower bounds per sensor\n");
+        let _ = writeln!(
+            out,
+            "No set of sorties from these bases can see every target with the sensor and fly less (proof: `src/plan/bounds.rs`); the gap is the plan's own sorties, in the scenario's plane, above that length.\n"
+        );
+        for n in bounds {
+            let _ = writeln!(out, "- {n}");
+        }
+    }
+    if !notes.is_empty() {
         let _ = writeln!(out, "\n## What bound the plan, and readings taken\n");
-        for n in &plan.notes {
+        for n in notes {
             let _ = writeln!(out, "- {n}");
         }
     }
     out
 }
+
+/// How the planner's notes on a sensor's lower bound begin (src/plan/notes.rs).
+const BOUND_NOTE: &str = "lower bound, sensor ";
 
 /// REJECTED: each mission that fails its pre-takeoff checks, and why.
 fn failures(out: &mut String, checks: &Report) {

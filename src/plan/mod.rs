@@ -38,9 +38,11 @@
 
 pub mod aco;
 pub mod allocate;
+pub mod bounds;
 pub mod cluster;
 pub mod entry_exit;
 pub mod exposure;
+pub mod fixed;
 pub mod model;
 mod notes;
 pub mod paper;

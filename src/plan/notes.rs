@@ -1,23 +1,11 @@
 //! The notes of a plan: what bound it (endurance, capacity, reuse, sensor geometry) and the
-//! reference tours it is measured against, with the gaps. They go into `plan.json`'s `notes`
+//! true lower bounds per sensor ([`bounds`]) it is measured against, with the gaps. They go into `plan.json`'s `notes`
 //! and the report's last section.
 
-use super::{CLIMB_ANGLE_DEG, Ctx, FLOWN_ALLOWANCE, Observation, Progress, Sortie, routes};
+use super::{CLIMB_ANGLE_DEG, Ctx, FLOWN_ALLOWANCE, Observation, Progress, Sortie, bounds};
 use crate::scenario::SensorKind;
-use crate::units::{Km, Point2};
+use crate::units::Point2;
 use std::collections::BTreeMap;
-
-/// The exact (Held–Karp) reference tour is computed up to this many subgroups.
-const EXACT_TOUR_MAX: usize = 13;
-
-/// Reference tours start from this many bases nearest the middle of the targets.
-const REFERENCE_BASES: usize = 3;
-
-/// The single-tour reference through the subgroup points is computed up to this many.
-const SUBGROUP_TOUR_MAX: usize = 2000;
-
-/// The single-tour reference through all targets is computed up to this many targets.
-const TARGET_TOUR_MAX: usize = 1000;
 
 impl Ctx<'_> {
     /// What bound the plan: endurance, capacity, reuse, sensor geometry.
@@ -160,119 +148,46 @@ impl Ctx<'_> {
             .map(|t| t.position)
     }
 
-    /// Reference tours the plan is measured against, and the gaps.
+    /// The plan against true lower bounds, per sensor ([`bounds`]).
     pub(crate) fn bounds(
         &self,
         sorties: &[Sortie],
-        external: &BTreeMap<String, f64>,
+        _external: &BTreeMap<String, f64>,
         progress: &(dyn Fn(Progress) + Sync),
-        stop: &(dyn Fn() -> bool + Sync),
+        _stop: &(dyn Fn() -> bool + Sync),
     ) -> Vec<String> {
-        let mut notes = Vec::new();
-        let mut bases: Vec<usize> = self.recon.iter().map(|r| r.0).collect();
-        bases.dedup();
-        if bases.is_empty() {
-            bases = (0..self.sc.bases.len()).collect();
-        }
-        // One tour through everything: the bases nearest the middle of the targets.
-        let n = self.reps.len().max(1) as f64;
-        let mid = Point2::new(
-            self.reps.iter().map(|p| p.x).sum::<f64>() / n,
-            self.reps.iter().map(|p| p.y).sum::<f64>() / n,
-        );
-        bases.sort_by(|&a, &b| {
-            let d = |i: usize| self.sc.bases[i].position.distance(mid).0;
-            d(a).total_cmp(&d(b)).then(a.cmp(&b))
-        });
-        bases.truncate(REFERENCE_BASES);
         progress(Progress::Stage {
-            name: "reference tours".into(),
-            total: bases.len(),
+            name: "lower bounds".into(),
+            total: 0,
         });
-        // Through the subgroup points: exact when small.
-        let mut best_ext: Option<(f64, usize, bool)> = None;
-        for &b in bases
+        bounds::sensor_bounds(self.sc, sorties)
             .iter()
-            .filter(|_| self.reps.len() <= SUBGROUP_TOUR_MAX)
-        {
-            let base = self.sc.bases[b].position;
-            let (len, exact) = match routes::exact_tour(base, &self.reps, EXACT_TOUR_MAX) {
-                Some(l) => (l, true),
-                None => {
-                    let order = routes::global_order(base, &self.reps, &self.params, stop);
-                    (
-                        routes::tour_length(base, order.iter().map(|&g| self.reps[g])),
-                        false,
-                    )
-                }
-            };
-            if best_ext.is_none_or(|e| len < e.0) {
-                best_ext = Some((len, b, exact));
-            }
-        }
-        let speed = self
-            .recon
-            .first()
-            .map(|r| (self.sc.airframes[r.1].speed, self.usable(r.1)));
-        if let Some((len, b, exact)) = best_ext {
-            for (sensor, plan_ext) in external {
-                notes.push(format!(
-                    "bound: the plan's tours through the subgroup points total {:.2} km for {}; one tour from {} \
-                     through all {} of them, endurance aside, is {:.2} km ({}){}: gap {:+.1} %",
-                    plan_ext,
-                    sensor,
-                    self.sc.bases[b].name,
-                    self.reps.len(),
-                    len,
-                    if exact { "exact, Held–Karp" } else { "route engine, not proven optimal" },
-                    speed.map_or(String::new(), |(v, u)| {
-                        let h = Km(len) / v;
-                        format!(
-                            ", {:.2} h{}",
-                            h.0,
-                            if h.0 <= u.0 { " — would fit one sortie" } else { "" }
-                        )
-                    }),
-                    (plan_ext / len - 1.0) * 100.0
-                ));
-            }
-        }
-        // Through all targets, one tour from the best base: a yardstick per sensor.
-        let all: Vec<Point2> = self.targets.iter().flatten().copied().collect();
-        if all.len() <= TARGET_TOUR_MAX {
-            let mut best: Option<(f64, usize)> = None;
-            for (done, &b) in bases.iter().enumerate() {
-                let base = self.sc.bases[b].position;
-                let order = routes::global_order(base, &all, &self.params, stop);
-                let len = routes::tour_length(base, order.iter().map(|&i| all[i]));
-                if best.is_none_or(|x| len < x.0) {
-                    best = Some((len, b));
-                }
-                progress(Progress::Routes { done: done + 1 });
-            }
-            if let Some((len, b)) = best {
-                for &s in &self.sensors {
-                    let name = &self.sc.sensors[s].name;
-                    let plan_len: f64 = sorties
-                        .iter()
-                        .filter(|so| so.sensor.as_deref() == Some(name))
-                        .map(|so| so.length_km.0)
-                        .sum();
-                    notes.push(format!(
-                        "bound: {} sorties fly {:.2} km in all; one tour from {} over all {} targets, endurance \
-                         aside, is {:.2} km (route engine): gap {:+.1} %",
-                        name,
-                        plan_len,
-                        self.sc.bases[b].name,
-                        all.len(),
-                        len,
-                        (plan_len / len - 1.0) * 100.0
-                    ));
-                }
-            }
-        }
-        notes
+            .map(|b| bound_note(self.sc, b))
+            .collect()
     }
+}
+
+/// A lower bound in words, with the plan's gap to it.
+pub(crate) fn bound_note(sc: &crate::scenario::Scenario, b: &bounds::SensorBound) -> String {
+    let seen = match sc.sensor(&b.sensor).map(|s| &s.kind) {
+        Some(SensorKind::SideLooking { .. }) => format!(
+            "image every target abeam within the {:.2} km swath",
+            b.reach_km.0
+        ),
+        _ => format!("photograph every target within {:.2} km", b.reach_km.0),
+    };
+    format!(
+        "lower bound, sensor {}: any sorties from the bases that {seen} fly at least {:.1} km in the scenario's \
+         plane (Held–Karp relaxation: targets and the bases as one node, distances less the sensor's reach, at \
+         least {} sortie{} by endurance); the plan's {} sorties fly {:.1} km there: {:.1} % above the bound",
+        b.sensor,
+        b.bound_km.0,
+        b.sorties_at_least,
+        if b.sorties_at_least == 1 { "" } else { "s" },
+        b.sensor,
+        b.plan_km.0,
+        b.gap() * 100.0
+    )
 }
 
 /// The largest number of sorties in the air at once, and when.
