@@ -15,9 +15,11 @@ The baseline's model, per required sensor (each sortie carries one sensor, as so
   for the whole job (no deadline: an airframe may fly again after its turnaround, so the number
   of sorties from a base is not the number of airframes it owns; sortie's own allocator turns
   the sorties into airframes and take-offs afterwards);
-- arc cost, km (to the metre): for S-2 (optical, range r) the distance less what touching the
-  discs saves, max(0, d − 2a) between targets and max(0, d − a) from a base, a = r − 0.1 km
-  (sortie's aim inside the disc); for S-1 (side-looking) the distance between targets;
+- arc cost, km (to the metre): for S-2 (optical, range r) the distance less part of what
+  touching the discs can save, max(0, d − 0.5 a) between targets (S2_CREDIT = 0.25 of the 2a
+  a turn between two discs can save at most: on a straight run of discs touching saves
+  nothing) and max(0, d − a) from a base, a = r − 0.1 km (sortie's aim inside the disc); for
+  S-1 (side-looking) the distance between targets;
 - one dimension per vehicle: the sortie's usable length, endurance × (1 − reserve) less the
   climb and descent at 8°, over (1 + the planner's flown allowance), at cruise speed;
 - PATH_CHEAPEST_ARC, then GUIDED_LOCAL_SEARCH for the time budget; then each route's order
@@ -49,6 +51,8 @@ SORTIE = ROOT / "target/release/sortie"
 EARTH_RADIUS_KM = 6371.0
 CLIMB_ANGLE_DEG = 8.0
 OPTICAL_MARGIN_KM = 0.1
+# Share of the 2a a leg between two S-2 targets is credited in the model (see the doc).
+S2_CREDIT = float(os.environ.get('S2_CREDIT', '0.25'))
 
 
 def flown_allowance(sc: dict) -> float:
@@ -82,9 +86,9 @@ def solve_sensor(sc: dict, sensor: dict, seconds: float, scale: float, sorties_h
                   + [(t["x_km"], t["y_km"]) for t in targets])
     nd = len(depots)
     d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
-    if sensor["kind"] == "optical":
+    if sensor["kind"] == "optical" and S2_CREDIT > 0:
         aim = max(sensor["range_km"] - OPTICAL_MARGIN_KM, sensor["range_km"] * 0.5)
-        credit = np.full(d.shape, 2.0 * aim)
+        credit = np.full(d.shape, 2.0 * aim * S2_CREDIT)
         credit[:nd, :] = aim
         credit[:, :nd] = aim
         credit[:nd, :nd] = 0.0
@@ -177,7 +181,7 @@ def baseline(scen: Path, out: Path, seconds: float, bounds: dict) -> tuple[dict 
     t0 = time.monotonic()
     scale = 1.0
     why = ""
-    for _ in range(6):
+    for _ in range(4):
         routes = []
         for name in required:
             b = bounds.get(name, {})

@@ -25,6 +25,9 @@
 //! each sortie is at most the longest any airframe may fly (endurance less reserve, at cruise),
 //! and they total at least the bound without k_min. Hence
 //! L ≥ MST_π + R_kmin(π) − 2 Σ π for every π, and the best π found is the bound.
+//! The same bound on subsets of the targets spaced a few reaches apart is a bound too (seeing
+//! every target sees the subset), and often a better one on crowded targets; the largest is
+//! stated ([`spaced_bound`]).
 //! Tests check it against exact optima of tiny instances found by brute force.
 
 use crate::plan::Sortie;
@@ -105,7 +108,7 @@ pub fn sensor_bounds(sc: &Scenario, sorties: &[Sortie]) -> Vec<SensorBound> {
                 .map(|so| so.length_km)
                 .sum();
             // The plan is one set of such sorties: its length steers the steps (only them).
-            let b = covering_bound(
+            let b = spaced_bound(
                 &bases,
                 &targets,
                 reach,
@@ -121,6 +124,46 @@ pub fn sensor_bounds(sc: &Scenario, sorties: &[Sortie]) -> Vec<SensorBound> {
             }
         })
         .collect()
+}
+
+/// Spacings of the target subsets tried by [`spaced_bound`], in sensor reaches.
+const SPACINGS: [f64; 3] = [2.0, 4.0, 8.0];
+
+/// The best [`covering_bound`] of all targets and of subsets spaced [`SPACINGS`] reaches
+/// apart. Any sorties that see every target see every target of a subset, so each is a bound.
+/// The relaxation credits a leg between two targets the full 2r, which on crowded targets
+/// (discs overlapping in chains) leaves almost nothing; on a subset spaced well beyond 2r a
+/// leg keeps most of its length.
+pub fn spaced_bound(
+    bases: &[Point2],
+    targets: &[Point2],
+    reach: Km,
+    budget: Option<Km>,
+    known: Option<Km>,
+) -> Bound {
+    let mut best = covering_bound(bases, targets, reach, budget, known);
+    if reach.0 <= 0.0 {
+        return best;
+    }
+    for f in SPACINGS {
+        let gap = f * reach.0;
+        // Greedy in the scenario's order: deterministic, and every target within `gap` of one
+        // kept (so the subset still spans the targets).
+        let mut kept: Vec<Point2> = Vec::new();
+        for t in targets {
+            if kept.iter().all(|k| k.distance(*t).0 >= gap) {
+                kept.push(*t);
+            }
+        }
+        if kept.len() == targets.len() {
+            continue;
+        }
+        let b = covering_bound(bases, &kept, reach, budget, known);
+        if b.km.0 > best.km.0 {
+            best = b;
+        }
+    }
+    best
 }
 
 /// A lower bound and the fewest sorties it assumed.
@@ -437,6 +480,20 @@ mod tests {
             }
         }
         assert!(tight >= 9, "only {tight} bounds within 10 % of the optimum");
+    }
+
+    #[test]
+    fn spaced_subsets_tighten_crowded_targets() {
+        // 101 targets 1 km apart on a line 50 km north of the base: every leg between
+        // neighbours is credited to nothing, yet a tour must run the line's length less 2r.
+        let ts: Vec<Point2> = (0..=100).map(|i| Point2::new(i as f64, 50.0)).collect();
+        let base = [Point2::new(0.0, 0.0)];
+        let all = covering_bound(&base, &ts, Km(7.5), None, None);
+        let spaced = spaced_bound(&base, &ts, Km(7.5), None, None);
+        // A feasible tour: up to (0, 42.5), along to (100, 42.5), straight back.
+        let feasible = 42.5 + 100.0 + (100.0_f64.powi(2) + 42.5_f64.powi(2)).sqrt();
+        assert!(spaced.km.0 <= feasible, "{spaced:?} over {feasible}");
+        assert!(spaced.km.0 > all.km.0 + 50.0, "{spaced:?} against {all:?}");
     }
 
     #[test]
