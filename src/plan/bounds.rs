@@ -37,7 +37,7 @@ use serde::{Deserialize, Serialize};
 
 /// Work allowed for the subgradient steps: iterations × (targets + 1)² at most this (a dense
 /// O(n²) spanning tree per step), and at most [`MAX_STEPS`] steps.
-const WORK: f64 = 1.2e8;
+const WORK: f64 = 3e7;
 const MAX_STEPS: usize = 150;
 
 /// One sensor's lower bound and the plan's figures against it.
