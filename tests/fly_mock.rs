@@ -435,8 +435,12 @@ fn the_readme_fly_commands_work_as_written() {
             panic!("`{c}` failed:\n{stdout}{stderr}");
         }
         if c.contains(" fly ") {
-            // Exit 0 says every vehicle landed; the summary, that S1 flew all its items.
-            assert!(stderr.contains("478/478"), "{stderr}");
+            // Exit 0 says every vehicle landed; the summary, that S1 flew all its items (the
+            // file's items but the home, which is not flown).
+            let wpl = std::fs::read_to_string(out.join("P01-FY-1-1-S1.waypoints")).unwrap();
+            let flown = wpl.lines().skip(2).count();
+            let all = format!("{flown}/{flown}");
+            assert!(stderr.contains(&all), "{all}: {stderr}");
         }
     }
 }
@@ -482,21 +486,36 @@ fn dry_run_prints_the_schedule_and_bad_flags_are_refused() {
         t,
     );
     assert_eq!(run.code, 0, "{}", run.stderr);
-    // P01-FY-1-1-S1 takes off at plan hour 4.0: two wall-clock hours after 06:00 at 2x.
+    // P01-FY-1-1-S1 waits for its relay: at 2x its plan hour is half as many wall-clock hours
+    // after 06:00.
+    let plan: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    let takeoff_h = plan["sorties"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["id"] == "P01-FY-1-1-S1")
+        .and_then(|s| s["takeoff_h"].as_f64())
+        .unwrap();
+    assert!(takeoff_h > 0.0, "the paper plan delays S1 for its relay");
+    let wall_s = (takeoff_h / 2.0 * 3600.0).round() as u64;
+    let at = format!(
+        "2026-12-22 {:02}:{:02}:{:02}",
+        6 + wall_s / 3600,
+        wall_s / 60 % 60,
+        wall_s % 60
+    );
     let s1 = run
         .stdout
         .lines()
         .find(|l| l.starts_with("P01-FY-1-1-S1"))
         .unwrap();
     assert!(
-        s1.contains("4.00 h") && s1.contains("2026-12-22 08:00:00"),
-        "{s1}"
+        s1.contains(&format!("{takeoff_h:.2} h")) && s1.contains(&at),
+        "{s1} (expected {takeoff_h:.2} h at {at})"
     );
-    assert!(
-        run.stdout.contains("holds P01-FY-1-1-S1 back by 4.0 h"),
-        "{}",
-        run.stdout
-    );
+    let held = format!("holds P01-FY-1-1-S1 back by {takeoff_h:.1} h");
+    assert!(run.stdout.contains(&held), "{held}: {}", run.stdout);
     assert!(
         run.stdout.contains("P06-FY-2-1-R2 has no vehicle"),
         "{}",
