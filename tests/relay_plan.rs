@@ -220,3 +220,49 @@ fn delaying_a_takeoff_lets_one_relay_serve_both() {
         plan.notes
     );
 }
+
+/// Out to the radar area at `x`, four hours of 30 km legs inside it, and home.
+fn long_loops(id: &str, x: f64) -> Sortie {
+    let mut path = vec![(0.0, 0.0)];
+    for i in 0..27 {
+        path.push((x, if i % 2 == 0 { 300.0 } else { 330.0 }));
+    }
+    path.push((0.0, 0.0));
+    recon(id, 0.0, &path)
+}
+
+#[test]
+fn a_relay_plan_needing_a_longer_delay_names_the_delay_that_works() {
+    // Two UAVs 110 km apart work four hours each at the same time, and the only FY-2 can serve
+    // one sortie at a time: the second must wait for the relay's flight home, its turnaround
+    // and its flight back out, about seven hours, more than the default four.
+    let sc = scenario(1);
+    let uavs = vec![long_loops("A", -55.0), long_loops("B", 55.0)];
+    let mut r = uavs.clone();
+    let err = plan_relays_shifting(&sc, &mut r, &RelayOptions::default(), 4.0).unwrap_err();
+    let RelayError::NeedsDelay {
+        delay_h, delays, ..
+    } = &err
+    else {
+        panic!("{err:?}");
+    };
+    let message = err.to_string();
+    assert!(
+        message.contains(&format!("--relay-delay-max {delay_h:.2}")),
+        "{message}"
+    );
+    assert!(*delay_h > 4.0 && *delay_h < 12.0, "{delay_h}");
+    assert!(
+        delays.iter().all(|(_, d)| *d <= *delay_h + 1e-9),
+        "{delays:?}"
+    );
+    // At the delay named, the plan is made, and it keeps both in range with the one FY-2.
+    let mut r = uavs.clone();
+    let (plan, applied) =
+        plan_relays_shifting(&sc, &mut r, &RelayOptions::default(), *delay_h).unwrap();
+    assert_eq!(check(&sc, &r, &plan.sorties), 1);
+    assert!(applied.iter().any(|(_, d)| *d > 4.0), "{applied:?}");
+    // Half an hour less is too little: the delay named is the least on the search's grid.
+    let mut r = uavs.clone();
+    assert!(plan_relays_shifting(&sc, &mut r, &RelayOptions::default(), delay_h - 0.5).is_err());
+}

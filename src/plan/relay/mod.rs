@@ -18,15 +18,18 @@
 //!   range) and hand over from one to the next; a relay whose endurance runs out is relieved by
 //!   a fresh one at the point where it leaves.
 //!
-//! Method. Time is sampled every `step_h` (10 s). Each reconnaissance sortie's work window is a
-//! *job*. Jobs are grouped greedily, in order of start, into *duties*: a duty is a set of jobs
-//! one relay position can serve, and its track is built sample by sample — the relay heads for
-//! the centroid of the UAVs it serves (and, ramping in over `lookahead_h`, of the ones about to
-//! start), projected onto the intersection of their range discs (Dykstra's alternating
-//! projections), at no more than its speed; a job joins the first duty whose track stays
-//! feasible. Each duty is then cut into relay sorties by endurance, each sortie flown by a free
-//! airframe of the base that lets it serve longest, reusing airframes that have already flown
-//! before taking fresh ones. Ranges are planned `margin_km` (1.5 km) short of the real range,
+//! Method. Time is sampled every `step_h` (10 s). Each reconnaissance sortie's work window is
+//! cut into *jobs* of `piece_h` (1 h) that share their boundary samples. Jobs are grouped
+//! greedily, in order of start, into *duties*: a duty is a set of jobs one relay position can
+//! serve, and its track is built sample by sample — the relay heads for the centroid of the UAVs
+//! it serves (and, ramping in over `lookahead_h`, of the ones about to start), projected onto
+//! the intersection of their range discs (Dykstra's alternating projections), at no more than
+//! its speed; a job joins the duty of the same UAV's previous job if that track stays feasible,
+//! else the first duty whose track does, so a UAV whose companions fly off is handed to a relay
+//! nearer it. Each duty is then cut into relay sorties by endurance and at gaps longer than the
+//! flights home and back out (idling would keep the relay up and its airframe from its next
+//! sortie), each sortie flown by a free airframe of the base that lets it serve longest, reusing
+//! airframes that have already flown before taking fresh ones. Ranges are planned `margin_km` (1.5 km) short of the real range,
 //! which keeps the coverage true between samples (in 10 s the two aircraft move under 1.4 km
 //! together, and the distance between two straight motions is largest at their ends) and after
 //! the track is simplified to within `simplify_km` (1 km).
@@ -61,6 +64,10 @@ pub struct RelayOptions {
     /// The sampled track is simplified to within this distance (in space and time), so that
     /// relay missions carry a few hundred items rather than one per sample.
     pub simplify_km: f64,
+    /// Work windows are cut into pieces this long, each grouped on its own: a UAV whose
+    /// companions fly off elsewhere is handed to a relay nearer it rather than holding its
+    /// first relay's whole duty apart from every other.
+    pub piece_h: f64,
 }
 
 impl Default for RelayOptions {
@@ -70,6 +77,7 @@ impl Default for RelayOptions {
             margin_km: 1.5,
             lookahead_h: 1.0,
             simplify_km: 1.0,
+            piece_h: 1.0,
         }
     }
 }
@@ -85,6 +93,18 @@ pub enum RelayError {
         sortie: String,
         at_h: f64,
         why: String,
+    },
+    #[error(
+        "{refused} with take-offs delayed by at most {allowed_h:.2} h; delays of up to {delay_h:.2} h give a relay plan ({}): allow them with --relay-delay-max {delay_h:.2}",
+        .delays.iter().map(|(s, d)| format!("{s} {d:.2} h later")).collect::<Vec<_>>().join(", ")
+    )]
+    NeedsDelay {
+        refused: Box<RelayError>,
+        allowed_h: f64,
+        /// The smallest largest delay found that works.
+        delay_h: f64,
+        /// The delays that plan applies: (sortie, hours).
+        delays: Vec<(String, f64)>,
     },
 }
 
@@ -173,8 +193,6 @@ pub fn plan_relays(
         step_km: ty.speed.0 * opts.step_h,
     };
 
-    let duties = duties(&problem, recon)?;
-
     let mut fleet = fleet_of(scenario, ty);
     if fleet.is_empty() {
         return Err(RelayError::NoRelayAirframes(ty.name.clone()));
@@ -202,6 +220,21 @@ pub fn plan_relays(
         }
     };
 
+    // The bounds look at whole work windows; the grouping at pieces of them.
+    let mut problem = problem;
+    problem.jobs = pieces(&problem.jobs, opts);
+    let duties = duties(&problem, recon)?;
+
+    let relay_bases: Vec<Point2> = fleet
+        .iter()
+        .map(|a| scenario.bases[a.base].position)
+        .collect();
+    let home_h = |p: Point2| {
+        relay_bases
+            .iter()
+            .map(|h| h.distance(p).0 / speed)
+            .fold(f64::INFINITY, f64::min)
+    };
     struct Leg {
         airframe: usize,
         duty: usize,
@@ -222,6 +255,7 @@ pub fn plan_relays(
     {
         let k0 = *k0;
         let kend = k0 + track.len() - 1;
+        let spans = spans_of(duty, &problem.jobs);
         let mut a = k0;
         loop {
             // A relay taking over between two jobs of the duty meets the track where the next
@@ -235,13 +269,28 @@ pub fn plan_relays(
             {
                 a = next;
             }
+            // A relay goes home rather than idle through a gap in its duty longer than the
+            // flights home and back out: idling keeps it airborne and its airframe from its next
+            // sortie, while the gap's far side is met by whichever airframe is free.
+            let limit = {
+                let mut i = spans.partition_point(|&(_, e)| e < a);
+                while i + 1 < spans.len() {
+                    let (end, next) = (spans[i].1, spans[i + 1].0);
+                    let gap_h = problem.time(next) - problem.time(end);
+                    if gap_h > home_h(track[end - k0]) + home_h(track[next - k0]) {
+                        break;
+                    }
+                    i += 1;
+                }
+                spans.get(i).map_or(kend, |s| s.1).max(a + 1).min(kend)
+            };
             let ta = problem.time(a);
             let mut best: Option<Candidate> = None;
             for (fi, af) in fleet.iter().enumerate() {
                 let home = scenario.bases[af.base].position;
                 let takeoff = ta - home.distance(track[a - k0]).0 / speed;
                 let mut end = None;
-                for b in a + 1..=kend {
+                for b in a + 1..=limit {
                     let landing = problem.time(b) + home.distance(track[b - k0]).0 / speed;
                     if landing - takeoff <= budget {
                         end = Some((b, landing));
@@ -302,7 +351,9 @@ pub fn plan_relays(
             if b >= kend {
                 break;
             }
-            a = b;
+            // Cut at a gap: the next leg starts with the next job; cut by endurance: the relief
+            // takes over at the same sample.
+            a = if b == limit { b + 1 } else { b };
         }
     }
 
@@ -344,6 +395,7 @@ pub fn plan_relays(
                 })
             })
             .collect();
+        let covers = merge_covers(covers);
         sorties.push(Sortie {
             id: crate::scenario::ids::relay(&af.id, flown[leg.airframe]),
             airframe_type: ty.name.clone(),
@@ -439,6 +491,65 @@ fn sample(
     (t0, pos, jobs)
 }
 
+/// Each job cut into pieces of about `piece_h`; neighbours share their boundary sample, so the
+/// UAV has a relay at every sample whichever duty each piece joins.
+fn pieces(jobs: &[Job], opts: &RelayOptions) -> Vec<Job> {
+    let len = ((opts.piece_h / opts.step_h).round() as usize).max(1);
+    let mut out = Vec::new();
+    for job in jobs {
+        let mut a = job.start;
+        loop {
+            let b = (a + len).min(job.end);
+            out.push(Job {
+                recon: job.recon,
+                start: a,
+                end: b,
+            });
+            if b >= job.end {
+                break;
+            }
+            a = b;
+        }
+    }
+    out
+}
+
+/// One cover per served sortie and stretch: pieces of one work window served back to back by
+/// the same relay read as one.
+fn merge_covers(mut covers: Vec<Cover>) -> Vec<Cover> {
+    covers.sort_by(|a, b| {
+        a.sortie
+            .cmp(&b.sortie)
+            .then(a.from_h.0.total_cmp(&b.from_h.0))
+    });
+    let mut out: Vec<Cover> = Vec::with_capacity(covers.len());
+    for c in covers {
+        match out.last_mut() {
+            Some(last) if last.sortie == c.sortie && c.from_h.0 <= last.to_h.0 + 1e-9 => {
+                last.to_h = Hours(last.to_h.0.max(c.to_h.0));
+            }
+            _ => out.push(c),
+        }
+    }
+    out.sort_by(|a, b| a.from_h.0.total_cmp(&b.from_h.0));
+    out
+}
+
+/// The stretches of samples in which some job of `duty` is under way, in order.
+fn spans_of(duty: &[usize], jobs: &[Job]) -> Vec<(usize, usize)> {
+    let mut windows: Vec<(usize, usize)> =
+        duty.iter().map(|&j| (jobs[j].start, jobs[j].end)).collect();
+    windows.sort_unstable();
+    let mut out: Vec<(usize, usize)> = Vec::with_capacity(windows.len());
+    for (s, e) in windows {
+        match out.last_mut() {
+            Some(last) if s <= last.1 => last.1 = last.1.max(e),
+            _ => out.push((s, e)),
+        }
+    }
+    out
+}
+
 /// Jobs one relay serves together, and its track from sample `k0`.
 struct Duty {
     jobs: Vec<usize>,
@@ -451,18 +562,30 @@ fn duties(problem: &Problem<'_>, recon: &[Sortie]) -> Result<Vec<Duty>, RelayErr
     let mut order: Vec<usize> = (0..problem.jobs.len()).collect();
     order.sort_by_key(|&j| (problem.jobs[j].start, j));
     let mut duties: Vec<Duty> = Vec::new();
+    let mut last_duty: std::collections::HashMap<usize, usize> = Default::default();
     for j in order {
-        // The first duty whose track stays feasible with `j`, and that track.
-        let joined = duties.iter_mut().find_map(|d| {
+        // The duty already serving this UAV's previous piece, else the first whose track stays
+        // feasible with `j`, and that track.
+        let recon_of = problem.jobs[j].recon;
+        let previous = last_duty.get(&recon_of).copied();
+        let mut tries: Vec<usize> = previous.into_iter().collect();
+        tries.extend((0..duties.len()).filter(|&d| Some(d) != previous));
+        let joined = tries.into_iter().find_map(|di| {
+            let d = &duties[di];
             if !problem.may_share(&d.jobs, j) {
                 return None;
             }
             let mut with = d.jobs.clone();
             with.push(j);
-            problem.track(&with).map(|t| (d, with, t))
+            problem
+                .track_from(&with, Some((d.k0, &d.track)))
+                .map(|t| (di, with, t))
         });
         match joined {
-            Some((d, jobs, (k0, track))) => *d = Duty { jobs, k0, track },
+            Some((di, jobs, (k0, track))) => {
+                duties[di] = Duty { jobs, k0, track };
+                last_duty.insert(recon_of, di);
+            }
             None => {
                 let Some((k0, track)) = problem.track(&[j]) else {
                     return Err(RelayError::Uncoverable {
@@ -471,6 +594,7 @@ fn duties(problem: &Problem<'_>, recon: &[Sortie]) -> Result<Vec<Duty>, RelayErr
                         why: "a relay cannot keep up with it".into(),
                     });
                 };
+                last_duty.insert(recon_of, duties.len());
                 duties.push(Duty {
                     jobs: vec![j],
                     k0,

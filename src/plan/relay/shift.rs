@@ -61,18 +61,100 @@ fn airframes_keep_turnaround(scenario: &Scenario, sorties: &[Sortie]) -> bool {
 /// greedy: one sortie at a time, the smallest of the candidate delays (lining its work up after
 /// another's, or on a half-hour grid) that gives the fewest airframes; it only runs for up to
 /// `MAX_SHIFTED` sorties, as each candidate is a full relay plan.
+///
+/// When no plan exists within `max_delay_h`, the refusal says the smallest delay (found on a
+/// quarter-hour grid, then trimmed to the delays applied) that lets relays serve, if one does
+/// within [`SEARCH_CAP_H`]: [`RelayError::NeedsDelay`].
 pub fn plan_relays_shifting(
     scenario: &Scenario,
     recon: &mut Vec<Sortie>,
     opts: &RelayOptions,
     max_delay_h: f64,
 ) -> Result<(RelayPlan, Vec<(String, f64)>), RelayError> {
-    const MAX_SHIFTED: usize = 12;
+    match shifting(scenario, recon, opts, max_delay_h) {
+        Err(e @ RelayError::Uncoverable { .. }) if recon.len() <= MAX_SHIFTED => {
+            match smallest_delay(scenario, recon, opts, max_delay_h) {
+                Some((delay_h, delays)) => Err(RelayError::NeedsDelay {
+                    refused: Box::new(e),
+                    allowed_h: max_delay_h,
+                    delay_h,
+                    delays,
+                }),
+                None => Err(e),
+            }
+        }
+        other => other,
+    }
+}
+
+/// Sorties beyond this many are not shifted: each candidate delay is a full relay plan.
+const MAX_SHIFTED: usize = 12;
+/// The longest take-off delay searched for when the allowed one gives no relay plan.
+pub const SEARCH_CAP_H: f64 = 48.0;
+
+/// The smallest largest-delay above `allowed_h` with which [`shifting`] plans relays, and the
+/// delays it applies. Doubling, then halving the bracket to a quarter-hour; a plan found at a
+/// grid value is retried at the largest delay it applied, which is what the user must allow.
+fn smallest_delay(
+    scenario: &Scenario,
+    recon: &[Sortie],
+    opts: &RelayOptions,
+    allowed_h: f64,
+) -> Option<(f64, Vec<(String, f64)>)> {
+    let works = |d: f64| -> Option<Vec<(String, f64)>> {
+        let mut trial = recon.to_vec();
+        shifting(scenario, &mut trial, opts, d)
+            .ok()
+            .map(|(_, delays)| delays)
+    };
+    let (mut lo, mut hi) = (allowed_h, (allowed_h * 2.0).max(1.0));
+    let mut found = loop {
+        if let Some(d) = works(hi) {
+            break (hi, d);
+        }
+        if hi >= SEARCH_CAP_H {
+            return None;
+        }
+        lo = hi;
+        hi = (hi * 2.0).min(SEARCH_CAP_H);
+    };
+    while hi - lo > 0.25 {
+        let mid = ((lo + hi) / 2.0 * 4.0).round() / 4.0;
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        match works(mid) {
+            Some(d) => {
+                hi = mid;
+                found = (mid, d);
+            }
+            None => lo = mid,
+        }
+    }
+    // The largest delay applied, rounded up to the hundredth the message shows.
+    let applied = found.1.iter().map(|(_, d)| *d).fold(0.0, f64::max);
+    let trimmed = (applied * 100.0).ceil() / 100.0;
+    if trimmed > allowed_h
+        && trimmed < found.0
+        && let Some(d) = works(trimmed)
+    {
+        found = (trimmed, d);
+    }
+    Some(found)
+}
+
+fn shifting(
+    scenario: &Scenario,
+    recon: &mut Vec<Sortie>,
+    opts: &RelayOptions,
+    max_delay_h: f64,
+) -> Result<(RelayPlan, Vec<(String, f64)>), RelayError> {
     let mut best = plan_relays(scenario, recon, opts);
     let mut delays: Vec<(String, f64)> = Vec::new();
     if recon.len() > MAX_SHIFTED || max_delay_h <= 0.0 {
         return best.map(|p| (p, delays));
     }
+    let mut so_far = vec![0.0; recon.len()];
     for _pass in 0..3 {
         let mut improved = false;
         let windows: Vec<Option<(f64, f64)>> = recon
@@ -93,7 +175,8 @@ pub fn plan_relays_shifting(
             // The smallest delay that gives the fewest airframes for this sortie, if fewer than now.
             let mut pick: Option<(f64, Vec<Sortie>, RelayPlan)> = None;
             for delay in candidates {
-                if delay <= 0.0 || delay > max_delay_h {
+                // Delays add up over the passes; their sum is what the limit bounds.
+                if delay <= 0.0 || so_far[i] + delay > max_delay_h + 1e-9 {
                     continue;
                 }
                 let mut trial = recon.clone();
@@ -117,6 +200,7 @@ pub fn plan_relays_shifting(
             }
             if let Some((delay, trial, plan)) = pick {
                 *recon = trial;
+                so_far[i] += delay;
                 delays.push((recon[i].id.clone(), delay));
                 best = Ok(plan);
                 improved = true;

@@ -46,24 +46,57 @@ impl Problem<'_> {
     /// The relay's track serving `jobs` (indices into `self.jobs`), from the first job's start to
     /// the last job's end, or None when one relay cannot serve them all.
     pub(super) fn track(&self, jobs: &[usize]) -> Option<(usize, Vec<Point2>)> {
+        self.track_from(jobs, None)
+    }
+
+    /// [`Self::track`], reusing `prior` — the track (from its first sample) of `jobs` less its
+    /// last, which starts no earlier than any other — up to where the last job can change it:
+    /// a lookahead before its start, or the old track's end if it starts after that.
+    pub(super) fn track_from(
+        &self,
+        jobs: &[usize],
+        prior: Option<(usize, &[Point2])>,
+    ) -> Option<(usize, Vec<Point2>)> {
         let k0 = jobs.iter().map(|&j| self.jobs[j].start).min()?;
         let k1 = jobs.iter().map(|&j| self.jobs[j].end).max()?;
         let r = self.range - self.opts.margin_km;
         let look = (self.opts.lookahead_h / self.opts.step_h).max(1.0);
+        let look_k = look.ceil() as usize;
         let mut out = Vec::with_capacity(k1 - k0 + 1);
-        let mut cur: Option<Point2> = None;
+        let mut from = k0;
+        if let (Some((p0, old)), Some((&last, rest))) = (prior, jobs.split_last()) {
+            let added = self.jobs[last].start;
+            let latest = rest.iter().map(|&j| self.jobs[j].start).max();
+            if p0 == k0 && latest.is_some_and(|l| l <= added) {
+                let resume = added.saturating_sub(look_k).min(p0 + old.len()).max(k0);
+                out.extend_from_slice(&old[..resume - k0]);
+                from = resume;
+            }
+        }
+        // A sweep in order of start: only the jobs under way or starting within the lookahead
+        // are looked at each sample, which keeps long duties of many short pieces cheap.
+        let mut order: Vec<usize> = jobs.to_vec();
+        order.sort_by_key(|&j| self.jobs[j].start);
+        let mut queued = 0;
+        let mut live: Vec<usize> = Vec::new();
+        let mut cur: Option<Point2> = out.last().copied();
         let mut discs = Vec::new();
-        for k in k0..=k1 {
+        for k in from..=k1 {
+            while queued < order.len() && self.jobs[order[queued]].start <= k + look_k {
+                live.push(order[queued]);
+                queued += 1;
+            }
+            live.retain(|&j| self.jobs[j].end >= k);
             discs.clear();
             let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
             let mut next_start: Option<(usize, Point2)> = None;
-            for &j in jobs {
+            for &j in &live {
                 let job = &self.jobs[j];
                 let p = &self.pos[job.recon];
-                if job.start <= k && k <= job.end {
+                if job.start <= k {
                     discs.push(p[k]);
                     (sx, sy, sw) = (sx + p[k].x, sy + p[k].y, sw + 1.0);
-                } else if job.start > k {
+                } else {
                     let ahead = (job.start - k) as f64;
                     if ahead <= look {
                         let w = 1.0 - ahead / look;
@@ -74,6 +107,13 @@ impl Problem<'_> {
                         next_start = Some((job.start, p[job.start]));
                     }
                 }
+            }
+            if next_start.is_none()
+                && discs.is_empty()
+                && let Some(&j) = order.get(queued)
+            {
+                let job = &self.jobs[j];
+                next_start = Some((job.start, self.pos[job.recon][job.start]));
             }
             // Serving someone: the centroid (with the ones about to start ramping in). Serving
             // no one: head for the next start at the pace that arrives just in time, so the
