@@ -534,3 +534,112 @@ fn a_theatre_far_from_its_origin_plans_missions_that_fly_as_planned() {
         assert!(row.ends_with("  ok"), "{row}");
     }
 }
+
+#[test]
+fn plan_on_a_pipe_prints_a_line_per_stage_and_quiet_prints_none() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    // `output()` pipes stderr: not a terminal, so stage lines rather than a bar.
+    let run = succeeds(
+        sortie()
+            .args(["plan", &paper_toml(), "--out"])
+            .arg(dir.path().join("a")),
+    );
+    let err = String::from_utf8_lossy(&run.stderr);
+    let stages: Vec<&str> = err.lines().filter(|l| l.starts_with("plan: ")).collect();
+    for want in ["relays", "missions and pre-takeoff checks", "writing files"] {
+        assert!(stages.iter().any(|l| l.ends_with(want)), "{want}: {err}");
+    }
+    // Route stages say how many routes they compute, never zero.
+    let counted: Vec<usize> = stages
+        .iter()
+        .filter_map(|l| l.strip_suffix(" route(s) to compute"))
+        .filter_map(|l| l.rsplit(": ").next()?.parse().ok())
+        .collect();
+    assert!(
+        !counted.is_empty() && counted.iter().all(|&n| n > 0),
+        "{err}"
+    );
+    // Seconds since the start, in order.
+    let secs: Vec<f64> = stages
+        .iter()
+        .filter_map(|l| l["plan: ".len()..].split(" s ").next()?.trim().parse().ok())
+        .collect();
+    assert_eq!(secs.len(), stages.len(), "{err}");
+    assert!(secs.windows(2).all(|w| w[0] <= w[1]), "{secs:?}");
+
+    let quiet = succeeds(
+        sortie()
+            .args(["plan", &paper_toml(), "--quiet", "--out"])
+            .arg(dir.path().join("b")),
+    );
+    let err = String::from_utf8_lossy(&quiet.stderr);
+    assert!(!err.lines().any(|l| l.starts_with("plan: ")), "{err}");
+    // The trace logs the planning stages too, --quiet or not.
+    let traced = succeeds(
+        sortie()
+            .env("SORTIE_LOG", "sortie=debug")
+            .args(["plan", &paper_toml(), "--quiet", "--out"])
+            .arg(dir.path().join("c")),
+    );
+    let err = String::from_utf8_lossy(&traced.stderr);
+    assert!(
+        err.lines()
+            .any(|l| l.contains("planning stage") && l.contains("relays")),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_tiny_time_limit_on_a_big_scenario_ends_promptly_with_a_plan_or_a_clear_refusal() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scenario = dir.path().join("g2000.toml");
+    let out = dir.path().join("out");
+    succeeds(
+        sortie()
+            .args([
+                "scenario",
+                "generate",
+                "--targets",
+                "2000",
+                "--seed",
+                "1",
+                "--out",
+            ])
+            .arg(&scenario),
+    );
+    let mut child = sortie()
+        .arg("plan")
+        .arg(&scenario)
+        .args(["--time-limit", "0.2", "--quiet", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    // Only a generous bound (machines are noisy): the limit must end every planning stage,
+    // not only the colony; the missions and checks after it take seconds.
+    let started = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("waits") {
+            break s;
+        }
+        if started.elapsed() > std::time::Duration::from_secs(600) {
+            let _ = child.kill();
+            panic!("plan --time-limit 0.2 still running after 600 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().expect("stderr"), &mut err)
+        .expect("reads");
+    match status.code() {
+        Some(0) => {
+            succeeds(sortie().arg("validate").arg(&out));
+        }
+        Some(1) => {
+            assert!(err.contains("time limit"), "{err}");
+            assert!(!out.exists(), "a refused plan wrote {}", out.display());
+        }
+        other => panic!("exit {other:?}: {err}"),
+    }
+}

@@ -55,7 +55,10 @@ pub struct Args {
     /// What to minimise.
     #[arg(long, value_enum, default_value_t = ObjectiveArg::Time)]
     objective: ObjectiveArg,
-    /// Stop improving routes after this many seconds and use the best found.
+    /// Bound the planning to this many seconds: every stage (route search and improvement,
+    /// splitting, relays, the bounds in the report) ends at the limit with the best it has; a
+    /// relay plan not finished by then is refused. The missions and their pre-takeoff checks are
+    /// then built and written as always.
     #[arg(long, value_name = "SECONDS")]
     time_limit: Option<f64>,
     /// Reproduce the paper as written: Table 4's clusters, Table 5's bases, one route shared
@@ -151,32 +154,10 @@ pub fn run(args: Args) -> Outcome {
         )));
     }
     let stop = move || deadline.is_some_and(|d| Instant::now() >= d);
-    let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
-        let b = indicatif::ProgressBar::new(0);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{spinner} {msg:>16} [{bar:30}] {pos}/{len} routes {elapsed}",
-        ) {
-            b.set_style(style.progress_chars("=> "));
-        }
-        b
-    });
-    let progress = |p: Progress| {
-        if let Some(b) = &bar {
-            match p {
-                Progress::Stage { name, total } => {
-                    b.set_message(name);
-                    b.set_length(total as u64);
-                    b.set_position(0);
-                }
-                Progress::Routes { done } => b.set_position(done as u64),
-            }
-        }
-    };
     let started = Instant::now();
+    let stages = Stages::new(args.quiet, started);
+    let progress = |p: Progress| stages.heard(p);
     let result = plan::plan(&scenario, &opts, &progress, &stop);
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
     let mut plan = result.map_err(|e| {
         let what = anyhow::anyhow!("{}: cannot plan: {e}", args.scenario.display());
         match e {
@@ -189,6 +170,7 @@ pub fn run(args: Args) -> Outcome {
             | PlanError::Relay(_) => Failure::work(what),
         }
     })?;
+    stages.step("missions and pre-takeoff checks");
     let (flight_files, checks) =
         sortie::formats::flight_files::flight_files_and_checks(&mut plan, &args.flight.options())
             .map_err(|e| {
@@ -216,7 +198,9 @@ pub fn run(args: Args) -> Outcome {
     if !checks.passes() {
         return Err(rejected(&args, &files, &checks));
     }
+    stages.step("writing files");
     write_plan(&out, &files).map_err(Failure::work)?;
+    stages.finish();
     let elapsed = started.elapsed().as_secs_f64();
     if args.json {
         let summary = serde_json::json!({
@@ -367,4 +351,86 @@ fn write_all_or_nothing(dir: &Path, files: &[(String, Vec<u8>)]) -> anyhow::Resu
         std::fs::remove_dir_all(&staging).ok();
     }
     result
+}
+
+/// What `plan` tells the user while it works: a bar on a terminal, one line per stage on a
+/// pipe or file (so a log shows where the time went), and a debug trace either way
+/// (`SORTIE_LOG=sortie=debug`). Nothing with `--quiet`, the trace aside.
+struct Stages {
+    bar: Option<indicatif::ProgressBar>,
+    lines: bool,
+    started: Instant,
+}
+
+impl Stages {
+    fn new(quiet: bool, started: Instant) -> Self {
+        let terminal = std::io::stderr().is_terminal();
+        Stages {
+            bar: (!quiet && terminal).then(|| indicatif::ProgressBar::new(0)),
+            lines: !quiet && !terminal,
+            started,
+        }
+    }
+
+    fn heard(&self, p: Progress) {
+        match p {
+            Progress::Stage { name, total } => {
+                tracing::debug!(stage = %name, routes = total, "planning stage");
+                if let Some(b) = &self.bar {
+                    if let Ok(style) = indicatif::ProgressStyle::with_template(
+                        "{spinner} {msg:>16} [{bar:30}] {pos}/{len} routes {elapsed}",
+                    ) {
+                        b.set_style(style.progress_chars("=> "));
+                    }
+                    b.set_message(name);
+                    b.set_length(total as u64);
+                    b.set_position(0);
+                } else if self.lines && total > 0 {
+                    // A stage whose routes are all known already computes nothing to wait for.
+                    self.line(&format!("{name}: {total} route(s) to compute"));
+                }
+            }
+            Progress::Routes { done } => {
+                if let Some(b) = &self.bar {
+                    // Never more done than the stage announced.
+                    b.set_position((done as u64).min(b.length().unwrap_or(0)));
+                }
+            }
+            Progress::Step { name } => self.step(&name),
+        }
+    }
+
+    fn step(&self, name: &str) {
+        tracing::debug!(stage = %name, "planning stage");
+        if let Some(b) = &self.bar {
+            if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} {msg} {elapsed}")
+            {
+                b.set_style(style);
+            }
+            b.set_message(name.to_owned());
+            b.enable_steady_tick(Duration::from_millis(200));
+        } else if self.lines {
+            self.line(name);
+        }
+    }
+
+    fn line(&self, what: &str) {
+        eprintln!(
+            "plan: {:7.1} s  {what}",
+            self.started.elapsed().as_secs_f64()
+        );
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
+impl Drop for Stages {
+    fn drop(&mut self) {
+        // A refusal's message must not land on a half-drawn bar.
+        self.finish();
+    }
 }

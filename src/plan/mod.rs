@@ -133,6 +133,8 @@ pub enum Progress {
     Stage { name: String, total: usize },
     /// Routes computed so far in the current stage.
     Routes { done: usize },
+    /// A new stage with nothing to count (relays, for one).
+    Step { name: String },
 }
 
 #[derive(Debug, Error, PartialEq)]
@@ -796,7 +798,10 @@ impl<'a> Ctx<'a> {
                 .total_cmp(&b.takeoff_h.0)
                 .then(a.id.cmp(&b.id))
         });
-        let relays = self.add_relays(&mut sorties, &mut notes)?;
+        progress(Progress::Step {
+            name: "relays".into(),
+        });
+        let relays = self.add_relays(&mut sorties, &mut notes, stop)?;
         notes.extend(self.binding_notes(&sorties));
         let recon: Vec<Sortie> = sorties
             .iter()
@@ -814,6 +819,7 @@ impl<'a> Ctx<'a> {
         &self,
         sorties: &mut Vec<Sortie>,
         notes: &mut Vec<String>,
+        stop: &(dyn Fn() -> bool + Sync),
     ) -> Result<Option<RelaySummary>, PlanError> {
         if !self.relays {
             return Ok(None);
@@ -823,11 +829,12 @@ impl<'a> Ctx<'a> {
             .filter(|s| s.role == Role::Recon)
             .cloned()
             .collect();
-        let (plan, delays) = relay::plan_relays_shifting(
+        let (plan, delays) = relay::plan_relays_shifting_until(
             self.sc,
             &mut recon,
             &relay::RelayOptions::default(),
             self.relay_max_delay.0,
+            stop,
         )?;
         if plan.sorties.is_empty() && plan.lower_bound == 0 {
             return Ok(None);

@@ -187,7 +187,10 @@ pub(crate) fn plan(
             worst.id, worst.time_h.0, usable.0
         ));
     }
-    let relays = ctx.add_relays(&mut sorties, &mut notes)?;
+    progress(Progress::Step {
+        name: "relays".into(),
+    });
+    let relays = ctx.add_relays(&mut sorties, &mut notes, stop)?;
     notes.extend(ctx.binding_notes(&sorties));
     let recon: Vec<_> = sorties
         .iter()

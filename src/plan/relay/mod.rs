@@ -42,7 +42,7 @@ mod bound;
 mod shift;
 mod track;
 
-pub use shift::plan_relays_shifting;
+pub use shift::{plan_relays_shifting, plan_relays_shifting_until};
 
 use super::model::{Cover, Sortie};
 use super::timeline::Timeline;
@@ -86,6 +86,10 @@ impl Default for RelayOptions {
 pub enum RelayError {
     #[error("{0} reconnaissance sorties need a relay, but no airframe type has role = \"relay\"")]
     NoRelayType(usize),
+    #[error(
+        "the time limit ran out while relays were planned ({0}); no relay plan, so no plan: allow more time, or plan with --no-relays"
+    )]
+    TimeLimit(String),
     #[error("no base owns a {0} airframe")]
     NoRelayAirframes(String),
     #[error("reconnaissance sortie {sortie} cannot be kept in relay range from {at_h:.2} h: {why}")]
@@ -157,6 +161,17 @@ pub fn plan_relays(
     recon: &[Sortie],
     opts: &RelayOptions,
 ) -> Result<RelayPlan, RelayError> {
+    plan_relays_until(scenario, recon, opts, &|| false)
+}
+
+/// [`plan_relays`], giving up with [`RelayError::TimeLimit`] once `stop` returns true: a relay
+/// plan is whole or none.
+pub fn plan_relays_until(
+    scenario: &Scenario,
+    recon: &[Sortie],
+    opts: &RelayOptions,
+    stop: &dyn Fn() -> bool,
+) -> Result<RelayPlan, RelayError> {
     let timelines: Vec<Timeline> = recon
         .iter()
         .map(|s| {
@@ -223,7 +238,7 @@ pub fn plan_relays(
     // The bounds look at whole work windows; the grouping at pieces of them.
     let mut problem = problem;
     problem.jobs = pieces(&problem.jobs, opts);
-    let duties = duties(&problem, recon)?;
+    let duties = duties(&problem, recon, stop)?;
 
     let relay_bases: Vec<Point2> = fleet
         .iter()
@@ -558,12 +573,22 @@ struct Duty {
 }
 
 /// Duties: jobs that one relay can serve together, grouped greedily in order of start.
-fn duties(problem: &Problem<'_>, recon: &[Sortie]) -> Result<Vec<Duty>, RelayError> {
+fn duties(
+    problem: &Problem<'_>,
+    recon: &[Sortie],
+    stop: &dyn Fn() -> bool,
+) -> Result<Vec<Duty>, RelayError> {
     let mut order: Vec<usize> = (0..problem.jobs.len()).collect();
     order.sort_by_key(|&j| (problem.jobs[j].start, j));
     let mut duties: Vec<Duty> = Vec::new();
     let mut last_duty: std::collections::HashMap<usize, usize> = Default::default();
-    for j in order {
+    for (n, j) in order.into_iter().enumerate() {
+        if stop() {
+            return Err(RelayError::TimeLimit(format!(
+                "{n} of {} pieces of work grouped into duties",
+                problem.jobs.len()
+            )));
+        }
         // The duty already serving this UAV's previous piece, else the first whose track stays
         // feasible with `j`, and that track.
         let recon_of = problem.jobs[j].recon;

@@ -1,6 +1,6 @@
 //! Delaying reconnaissance take-offs when that lets fewer relay airframes serve.
 
-use super::{RelayError, RelayOptions, RelayPlan, plan_relays};
+use super::{RelayError, RelayOptions, RelayPlan, plan_relays_until};
 use crate::plan::model::Sortie;
 use crate::plan::timeline::Timeline;
 use crate::scenario::{RelayCoverage, Scenario};
@@ -71,9 +71,21 @@ pub fn plan_relays_shifting(
     opts: &RelayOptions,
     max_delay_h: f64,
 ) -> Result<(RelayPlan, Vec<(String, f64)>), RelayError> {
-    match shifting(scenario, recon, opts, max_delay_h) {
-        Err(e @ RelayError::Uncoverable { .. }) if recon.len() <= MAX_SHIFTED => {
-            match smallest_delay(scenario, recon, opts, max_delay_h) {
+    plan_relays_shifting_until(scenario, recon, opts, max_delay_h, &|| false)
+}
+
+/// [`plan_relays_shifting`] within a time limit: once `stop` returns true the delays found so
+/// far are kept (the search for fewer airframes ends), and a plan not yet made is refused.
+pub fn plan_relays_shifting_until(
+    scenario: &Scenario,
+    recon: &mut Vec<Sortie>,
+    opts: &RelayOptions,
+    max_delay_h: f64,
+    stop: &dyn Fn() -> bool,
+) -> Result<(RelayPlan, Vec<(String, f64)>), RelayError> {
+    match shifting(scenario, recon, opts, max_delay_h, stop) {
+        Err(e @ RelayError::Uncoverable { .. }) if recon.len() <= MAX_SHIFTED && !stop() => {
+            match smallest_delay(scenario, recon, opts, max_delay_h, stop) {
                 Some((delay_h, delays)) => Err(RelayError::NeedsDelay {
                     refused: Box::new(e),
                     allowed_h: max_delay_h,
@@ -100,10 +112,11 @@ fn smallest_delay(
     recon: &[Sortie],
     opts: &RelayOptions,
     allowed_h: f64,
+    stop: &dyn Fn() -> bool,
 ) -> Option<(f64, Vec<(String, f64)>)> {
     let works = |d: f64| -> Option<Vec<(String, f64)>> {
         let mut trial = recon.to_vec();
-        shifting(scenario, &mut trial, opts, d)
+        shifting(scenario, &mut trial, opts, d, stop)
             .ok()
             .map(|(_, delays)| delays)
     };
@@ -112,7 +125,7 @@ fn smallest_delay(
         if let Some(d) = works(hi) {
             break (hi, d);
         }
-        if hi >= SEARCH_CAP_H {
+        if hi >= SEARCH_CAP_H || stop() {
             return None;
         }
         lo = hi;
@@ -148,8 +161,9 @@ fn shifting(
     recon: &mut Vec<Sortie>,
     opts: &RelayOptions,
     max_delay_h: f64,
+    stop: &dyn Fn() -> bool,
 ) -> Result<(RelayPlan, Vec<(String, f64)>), RelayError> {
-    let mut best = plan_relays(scenario, recon, opts);
+    let mut best = plan_relays_until(scenario, recon, opts, stop);
     let mut delays: Vec<(String, f64)> = Vec::new();
     if recon.len() > MAX_SHIFTED || max_delay_h <= 0.0 {
         return best.map(|p| (p, delays));
@@ -184,7 +198,10 @@ fn shifting(
                 if !airframes_keep_turnaround(scenario, &trial) {
                     continue;
                 }
-                let Ok(plan) = plan_relays(scenario, &trial, opts) else {
+                if stop() {
+                    break;
+                }
+                let Ok(plan) = plan_relays_until(scenario, &trial, opts, stop) else {
                     continue;
                 };
                 let fewer = match &best {
