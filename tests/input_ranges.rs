@@ -214,3 +214,30 @@ fn plan_flags_out_of_range_are_refused_before_planning() {
         assert!(!out.exists(), "{flag} {value}: wrote {}", out.display());
     }
 }
+
+#[test]
+fn sitl_up_places_bad_utf8_in_the_fleet_file_at_its_byte_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let fleet = dir.path().join("fleet.toml");
+    std::fs::write(
+        &fleet,
+        b"[[vehicle]]\nid = \"P01-FY-1-1-S1\"\nconnect = \"udp:127.0.0.1:14550\"\nsysid = 1\nname = \"\xff\"\n",
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_sortie"))
+        .args(["sitl", "up", "--fleet"])
+        .arg(&fleet)
+        .arg("--plan")
+        .arg(dir.path())
+        .arg("--sitl-dir")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("sitl"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    // The 0xff is byte 83, on line 5.
+    assert!(
+        err.contains("fleet.toml: byte 83: invalid UTF-8 (line 5)"),
+        "{err}"
+    );
+}

@@ -139,8 +139,8 @@ fn up(
 /// this run's (the launcher removes it once read).
 fn fleet_for_plan(fleet: &Path, dir: &Path) -> Result<PathBuf, Failure> {
     let input = |e: String| Failure::input(anyhow!(e));
-    let text =
-        std::fs::read_to_string(fleet).map_err(|e| input(format!("{}: {e}", fleet.display())))?;
+    // Bad UTF-8 is placed at its byte and line, as every other reader places it.
+    let text = formats::flight_files::read_text(fleet).map_err(|e| input(e.to_string()))?;
     // Checked as `upload` checks it, then edited as TOML so that every other key stays.
     formats::fleet::parse(&text).map_err(|e| input(format!("{}: {e}", fleet.display())))?;
     let mut doc: toml::Table =
@@ -162,8 +162,8 @@ fn fleet_for_plan(fleet: &Path, dir: &Path) -> Result<PathBuf, Failure> {
             continue;
         };
         let file = dir.join(format!("{}.waypoints", file_stem(&sortie.id)));
-        let items = std::fs::read_to_string(&file)
-            .map_err(|e| input(format!("{}: {e}", file.display())))
+        let items = formats::flight_files::read_text(&file)
+            .map_err(|e| input(e.to_string()))
             .and_then(|s| wpl::parse(&s).map_err(|e| input(format!("{}: {e}", file.display()))))?;
         if let Some(home) = items.first()
             && !t.contains_key("home")
