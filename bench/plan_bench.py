@@ -40,6 +40,12 @@ def run(args: list[str]) -> tuple[int, float, float, str]:
     return p.returncode, wall, usage.ru_maxrss / 1024, err
 
 
+def ratio(relays: dict) -> str:
+    """Relay airframes over their stated lower bound: the gap the scale issue asks about."""
+    bound = relays.get("lower_bound", 0)
+    return f"{relays.get('airframes', 0) / bound:.2f}" if bound else ""
+
+
 def main() -> None:
     global SORTIE
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -53,8 +59,8 @@ def main() -> None:
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.system()}; "
           f"sortie plan end to end, scenarios from `sortie scenario generate --targets N --seed {a.seed}`")
     print()
-    print("| targets | exit | wall s | peak MiB | missions passing | FY-1 sorties | FY-1 km flown | relay airframes | relay lower bound |")
-    print("|---:|---:|---:|---:|---|---:|---:|---:|---:|")
+    print("| targets | exit | wall s | peak MiB | missions passing | FY-1 sorties | FY-1 km flown | relay airframes | relay lower bound | relays / bound |")
+    print("|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|")
     with tempfile.TemporaryDirectory() as tmp:
         for n in sorted(a.targets):
             scen = Path(tmp) / f"g{n}.toml"
@@ -65,7 +71,7 @@ def main() -> None:
             code, wall, peak, err = run(["plan", str(scen), "--out", str(out), "--quiet"])
             if code != 0:
                 last = [l for l in err.splitlines() if l.startswith("error")][-1:] or ["?"]
-                print(f"| {n} | {code} | {wall:.1f} | {peak:.0f} | {last[0][:80]} | | | | |",
+                print(f"| {n} | {code} | {wall:.1f} | {peak:.0f} | {last[0][:80]} | | | | | |",
                       flush=True)
                 continue
             plan = json.loads((out / "plan.json").read_text())
@@ -77,7 +83,8 @@ def main() -> None:
             km = plan["totals"].get("flown_km", plan["totals"]["distance_km"])
             relays = plan.get("relays") or {}
             print(f"| {n} | 0 | {wall:.1f} | {peak:.0f} | {ok} of {len(rows)} | {len(recon)} | "
-                  f"{km:.0f} | {relays.get('airframes', 0)} | {relays.get('lower_bound', 0)} |",
+                  f"{km:.0f} | {relays.get('airframes', 0)} | {relays.get('lower_bound', 0)} | "
+                  f"{ratio(relays)} |",
                   flush=True)
 
 
