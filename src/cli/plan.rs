@@ -55,10 +55,10 @@ pub struct Args {
     /// What to minimise.
     #[arg(long, value_enum, default_value_t = ObjectiveArg::Time)]
     objective: ObjectiveArg,
-    /// Bound the planning to this many seconds: every stage (route search and improvement,
-    /// splitting, relays, the bounds in the report) ends at the limit with the best it has; a
-    /// relay plan not finished by then is refused. The missions and their pre-takeoff checks are
-    /// then built and written as always.
+    /// Bound the planning to this many seconds: every search (route search and improvement,
+    /// the relays' search for later take-offs, the bounds in the report) ends at the limit with
+    /// the best it has, and what is left is the plan's construction, bounded by its size. The
+    /// missions and their pre-takeoff checks are then built and written as always.
     #[arg(long, value_name = "SECONDS")]
     time_limit: Option<f64>,
     /// Reproduce the paper as written: Table 4's clusters, Table 5's bases, one route shared

@@ -127,8 +127,9 @@ pub struct RelayPlan {
 
 /// What the flown relay mission adds to the timetable: a shadowing track turns often (every
 /// few kilometres), so its Dubins turns add more than a reconnaissance route's
-/// [`super::FLOWN_ALLOWANCE`]; 1 % was measured short by 0.02 % on a 1 000-target scenario.
-const RELAY_FLOWN_ALLOWANCE: f64 = 0.03;
+/// [`super::FLOWN_ALLOWANCE`]; 1 % was measured short by 0.02 % on a 1 000-target scenario, and
+/// 3 % short by 0.24 % on the paper scenario flown with 3 km turns.
+const RELAY_FLOWN_ALLOWANCE: f64 = 0.04;
 
 /// A way to fly the next part of a duty: which airframe, when, until which sample. `key` orders
 /// them: reuse an airframe that has flown before, serve longest, transit least.

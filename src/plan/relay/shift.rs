@@ -75,7 +75,7 @@ pub fn plan_relays_shifting(
 }
 
 /// [`plan_relays_shifting`] within a time limit: once `stop` returns true the delays found so
-/// far are kept (the search for fewer airframes ends), and a plan not yet made is refused.
+/// far are kept and the search for fewer airframes, or for the delay a refusal names, ends.
 pub fn plan_relays_shifting_until(
     scenario: &Scenario,
     recon: &mut Vec<Sortie>,
@@ -163,7 +163,9 @@ fn shifting(
     max_delay_h: f64,
     stop: &dyn Fn() -> bool,
 ) -> Result<(RelayPlan, Vec<(String, f64)>), RelayError> {
-    let mut best = plan_relays_until(scenario, recon, opts, stop);
+    // The first plan is made whatever the clock says (its work is bounded by the input), so a
+    // limit that has run out still gives relays; only the search for better ones stops.
+    let mut best = plan_relays_until(scenario, recon, opts, &|| false);
     let mut delays: Vec<(String, f64)> = Vec::new();
     if recon.len() > MAX_SHIFTED || max_delay_h <= 0.0 {
         return best.map(|p| (p, delays));
