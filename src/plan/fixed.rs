@@ -216,7 +216,8 @@ pub fn plan_routes(
          the sensor geometry, airframes, take-offs and relays are sortie's"
             .to_string(),
     ];
-    let relays = ctx.add_relays(&mut sorties, &mut notes)?;
+    // Fixed routes are a yardstick: their relays are planned whole, with no time limit.
+    let relays = ctx.add_relays(&mut sorties, &mut notes, &|| false)?;
     notes.extend(ctx.binding_notes(&sorties));
     let recon: Vec<Sortie> = sorties
         .iter()
