@@ -428,6 +428,7 @@ fn the_readme_fly_commands_work_as_written() {
     };
     let (code, _, err) = run(plan, Duration::from_secs(60));
     assert_eq!(code, 0, "{err}");
+    let _down = Down;
     for c in &commands[first..=last] {
         let (code, stdout, stderr) = run(c, Duration::from_secs(240));
         if code != 0 {
@@ -442,6 +443,16 @@ fn the_readme_fly_commands_work_as_written() {
             let all = format!("{flown}/{flown}");
             assert!(stderr.contains(&all), "{all}: {stderr}");
         }
+    }
+}
+
+/// Stops the README's vehicles when dropped: a failed assertion must not leave them up for the
+/// next run's `sitl up` to refuse.
+struct Down;
+
+impl Drop for Down {
+    fn drop(&mut self) {
+        sitl_down();
     }
 }
 
