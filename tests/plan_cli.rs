@@ -918,7 +918,10 @@ fn plan_on_a_pipe_prints_a_line_per_stage_and_quiet_prints_none() {
     // Route stages say how many routes they compute, never zero.
     let counted: Vec<usize> = stages
         .iter()
-        .filter_map(|l| l.strip_suffix(" route(s) to compute"))
+        .filter_map(|l| {
+            l.strip_suffix(" routes to compute")
+                .or_else(|| l.strip_suffix(" route to compute"))
+        })
         .filter_map(|l| l.rsplit(": ").next()?.parse().ok())
         .collect();
     assert!(

@@ -469,7 +469,10 @@ impl Stages {
                     b.set_position(0);
                 } else if self.lines && total > 0 {
                     // A stage whose routes are all known already computes nothing to wait for.
-                    self.line(&format!("{name}: {total} route(s) to compute"));
+                    self.line(&format!(
+                        "{name}: {} to compute",
+                        sortie::words::of(total, "route")
+                    ));
                 }
             }
             Progress::Routes { done } => {
