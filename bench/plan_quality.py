@@ -155,6 +155,14 @@ def sortie_plan(scen: Path, out: Path, extra: list[str]) -> tuple[int, float, st
     return p.returncode, time.monotonic() - t0, p.stdout, p.stderr
 
 
+def refusal(stdout: str, stderr: str) -> str:
+    """Why `sortie plan --json` refused: with --json its error is a JSON object on stdout."""
+    try:
+        return str(json.loads(stdout)["error"]).splitlines()[0]
+    except (ValueError, KeyError, TypeError, IndexError):
+        return (stderr.strip().splitlines() or ["no message"])[0]
+
+
 def figures(out: Path, summary: str) -> dict:
     plan = json.loads((out / "plan.json").read_text())
     s = json.loads(summary)
@@ -196,7 +204,7 @@ def baseline(scen: Path, out: Path, seconds: float, bounds: dict) -> tuple[dict 
         code, _, stdout, stderr = sortie_plan(scen, out, ["--routes", str(rfile)])
         if code == 0:
             return figures(out, stdout), time.monotonic() - t0, ""
-        why = (stderr.strip().splitlines() or ["?"])[0]
+        why = refusal(stdout, stderr)
         # Over endurance: the model's costs fell short of the flown geometry; ask for less.
         if "over the" not in why and "fail the pre-takeoff" not in why:
             break
@@ -237,7 +245,7 @@ def main() -> None:
             out = Path(tmp) / (scen.stem + "-sortie")
             code, wall, stdout, stderr = sortie_plan(scen, out, [])
             if code != 0:
-                print(f"| {label} | sortie | | {stderr.strip()[:80]} | | | | | {wall:.1f} | | | |")
+                print(f"| {label} | sortie | | {refusal(stdout, stderr)[:80]} | | | | | {wall:.1f} | | | |")
                 continue
             mine = figures(out, stdout)
             bounds = mine["bounds"]
