@@ -1015,7 +1015,7 @@ fn plan_refuses_a_group_larger_than_it_takes_unless_forced() {
         &[
             &format!("bad.toml:{line}:"),
             "groups[1] \"A02\"",
-            &format!("{n} targets in one group"),
+            &format!("{n} targets in one target subgroup"),
             "--force",
             "MB",
         ],
@@ -1027,7 +1027,7 @@ fn plan_refuses_a_group_larger_than_it_takes_unless_forced() {
     );
     // check only warns: the scenario is valid, just large.
     let warned = accepted(&text);
-    has(&warned, &["warning:", &format!("{n} targets in one group")]);
+    has(&warned, &["warning:", &format!("{n} targets in one target subgroup")]);
 }
 
 #[test]

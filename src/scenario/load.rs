@@ -48,10 +48,11 @@ pub mod limits {
     pub const PLANE_KM: f64 = 5000.0;
     /// Ground time between sorties, hours.
     pub const TURNAROUND_H: f64 = 1000.0;
-    /// Targets in one group, for `plan` without `--force`. A group is one route per sensor,
-    /// whose route engine keeps an n × n table of 8-byte distances (20 000 targets: 3.2 GB,
-    /// as measured), and one sortie flies it, at about 15 mission items a target where MAVLink
-    /// numbers 65 535 at most: beyond some 4 000 targets no mission can hold the group.
+    /// Targets in one target subgroup, for `plan` without `--force`. A subgroup is one route
+    /// per sensor, whose route engine keeps an n × n table of 8-byte distances (20 000
+    /// targets: 3.2 GB, as measured), and one sortie flies it, at about 15 mission items a
+    /// target where MAVLink numbers 65 535 at most: beyond some 4 000 targets no mission can
+    /// hold the subgroup.
     pub const GROUP_TARGETS: usize = 2000;
     /// Targets in all, for `plan` without `--force`: about 3 min and 650 MB on a 2-core
     /// machine ([`super::plan_estimate`]); the time grows faster than the count.
@@ -1574,7 +1575,7 @@ fn groups(cx: &mut Cx<'_>, doc: &DeTable<'_>, frame: Option<&LocalFrame>) -> Vec
                         item,
                         &["targets"],
                         format!(
-                            "{} targets in one group: plan takes at most {} in a group without --force (its route keeps an n × n distance table, {} here, and its sortie would fly some {} mission items, where MAVLink numbers 65 535 at most)",
+                            "{} targets in one target subgroup: plan takes at most {} in a subgroup without --force (its route keeps an n × n distance table, {} here, and its sortie would fly some {} mission items, where MAVLink numbers 65 535 at most)",
                             a.len(),
                             limits::GROUP_TARGETS,
                             bytes(8.0 * n * n),
