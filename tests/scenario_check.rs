@@ -1027,7 +1027,10 @@ fn plan_refuses_a_group_larger_than_it_takes_unless_forced() {
     );
     // check only warns: the scenario is valid, just large.
     let warned = accepted(&text);
-    has(&warned, &["warning:", &format!("{n} targets in one target subgroup")]);
+    has(
+        &warned,
+        &["warning:", &format!("{n} targets in one target subgroup")],
+    );
 }
 
 #[test]
