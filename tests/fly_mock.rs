@@ -152,6 +152,10 @@ fn sortie_to_files(args: &[&str], limit: Duration, tmp: &Path) -> (i32, String, 
     (code, read(&out), read(&err))
 }
 
+fn plan_json(dir: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap()
+}
+
 fn json_lines(stdout: &str) -> Vec<Value> {
     stdout
         .lines()
@@ -171,8 +175,7 @@ fn the_paper_plan_flies_on_time_and_a_late_relay_is_flagged() {
     const K: f64 = 800.0;
     let (tmp, _) = planned("paper.toml");
     let dir = tmp.path().join("plan");
-    let plan: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    let plan = plan_json(&dir);
     let ids = [
         "P01-FY-1-2-S2",
         "P06-FY-2-1-R1",
@@ -297,8 +300,7 @@ fn a_refused_arm_is_named_and_the_others_fly_and_nothing_arms_without_yes() {
     const K: f64 = 2000.0;
     let (tmp, _) = planned("paper.toml");
     let dir = tmp.path().join("plan");
-    let plan: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    let plan = plan_json(&dir);
     let (mut s2, e1) = start_vehicle(&dir, &plan, "P01-FY-1-2-S2", 31, K, tmp.path(), &[]);
     let (mut r1, e2) = start_vehicle(
         &dir,
@@ -403,17 +405,7 @@ fn the_readme_fly_commands_work_as_written() {
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("paper");
     let run = |command: &str, limit: Duration| -> (i32, String, String) {
-        let args: Vec<String> = command
-            .trim_start_matches("cargo run --release -- ")
-            .split_whitespace()
-            .map(|a| {
-                if a == "out/paper" {
-                    out.display().to_string()
-                } else {
-                    a.to_owned()
-                }
-            })
-            .collect();
+        let args = link_common::readme_args(command, &out);
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             sortie_in_root(&args, limit, scratch.path())
@@ -499,8 +491,7 @@ fn dry_run_prints_the_schedule_and_bad_flags_are_refused() {
     assert_eq!(run.code, 0, "{}", run.stderr);
     // P01-FY-1-1-S1 waits for its relay: at 2x its plan hour is half as many wall-clock hours
     // after 06:00.
-    let plan: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    let plan = plan_json(&dir);
     let takeoff_h = plan["sorties"]
         .as_array()
         .unwrap()
@@ -554,8 +545,7 @@ fn watch_follows_a_flight_it_did_not_start() {
     const K: f64 = 4000.0;
     let (tmp, _) = planned("paper.toml");
     let dir = tmp.path().join("plan");
-    let plan: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    let plan = plan_json(&dir);
     let (mut v, entry) = start_vehicle(
         &dir,
         &plan,

@@ -1014,17 +1014,7 @@ fn the_readme_fly_commands_work_as_written() {
         "the README's plan and fly commands: {commands:?}"
     );
     for command in commands {
-        let args: Vec<String> = command
-            .trim_start_matches("cargo run --release -- ")
-            .split_whitespace()
-            .map(|a| {
-                if a == "out/paper" {
-                    out.display().to_string()
-                } else {
-                    a.to_owned()
-                }
-            })
-            .collect();
+        let args = link_common::readme_args(&command, &out);
         let out = Command::new(env!("CARGO_BIN_EXE_sortie"))
             .args(&args)
             .env("TMPDIR", tmp.path())

@@ -10,8 +10,8 @@
 //! autopilot's reason, and the others go on.
 
 use super::fleet_view::{self, Alerts, Clock, Seen};
-use super::link_args::{LinkArgs, runtime};
-use super::{Failure, Outcome, tui, utc};
+use super::link_args::runtime;
+use super::{Failure, Outcome, tui};
 use anyhow::anyhow;
 use sortie::flight::FlightOptions;
 use sortie::flight::endurance;
@@ -19,24 +19,14 @@ use sortie::link::fleet::Checks;
 use sortie::link::flying::{self, Phase, Sortie};
 use sortie::units::Metres;
 use std::io::{BufRead, IsTerminal, Write};
-use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The plan's output directory (`sortie plan --out DIR`).
-    dir: PathBuf,
-    /// The fleet file (TOML): which vehicle flies which sortie, and where it is.
-    #[arg(long, value_name = "FLEET.toml")]
-    fleet: PathBuf,
-    /// Plan hour 0 in UTC: now, now+SECONDS, YYYY-MM-DDTHH:MM[:SS]Z, or HH:MM[:SS] (the next).
-    #[arg(long, default_value = "now", value_name = "UTC")]
-    start_at: String,
-    /// Plan hours per wall-clock hour (simulated vehicles flying at the same scale).
-    #[arg(long, default_value_t = 1.0, value_name = "K")]
-    time_scale: f64,
+    #[command(flatten)]
+    watch: super::watch::Args,
     /// Print the schedule and stop.
     #[arg(long)]
     dry_run: bool,
@@ -46,41 +36,15 @@ pub struct Args {
     /// Hold one vehicle's take-off back by MIN plan minutes: ID=MIN (repeatable).
     #[arg(long = "delay", value_name = "ID=MIN")]
     delays: Vec<String>,
-    /// While flying, one JSON line per vehicle per second on stdout instead of the table.
-    #[arg(long)]
-    json: bool,
-    /// Alert when a vehicle is later than its plan by more than this, in plan minutes.
-    #[arg(long, default_value_t = 5.0, value_name = "MIN")]
-    behind_min: f64,
-    /// Alert when a vehicle's heartbeat has not come for this long, in seconds.
-    #[arg(long, default_value_t = 5.0, value_name = "S")]
-    silent_s: f64,
-    /// Where the flight logs go (default DIR/flown).
-    #[arg(long, value_name = "DIR")]
-    log_dir: Option<PathBuf>,
     /// How far from its mission's take-off a vehicle may stand, in metres.
     #[arg(long, default_value_t = 500.0, value_name = "M")]
     home_tolerance_m: f64,
-    #[command(flatten)]
-    link: LinkArgs,
-}
-
-pub fn scale(k: f64) -> Result<f64, Failure> {
-    if k.is_finite() && k > 0.0 && k <= 100_000.0 {
-        Ok(k)
-    } else {
-        Err(Failure::input(anyhow!(
-            "--time-scale {k}: it must be above 0 and at most 100000"
-        )))
-    }
 }
 
 pub fn run(args: Args) -> Outcome {
-    let k = scale(args.time_scale)?;
-    let now = utc::now_unix();
-    let start = utc::parse_start(&args.start_at, now)
-        .map_err(|e| Failure::input(anyhow!("--start-at {e}")))?;
-    let mut fleet = fleet_view::load(&args.dir, &args.fleet)?;
+    let w = &args.watch;
+    let clock = w.clock()?;
+    let mut fleet = fleet_view::load(&w.dir, &w.fleet)?;
     for d in &args.delays {
         let (id, min) = d
             .split_once('=')
@@ -101,7 +65,7 @@ pub fn run(args: Args) -> Outcome {
             })?;
         e.delay_h = min / 60.0;
     }
-    let mut opts = args.link.options(false).map_err(Failure::input)?;
+    let mut opts = w.link.options(false).map_err(Failure::input)?;
     sortie::limits::EARTH_DISTANCE_M
         .check(args.home_tolerance_m, "it")
         .map_err(|m| Failure::input(anyhow!("--home-tolerance-m {m}")))?;
@@ -109,13 +73,9 @@ pub fn run(args: Args) -> Outcome {
         enforce: true,
         home_tolerance: Metres(args.home_tolerance_m),
     };
-    let clock = Clock {
-        start_unix: start,
-        scale: k,
-    };
     // With --json, stdout carries the JSON lines only.
     let schedule = fleet_view::schedule(&fleet, &clock);
-    if args.json {
+    if w.json {
         eprint!("{schedule}");
     } else {
         print!("{schedule}");
@@ -138,28 +98,9 @@ pub fn run(args: Args) -> Outcome {
         )));
     }
     confirm(args.yes, fleet.entries.len())?;
-    let sorties: Vec<Sortie> = fleet
-        .entries
-        .iter()
-        .map(|e| Sortie {
-            id: e.id.clone(),
-            url: e.url.clone(),
-            sysid: Some(e.sysid),
-            mission: e.mission.clone(),
-            turn_radius: e.turn_radius,
-            takeoff_at: Some(clock.instant_at(e.takeoff_h())),
-        })
-        .collect();
-    let log_dir = args
-        .log_dir
-        .clone()
-        .unwrap_or_else(|| args.dir.join("flown"));
-    let alerts = Alerts {
-        behind_min: args.behind_min,
-        silent_s: args.silent_s,
-    };
-    let statuses = drive(&fleet, sorties, opts, &clock, &alerts, args.json)?;
-    let table = fleet_view::finish(&fleet, &statuses, &clock, &log_dir)?;
+    let sorties = super::watch::sorties(&fleet, |e| Some(clock.instant_at(e.takeoff_h())));
+    let statuses = drive(&fleet, sorties, opts, &clock, &w.alerts(), w.json)?;
+    let table = fleet_view::finish(&fleet, &statuses, &clock, &w.log_dir())?;
     eprint!("{table}");
     let bad: Vec<String> = fleet
         .entries

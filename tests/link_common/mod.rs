@@ -175,6 +175,22 @@ pub fn planned(scenario: &str) -> (tempfile::TempDir, Vec<(String, Vec<MISSION_I
 
 /// The `cargo run --release -- ...` lines of README.md's `sh` blocks, in order, a line ending in
 /// `\\` joined with the next, comments dropped.
+/// A README command (`cargo run --release -- ARGS`) as the binary's arguments, its output
+/// folder `out/paper` moved to `out`.
+pub fn readme_args(command: &str, out: &std::path::Path) -> Vec<String> {
+    command
+        .trim_start_matches("cargo run --release -- ")
+        .split_whitespace()
+        .map(|a| {
+            if a == "out/paper" {
+                out.display().to_string()
+            } else {
+                a.to_owned()
+            }
+        })
+        .collect()
+}
+
 pub fn readme_commands(readme: &str) -> Vec<String> {
     let mut out = Vec::new();
     let mut in_block = false;
