@@ -396,13 +396,11 @@ impl Upload {
 
     fn send_item(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
         let i = usize::from(seq);
-        out.push(MavMessage::MISSION_ITEM_INT(self.items[i].clone()));
         if self.sent_at[i].is_some() {
             self.resent[i] = true;
             self.retries += 1;
         }
-        self.copy_log.push(seq);
-        self.latest_copy[i] = self.copy_log.len();
+        self.push_copy(seq, out);
         self.sent_at[i] = Some(now);
         self.sent_end = self.sent_end.max(seq + 1);
     }
@@ -413,13 +411,18 @@ impl Upload {
     fn send_item_twinned(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
         self.send_item(now, seq, out);
         if seq + 1 < self.count() && self.twinned() {
-            let i = usize::from(seq);
-            out.push(MavMessage::MISSION_ITEM_INT(self.items[i].clone()));
             self.retries += 1;
             self.twins += 1;
-            self.copy_log.push(seq);
-            self.latest_copy[i] = self.copy_log.len();
+            self.push_copy(seq, out);
         }
+    }
+
+    /// A copy of `seq` out, numbered in the copy log.
+    fn push_copy(&mut self, seq: u16, out: &mut Vec<MavMessage>) {
+        let i = usize::from(seq);
+        out.push(MavMessage::MISSION_ITEM_INT(self.items[i].clone()));
+        self.copy_log.push(seq);
+        self.latest_copy[i] = self.copy_log.len();
     }
 
     /// Whether ArduPilot, which answers every copy it gets, in the order sent, answered fewer

@@ -235,27 +235,32 @@ fn refine_angle(cost: &dyn Fn(f64) -> f64, th0: f64) -> f64 {
             best = (c, th);
         }
     }
-    let (mut lo, mut hi) = (best.1 - step, best.1 + step);
+    let th = golden_min(&cost, best.1 - step, best.1 + step, 40);
+    if cost(th) < best.0 { th } else { best.1 }
+}
+
+/// Golden-section search for the minimum of `f` on `lo..=hi` (taken as unimodal there):
+/// the middle of the bracket after `rounds` narrowings.
+fn golden_min(f: &impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, rounds: usize) -> f64 {
     let g = 0.5 * (5.0_f64.sqrt() - 1.0);
     let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
-    let (mut f1, mut f2) = (cost(x1), cost(x2));
-    for _ in 0..40 {
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    for _ in 0..rounds {
         if f1 <= f2 {
             hi = x2;
             x2 = x1;
             f2 = f1;
             x1 = hi - g * (hi - lo);
-            f1 = cost(x1);
+            f1 = f(x1);
         } else {
             lo = x1;
             x1 = x2;
             f1 = f2;
             x2 = lo + g * (hi - lo);
-            f2 = cost(x2);
+            f2 = f(x2);
         }
     }
-    let th = 0.5 * (lo + hi);
-    if cost(th) < best.0 { th } else { best.1 }
+    0.5 * (lo + hi)
 }
 
 /// Where a segment of `path` passes `target` abeam on `side` within `swath`: the abeam point
@@ -382,29 +387,8 @@ pub fn best_point_on_disc(a: Point2, b: Point2, c: Point2, r: Km) -> Point2 {
     while delta < -std::f64::consts::PI {
         delta += std::f64::consts::TAU;
     }
-    let (mut lo, mut hi) = (ta, ta + delta);
-    if lo > hi {
-        std::mem::swap(&mut lo, &mut hi);
-    }
-    let g = 0.5 * (5.0_f64.sqrt() - 1.0);
-    let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
-    let (mut f1, mut f2) = (f(x1), f(x2));
-    for _ in 0..80 {
-        if f1 <= f2 {
-            hi = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = hi - g * (hi - lo);
-            f1 = f(x1);
-        } else {
-            lo = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = lo + g * (hi - lo);
-            f2 = f(x2);
-        }
-    }
-    let th = 0.5 * (lo + hi);
+    let (lo, hi) = (ta.min(ta + delta), ta.max(ta + delta));
+    let th = golden_min(&f, lo, hi, 80);
     Point2::new(c.x + r * th.cos(), c.y + r * th.sin())
 }
 

@@ -221,6 +221,32 @@ fn less(a: (f64, f64), b: (f64, f64)) -> bool {
     a.0 < b.0 - EPS || ((a.0 - b.0).abs() <= EPS && a.1 < b.1 - EPS)
 }
 
+/// Of the candidate moves `(k, cost before, cost after)`, the one that saves most, among those
+/// that save at all (the first of equals).
+fn best_saving(moves: impl Iterator<Item = (usize, (f64, f64), (f64, f64))>) -> Option<usize> {
+    let mut best: Option<((f64, f64), usize)> = None;
+    for (k, old, new) in moves {
+        if less(new, old) {
+            let d = (new.0 - old.0, new.1 - old.1);
+            if best.is_none_or(|(bd, _)| less(d, bd)) {
+                best = Some((d, k));
+            }
+        }
+    }
+    best.map(|(_, k)| k)
+}
+
+/// `set` with `out` replaced by `put`, sorted.
+fn swapped(set: &[usize], out: usize, put: usize) -> Vec<usize> {
+    sorted(
+        set.iter()
+            .copied()
+            .filter(|&x| x != out)
+            .chain([put])
+            .collect(),
+    )
+}
+
 fn add(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
     (a.0 + b.0, a.1 + b.1)
 }
@@ -434,21 +460,11 @@ fn relocate_pass(
             continue;
         };
         let (pa, pr) = (pa.key, pr.key);
-        let mut best: Option<((f64, f64), usize)> = None;
-        for (k, &b) in targets.iter().enumerate() {
-            let (Some(pb), Some(pg)) = (pricer.get(&clusters[b]), pricer.get(&grown[k])) else {
-                continue;
-            };
-            let old = add(pa, pb.key);
-            let new = add(pr, pg.key);
-            if less(new, old) {
-                let d = (new.0 - old.0, new.1 - old.1);
-                if best.is_none_or(|(bd, _)| less(d, bd)) {
-                    best = Some((d, k));
-                }
-            }
-        }
-        if let Some((_, k)) = best {
+        let best = best_saving(targets.iter().enumerate().filter_map(|(k, &b)| {
+            let (pb, pg) = (pricer.get(&clusters[b])?, pricer.get(&grown[k])?);
+            Some((k, add(pa, pb.key), add(pr, pg.key)))
+        }));
+        if let Some(k) = best {
             let b = targets[k];
             clusters[a] = rest;
             clusters[b] = grown[k].clone();
@@ -485,23 +501,12 @@ fn exchange_pass(
             })
             .map(|&h| {
                 let b = own[h];
-                let na = sorted(
-                    clusters[a]
-                        .iter()
-                        .copied()
-                        .filter(|&x| x != g)
-                        .chain([h])
-                        .collect(),
-                );
-                let nb = sorted(
-                    clusters[b]
-                        .iter()
-                        .copied()
-                        .filter(|&x| x != h)
-                        .chain([g])
-                        .collect(),
-                );
-                (h, b, na, nb)
+                (
+                    h,
+                    b,
+                    swapped(&clusters[a], g, h),
+                    swapped(&clusters[b], h, g),
+                )
             })
             .collect();
         if pairs.is_empty() {
@@ -515,23 +520,11 @@ fn exchange_pass(
         let Some(pa) = pricer.get(&clusters[a]).map(|p| p.key) else {
             continue;
         };
-        let mut best: Option<((f64, f64), usize)> = None;
-        for (k, (_, b, na, nb)) in pairs.iter().enumerate() {
-            let (Some(pb), Some(pna), Some(pnb)) =
-                (pricer.get(&clusters[*b]), pricer.get(na), pricer.get(nb))
-            else {
-                continue;
-            };
-            let old = add(pa, pb.key);
-            let new = add(pna.key, pnb.key);
-            if less(new, old) {
-                let d = (new.0 - old.0, new.1 - old.1);
-                if best.is_none_or(|(bd, _)| less(d, bd)) {
-                    best = Some((d, k));
-                }
-            }
-        }
-        if let Some((_, k)) = best {
+        let best = best_saving(pairs.iter().enumerate().filter_map(|(k, (_, b, na, nb))| {
+            let (pb, pna, pnb) = (pricer.get(&clusters[*b])?, pricer.get(na)?, pricer.get(nb)?);
+            Some((k, add(pa, pb.key), add(pna.key, pnb.key)))
+        }));
+        if let Some(k) = best {
             let (_, b, na, nb) = pairs.swap_remove(k);
             clusters[a] = na;
             clusters[b] = nb;
@@ -590,20 +583,11 @@ fn split_pass(clusters: &mut Vec<Vec<usize>>, pricer: &mut Pricer) -> usize {
             .flat_map(|c| [c.0.clone(), c.1.clone()])
             .collect();
         pricer.price(&sets);
-        let mut best: Option<((f64, f64), usize)> = None;
-        for (k, (x, y)) in cuts.iter().enumerate() {
-            let (Some(px), Some(py)) = (pricer.get(x), pricer.get(y)) else {
-                continue;
-            };
-            let new = add(px.key, py.key);
-            if less(new, key) {
-                let d = (new.0 - key.0, new.1 - key.1);
-                if best.is_none_or(|(bd, _)| less(d, bd)) {
-                    best = Some((d, k));
-                }
-            }
-        }
-        if let Some((_, k)) = best {
+        let best = best_saving(cuts.iter().enumerate().filter_map(|(k, (x, y))| {
+            let (px, py) = (pricer.get(x)?, pricer.get(y)?);
+            Some((k, key, add(px.key, py.key)))
+        }));
+        if let Some(k) = best {
             let (x, y) = cuts[k].clone();
             clusters[ci] = x;
             clusters.push(y);
