@@ -30,6 +30,14 @@ fn main() {
         stall: Some((40, Duration::from_millis(20))),
         ..mocklike
     };
+    let relay_like = LinkModel {
+        latency: Duration::from_micros(250),
+        loss: std::env::var("UPLOAD_SIM_LOSS")
+            .ok()
+            .and_then(|l| l.parse().ok())
+            .unwrap_or(0.2),
+        ..mocklike
+    };
     // ArduPilot answers a wrong seq with INVALID_SEQUENCE only and asks with MISSION_REQUEST.
     let ardupilot = VehicleOptions {
         quiet_invalid_sequence: true,
@@ -145,6 +153,29 @@ fn main() {
                 loss: 0.2,
                 ..mocklike
             },
+            VehicleOptions {
+                kind: Kind::Mavsdk,
+                ..Default::default()
+            },
+        ),
+        // As `bench/vehicles_bench.py` runs a lossy row: the mock behind the Python relay, whose
+        // two hops add about a quarter of a millisecond each way.
+        (
+            "relay-like: mock-like, 0.25 ms each way, 20% loss, ArduPilot",
+            relay_like,
+            ardupilot.clone(),
+        ),
+        (
+            "relay-like, PX4",
+            relay_like,
+            VehicleOptions {
+                kind: Kind::Px4,
+                ..Default::default()
+            },
+        ),
+        (
+            "relay-like, MAVSDK",
+            relay_like,
             VehicleOptions {
                 kind: Kind::Mavsdk,
                 ..Default::default()

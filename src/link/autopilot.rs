@@ -194,6 +194,15 @@ impl Autopilot {
         matches!(self, Autopilot::Other(_))
     }
 
+    /// How many times the vehicle sends one item of a download before it gives the download up
+    /// without a word, if it does. MAVSDK counts every request of an item it has already sent as
+    /// a retry and ends the transfer at the fifth send ("In mission_request_int: retries
+    /// exceeded", `SendOutgoingMission::process_mission_request_int`), four sends that can be
+    /// answered; PX4 and ArduPilot answer every request.
+    pub fn download_sends(self) -> Option<u32> {
+        matches!(self, Autopilot::Other(_)).then_some(4)
+    }
+
     /// Whether a MISSION_ACK `result` that reaches a download (before the vehicle's count when
     /// `before_count`) is stale rather than the vehicle's answer to it. ERROR is what ArduPilot
     /// answers an upload item that arrives once the upload is over

@@ -12,14 +12,16 @@
 //! What the spec leaves open, and how it is read here:
 //! - **Re-requests.** Only the wanted item is asked for again, after the retransmit timeout
 //!   measured on the link (doubling after the first two unanswered resends, never past the
-//!   spec's 250 ms for items).
+//!   spec's 250 ms for items; an item that arrives sooner after a re-request than any round
+//!   trip answered the request before, and raises the timeout's floor as the upload's does).
 //! - **Aborted passes.** MAVSDK gives up silently on the sixth request of one item (its
 //!   retries, five sends), and PX4 aborts on a stale request that a link duplicated and
 //!   delayed. Either way the vehicle no longer answers: the download starts a new pass (a
 //!   MISSION_ACK OPERATION_CANCELLED to end what the vehicle may still hold open, then
 //!   MISSION_REQUEST_LIST) and walks the items from 0 again, as both vehicles require, keeping
 //!   what arrived. A pass is taken as aborted on an ERROR answer, or when the wanted item was
-//!   asked for [`PASS_REQUESTS`] times without an answer while the vehicle is heard.
+//!   asked for [`PASS_REQUESTS`] times without an answer while the vehicle is heard (fewer on a
+//!   vehicle known to stop after a few sends of one item, [`PASS_REQUESTS_BUDGETED`]).
 //! - **An item the vehicle resends unasked** (MAVSDK moves its cursor back to any older
 //!   request, so a stale request that a link delayed makes it send an earlier item and wait
 //!   for the one after): on a vehicle that does so (see
@@ -50,6 +52,14 @@ use std::time::Duration;
 /// 250 ms. At 20 % loss each way twelve round trips in a row fail with 0.36¹² = 5·10⁻⁶.
 const PASS_REQUESTS: u32 = 12;
 
+/// ... and, on a vehicle that stops serving an item after a few sends of it
+/// ([`Autopilot::download_sends`]), that many and this many more. MAVSDK is still serving
+/// after n unanswered requests of one item only if it received at most four of them and every
+/// answer was lost: at 20 % loss each way Σₖ≤₄ C(n,k) 0.8ᵏ 0.2ⁿ⁻ᵏ 0.2ᵏ an item, 1.9·10⁻⁵ for
+/// n = 10 (a pass started for nothing in 0.4 % of 200-item read-backs), where it aborts one
+/// 200-item read-back in four (0.2⁴ an item). Each request past ten waits the spec's 250 ms.
+const PASS_REQUESTS_BUDGETED: u32 = 6;
+
 /// Passes the download may take per retry of the timing (20 with the spec's 5). PX4 aborts a
 /// pass on any stale request: a link that duplicates a tenth of the datagrams and delays a
 /// tenth of those past the next request aborts 1 % of requests, and a 199-item pass then
@@ -66,9 +76,10 @@ pub struct Download {
     rto: Rto,
     phase: Phase,
     items: Vec<Option<MISSION_ITEM_INT_DATA>>,
-    /// The item asked for now, its requests and when the latest went out.
+    /// The item asked for now, its requests, when the first and the latest went out.
     wanted: u16,
     requests: u32,
+    first_sent_at: Duration,
     sent_at: Duration,
     /// Passes started after the first.
     passes: u32,
@@ -93,6 +104,7 @@ impl Download {
             items: Vec::new(),
             wanted: 0,
             requests: 0,
+            first_sent_at: Duration::ZERO,
             sent_at: Duration::ZERO,
             passes: 0,
             refusals: 0,
@@ -130,6 +142,7 @@ impl Download {
     fn request(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
         if seq != self.wanted || self.phase != Phase::Items {
             self.requests = 0;
+            self.first_sent_at = now;
         }
         if self.requests > 0 {
             self.retries += 1;
@@ -221,6 +234,12 @@ impl Download {
         if seq == self.wanted {
             if self.requests == 1 {
                 self.rto.sample(now - self.sent_at);
+            } else if !self.rto.answerable(now - self.sent_at) {
+                // Sooner than any round trip after the latest request: the answer to one before,
+                // and the timeout that resent it spurious. Every such request is one more for
+                // the vehicle to serve: one of MAVSDK's four sends of the item, and on PX4 one
+                // that, delayed past the next request, aborts the download.
+                self.rto.spurious_timeout();
             }
             self.rto.reset_backoff();
             self.last_progress = now;
@@ -341,8 +360,15 @@ impl Transfer for Download {
         match self.phase {
             Phase::List => self.send_list(now, out),
             Phase::Items => {
-                let heard = self.heard.at().is_some_and(|h| h > self.sent_at);
-                if self.requests >= PASS_REQUESTS && heard {
+                // Heard since the item was first asked for: a vehicle that went quiet for good
+                // is not sent a new pass, and one that sends a heartbeat a second is not waited
+                // on for the next one.
+                let heard = self.heard.at().is_some_and(|h| h > self.first_sent_at);
+                let most = match self.autopilot.download_sends() {
+                    Some(sends) => sends + PASS_REQUESTS_BUDGETED,
+                    None => PASS_REQUESTS,
+                };
+                if self.requests >= most && heard {
                     return self.new_pass(
                         now,
                         &format!("item {} asked for {} times", self.wanted, self.requests),

@@ -86,6 +86,79 @@ fn a_download_mavsdk_gives_up_on_is_started_again() {
     );
 }
 
+/// Requests of item 1 a download sends to a vehicle that sent item 0 and then only heartbeats
+/// (every 100 ms), before it starts a new pass.
+fn requests_before_a_new_pass(autopilot: Autopilot) -> usize {
+    use crate::link::transfer::{GCS, Transfer};
+    use mavlink::MavHeader;
+    use mavlink::dialects::common::{HEARTBEAT_DATA, MISSION_COUNT_DATA, MavMissionType, MavType};
+    let header = MavHeader {
+        system_id: VEHICLE.system.into(),
+        component_id: VEHICLE.component,
+        sequence: 0,
+    };
+    let mut down = Download::new(VEHICLE, autopilot, Timing::default());
+    let mut out = Vec::new();
+    let mut now = Duration::ZERO;
+    down.start(now, &mut out);
+    let list = MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+        count: 3,
+        target_system: GCS.system,
+        target_component: GCS.component,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
+    });
+    now += Duration::from_millis(10);
+    down.on_message(now, &header, &list, &mut out);
+    let mut item = sim::mission(3)[0].clone();
+    (item.target_system, item.target_component) = (GCS.system, GCS.component);
+    now += Duration::from_millis(10);
+    out.clear();
+    down.on_message(now, &header, &MavMessage::MISSION_ITEM_INT(item), &mut out);
+    let mut heartbeat_at = now;
+    let mut seq = 1;
+    while now < Duration::from_secs(30) {
+        if heartbeat_at <= down.deadline() {
+            now = heartbeat_at;
+            heartbeat_at += Duration::from_millis(100);
+            let beat = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+                mavtype: MavType::MAV_TYPE_FIXED_WING,
+                ..Default::default()
+            });
+            seq += 1;
+            let header = MavHeader {
+                sequence: seq,
+                ..header
+            };
+            down.on_message(now, &header, &beat, &mut out);
+        } else {
+            now = down.deadline();
+            down.on_tick(now, &mut out);
+        }
+        if out
+            .iter()
+            .any(|m| matches!(m, MavMessage::MISSION_REQUEST_LIST(_)))
+        {
+            break;
+        }
+    }
+    count(
+        &out,
+        |m| matches!(m, MavMessage::MISSION_REQUEST_INT(r) if r.seq == 1),
+    )
+}
+
+#[test]
+fn a_download_goes_again_sooner_on_a_vehicle_that_stops_serving_an_item() {
+    // MAVSDK sends an item four times and is silent after: the new pass starts after ten
+    // unanswered requests of it (false alarms 0.4 % of 200-item read-backs at 20 % loss each
+    // way, see download.rs), not the twelve that are waited for on PX4 and ArduPilot, whose
+    // vehicle sides answer every request.
+    let mavsdk = requests_before_a_new_pass(Kind::Mavsdk.autopilot());
+    assert_eq!(mavsdk, 10, "MAVSDK");
+    assert_eq!(requests_before_a_new_pass(Autopilot::Px4), 12, "PX4");
+}
+
 #[test]
 fn a_px4_download_aborted_by_a_stale_request_is_started_again() {
     let link = LinkModel {
