@@ -218,6 +218,91 @@ fn a_time_limit_that_has_already_run_out_still_gives_a_valid_plan() {
 }
 
 #[test]
+fn a_time_limit_that_has_run_out_ends_the_search_for_k_and_the_plan_says_so() {
+    // FY-1 at 6 h cannot fly one target group of the paper's ten subgroups. With the limit gone
+    // before the search starts, only the first split (K = 1) is tried; none fitting, the finest
+    // (every subgroup its own target group, which fits if any split does) is planned once per
+    // sensor and once more for the allocation over both: no K in between, and the notes say so.
+    let mut sc = common::paper();
+    for a in &mut sc.airframes {
+        if a.name == "FY-1" {
+            a.endurance = sortie::units::Hours(6.0);
+        }
+    }
+    let stages = std::sync::Mutex::new(Vec::new());
+    let heard = |p: sortie::plan::Progress| {
+        if let sortie::plan::Progress::Stage { name, .. } = p
+            && let Ok(mut s) = stages.lock()
+        {
+            s.push(name);
+        }
+    };
+    let opts = PlanOptions {
+        split: sortie::plan::Split::Linkage,
+        ..PlanOptions::default()
+    };
+    let p = plan(&sc, &opts, &heard, &|| true).expect("plans");
+    let bad = common::violations(&p, true);
+    assert!(bad.is_empty(), "{bad:#?}");
+    let n = sc.groups.len();
+    let searched: Vec<String> = stages
+        .lock()
+        .expect("stages")
+        .iter()
+        .filter(|s| s.starts_with("K = "))
+        .cloned()
+        .collect();
+    assert!(
+        searched.len() <= 5
+            && searched
+                .iter()
+                .all(|s| *s == "K = 1" || *s == format!("K = {n}")),
+        "splits planned after the time limit: {searched:?}"
+    );
+    assert_eq!(p.clusters.len(), n, "{:?}", p.clusters);
+    assert!(
+        p.notes.iter().any(|n| n.contains(
+            "time limit ran out in the search for K after 1 split tried with none that fits"
+        )),
+        "{:#?}",
+        p.notes
+    );
+}
+
+#[test]
+fn a_time_limit_that_runs_out_mid_search_keeps_the_best_split_found() {
+    // The limit fires once the first split (K = 1) has been planned: the search goes no
+    // further, and what it found is a valid plan.
+    let planned = std::sync::atomic::AtomicUsize::new(0);
+    let heard = |p: sortie::plan::Progress| {
+        if let sortie::plan::Progress::Stage { name, .. } = p
+            && name.starts_with("K = ")
+        {
+            planned.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        }
+    };
+    let stop = || planned.load(std::sync::atomic::Ordering::SeqCst) >= 1;
+    let opts = PlanOptions {
+        split: sortie::plan::Split::Linkage,
+        ..PlanOptions::default()
+    };
+    let p = plan(&common::paper(), &opts, &heard, &stop).expect("plans");
+    let bad = common::violations(&p, true);
+    assert!(bad.is_empty(), "{bad:#?}");
+    // K = 1, then per sensor the finest split, then the allocation over both: no K = 2, 3, ...
+    assert!(
+        planned.load(std::sync::atomic::Ordering::SeqCst) <= 4,
+        "{} splits planned",
+        planned.load(std::sync::atomic::Ordering::SeqCst)
+    );
+    assert!(
+        p.notes.iter().any(|n| n.contains("after 1 split tried")),
+        "{:#?}",
+        p.notes
+    );
+}
+
+#[test]
 fn a_generated_scenario_plans_within_every_constraint() {
     use sortie::scenario::generate::{GenerateParams, generate};
     let sc = generate(&GenerateParams::for_targets(120, 4)).expect("generates");

@@ -959,6 +959,31 @@ fn plan_on_a_pipe_prints_a_line_per_stage_and_quiet_prints_none() {
 }
 
 #[test]
+fn a_time_limit_that_runs_out_in_the_search_for_k_is_said_on_the_stage_lines_and_in_the_report() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("p");
+    let run = succeeds(
+        sortie()
+            .args(["plan", &paper_toml(), "--time-limit", "0", "--out"])
+            .arg(&out),
+    );
+    let err = String::from_utf8_lossy(&run.stderr);
+    for sensor in ["S-1", "S-2"] {
+        let said = format!(
+            "clusters ({sensor}): the time limit ran out in the search for K after 1 split tried"
+        );
+        assert!(
+            err.lines()
+                .any(|l| l.starts_with("plan: ") && l.ends_with(&said)),
+            "{err}"
+        );
+        let report = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+        assert!(report.contains(&said), "{report}");
+    }
+    succeeds(sortie().arg("validate").arg(&out));
+}
+
+#[test]
 fn a_tiny_time_limit_on_a_big_scenario_ends_promptly_with_a_plan_or_a_clear_refusal() {
     let dir = tempfile::tempdir().expect("tempdir");
     let scenario = dir.path().join("g2000.toml");

@@ -66,9 +66,11 @@ pub struct Args {
     /// What to minimise.
     #[arg(long, value_enum, default_value_t = ObjectiveArg::Time)]
     objective: ObjectiveArg,
-    /// Bound the planning to this many seconds: every search (route search and improvement,
-    /// the relays' search for later take-offs, the bounds in the report) ends at the limit with
-    /// the best it has, and what is left is the plan's construction, bounded by its size. The
+    /// Bound the planning to this many seconds: every search (the search for the number of
+    /// target groups, route search and improvement, the relays' search for later take-offs, the
+    /// bounds in the report) ends at the limit with the best it has, and what is left is the
+    /// plan's construction, bounded by its size; the stage lines and report.md say which
+    /// search the limit cut short. The
     /// missions and their pre-takeoff checks are then built and written as always.
     #[arg(long, value_name = "SECONDS")]
     time_limit: Option<f64>,

@@ -707,6 +707,15 @@ impl<'a> Ctx<'a> {
                 )
                 .map_err(|inf| PlanError::Endurance(inf.why))?;
             let mut notes = per.swap_remove(0).1;
+            // The other sensors' notes, where they say something new (a time limit that cut
+            // their search short).
+            for (_, more) in per {
+                for n in more {
+                    if !notes.contains(&n) {
+                        notes.push(n);
+                    }
+                }
+            }
             notes.push("clusters: the same target groups suit every sensor".to_string());
             Ok((ev, notes))
         } else if per.len() > 1 {

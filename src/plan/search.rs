@@ -4,6 +4,7 @@
 //! smaller taken.
 
 use super::{Cache, Ctx, Evaluation, PlanError, PlanOptions, Progress, aco, cluster};
+use crate::words;
 
 /// Above this many subgroups, the search for K uses a short colony run per route and only the
 /// final K gets the full one.
@@ -48,8 +49,19 @@ pub(crate) fn choose(
         // plans every K up to the answer).
         let mut global: Option<(Evaluation, String)> = None;
         let mut last_rejected: Option<(usize, String)> = None;
+        // Once `stop` fires no further K is tried: the best found so far is kept (what was
+        // cut short is said in a note and a stage line).
+        let mut timed_out: Option<String> = None;
+        let mut tried = 0usize;
         if !quick {
             for k in 1..=n {
+                // The first split is always tried: with the limit already gone it is still
+                // the cheapest plan to find (one group, when it fits).
+                if tried > 0 && stop() {
+                    timed_out = Some(format!("after {} tried", words::of(tried, "split")));
+                    break;
+                }
+                tried += 1;
                 match ctx.evaluate(&dendrogram.cut(k), &ctx.params, &mut cache, progress, stop) {
                     Ok(ev) => {
                         let mut line = format!(
@@ -73,7 +85,33 @@ pub(crate) fn choose(
         let mut params = &search_params;
         let mut full_cache = Cache::default();
         let mut last_refusal: Option<String> = None;
+        // A split that fits by the quick colony, awaiting the full one's confirmation.
+        let mut unconfirmed: Option<Evaluation> = None;
         let divisive = loop {
+            if (tried > 0 || global.is_some()) && stop() {
+                let done = timed_out
+                    .get_or_insert_with(|| format!("after {} tried", words::of(tried, "split")))
+                    .clone();
+                if global.is_some() {
+                    break Err(super::Infeasible {
+                        failing: vec![],
+                        why: format!("the time limit ran out {done}"),
+                    });
+                }
+                if let Some(ev) = unconfirmed.take() {
+                    timed_out = Some(format!(
+                        "{done}, so the last split that fits by the quick route search is kept unconfirmed"
+                    ));
+                    break Ok(ev);
+                }
+                // Nothing fits yet: the finest split (every subgroup its own target group)
+                // needs no search and fits if any split does.
+                timed_out = Some(format!(
+                    "{done} with none that fits, so every subgroup is its own target group (K = {n})"
+                ));
+                break ctx.evaluate(&dendrogram.cut(n), params, &mut cache, progress, stop);
+            }
+            tried += 1;
             let c = if std::ptr::eq(params, &ctx.params) {
                 &mut full_cache
             } else {
@@ -82,11 +120,12 @@ pub(crate) fn choose(
             match ctx.evaluate(&clusters, params, c, progress, stop) {
                 Ok(ev) if quick && !std::ptr::eq(params, &ctx.params) => {
                     // Confirm with the full colony; continue splitting if it disagrees.
-                    let _ = ev;
+                    unconfirmed = Some(ev);
                     params = &ctx.params;
                 }
                 Ok(ev) => break Ok(ev),
                 Err(inf) => {
+                    unconfirmed = None;
                     last_refusal = Some(inf.why.clone());
                     let mut next = Vec::new();
                     let mut split = false;
@@ -113,6 +152,19 @@ pub(crate) fn choose(
                 }
             }
         };
+        if let Some(what) = &timed_out {
+            let sensors: Vec<&str> = ctx
+                .sensors
+                .iter()
+                .map(|&s| ctx.sc.sensors[s].name.as_str())
+                .collect();
+            let line = format!(
+                "clusters ({}): the time limit ran out in the search for K {what}",
+                sensors.join(", ")
+            );
+            progress(Progress::Step { name: line.clone() });
+            notes.push(line);
+        }
         match (global, divisive) {
             (Some((g, line)), Ok(d)) if g.clusters.len() <= d.clusters.len() => {
                 notes.push(line);
@@ -142,7 +194,12 @@ pub(crate) fn choose(
             }
             (None, Err(inf)) => {
                 return Err(PlanError::Endurance(format!(
-                    "even with every subgroup its own target group (K = {n}): {}",
+                    "even with every subgroup its own target group (K = {n}){}: {}",
+                    if timed_out.is_some() {
+                        " (tried at once: the time limit ran out in the search for K)"
+                    } else {
+                        ""
+                    },
                     inf.why
                 )));
             }
