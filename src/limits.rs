@@ -183,6 +183,11 @@ pub const RETRIES: u32 = 100;
 /// Wait for a vehicle's first heartbeat, seconds: at most an hour.
 pub const HEARTBEAT_S: Range = Range::above(0.0, 3600.0, "s");
 
+/// `fly`/`watch --behind-min`, and a `fly --delay`, plan minutes: a week.
+pub const PLAN_MINUTES: Range = Range::closed(0.0, 10_080.0, "min");
+/// `fly`/`watch --silent-s`: a link silent that long is alerted, seconds; as a heartbeat wait.
+pub const SILENT_S: Range = HEARTBEAT_S;
+
 /// `plan --time-limit`, seconds: a week; more is no limit, and the clock cannot add it.
 pub const PLAN_TIME_LIMIT_S: Range = Range::closed(0.0, 7.0 * 24.0 * 3600.0, "s");
 /// `plan --relay-delay-max`, hours: no take-off waits longer than a sortie can fly.

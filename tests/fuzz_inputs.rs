@@ -13,6 +13,12 @@
 //! that case, prints its files' location, command and output, and keeps its directory.
 //! `SORTIE_FUZZ_SCALE=10` runs ten times the cases (the same first ones, then more); the
 //! summary (cases per target, exit codes) shows with `-- --nocapture`.
+//!
+//! Flags too: one flag value of `plan`, `export`, `validate`, `upload` or `fly --dry-run` is
+//! mutated per case (the other arguments work unmutated), and a case must end in exit 0, 1 or 2
+//! within the bound, panic-free, refuse (exit 2) a value no flag of its kind takes, name the
+//! flag when it refuses, and leave its directory as it was when it fails. Case `COMMAND#N`
+//! reruns alone with `SORTIE_FUZZ_FLAG_CASE=fly#40`.
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -987,6 +993,597 @@ fn no_mutated_input_hangs_panics_or_is_refused_without_a_location() {
         "upload wrote into the plan directory it was given"
     );
     let failures: Vec<&String> = results.iter().filter_map(|r| r.failure.as_ref()).collect();
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases failed:\n\n{}",
+        failures.len(),
+        results.len(),
+        failures
+            .iter()
+            .take(40)
+            .map(|s| s.as_str())
+            .collect::<Vec<_>>()
+            .join("\n\n")
+    );
+}
+
+// ---------------------------------------------------------------- flags
+
+/// A command whose flag values are mutated, each run with arguments that work unmutated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+enum FlagCmd {
+    /// `sortie plan SCENARIO --out DIR`
+    Plan,
+    /// `sortie export PLAN.json --out DIR`
+    Export,
+    /// `sortie validate MISSION.waypoints` with the airframe's figures
+    Validate,
+    /// `sortie validate MISSION.waypoints --scenario SCENARIO --airframe TYPE`
+    ValidateScenario,
+    /// `sortie upload DIR --fleet FLEET --no-checks`, toward silent ports
+    Upload,
+    /// `sortie fly DIR --fleet FLEET --dry-run`
+    Fly,
+}
+
+/// What a flag takes, which decides its mutations and what must be refused.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Kind {
+    /// A number; `slow_above`: an in-range value above it is work (or a wait) the user asked
+    /// for, not a fault, so it is not drawn (e.g. 255 headings, a 255 s heartbeat wait).
+    Number { slow_above: Option<f64> },
+    /// One of a few words (`--objective time`).
+    Word,
+    /// A path: non-UTF-8 is a valid file name here, only the empty one must be refused.
+    Path,
+    /// `PREFIX=VALUE`, the value a number (`--delay ID=MIN`) or an endpoint (`--vehicle ID=URL`).
+    Keyed { prefix: &'static str, number: bool },
+    /// A time of day or date (`--start-at`).
+    Time,
+}
+
+impl FlagCmd {
+    const ALL: [FlagCmd; 6] = [
+        FlagCmd::Plan,
+        FlagCmd::Export,
+        FlagCmd::Validate,
+        FlagCmd::ValidateScenario,
+        FlagCmd::Upload,
+        FlagCmd::Fly,
+    ];
+
+    fn name(self) -> &'static str {
+        match self {
+            FlagCmd::Plan => "plan",
+            FlagCmd::Export => "export",
+            FlagCmd::Validate => "validate",
+            FlagCmd::ValidateScenario => "validate-scenario",
+            FlagCmd::Upload => "upload",
+            FlagCmd::Fly => "fly",
+        }
+    }
+
+    fn cases(self) -> usize {
+        match self {
+            FlagCmd::Plan => 40,
+            FlagCmd::Export => 60,
+            FlagCmd::Validate => 150,
+            FlagCmd::ValidateScenario => 80,
+            FlagCmd::Upload => 80,
+            FlagCmd::Fly => 200,
+        }
+    }
+
+    /// The flags mutated, with their kind and the value the command runs with otherwise
+    /// (`None`: not given unless mutated).
+    fn flags(self) -> Vec<(&'static str, Kind, Option<&'static str>)> {
+        let n = Kind::Number { slow_above: None };
+        let headings = Kind::Number {
+            slow_above: Some(48.0),
+        };
+        let heartbeat = Kind::Number {
+            slow_above: Some(1.0),
+        };
+        let link = vec![
+            ("--timeout-ms", n, Some("100")),
+            ("--retries", n, None),
+            ("--heartbeat-s", heartbeat, Some("0.2")),
+            ("--window", n, None),
+            ("--strategy", Kind::Word, None),
+            ("--signing-key", Kind::Path, None),
+            ("--home-tolerance-m", n, None),
+        ];
+        match self {
+            FlagCmd::Plan => vec![
+                ("--seed", n, None),
+                ("--clusters", n, None),
+                ("--objective", Kind::Word, None),
+                ("--time-limit", n, Some("0.5")),
+                ("--split", Kind::Word, None),
+                ("--relay-delay-max", n, None),
+                ("--arc-tolerance", n, None),
+                ("--headings", headings, Some("16")),
+                ("--climb-angle", n, None),
+                ("--keep-rejected", Kind::Path, None),
+            ],
+            FlagCmd::Export => vec![
+                ("--arc-tolerance", n, None),
+                ("--headings", headings, Some("16")),
+                ("--climb-angle", n, None),
+            ],
+            FlagCmd::Validate => vec![
+                ("--speed-kmh", n, Some("300")),
+                ("--endurance-h", n, Some("8")),
+                ("--turn-radius-m", n, Some("50")),
+                ("--max-bank-deg", n, None),
+                ("--reserve", n, None),
+                ("--climb-angle", n, None),
+            ],
+            FlagCmd::ValidateScenario => vec![
+                ("--airframe", Kind::Word, Some("FY-2")),
+                ("--reserve", n, None),
+                ("--max-bank-deg", n, None),
+                ("--climb-angle", n, None),
+            ],
+            FlagCmd::Upload => {
+                let mut f = link;
+                f.push((
+                    "--vehicle",
+                    Kind::Keyed {
+                        prefix: "P06-FY-2-1-R1=",
+                        number: false,
+                    },
+                    None,
+                ));
+                f
+            }
+            FlagCmd::Fly => {
+                let mut f = link;
+                f.extend([
+                    ("--start-at", Kind::Time, None),
+                    ("--time-scale", n, None),
+                    ("--behind-min", n, None),
+                    ("--silent-s", n, None),
+                    ("--log-dir", Kind::Path, None),
+                    (
+                        "--delay",
+                        Kind::Keyed {
+                            prefix: "P01-FY-1-1-S1=",
+                            number: true,
+                        },
+                        None,
+                    ),
+                ]);
+                f
+            }
+        }
+    }
+}
+
+/// Number-like values: out of range, not finite, enormous, negative, empty, not numbers.
+const FLAG_NUMBERS: [&str; 36] = [
+    "nan",
+    "NaN",
+    "inf",
+    "-inf",
+    "+inf",
+    "infinity",
+    "1e308",
+    "-1e308",
+    "1e309",
+    "-1",
+    "-0",
+    "0",
+    "-0.0",
+    "1e-320",
+    "0.5",
+    "7",
+    "255",
+    "256",
+    "65536",
+    "4294967296",
+    "9223372036854775808",
+    "18446744073709551616",
+    "340282366920938463463374607431768211456",
+    "0x10",
+    "1_000",
+    "1,5",
+    " 7",
+    "7 ",
+    "",
+    "  ",
+    "\u{663}",
+    "\u{ff11}",
+    "1e",
+    "-",
+    "--",
+    "true",
+];
+
+/// Values no numeric flag takes: whatever its range, these are not a number in it.
+fn never_a_number(v: &[u8]) -> bool {
+    let Ok(s) = std::str::from_utf8(v) else {
+        return true;
+    };
+    let t = s.trim();
+    t.is_empty()
+        || t.parse::<f64>().is_ok_and(|x| !x.is_finite())
+        || ["1e308", "-1e308", "-1"].contains(&t)
+}
+
+const FLAG_WORDS: [&str; 8] = ["time", "linkage", "spec", "FY-2", "FY-9", "", "TIME", "S-1"];
+const FLAG_TIMES: [&str; 14] = [
+    "now",
+    "now+60",
+    "now+1e308",
+    "now+nan",
+    "now+-5",
+    "now+",
+    "25:61",
+    "12:00:60",
+    "12:00",
+    "2026-13-01T00:00Z",
+    "9999-12-31T23:59Z",
+    "0000-01-01T00:00Z",
+    "2026-01-01T00:00+99:00",
+    "",
+];
+const NOT_UTF8: [&[u8]; 4] = [b"\xff", b"7\xff", b"\xc3\x28", b"\xed\xa0\x80"];
+
+/// One mutated value for a flag of `kind`, as bytes (it may not be UTF-8).
+fn flag_value(rng: &mut ChaCha8Rng, kind: Kind, work: &Path) -> Vec<u8> {
+    let number = |rng: &mut ChaCha8Rng| -> Vec<u8> {
+        match rng.random_range(0..10u32) {
+            0 => pick(rng, &NOT_UTF8).to_vec(),
+            1 => format!("1{}", "0".repeat(rng.random_range(20..400))).into_bytes(),
+            2 => format!(
+                "{}",
+                rng.random::<f64>() * 10f64.powi(rng.random_range(-3..12))
+            )
+            .into_bytes(),
+            3 => format!("-{}", rng.random_range(1..100_000u32)).into_bytes(),
+            _ => pick(rng, &FLAG_NUMBERS).as_bytes().to_vec(),
+        }
+    };
+    match kind {
+        Kind::Number { .. } => number(rng),
+        Kind::Word => match rng.random_range(0..4u32) {
+            0 => pick(rng, &NOT_UTF8).to_vec(),
+            1 => number(rng),
+            _ => pick(rng, &FLAG_WORDS).as_bytes().to_vec(),
+        },
+        Kind::Path => {
+            let mut p = work.as_os_str().as_encoded_bytes().to_vec();
+            match rng.random_range(0..6u32) {
+                0 => Vec::new(),
+                1 => {
+                    p.extend(b"/\xff\xfe");
+                    p
+                }
+                2 => {
+                    p.extend(b"/nowhere/at/all");
+                    p
+                }
+                3 => p,
+                4 => b"/proc/nope".to_vec(),
+                _ => {
+                    p.extend(b"/key with spaces \x1b[31m");
+                    p
+                }
+            }
+        }
+        Kind::Keyed { prefix, number: n } => {
+            let value = if n {
+                number(rng)
+            } else {
+                match rng.random_range(0..4u32) {
+                    0 => b"udpout:127.0.0.1:99999".to_vec(),
+                    1 => b"tcp:127.0.0.1:1".to_vec(),
+                    2 => pick(rng, &NOT_UTF8).to_vec(),
+                    _ => number(rng),
+                }
+            };
+            match rng.random_range(0..5u32) {
+                0 => value,
+                1 => [b"NOBODY=".as_slice(), &value].concat(),
+                _ => [prefix.as_bytes(), &value].concat(),
+            }
+        }
+        Kind::Time => match rng.random_range(0..4u32) {
+            0 => pick(rng, &NOT_UTF8).to_vec(),
+            1 => number(rng),
+            _ => pick(rng, &FLAG_TIMES).as_bytes().to_vec(),
+        },
+    }
+}
+
+/// Whether `value` is an in-range number above a flag's `slow_above` (see [`Kind::Number`]).
+fn slow(kind: Kind, value: &[u8]) -> bool {
+    let Kind::Number {
+        slow_above: Some(above),
+    } = kind
+    else {
+        return false;
+    };
+    std::str::from_utf8(value)
+        .ok()
+        .and_then(|s| s.trim().parse::<f64>().ok())
+        .is_some_and(|x| x.is_finite() && x > above && x <= 3600.0)
+}
+
+struct FlagCase {
+    cmd: FlagCmd,
+    n: usize,
+}
+
+/// The flag a case mutates, its kind, the value, and whether it is given as `--flag=VALUE`.
+fn flag_mutation(c: &FlagCase, work: &Path) -> (&'static str, Kind, Vec<u8>, bool) {
+    let seed = (0xf1a9u64 << 40) ^ ((c.cmd as u64) << 32) ^ c.n as u64;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let flags = c.cmd.flags();
+    let (flag, kind, _) = *pick(&mut rng, &flags);
+    let value = loop {
+        let v = flag_value(&mut rng, kind, work);
+        if !slow(kind, &v) {
+            break v;
+        }
+    };
+    (flag, kind, value, rng.random_bool(0.5))
+}
+
+fn shown(v: &[u8]) -> String {
+    format!("{:?}", String::from_utf8_lossy(&v[..v.len().min(40)]))
+}
+
+fn run_flag_case(seeds: &Seeds, root: &Path, c: &FlagCase) -> Result1 {
+    use std::ffi::OsString;
+    let dir = root.join(format!("flag-{}-{}", c.cmd.name(), c.n));
+    let work = dir.join("work");
+    std::fs::create_dir_all(&work).unwrap();
+    let (flag, kind, value, joined) = flag_mutation(c, &work);
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scenario = repo.join("missions/paper.toml");
+    let out = work.join("out");
+    let link = |name: &str| {
+        std::fs::hard_link(seeds.plan_dir.join(name), work.join(name)).unwrap();
+        work.join(name)
+    };
+    let mut args: Vec<OsString> = vec![c.cmd.name().split('-').next().unwrap().into()];
+    match c.cmd {
+        FlagCmd::Plan => {
+            args.extend([scenario.clone().into(), "--out".into(), out.clone().into()]);
+            args.push("--quiet".into());
+        }
+        FlagCmd::Export => {
+            args.extend([link("plan.json").into(), "--out".into(), out.clone().into()]);
+        }
+        FlagCmd::Validate => args.push(link(&format!("{MISSION}.waypoints")).into()),
+        FlagCmd::ValidateScenario => {
+            args.push(link(&format!("{MISSION}.waypoints")).into());
+            args.extend(["--scenario".into(), scenario.clone().into()]);
+        }
+        FlagCmd::Upload | FlagCmd::Fly => {
+            let fleet = work.join("fleet.toml");
+            std::fs::write(&fleet, &seeds.fleet).unwrap();
+            args.extend([
+                seeds.plan_dir.clone().into(),
+                "--fleet".into(),
+                fleet.into(),
+            ]);
+            args.push(
+                if c.cmd == FlagCmd::Upload {
+                    "--no-checks"
+                } else {
+                    "--dry-run"
+                }
+                .into(),
+            );
+        }
+    }
+    for (f, _, default) in c.cmd.flags() {
+        if let (Some(v), true) = (default, f != flag) {
+            args.extend([f.into(), v.into()]);
+        }
+    }
+    let value_os = os_bytes(&value);
+    if joined {
+        let mut a = OsString::from(format!("{flag}="));
+        a.push(&value_os);
+        args.push(a);
+    } else {
+        args.extend([OsString::from(flag), value_os]);
+    }
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_sortie"));
+    cmd.args(&args);
+    let before = snapshot(&work);
+    let outcome = run(cmd, &dir);
+    let name = format!("{}#{}", c.cmd.name(), c.n);
+    let form = if joined {
+        format!("{flag}={}", shown(&value))
+    } else {
+        format!("{flag} {}", shown(&value))
+    };
+    let fail = |why: String| {
+        format!(
+            "{name} ({form}): {why}\n  rerun: SORTIE_FUZZ_FLAG_CASE={name} cargo test --release --test fuzz_inputs -- --nocapture"
+        )
+    };
+    let mut result = Result1 {
+        target: Target::Check,
+        code: None,
+        failure: None,
+        known: None,
+        slow: Duration::ZERO,
+    };
+    let o = match outcome {
+        Ok(o) => o,
+        Err(why) => {
+            result.failure = Some(fail(why));
+            return result;
+        }
+    };
+    result.code = Some(o.code);
+    result.slow = o.elapsed;
+    let mut wrong = Vec::new();
+    if !matches!(o.code, 0..=2) {
+        wrong.push(format!("exit {}", o.code));
+    }
+    if o.stderr.contains("panicked at") {
+        wrong.push("a panic".into());
+    }
+    let must_refuse = match kind {
+        Kind::Number { .. } => never_a_number(&value),
+        Kind::Path => value.is_empty(),
+        Kind::Word | Kind::Time => std::str::from_utf8(&value).is_err() || value.is_empty(),
+        Kind::Keyed { .. } => false,
+    };
+    if must_refuse && o.code != 2 {
+        wrong.push("a value no such flag takes was not refused (exit 2)".into());
+    }
+    if o.code == 2 {
+        let error = o.stderr.find("error: ").map_or("", |i| &o.stderr[i..]);
+        let path = String::from_utf8_lossy(&value).into_owned();
+        let named = error.contains(flag) || (kind == Kind::Path && error.contains(&path));
+        if error.is_empty() {
+            wrong.push("no `error:` on stderr".into());
+        } else if !named {
+            wrong.push(format!("the refusal does not name {flag}"));
+        }
+    }
+    if o.code != 0 {
+        let after = snapshot(&work);
+        let new: Vec<_> = after
+            .iter()
+            .filter(|(p, v)| before.get(*p) != Some(v))
+            .filter(|(p, _)| {
+                !(o.code == 1 && c.cmd == FlagCmd::Plan && p.starts_with("out.rejected"))
+            })
+            .map(|(p, _)| p.display().to_string())
+            .collect();
+        let gone: Vec<_> = before
+            .keys()
+            .filter(|p| !after.contains_key(*p))
+            .map(|p| p.display().to_string())
+            .collect();
+        if !new.is_empty() || !gone.is_empty() {
+            wrong.push(format!(
+                "the failure changed the directory: written {new:?}, removed {gone:?}"
+            ));
+        }
+    }
+    if !wrong.is_empty() {
+        result.failure = Some(fail(format!(
+            "{}; exit {}; stderr:\n{}",
+            wrong.join(", "),
+            o.code,
+            clip(&o.stderr)
+        )));
+    } else if std::env::var_os("SORTIE_FUZZ_FLAG_CASE").is_none() {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    result
+}
+
+/// `OsString` from bytes that may not be UTF-8: on Unix any bytes are one.
+fn os_bytes(b: &[u8]) -> std::ffi::OsString {
+    use std::os::unix::ffi::OsStrExt;
+    std::ffi::OsStr::from_bytes(b).to_owned()
+}
+
+#[test]
+fn no_mutated_flag_hangs_panics_or_is_refused_without_naming_it() {
+    let started = Instant::now();
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let only = std::env::var("SORTIE_FUZZ_FLAG_CASE").ok();
+    let root = match &only {
+        Some(_) => std::env::temp_dir().join("sortie-fuzz-flags"),
+        None => tmp.path().to_path_buf(),
+    };
+    let _ = std::fs::remove_dir_all(root.join("seed-plan"));
+    std::fs::create_dir_all(&root).unwrap();
+    let seeds = Seeds::make(&root);
+    let plan_before = snapshot(&seeds.plan_dir);
+    let scale: usize = std::env::var("SORTIE_FUZZ_SCALE")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1);
+    let mut cases = Vec::new();
+    for cmd in FlagCmd::ALL {
+        for n in 0..cmd.cases() * scale {
+            cases.push(FlagCase { cmd, n });
+        }
+    }
+    if let Some(want) = &only {
+        cases.retain(|c| format!("{}#{}", c.cmd.name(), c.n) == *want);
+        assert!(
+            !cases.is_empty(),
+            "no case {want}: COMMAND#N, COMMAND one of plan, export, validate, validate-scenario, upload, fly"
+        );
+        let c = &cases[0];
+        let _ = std::fs::remove_dir_all(root.join(format!("flag-{}-{}", c.cmd.name(), c.n)));
+    }
+    cases.sort_by_key(|c| (c.cmd != FlagCmd::Plan, c.cmd != FlagCmd::Upload));
+    let next = AtomicUsize::new(0);
+    let results = Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..THREADS {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(c) = cases.get(i) else { break };
+                    let r = run_flag_case(&seeds, &root, c);
+                    results.lock().unwrap().push((c.cmd, r));
+                }
+            });
+        }
+    });
+    let results = results.into_inner().unwrap();
+    let mut table: BTreeMap<FlagCmd, Row> = BTreeMap::new();
+    for (cmd, r) in &results {
+        let row = table.entry(*cmd).or_default();
+        row.0 += 1;
+        *row.1.entry(r.code).or_default() += 1;
+        row.2 = row.2.max(r.slow);
+    }
+    println!(
+        "fuzz_inputs (flags): {} cases in {:.1} s",
+        results.len(),
+        started.elapsed().as_secs_f64()
+    );
+    for (cmd, (n, codes, slow)) in &table {
+        let codes: Vec<String> = codes
+            .iter()
+            .map(|(c, k)| match c {
+                Some(c) => format!("{c}: {k}"),
+                None => format!("none: {k}"),
+            })
+            .collect();
+        println!(
+            "{:<18} {n:>6}  {:<40} {:.2} s",
+            cmd.name(),
+            codes.join(", "),
+            slow.as_secs_f64()
+        );
+    }
+    if let Some(want) = &only {
+        let dir = root.join(format!("flag-{}", want.replace('#', "-")));
+        println!("case directory: {}", dir.display());
+        for log in ["stdout", "stderr"] {
+            println!(
+                "--- {log}\n{}",
+                std::fs::read_to_string(dir.join(log)).unwrap_or_default()
+            );
+        }
+    }
+    assert_eq!(
+        snapshot(&seeds.plan_dir),
+        plan_before,
+        "a command wrote into the plan directory it was given"
+    );
+    let failures: Vec<&String> = results
+        .iter()
+        .filter_map(|(_, r)| r.failure.as_ref())
+        .collect();
     assert!(
         failures.is_empty(),
         "{} of {} cases failed:\n\n{}",

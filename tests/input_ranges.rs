@@ -241,3 +241,106 @@ fn sitl_up_places_bad_utf8_in_the_fleet_file_at_its_byte_and_line() {
         "{err}"
     );
 }
+
+/// What the flag fuzz (tests/fuzz_inputs.rs) found, one case each: a value clap alone would
+/// reject without the flag's name (a negative number taken for a flag, bytes that are not
+/// UTF-8), or a flag no one checked.
+#[test]
+fn a_flag_value_that_is_negative_not_utf8_or_not_finite_is_refused_naming_the_flag() {
+    use std::os::unix::ffi::OsStrExt;
+    let repo = env!("CARGO_MANIFEST_DIR");
+    let scenario = format!("{repo}/missions/paper.toml");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let run = |args: &[&std::ffi::OsStr]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_sortie"))
+            .args(args)
+            .output()
+            .expect("runs");
+        Run {
+            code: o.status.code(),
+            stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
+        }
+    };
+    let os = |s: &'static str| std::ffi::OsStr::new(s);
+    let plan = |flag: &'static str, value: &std::ffi::OsStr| {
+        run(&[
+            os("plan"),
+            std::ffi::OsStr::new(&scenario),
+            os("--out"),
+            out.as_os_str(),
+            os("--quiet"),
+            os(flag),
+            value,
+        ])
+    };
+    // A negative number or -inf after a flag is the flag's value, refused by its range.
+    refused(
+        &plan("--time-limit", os("-1")),
+        "--time-limit -1: a time limit must be within 0..=604800 s",
+    );
+    refused(
+        &plan("--climb-angle", os("-inf")),
+        "--climb-angle -inf°: it must lie strictly between 0 and 90",
+    );
+    refused(
+        &plan("--objective", os("--quiet")),
+        "invalid value '--quiet' for '--objective <OBJECTIVE>'",
+    );
+    // Not UTF-8: which flag, which byte.
+    refused(
+        &plan("--seed", std::ffi::OsStr::from_bytes(b"7\xff")),
+        "--seed: `7\u{fffd}` is not UTF-8 (byte 1 of the value is 0xff)",
+    );
+    let joined = run(&[
+        os("validate"),
+        os("x.waypoints"),
+        std::ffi::OsStr::from_bytes(b"--reserve=0.\xc3\x28"),
+    ]);
+    refused(
+        &joined,
+        "--reserve: `0.\u{fffd}(` is not UTF-8 (byte 2 of the value is 0xc3)",
+    );
+    // A flag checked where it enters, before planning: the climb angle used to be refused
+    // only once the routes were planned (and by export as plan.json's "option climb angle").
+    refused(
+        &plan("--climb-angle", os("1e308")),
+        "--climb-angle 1e308°: it must lie strictly between 0 and 90",
+    );
+    assert!(!out.exists(), "a refused plan wrote {}", out.display());
+    // fly's alert thresholds: NaN and negative were taken (and no alert ever fired).
+    let fleet = dir.path().join("fleet.toml");
+    std::fs::write(
+        &fleet,
+        "[[vehicle]]\nid = \"P01-FY-1-1-S1\"\nconnect = \"udpout:127.0.0.1:9\"\nsysid = 11\n",
+    )
+    .expect("write");
+    for (flag, value, says) in [
+        (
+            "--behind-min",
+            "nan",
+            "--behind-min NaN min; it must be finite and within 0..=10080 min",
+        ),
+        (
+            "--behind-min",
+            "-1",
+            "--behind-min -1 min; it must be finite and within 0..=10080 min",
+        ),
+        (
+            "--silent-s",
+            "inf",
+            "--silent-s inf s; it must be finite and above 0 and at most 3600 s",
+        ),
+    ] {
+        let r = sortie(&[
+            "fly",
+            dir.path().to_str().expect("utf-8"),
+            "--fleet",
+            fleet.to_str().expect("utf-8"),
+            "--dry-run",
+            flag,
+            value,
+        ]);
+        refused(&r, says);
+    }
+}

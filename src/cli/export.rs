@@ -23,13 +23,34 @@ pub struct FlightArgs {
 }
 
 impl FlightArgs {
-    pub fn options(&self) -> FlightOptions {
-        FlightOptions {
+    /// The options, each flag checked against its range (before any work, naming the flag).
+    pub fn options(&self) -> Result<FlightOptions, Failure> {
+        use sortie::limits::{ARC_TOLERANCE_M, HEADINGS, show};
+        if !ARC_TOLERANCE_M.contains(self.arc_tolerance) {
+            return Err(Failure::input(anyhow!(
+                "--arc-tolerance {}",
+                ARC_TOLERANCE_M.refusal(self.arc_tolerance, "it")
+            )));
+        }
+        let (lo, hi) = HEADINGS;
+        if !(lo..=hi).contains(&self.headings) {
+            return Err(Failure::input(anyhow!(
+                "--headings {}: it must be within {lo}..={hi} (16 or more recommended)",
+                self.headings
+            )));
+        }
+        if !(self.climb_angle > 0.0 && self.climb_angle < 90.0) {
+            return Err(Failure::input(anyhow!(
+                "--climb-angle {}°: it must lie strictly between 0 and 90",
+                show(self.climb_angle)
+            )));
+        }
+        Ok(FlightOptions {
             arc_tolerance: Metres(self.arc_tolerance),
             headings: self.headings,
             climb_angle_deg: self.climb_angle,
             ..FlightOptions::default()
-        }
+        })
     }
 }
 
@@ -83,23 +104,24 @@ pub fn run(args: Args) -> Outcome {
         ))
         .hint(format!("sortie export {} --out DIR", inside.display())));
     }
+    let flight = args.flight.options()?;
     let plan = formats::read_plan(&args.plan).map_err(Failure::input)?;
     // As `plan` does: the directory holds one plan, never strays mixed with it.
     let out = formats::out_dir::claim(&args.out).map_err(out_dir_failure)?;
-    let (written, report) = formats::write_flight_files(&plan, &args.flight.options(), &args.out)
-        .map_err(|e| match e {
-        FormatsError::Refused(r) => Failure::work(anyhow!(
-            "{}: missions fail the pre-takeoff checks; nothing was written to {}:\n{}",
-            args.plan.display(),
-            args.out.display(),
-            r.table(false)
-        )),
-        // A sortie that cannot be flown is the plan file's fault: say which file.
-        e @ (FormatsError::Flight(_) | FormatsError::NameClash { .. }) => {
-            Failure::input(anyhow!("{}: {e}", args.plan.display()))
-        }
-        e => failure(e),
-    })?;
+    let (written, report) =
+        formats::write_flight_files(&plan, &flight, &args.out).map_err(|e| match e {
+            FormatsError::Refused(r) => Failure::work(anyhow!(
+                "{}: missions fail the pre-takeoff checks; nothing was written to {}:\n{}",
+                args.plan.display(),
+                args.out.display(),
+                r.table(false)
+            )),
+            // A sortie that cannot be flown is the plan file's fault: say which file.
+            e @ (FormatsError::Flight(_) | FormatsError::NameClash { .. }) => {
+                Failure::input(anyhow!("{}: {e}", args.plan.display()))
+            }
+            e => failure(e),
+        })?;
     let names: Vec<String> = written
         .iter()
         .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))

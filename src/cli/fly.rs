@@ -52,8 +52,13 @@ pub fn run(args: Args) -> Outcome {
         let min: f64 = min
             .parse()
             .ok()
-            .filter(|m: &f64| m.is_finite() && (0.0..=10_080.0).contains(m))
-            .ok_or_else(|| Failure::input(anyhow!("--delay `{d}`: minutes within 0..=10080")))?;
+            .filter(|m: &f64| sortie::limits::PLAN_MINUTES.contains(*m))
+            .ok_or_else(|| {
+                Failure::input(anyhow!(
+                    "--delay `{d}`: minutes must be a number {}",
+                    sortie::limits::PLAN_MINUTES.describe()
+                ))
+            })?;
         let e = fleet
             .entries
             .iter_mut()

@@ -131,10 +131,81 @@ fn report(code: u8, message: &str, hint: Option<&str>) -> ExitCode {
 
 pub type Outcome = Result<(), Failure>;
 
+/// Parse the command line. A flag that takes a value other than a path takes whatever follows
+/// it, so that `--heartbeat-s -1`, `--reserve -inf` or `--objective --quiet` is refused by the
+/// flag's own parser or range, naming the flag, rather than taken for an unknown flag `-1` or
+/// `-i`; a path flag keeps clap's reading (`--out --quiet` is a forgotten directory), and
+/// negative numbers are values there too (no sortie flag has a short name that is a digit).
+fn parse() -> Result<Cli, clap::Error> {
+    use clap::FromArgMatches;
+    let matches = command().try_get_matches()?;
+    Cli::from_arg_matches(&matches)
+}
+
+/// The command tree as [`parse`] reads it.
+fn command() -> clap::Command {
+    use clap::CommandFactory;
+    use std::any::TypeId;
+    fn takes_any(a: &clap::Arg) -> bool {
+        a.get_long().is_some()
+            && a.get_action().takes_values()
+            && a.get_value_parser().type_id() != TypeId::of::<std::path::PathBuf>()
+    }
+    fn negatives(c: clap::Command) -> clap::Command {
+        c.allow_negative_numbers(true)
+            .mut_args(|a| {
+                if takes_any(&a) {
+                    a.allow_hyphen_values(true)
+                } else {
+                    a
+                }
+            })
+            .mut_subcommands(negatives)
+    }
+    negatives(Cli::command())
+}
+
+/// clap says only "invalid UTF-8 was detected in one or more arguments": which argument, and
+/// where in it. Arguments whose flag takes a path accept any bytes, so the one refused is the
+/// first that is not UTF-8.
+fn not_utf8_argument() -> Option<String> {
+    let args: Vec<std::ffi::OsString> = std::env::args_os().skip(1).collect();
+    let (i, arg) = args
+        .iter()
+        .enumerate()
+        .find(|(_, a)| a.to_str().is_none())?;
+    let bytes = arg.as_encoded_bytes();
+    let bad = std::str::from_utf8(bytes).err()?.valid_up_to();
+    let (whose, value) = match bytes.iter().position(|&b| b == b'=') {
+        Some(eq) if bytes.starts_with(b"--") && eq < bad => (
+            String::from_utf8_lossy(&bytes[..eq]).into_owned(),
+            &bytes[eq + 1..],
+        ),
+        _ => match i.checked_sub(1).and_then(|p| args[p].to_str()) {
+            Some(flag) if flag.starts_with("--") && !flag.contains('=') => (flag.to_owned(), bytes),
+            _ => (format!("argument {}", i + 1), bytes),
+        },
+    };
+    let at = bad - (bytes.len() - value.len());
+    let shown: String = String::from_utf8_lossy(value)
+        .escape_debug()
+        .take(60)
+        .collect();
+    Some(format!(
+        "{whose}: `{shown}` is not UTF-8 (byte {at} of the value is {:#04x}); give it as UTF-8 text",
+        bytes[bad]
+    ))
+}
+
 pub fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
+    let cli = match parse() {
         Ok(cli) => cli,
         Err(e) if !e.use_stderr() => e.exit(), // --help, --version
+        Err(e) if e.kind() == clap::error::ErrorKind::InvalidUtf8 => {
+            let what =
+                not_utf8_argument().unwrap_or_else(|| "an argument is not UTF-8 text".to_owned());
+            return report(2, &what, Some("see `sortie <command> --help`"));
+        }
         Err(e) if wants_json() => {
             // clap's text is "error: WHAT\n\nUsage...\n\nFor more information, try '--help'.".
             let text = e.render().to_string();
@@ -226,5 +297,6 @@ mod tests {
     #[test]
     fn the_command_tree_is_consistent() {
         Cli::command().debug_assert();
+        super::command().debug_assert();
     }
 }

@@ -156,6 +156,7 @@ pub fn run(args: Args) -> Outcome {
             RELAY_DELAY_H.describe()
         )));
     }
+    let flight = args.flight.options()?;
     let deadline = match args.time_limit {
         Some(s) if PLAN_TIME_LIMIT_S.contains(s) => {
             Some(Instant::now() + Duration::from_secs_f64(s))
@@ -227,14 +228,15 @@ pub fn run(args: Args) -> Outcome {
         plan.start_utc = Some(now.replace_nanosecond(0).unwrap_or(now));
     }
     stages.step("missions and pre-takeoff checks");
-    let (flight_files, checks) =
-        sortie::formats::flight_files::flight_files_and_checks(&mut plan, &args.flight.options())
-            .map_err(|e| {
-            Failure::work(anyhow::anyhow!(
-                "{}: the plan's missions cannot be written: {e}",
-                args.scenario.display()
-            ))
-        })?;
+    let (flight_files, checks) = sortie::formats::flight_files::flight_files_and_checks(
+        &mut plan, &flight,
+    )
+    .map_err(|e| {
+        Failure::work(anyhow::anyhow!(
+            "{}: the plan's missions cannot be written: {e}",
+            args.scenario.display()
+        ))
+    })?;
     for w in checks.warnings() {
         eprintln!("warning: {w}");
     }

@@ -33,7 +33,7 @@ pub fn run(args: Args) -> Outcome {
     if !(args.climb_angle > 0.0 && args.climb_angle < 90.0) {
         return Err(Failure::input(anyhow!(
             "--climb-angle {}: it must lie strictly between 0 and 90 degrees",
-            args.climb_angle
+            sortie::limits::show(args.climb_angle)
         )));
     }
     let flight = FlightOptions {

@@ -49,7 +49,21 @@ impl Args {
         let k = self.time_scale;
         if !(k.is_finite() && k > 0.0 && k <= 100_000.0) {
             return Err(Failure::input(anyhow!(
-                "--time-scale {k}: it must be above 0 and at most 100000"
+                "--time-scale {}: it must be above 0 and at most 100000",
+                sortie::limits::show(k)
+            )));
+        }
+        use sortie::limits::{PLAN_MINUTES, SILENT_S};
+        if !PLAN_MINUTES.contains(self.behind_min) {
+            return Err(Failure::input(anyhow!(
+                "--behind-min {}",
+                PLAN_MINUTES.refusal(self.behind_min, "it")
+            )));
+        }
+        if !SILENT_S.contains(self.silent_s) {
+            return Err(Failure::input(anyhow!(
+                "--silent-s {}",
+                SILENT_S.refusal(self.silent_s, "it")
             )));
         }
         let start = utc::parse_start(&self.start_at, utc::now_unix())
