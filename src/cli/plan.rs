@@ -66,9 +66,11 @@ pub struct Args {
     /// What to minimise.
     #[arg(long, value_enum, default_value_t = ObjectiveArg::Time)]
     objective: ObjectiveArg,
-    /// Bound the planning to this many seconds: every search (route search and improvement,
-    /// the relays' search for later take-offs, the bounds in the report) ends at the limit with
-    /// the best it has, and what is left is the plan's construction, bounded by its size. The
+    /// Bound the planning to this many seconds: every search (the search for the number of
+    /// target groups, route search and improvement, the relays' search for later take-offs, the
+    /// bounds in the report) ends at the limit with the best it has, and what is left is the
+    /// plan's construction, bounded by its size; the stage lines and report.md say which
+    /// search the limit cut short. The
     /// missions and their pre-takeoff checks are then built and written as always.
     #[arg(long, value_name = "SECONDS")]
     time_limit: Option<f64>,
@@ -154,6 +156,7 @@ pub fn run(args: Args) -> Outcome {
             RELAY_DELAY_H.describe()
         )));
     }
+    let flight = args.flight.options()?;
     let deadline = match args.time_limit {
         Some(s) if PLAN_TIME_LIMIT_S.contains(s) => {
             Some(Instant::now() + Duration::from_secs_f64(s))
@@ -225,14 +228,15 @@ pub fn run(args: Args) -> Outcome {
         plan.start_utc = Some(now.replace_nanosecond(0).unwrap_or(now));
     }
     stages.step("missions and pre-takeoff checks");
-    let (flight_files, checks) =
-        sortie::formats::flight_files::flight_files_and_checks(&mut plan, &args.flight.options())
-            .map_err(|e| {
-            Failure::work(anyhow::anyhow!(
-                "{}: the plan's missions cannot be written: {e}",
-                args.scenario.display()
-            ))
-        })?;
+    let (flight_files, checks) = sortie::formats::flight_files::flight_files_and_checks(
+        &mut plan, &flight,
+    )
+    .map_err(|e| {
+        Failure::work(anyhow::anyhow!(
+            "{}: the plan's missions cannot be written: {e}",
+            args.scenario.display()
+        ))
+    })?;
     for w in checks.warnings() {
         eprintln!("warning: {w}");
     }
