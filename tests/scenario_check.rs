@@ -861,6 +861,54 @@ fn file_name_rule_keeps_letters_and_replaces_what_file_systems_refuse() {
 }
 
 #[test]
+fn names_are_one_name_however_their_letters_are_composed() {
+    // "é" as one code point (NFC, what most keyboards type) and as e + U+0301 (what macOS file
+    // names and some editors give): one name to a reader, two byte strings to a program.
+    let (composed, decomposed) = ("Base-\u{e9}", "Base-e\u{301}");
+    let text = edit("name = \"P01\"", &format!("name = \"{composed}\""))
+        .replace("name = \"P02\"", &format!("name = \"{decomposed}\""));
+    let err = refused(&text);
+    has(
+        &err,
+        &[
+            &format!("bad.toml:{}:", line_of(&text, decomposed)),
+            "NFC",
+            "\\u{301}",
+        ],
+    );
+    // Alone, a decomposed name is kept composed: in plan.json and in the sortie ids (one file
+    // name on every file system).
+    let text = edit("name = \"P01\"", &format!("name = \"{decomposed}\""));
+    accepted(&text);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("nfd.toml");
+    std::fs::write(&path, &text).unwrap();
+    let out = dir.path().join("out");
+    let plan = run(&[
+        "plan",
+        path.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(plan.code, 0, "{}", plan.stderr);
+    let json = std::fs::read_to_string(out.join("plan.json")).unwrap();
+    assert!(!json.contains('\u{301}'), "a decomposed name in plan.json");
+    let plan: sortie::plan::Plan = serde_json::from_str(&json).unwrap();
+    let ids: Vec<&str> = plan
+        .sorties
+        .iter()
+        .filter(|s| s.base.starts_with("Base"))
+        .map(|s| s.id.as_str())
+        .collect();
+    assert!(!ids.is_empty(), "no sortie flies from {composed}");
+    for id in ids {
+        assert!(id.starts_with(composed), "{id}");
+        assert!(out.join(format!("{id}.plan")).exists(), "no {id}.plan");
+    }
+}
+
+#[test]
 fn names_that_would_share_a_file_name_are_refused_naming_both() {
     let dir = tempfile::tempdir().unwrap();
     for (a, b, why) in [

@@ -713,18 +713,34 @@ fn array<'a, 'i>(
     }
 }
 
-/// Report names used twice within one kind of item.
+/// A name as the scenario keeps it: Unicode NFC, so that "é" typed as one code point and as
+/// e + combining accent is one name, one sortie id and one file name (file systems differ:
+/// macOS keeps names decomposed, Linux keeps the bytes as given).
+pub fn nfc(name: &str) -> String {
+    use unicode_normalization::UnicodeNormalization;
+    name.nfc().collect()
+}
+
+/// Report names used twice within one kind of item: the same once normalised ([`nfc`]), with
+/// the code points when they are written differently.
 fn unique(cx: &mut Cx<'_>, kind: &str, names: &[(String, &Item<'_, '_>)]) {
-    let mut seen: HashMap<&str, &str> = HashMap::new();
+    let mut seen: HashMap<String, (&str, &str)> = HashMap::new();
     for (name, item) in names {
-        if let Some(first) = seen.get(name.as_str()) {
-            cx.bad(
-                item,
-                &["name"],
-                format!("duplicate {kind} name \"{name}\": already used by {first}"),
-            );
+        let key = nfc(name);
+        if let Some((raw, first)) = seen.get(&key) {
+            let message = if raw == name {
+                format!("duplicate {kind} name \"{name}\": already used by {first}")
+            } else {
+                format!(
+                    "{kind} name \"{name}\" ({}) is the name of {first} ({}) written with other code points: \
+                     Unicode normalisation (NFC) makes them one name, so one sortie id and one file; rename one",
+                    name.escape_unicode(),
+                    raw.escape_unicode()
+                )
+            };
+            cx.bad(item, &["name"], message);
         } else {
-            seen.insert(name, &item.label);
+            seen.insert(key, (name, &item.label));
         }
     }
 }
@@ -1266,7 +1282,7 @@ fn airframes(cx: &mut Cx<'_>, doc: &DeTable<'_>, strict: bool) -> Vec<AirframeTy
         cx.name(item, &["name"], "airframe type", &a.name);
         names.push((a.name.clone(), item));
         out.push(AirframeType {
-            name: a.name,
+            name: nfc(&a.name),
             role: a.role,
             speed: KmPerHour(speed),
             endurance: Hours(endurance),
@@ -1349,7 +1365,10 @@ fn sensors(cx: &mut Cx<'_>, doc: &DeTable<'_>) -> Vec<Sensor> {
         };
         names.push((s.name.clone(), item));
         if let Some(kind) = kind {
-            out.push(Sensor { name: s.name, kind });
+            out.push(Sensor {
+                name: nfc(&s.name),
+                kind,
+            });
         }
     }
     unique(cx, "sensor", &names);
@@ -1377,7 +1396,7 @@ fn requirements(
         );
     }
     let mut out: Vec<String> = Vec::new();
-    for name in r.observe_with {
+    for name in r.observe_with.iter().map(|n| nfc(n)) {
         if !declared.contains(&name) {
             let defined: Vec<&str> = declared.iter().map(String::as_str).collect();
             cx.bad(
@@ -1433,6 +1452,9 @@ fn bases(
         };
         cx.name(item, &["name"], "base", &b.name);
         let position = cx.position(item, b.position(), frame);
+        // Fleet keys name airframe types: normalised as the types' names are.
+        let mut b = b;
+        b.fleet = b.fleet.into_iter().map(|(k, n)| (nfc(&k), n)).collect();
         for ty in b.fleet.keys() {
             if !defined.contains(&ty.as_str()) {
                 cx.bad(
@@ -1452,7 +1474,7 @@ fn bases(
         let fleet: BTreeMap<String, u32> = b.fleet.into_iter().filter(|(_, n)| *n > 0).collect();
         if let Some(position) = position {
             out.push(Base {
-                name: b.name,
+                name: nfc(&b.name),
                 position,
                 fleet,
             });
@@ -1595,7 +1617,7 @@ fn groups(cx: &mut Cx<'_>, doc: &DeTable<'_>, frame: Option<&LocalFrame>) -> Vec
             cx.name(item, &["name"], "group", n);
             group_names.push((n.clone(), item));
         }
-        heads.push((name, radar));
+        heads.push((name.map(|n| nfc(&n)), radar));
     }
     unique(cx, "group", &group_names);
 
@@ -1626,7 +1648,7 @@ fn groups(cx: &mut Cx<'_>, doc: &DeTable<'_>, frame: Option<&LocalFrame>) -> Vec
         target_names.push((t.name.clone(), titem));
         if let Some(position) = position {
             targets[*gi].push(Target {
-                name: t.name,
+                name: nfc(&t.name),
                 position,
             });
         }
