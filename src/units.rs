@@ -126,9 +126,11 @@ impl Point2 {
         Point2 { x, y }
     }
 
-    /// Straight-line distance in the local plane.
+    /// Straight-line distance in the local plane. A plain square root: `hypot`'s guard
+    /// against overflow costs several times as much, and plane coordinates are kilometres.
     pub fn distance(self, other: Point2) -> Km {
-        Km((self.x - other.x).hypot(self.y - other.y))
+        let (dx, dy) = (self.x - other.x, self.y - other.y);
+        Km((dx * dx + dy * dy).sqrt())
     }
 
     pub fn lerp(self, other: Point2, t: f64) -> Point2 {

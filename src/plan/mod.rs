@@ -19,7 +19,8 @@
 //! 3. [`allocate`] — sorties to bases and airframes (capacity Eq. 9, endurance Eq. 10,
 //!    turnaround).
 //! 4. [`routes`] — the local route inside each subgroup, entry to exit.
-//! 5. [`sensors`] — the flown polyline per sensor (S-1 imaging legs, S-2 disc touching).
+//! 5. [`sensors`] — the flown polyline per sensor (S-1 imaging legs, S-2 disc touching), its
+//!    order then shortened by what that sensor flies ([`reorder`]).
 //! 6. [`exposure`] — time inside (t1) and outside (t2) radar range, exact per segment.
 //!
 //! Readings we take (stated where the paper is silent or self-contradictory):
@@ -50,6 +51,7 @@ mod notes;
 pub mod paper;
 pub mod ranges;
 pub mod relay;
+pub mod reorder;
 pub mod routes;
 mod search;
 pub mod sensors;
@@ -75,6 +77,10 @@ use thiserror::Error;
 /// the engine's local search; the chosen split's sorties then get the full run.
 const SPLIT_ITERATIONS: usize = 3;
 const SPLIT_ANTS: usize = 4;
+
+/// The colony run for a sortie's tour through all its targets at once ([`Ctx::sensor_routes`]).
+const WHOLE_ITERATIONS: usize = 10;
+const WHOLE_ANTS: usize = 8;
 
 /// How many of the bases nearest a target group get their own routes to it.
 pub const MAX_BASES: usize = 4;
@@ -444,17 +450,108 @@ impl<'a> Ctx<'a> {
         bases
     }
 
-    /// The sensor routes of one target order from `base`.
+    /// The sensor routes of one target order from `base`, each sensor's order then shortened
+    /// by what it flies ([`reorder`]; never longer than the order as given). The pass starts
+    /// from the order given and from the route engine's tour through all the targets at once
+    /// (the order given comes subgroup by subgroup), and the shorter is kept.
     pub(crate) fn sensor_routes(
         &self,
         base: Point2,
         order: &routes::TargetOrder,
+        params: &aco::Params,
+        stop: &(dyn Fn() -> bool + Sync),
     ) -> Vec<SensorRoute> {
-        let targets: Vec<&crate::scenario::Target> = order
-            .targets
+        let targets = self.order_targets(order);
+        let given: Vec<Point2> = targets.iter().map(|t| t.position).collect();
+        // A short colony run: its tours are polished by the engine's local search, and the
+        // pass below polishes the better of the two starts again.
+        let whole_params = aco::Params {
+            seed: routes::mix_seed(params.seed, &[given.len() as u64, 0x5752]),
+            iterations: params.iterations.min(WHOLE_ITERATIONS),
+            ants: params.ants.min(WHOLE_ANTS),
+            ..params.clone()
+        };
+        let starts = [
+            (0..given.len()).collect::<Vec<usize>>(),
+            routes::global_order(base, &given, &whole_params, stop),
+        ];
+        let shorter = |a: SensorRoute, b: SensorRoute| {
+            if exposure::path_length(&b.path).0 < exposure::path_length(&a.path).0 - 1e-9 {
+                b
+            } else {
+                a
+            }
+        };
+        self.sensors
             .iter()
-            .map(|&(g, t)| &self.sc.groups[self.groups[g]].targets[t])
-            .collect();
+            .map(|&s| {
+                let sensor = &self.sc.sensors[s];
+                let mut best: Option<SensorRoute> = None;
+                for (k, start) in starts.iter().enumerate() {
+                    if k > 0 && *start == starts[0] {
+                        continue;
+                    }
+                    let ts: Vec<&crate::scenario::Target> =
+                        start.iter().map(|&i| targets[i]).collect();
+                    let centres: Vec<Point2> = ts.iter().map(|t| t.position).collect();
+                    let pick = |o: &[usize]| -> Vec<&crate::scenario::Target> {
+                        o.iter().map(|&i| ts[i]).collect()
+                    };
+                    let route = match &sensor.kind {
+                        SensorKind::Optical { range } => {
+                            let as_given = sensors::optical_route(base, &ts, *range, &sensor.name);
+                            let (o, touch) =
+                                reorder::optical(base, &centres, sensors::optical_aim(*range));
+                            let flown = sensors::optical_route_through(
+                                base,
+                                &pick(&o),
+                                *range,
+                                &sensor.name,
+                                &touch,
+                            );
+                            shorter(as_given, flown)
+                        }
+                        SensorKind::SideLooking { side, swath } => {
+                            let geo = sensors::ImagingLeg::new(*side, *swath, self.leg);
+                            let as_given = sensors::side_looking_route(
+                                base,
+                                &ts,
+                                *side,
+                                *swath,
+                                self.leg,
+                                &sensor.name,
+                            );
+                            let (o, dirs) = reorder::side_looking(base, &centres, &geo);
+                            let flown = sensors::side_looking_along(
+                                base,
+                                &pick(&o),
+                                &geo,
+                                &dirs,
+                                &sensor.name,
+                            );
+                            shorter(as_given, flown)
+                        }
+                    };
+                    best = Some(match best {
+                        Some(b) => shorter(b, route),
+                        None => route,
+                    });
+                }
+                best.unwrap_or(SensorRoute {
+                    path: vec![base, base],
+                    observations: vec![],
+                })
+            })
+            .collect()
+    }
+
+    /// The sensor routes of one target order from `base`, in that order (the paper's mode).
+    pub(crate) fn sensor_routes_as_ordered(
+        &self,
+        base: Point2,
+        order: &routes::TargetOrder,
+    ) -> Vec<SensorRoute> {
+        let targets = self.order_targets(order);
         self.sensors
             .iter()
             .map(|&s| {
@@ -473,6 +570,14 @@ impl<'a> Ctx<'a> {
                     ),
                 }
             })
+            .collect()
+    }
+
+    fn order_targets(&self, order: &routes::TargetOrder) -> Vec<&crate::scenario::Target> {
+        order
+            .targets
+            .iter()
+            .map(|&(g, t)| &self.sc.groups[self.groups[g]].targets[t])
             .collect()
     }
 
@@ -548,7 +653,7 @@ impl<'a> Ctx<'a> {
             .map(|b| {
                 let base = self.sc.bases[b].position;
                 let order = self.cluster_order(b, members, params, local, stop);
-                let routes = self.sensor_routes(base, &order);
+                let routes = self.sensor_routes(base, &order, params, stop);
                 let lengths = routes
                     .iter()
                     .map(|r| exposure::path_length(&r.path).0)

@@ -88,7 +88,7 @@ pub(crate) fn plan(
             })?;
         let base = sc.bases[b].position;
         let order = ctx.cluster_order(b, &members, &ctx.params, &local, stop);
-        let shared = ctx.sensor_routes(base, &order)[side_looking].clone();
+        let shared = ctx.sensor_routes_as_ordered(base, &order)[side_looking].clone();
         progress(Progress::Routes { done: ci + 1 });
         let route_name: Vec<&str> = std::iter::once(*base_name)
             .chain(

@@ -7,7 +7,10 @@
 //!   (Section 3.5). The route starts as the targets in order; each visit point is then moved
 //!   onto its disc where it minimises `dist(prev, p) + dist(p, next)` (no detour at all when
 //!   the straight leg prev→next already crosses the disc), sweeping until the points settle;
-//!   then visit points whose target the path already sees without them are dropped. Visit points are aimed
+//!   then visit points whose target the path already sees without them are dropped, and the
+//!   rest settle again between their kept neighbours, a few rounds ([`touch`]: a point left on
+//!   a straight run pins its neighbours, which one-at-a-time moves never free). Which order the
+//!   sortie flies the discs in is [`crate::plan::reorder`]'s. Visit points are aimed
 //!   [`OPTICAL_MARGIN`] inside the disc so that Dubins fillets of a few turn radii at the
 //!   vertex (added later by `flight`) do not carry the track out of range.
 //!   The observation is where the path *first* comes within r (`at_km`, `along_km`).
@@ -46,73 +49,231 @@ pub struct SensorRoute {
     pub observations: Vec<Observation>,
 }
 
+/// How far inside an S-2 disc of `range` the visit points are aimed.
+pub fn optical_aim(range: Km) -> Km {
+    Km((range.0 - OPTICAL_MARGIN.0).max(range.0 * 0.5))
+}
+
 /// S-2 route from `base` through `targets` (in order) and back.
 pub fn optical_route(base: Point2, targets: &[&Target], range: Km, sensor: &str) -> SensorRoute {
-    let aim = Km((range.0 - OPTICAL_MARGIN.0).max(range.0 * 0.5));
-    let n = targets.len();
-    let mut pts: Vec<Point2> = targets.iter().map(|t| t.position).collect();
-    // Sweeps until the points settle: each moves a point to its best place between its
-    // neighbours, so the length never grows.
+    let centres: Vec<Point2> = targets.iter().map(|t| t.position).collect();
+    let t = touch(base, &centres, optical_aim(range), centres.clone());
+    optical_route_through(base, targets, range, sensor, &t)
+}
+
+/// Rounds of settling and dropping in [`touch`].
+const TOUCH_ROUNDS: usize = 8;
+
+/// The visit points of an S-2 tour (one per target, in order) and which of them the path
+/// keeps as vertices: a dropped target's disc is crossed by the path anyway, and its point lies
+/// on the path where the path passes closest, when that is near enough.
+#[derive(Clone, Debug)]
+pub struct Touch {
+    pub pts: Vec<Point2>,
+    pub kept: Vec<bool>,
+}
+
+impl Touch {
+    /// The closed tour base → kept points → base.
+    pub fn path(&self, base: Point2) -> Vec<Point2> {
+        assemble(base, &self.pts, &self.kept)
+    }
+}
+
+/// A closed tour from `base` through the discs of radius `aim` round `centres`, in order,
+/// starting from the points `pts`. Each kept point moves to its best place between its kept
+/// neighbours, in sweeps until the points settle; then the points whose disc the path between
+/// their neighbours crosses anyway are dropped (a point sitting on a straight run holds its
+/// neighbours where they are, and moving one point at a time never frees it), and the rest
+/// settle again, a few rounds. The shortest path of the rounds is kept, every target within
+/// `aim` of it.
+pub fn touch(base: Point2, centres: &[Point2], aim: Km, pts: Vec<Point2>) -> Touch {
+    let n = centres.len();
+    let mut t = Touch {
+        pts,
+        kept: vec![true; n],
+    };
+    let mut best: Option<(f64, Touch)> = None;
+    for _ in 0..TOUCH_ROUNDS {
+        settle_kept(base, centres, aim, &mut t);
+        let dropped = drop_seen(base, centres, aim, &mut t);
+        restore_missing(base, centres, aim, &mut t);
+        on_path(base, centres, aim, &mut t);
+        let len = crate::plan::exposure::path_length(&t.path(base)).0;
+        if best.as_ref().is_none_or(|(l, _)| len < *l - 1e-9) {
+            best = Some((len, t.clone()));
+        }
+        if !dropped {
+            break;
+        }
+    }
+    best.map_or(t, |b| b.1)
+}
+
+/// Sweeps of the kept points, each to its best place between its kept neighbours.
+fn settle_kept(base: Point2, centres: &[Point2], aim: Km, t: &mut Touch) {
+    let idx: Vec<usize> = (0..centres.len()).filter(|&i| t.kept[i]).collect();
+    let m = idx.len();
     for _ in 0..OPTICAL_SWEEPS {
         let mut moved = 0.0_f64;
-        for i in 0..n {
-            let prev = if i == 0 { base } else { pts[i - 1] };
-            let next = if i + 1 == n { base } else { pts[i + 1] };
-            let p = best_point_on_disc(prev, next, targets[i].position, aim);
-            moved = moved.max(p.distance(pts[i]).0);
-            pts[i] = p;
+        for k in 0..m {
+            let prev = if k == 0 { base } else { t.pts[idx[k - 1]] };
+            let next = if k + 1 == m { base } else { t.pts[idx[k + 1]] };
+            let i = idx[k];
+            let p = best_point_on_disc(prev, next, centres[i], aim);
+            moved = moved.max(p.distance(t.pts[i]).0);
+            t.pts[i] = p;
         }
         if moved < 1e-4 {
             break;
         }
     }
-    // Drop visit points whose target the path sees anyway. Only the target itself and targets
-    // dropped earlier can lose sight by a removal; the final check restores any that did.
-    let mut kept = vec![true; n];
-    for i in 0..n {
-        let prev = (0..i).rev().find(|&j| kept[j]);
-        let next = (i + 1..n).find(|&j| kept[j]);
-        let a = prev.map_or(base, |j| pts[j]);
-        let b = next.map_or(base, |j| pts[j]);
-        let lo = prev.map_or(0, |j| j + 1);
-        let hi = next.unwrap_or(n);
-        let seen = |t: usize| segment_distance(a, b, targets[t].position) <= aim.0;
-        if seen(i) && (lo..hi).filter(|&t| t != i && !kept[t]).all(seen) {
-            kept[i] = false;
+}
+
+/// Each dropped point onto the path between its kept neighbours, where that passes its target
+/// closest, when that is within `aim` (else it stays: another part of the path sees it).
+fn on_path(base: Point2, centres: &[Point2], aim: Km, t: &mut Touch) {
+    let n = centres.len();
+    let mut prev = base;
+    let mut i = 0;
+    while i < n {
+        if t.kept[i] {
+            prev = t.pts[i];
+            i += 1;
+            continue;
         }
-    }
-    loop {
-        let path = assemble(base, &pts, &kept);
-        // Where each target's neighbourhood is on the path: after the kept points before it.
-        let mut hint = vec![0usize; n];
-        let mut k = 0;
-        for t in 0..n {
-            hint[t] = k;
-            if kept[t] {
-                k += 1;
+        let j = (i..n).find(|&j| t.kept[j]).unwrap_or(n);
+        let next = if j < n { t.pts[j] } else { base };
+        for (p, &c) in t.pts[i..j].iter_mut().zip(&centres[i..j]) {
+            let q = closest_on_segment(prev, next, c);
+            if q.distance(c).0 <= aim.0 {
+                *p = q;
             }
         }
+        i = j;
+    }
+}
+
+/// Drop kept points whose target the path sees without them. Only the target itself and
+/// targets dropped earlier can lose sight by a removal: each removal checks them.
+fn drop_seen(base: Point2, centres: &[Point2], aim: Km, t: &mut Touch) -> bool {
+    let n = centres.len();
+    let mut any = false;
+    for i in 0..n {
+        if !t.kept[i] {
+            continue;
+        }
+        let prev = (0..i).rev().find(|&j| t.kept[j]);
+        let next = (i + 1..n).find(|&j| t.kept[j]);
+        let a = prev.map_or(base, |j| t.pts[j]);
+        let b = next.map_or(base, |j| t.pts[j]);
+        let lo = prev.map_or(0, |j| j + 1);
+        let hi = next.unwrap_or(n);
+        let seen = |k: usize| segment_distance(a, b, centres[k]) <= aim.0;
+        if seen(i) && (lo..hi).filter(|&k| k != i && !t.kept[k]).all(seen) {
+            t.kept[i] = false;
+            any = true;
+        }
+    }
+    any
+}
+
+/// Keep again every dropped point whose target the path no longer sees within `aim`.
+fn restore_missing(base: Point2, centres: &[Point2], aim: Km, t: &mut Touch) {
+    let n = centres.len();
+    loop {
+        let path = t.path(base);
+        // Where each target's neighbourhood is on the path: after the kept points before it.
+        let mut k = 0;
+        let hint: Vec<usize> = t
+            .kept
+            .iter()
+            .map(|&kept| {
+                let h = k;
+                k += usize::from(kept);
+                h
+            })
+            .collect();
         let missing: Vec<usize> = (0..n)
-            .filter(|&t| !kept[t] && !path_within(&path, targets[t].position, aim, hint[t]))
+            .filter(|&i| !t.kept[i] && !path_within(&path, centres[i], aim, hint[i]))
             .collect();
         if missing.is_empty() {
-            let observations = targets
-                .iter()
-                .map(|t| {
-                    first_within(&path, t.position, range).map(|(at, along)| Observation {
-                        target: t.name.clone(),
-                        sensor: sensor.to_string(),
-                        at_km: at,
-                        along_km: along,
-                    })
-                })
-                .collect::<Option<Vec<_>>>()
-                .unwrap_or_default();
-            return SensorRoute { path, observations };
+            return;
         }
-        for t in missing {
-            kept[t] = true;
+        for i in missing {
+            t.kept[i] = true;
         }
+    }
+}
+
+/// The S-2 route through `targets` (in order) by the visit points of `touch` (its kept points
+/// are the path's vertices), with the observations: where the path first comes within range.
+pub fn optical_route_through(
+    base: Point2,
+    targets: &[&Target],
+    range: Km,
+    sensor: &str,
+    touch: &Touch,
+) -> SensorRoute {
+    let centres: Vec<Point2> = targets.iter().map(|t| t.position).collect();
+    let mut t = touch.clone();
+    restore_missing(base, &centres, optical_aim(range), &mut t);
+    let path = t.path(base);
+    let observations = targets
+        .iter()
+        .map(|t| {
+            first_within(&path, t.position, range).map(|(at, along)| Observation {
+                target: t.name.clone(),
+                sensor: sensor.to_string(),
+                at_km: at,
+                along_km: along,
+            })
+        })
+        .collect::<Option<Vec<_>>>()
+        .unwrap_or_default();
+    SensorRoute { path, observations }
+}
+
+/// The S-1 imaging leg's geometry: which side the swath looks to, the leg's offset from the
+/// target (half the swath) and its half length.
+#[derive(Clone, Copy, Debug)]
+pub struct ImagingLeg {
+    pub side: Side,
+    pub offset: f64,
+    pub half: f64,
+}
+
+impl ImagingLeg {
+    pub fn new(side: Side, swath: Km, leg: Km) -> Self {
+        ImagingLeg {
+            side,
+            offset: swath.0 / 2.0,
+            half: leg.0 / 2.0,
+        }
+    }
+
+    /// Start, midpoint and end of the leg imaging `target` flown along unit direction `d`.
+    pub fn ends(&self, target: Point2, d: Point2) -> (Point2, Point2, Point2) {
+        let side_vec = match self.side {
+            Side::Right => Point2::new(d.y, -d.x),
+            Side::Left => Point2::new(-d.y, d.x),
+        };
+        let t = target;
+        let mid = Point2::new(
+            t.x - side_vec.x * self.offset,
+            t.y - side_vec.y * self.offset,
+        );
+        let h = self.half;
+        (
+            Point2::new(mid.x - d.x * h, mid.y - d.y * h),
+            mid,
+            Point2::new(mid.x + d.x * h, mid.y + d.y * h),
+        )
+    }
+
+    /// How far every point of a leg imaging a target lies from it at most (its ends).
+    pub fn reach(&self) -> f64 {
+        (self.offset * self.offset + self.half * self.half).sqrt()
     }
 }
 
@@ -125,84 +286,101 @@ pub fn side_looking_route(
     leg: Km,
     sensor: &str,
 ) -> SensorRoute {
-    let n = targets.len();
-    let offset = swath.0 / 2.0;
+    let geo = ImagingLeg::new(side, swath, leg);
+    let centres: Vec<Point2> = targets.iter().map(|t| t.position).collect();
+    let dirs = imaging_headings(base, &centres, &geo);
+    side_looking_along(base, targets, &geo, &dirs, sensor)
+}
+
+/// The headings (unit vectors) of the imaging legs over `centres` in order: along the flow
+/// (previous leg end → next leg start, a few sweeps), then each refined ([`refine_headings`]).
+pub fn imaging_headings(base: Point2, centres: &[Point2], geo: &ImagingLeg) -> Vec<Point2> {
+    let n = centres.len();
     // Initial directions: along previous target → next target.
     let mut dirs: Vec<Point2> = (0..n)
         .map(|i| {
-            let prev = if i == 0 {
-                base
-            } else {
-                targets[i - 1].position
-            };
-            let next = if i + 1 == n {
-                base
-            } else {
-                targets[i + 1].position
-            };
-            unit_or(sub(next, prev), sub(targets[i].position, prev))
+            let prev = if i == 0 { base } else { centres[i - 1] };
+            let next = if i + 1 == n { base } else { centres[i + 1] };
+            unit_or(sub(next, prev), sub(centres[i], prev))
         })
         .collect();
-    let leg_of = |i: usize, d: Point2| -> (Point2, Point2, Point2) {
-        let side_vec = match side {
-            Side::Right => Point2::new(d.y, -d.x),
-            Side::Left => Point2::new(-d.y, d.x),
-        };
-        let t = targets[i].position;
-        let mid = Point2::new(t.x - side_vec.x * offset, t.y - side_vec.y * offset);
-        let h = leg.0 / 2.0;
-        (
-            Point2::new(mid.x - d.x * h, mid.y - d.y * h),
-            mid,
-            Point2::new(mid.x + d.x * h, mid.y + d.y * h),
-        )
-    };
     for _ in 0..SWEEPS {
         for i in 0..n {
             let prev_end = if i == 0 {
                 base
             } else {
-                leg_of(i - 1, dirs[i - 1]).2
+                geo.ends(centres[i - 1], dirs[i - 1]).2
             };
             let next_start = if i + 1 == n {
                 base
             } else {
-                leg_of(i + 1, dirs[i + 1]).0
+                geo.ends(centres[i + 1], dirs[i + 1]).0
             };
             dirs[i] = unit_or(sub(next_start, prev_end), dirs[i]);
         }
     }
-    // The flow direction is a good heading, not the best: the leg is offset from the target,
-    // so turning it moves its ends. Each heading is then refined where it shortens the way
-    // from the previous leg's end to the next leg's start, a few sweeps.
+    refine_headings(base, centres, geo, &mut dirs);
+    dirs
+}
+
+/// The flow direction is a good heading, not the best: the leg is offset from the target, so
+/// turning it moves its ends. Each heading is refined where it shortens the way from the
+/// previous leg's end to the next leg's start, a few sweeps; a heading changes only where
+/// that is shorter, so the route never grows.
+pub fn refine_headings(base: Point2, centres: &[Point2], geo: &ImagingLeg, dirs: &mut [Point2]) {
+    let n = centres.len();
     for _ in 0..SWEEPS {
         for i in 0..n {
             let prev_end = if i == 0 {
                 base
             } else {
-                leg_of(i - 1, dirs[i - 1]).2
+                geo.ends(centres[i - 1], dirs[i - 1]).2
             };
             let next_start = if i + 1 == n {
                 base
             } else {
-                leg_of(i + 1, dirs[i + 1]).0
+                geo.ends(centres[i + 1], dirs[i + 1]).0
             };
-            let cost = |th: f64| {
-                let (s, _, e) = leg_of(i, Point2::new(th.cos(), th.sin()));
-                prev_end.distance(s).0 + e.distance(next_start).0
-            };
-            let th0 = dirs[i].y.atan2(dirs[i].x);
-            let th = refine_angle(&cost, th0);
-            if cost(th) < cost(th0) - 1e-12 {
-                dirs[i] = Point2::new(th.cos(), th.sin());
+            if let Some(d) = best_heading(prev_end, next_start, centres[i], geo, dirs[i]) {
+                dirs[i] = d;
             }
         }
     }
+}
+
+/// The heading of the leg imaging `target` that shortens prev_end → leg → next_start below
+/// what heading `d0` flies, if there is one.
+pub fn best_heading(
+    prev_end: Point2,
+    next_start: Point2,
+    target: Point2,
+    geo: &ImagingLeg,
+    d0: Point2,
+) -> Option<Point2> {
+    let cost = |th: f64| {
+        let (s, _, e) = geo.ends(target, Point2::new(th.cos(), th.sin()));
+        prev_end.distance(s).0 + e.distance(next_start).0
+    };
+    let th0 = d0.y.atan2(d0.x);
+    let th = refine_angle(&cost, th0);
+    (cost(th) < cost(th0) - 1e-12).then(|| Point2::new(th.cos(), th.sin()))
+}
+
+/// The S-1 route through `targets` (in order) with the legs flown along `dirs`.
+pub fn side_looking_along(
+    base: Point2,
+    targets: &[&Target],
+    geo: &ImagingLeg,
+    dirs: &[Point2],
+    sensor: &str,
+) -> SensorRoute {
+    let n = targets.len();
+    let leg = 2.0 * geo.half;
     let mut path = vec![base];
     let mut along = 0.0;
     let mut observations = Vec::with_capacity(n);
     for (i, t) in targets.iter().enumerate() {
-        let (s, mid, e) = leg_of(i, dirs[i]);
+        let (s, mid, e) = geo.ends(t.position, dirs[i]);
         along += path[path.len() - 1].distance(s).0;
         // A leg that starts where the last one ended continues the polyline: no zero-length
         // segment for the autopilot to turn on.
@@ -213,9 +391,9 @@ pub fn side_looking_route(
             target: t.name.clone(),
             sensor: sensor.to_string(),
             at_km: mid,
-            along_km: Km(along + leg.0 / 2.0),
+            along_km: Km(along + leg / 2.0),
         });
-        along += leg.0;
+        along += leg;
         path.push(e);
     }
     path.push(base);
@@ -373,10 +551,6 @@ pub fn best_point_on_disc(a: Point2, b: Point2, c: Point2, r: Km) -> Point2 {
     if q.distance(c).0 <= r {
         return q;
     }
-    let f = |th: f64| {
-        let p = Point2::new(c.x + r * th.cos(), c.y + r * th.sin());
-        a.distance(p).0 + p.distance(b).0
-    };
     // The optimum lies on the arc between the directions to a and to b (the shorter way).
     let ta = (a.y - c.y).atan2(a.x - c.x);
     let tb = (b.y - c.y).atan2(b.x - c.x);
@@ -388,8 +562,67 @@ pub fn best_point_on_disc(a: Point2, b: Point2, c: Point2, r: Km) -> Point2 {
         delta += std::f64::consts::TAU;
     }
     let (lo, hi) = (ta.min(ta + delta), ta.max(ta + delta));
-    let th = golden_min(&f, lo, hi, 80);
+    let th = arc_min(a, b, c, r, lo, hi);
+    let p = Point2::new(c.x + r * th.cos(), c.y + r * th.sin());
+    // The search is safeguarded, but never worse than the arc's ends.
+    [p, at_angle(c, r, lo), at_angle(c, r, hi)]
+        .into_iter()
+        .min_by(|x, y| f_at(a, b, *x).total_cmp(&f_at(a, b, *y)))
+        .unwrap_or(p)
+}
+
+fn at_angle(c: Point2, r: f64, th: f64) -> Point2 {
     Point2::new(c.x + r * th.cos(), c.y + r * th.sin())
+}
+
+fn f_at(a: Point2, b: Point2, p: Point2) -> f64 {
+    a.distance(p).0 + p.distance(b).0
+}
+
+/// The angle in `lo..=hi` where |a p| + |p b| is least, p = c + r (cos θ, sin θ) (unimodal
+/// there): Newton's method on the derivative, kept inside a bracket that bisection narrows
+/// whenever a Newton step would leave it. A dozen evaluations instead of golden section's fifty.
+fn arc_min(a: Point2, b: Point2, c: Point2, r: f64, mut lo: f64, mut hi: f64) -> f64 {
+    // f'(θ) and f''(θ), from the unit vectors g from a and from b to p.
+    let derivs = |th: f64| {
+        let (sn, cs) = th.sin_cos();
+        let p = Point2::new(c.x + r * cs, c.y + r * sn);
+        let dp = (-r * sn, r * cs);
+        let (mut d1, mut d2) = (0.0, 0.0);
+        for x in [a, b] {
+            let (gx, gy) = (p.x - x.x, p.y - x.y);
+            let len = (gx * gx + gy * gy).sqrt();
+            if len < 1e-12 {
+                continue;
+            }
+            let (ux, uy) = (gx / len, gy / len);
+            let along = ux * dp.0 + uy * dp.1;
+            d1 += along;
+            // d²|p − x|/dθ² = (|p'|² − (g·p')²) / |p − x| + g·p'', with p'' = −r (cos, sin).
+            d2 += (r * r - along * along) / len - r * (ux * cs + uy * sn);
+        }
+        (d1, d2)
+    };
+    let mut th = 0.5 * (lo + hi);
+    for _ in 0..60 {
+        let (d1, d2) = derivs(th);
+        if d1 > 0.0 {
+            hi = th;
+        } else {
+            lo = th;
+        }
+        let newton = th - d1 / d2;
+        let next = if d2 > 0.0 && newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        if (next - th).abs() < 1e-13 || hi - lo < 1e-13 {
+            return next;
+        }
+        th = next;
+    }
+    th
 }
 
 /// The distance from `p` to segment a–b.
@@ -461,6 +694,35 @@ mod tests {
             Km(7.5),
         );
         assert!(p.x.abs() < 1e-6 && (p.y - 12.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn disc_point_is_the_best_of_a_fine_scan_of_the_circle() {
+        let mut seed = 3u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 100.0
+        };
+        for _ in 0..200 {
+            let (a, b, c) = (
+                Point2::new(next(), next()),
+                Point2::new(next(), next()),
+                Point2::new(next(), next()),
+            );
+            let r = 1.0 + next() / 10.0;
+            let f = |p: Point2| a.distance(p).0 + p.distance(b).0;
+            let p = best_point_on_disc(a, b, c, Km(r));
+            assert!(p.distance(c).0 <= r + 1e-9);
+            let scan = (0..7200)
+                .map(|k| {
+                    let th = k as f64 * std::f64::consts::TAU / 7200.0;
+                    f(Point2::new(c.x + r * th.cos(), c.y + r * th.sin()))
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!(f(p) <= scan + 1e-9, "{} against {scan}", f(p));
+        }
     }
 
     #[test]

@@ -88,7 +88,8 @@ impl Pricer<'_, '_> {
         let mut best: Option<Price> = None;
         for b in ctx.candidate_bases(members).into_iter().take(PRICE_BASES) {
             let order = ctx.cluster_order(b, members, &self.params, &local, self.stop);
-            let routes = ctx.sensor_routes(ctx.sc.bases[b].position, &order);
+            let routes =
+                ctx.sensor_routes(ctx.sc.bases[b].position, &order, &self.params, self.stop);
             let Some(route) = routes.first() else {
                 continue;
             };
