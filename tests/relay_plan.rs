@@ -267,3 +267,39 @@ fn a_relay_plan_needing_a_longer_delay_names_the_delay_that_works() {
     let mut r = uavs.clone();
     assert!(plan_relays_shifting(&sc, &mut r, &RelayOptions::default(), delay_h - 0.5).is_err());
 }
+
+/// Eight hours of 60 km legs at `x`, 10–70 km from the base, all inside a radar range that
+/// covers the whole area: longer than one relay may fly, so every UAV needs a relief.
+fn eight_hours(id: &str, x: f64) -> Sortie {
+    let mut path = vec![(0.0, 0.0)];
+    for i in 0..26 {
+        path.push((x, if i % 2 == 0 { 10.0 } else { 70.0 }));
+    }
+    path.push((0.0, 0.0));
+    recon(id, 0.0, &path)
+}
+
+#[test]
+fn reliefs_of_a_wave_fly_on_airframes_that_landed_early() {
+    // Three UAVs 110 km apart each need their own relay (the bound: 3) for eight hours, which
+    // no relay covers alone. Relieving all three when the first relays run dry takes three
+    // fresh airframes (six in all); cutting one duty early lets its airframe turn round and
+    // relieve the next, and so on: four airframes serve all three.
+    let mut sc = scenario(8);
+    sc.groups[0].radar = Radar {
+        position: Point2::new(0.0, 60.0),
+        radius: Km(1000.0),
+    };
+    let r = vec![
+        eight_hours("A", -110.0),
+        eight_hours("B", 0.0),
+        eight_hours("C", 110.0),
+    ];
+    let plan = plan_relays(&sc, &r, &RelayOptions::default()).unwrap();
+    assert_eq!(plan.lower_bound, 3, "{}", plan.bound_reason);
+    let flown = check(&sc, &r, &plan.sorties);
+    assert_eq!(flown as u32, plan.airframes);
+    assert!(flown <= 4, "{flown} airframes: {:#?}", plan.notes);
+    // Some airframe flies twice: a relief by one that landed early.
+    assert!(plan.sorties.len() > flown, "{:#?}", plan.sorties.len());
+}

@@ -503,55 +503,64 @@ fn check_missions(
     opts: &FlightOptions,
 ) -> Report {
     let check_opts = CheckOptions::of(&scenario.options, opts);
-    let mut report = Report {
-        missions: Vec::new(),
-        reserve_fraction: check_opts.reserve_fraction,
-    };
-    for (id, items) in missions {
-        let sortie = plan.sorties.iter().find(|s| &s.id == id);
-        let af = sortie.and_then(|s| scenario.airframe(&s.airframe_type));
-        match (sortie, af) {
-            (Some(s), Some(af)) => {
-                let limits = AirframeLimits::from(af);
-                let mut check = check_mission(id, &s.airframe_id, &limits, items, &check_opts);
-                // A mission whose home is not the sortie's base is the wrong file.
-                if let (Some(base), Some(home)) = (scenario.base(&s.base), items.first()) {
-                    let at = scenario.frame().to_latlon(base.position);
-                    let h = Metres(f64::from(home.z));
-                    let off = LocalFrame::chord(at, h, latlon(home), h).to_metres();
-                    if off.0 > 100.0 {
-                        check.problems.push(format!(
-                            "home (item 0) is {:.0} m from base {}: not this sortie's mission?",
-                            off.0, base.name
-                        ));
-                    }
-                }
-                report.missions.push(check);
-            }
-            _ => report.missions.push(MissionCheck {
-                sortie: id.clone(),
-                airframe_type: sortie.map_or("?".into(), |s| s.airframe_type.clone()),
-                airframe_id: sortie.map_or("?".into(), |s| s.airframe_id.clone()),
-                path: Km(0.0),
-                climb: Km(0.0),
-                speed: KmPerHour(0.0),
-                loiter: Hours(0.0),
-                required: Hours(0.0),
-                available: Hours(0.0),
-                endurance: Hours(0.0),
-                turn_radius: Metres(0.0),
-                tight_turns: Vec::new(),
-                bank: None,
-                strict: check_opts.strict,
-                problems: vec![if sortie.is_none() {
-                    "no sortie of this id in the plan".into()
-                } else {
-                    "its airframe type is not in the scenario".into()
-                }],
-            }),
-        }
+    // Each mission is checked on its own; rayon keeps their order.
+    use rayon::prelude::*;
+    // The first sortie of each id, as a search in order would find.
+    let mut sorties: std::collections::HashMap<&str, &crate::plan::Sortie> = Default::default();
+    for s in &plan.sorties {
+        sorties.entry(s.id.as_str()).or_insert(s);
     }
-    report
+    let checked: Vec<MissionCheck> = missions
+        .par_iter()
+        .map(|(id, items)| {
+            let sortie = sorties.get(id.as_str()).copied();
+            let af = sortie.and_then(|s| scenario.airframe(&s.airframe_type));
+            match (sortie, af) {
+                (Some(s), Some(af)) => {
+                    let limits = AirframeLimits::from(af);
+                    let mut check = check_mission(id, &s.airframe_id, &limits, items, &check_opts);
+                    // A mission whose home is not the sortie's base is the wrong file.
+                    if let (Some(base), Some(home)) = (scenario.base(&s.base), items.first()) {
+                        let at = scenario.frame().to_latlon(base.position);
+                        let h = Metres(f64::from(home.z));
+                        let off = LocalFrame::chord(at, h, latlon(home), h).to_metres();
+                        if off.0 > 100.0 {
+                            check.problems.push(format!(
+                                "home (item 0) is {:.0} m from base {}: not this sortie's mission?",
+                                off.0, base.name
+                            ));
+                        }
+                    }
+                    check
+                }
+                _ => MissionCheck {
+                    sortie: id.clone(),
+                    airframe_type: sortie.map_or("?".into(), |s| s.airframe_type.clone()),
+                    airframe_id: sortie.map_or("?".into(), |s| s.airframe_id.clone()),
+                    path: Km(0.0),
+                    climb: Km(0.0),
+                    speed: KmPerHour(0.0),
+                    loiter: Hours(0.0),
+                    required: Hours(0.0),
+                    available: Hours(0.0),
+                    endurance: Hours(0.0),
+                    turn_radius: Metres(0.0),
+                    tight_turns: Vec::new(),
+                    bank: None,
+                    strict: check_opts.strict,
+                    problems: vec![if sortie.is_none() {
+                        "no sortie of this id in the plan".into()
+                    } else {
+                        "its airframe type is not in the scenario".into()
+                    }],
+                },
+            }
+        })
+        .collect();
+    Report {
+        missions: checked,
+        reserve_fraction: check_opts.reserve_fraction,
+    }
 }
 
 /// Write each checked mission's figures into its sortie ([`crate::plan::Flown`]) and the

@@ -158,8 +158,10 @@ pub struct FlownSortie {
 
 /// Every sortie of a plan, flown.
 pub fn fly_plan(plan: &Plan, opts: &FlightOptions) -> Result<Vec<FlownSortie>, FlightError> {
+    // Each sortie's mission depends on that sortie alone; rayon keeps their order.
+    use rayon::prelude::*;
     plan.sorties
-        .iter()
+        .par_iter()
         .map(|s| fly_sortie(&plan.scenario, s, opts))
         .collect()
 }

@@ -750,14 +750,16 @@ impl<'a> Ctx<'a> {
             let improved = if found.moves == 0 {
                 None
             } else {
-                sub.evaluate(
-                    &found.clusters,
-                    &sub.params,
-                    &mut Cache::default(),
-                    progress,
-                    stop,
-                )
-                .ok()
+                // Sorties the search left as single linkage made them are planned already, with
+                // the same colony (a cluster's routes depend on its sorted members alone).
+                let mut cache = Cache::default();
+                for (c, cands) in ev.clusters.iter().zip(&ev.candidates) {
+                    if c.is_sorted() {
+                        cache.candidates.insert(c.clone(), cands.clone());
+                    }
+                }
+                sub.evaluate(&found.clusters, &sub.params, &mut cache, progress, stop)
+                    .ok()
             };
             match improved {
                 Some(better) => {

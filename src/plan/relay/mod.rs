@@ -39,6 +39,7 @@
 //! the air at once, and so the airframes.
 
 mod bound;
+mod legs;
 mod shift;
 mod track;
 
@@ -49,6 +50,7 @@ use super::timeline::Timeline;
 use crate::scenario::{AirframeType, Radar, RelayCoverage, Role, Scenario};
 use crate::units::{Hours, Km, Point2};
 use bound::{endurance_bound, lower_bound};
+use legs::{LegCtx, greedy_legs, spread_legs};
 use thiserror::Error;
 use track::{Job, Problem, simplify};
 
@@ -131,16 +133,7 @@ pub struct RelayPlan {
 /// 3 % short by 0.24 % on the paper scenario flown with 3 km turns.
 const RELAY_FLOWN_ALLOWANCE: f64 = 0.04;
 
-/// A way to fly the next part of a duty: which airframe, when, until which sample. `key` orders
-/// them: reuse an airframe that has flown before, serve longest, transit least.
-struct Candidate {
-    key: (bool, std::cmp::Reverse<usize>, u64),
-    airframe: usize,
-    takeoff: f64,
-    landing: f64,
-    end: usize,
-}
-
+#[derive(Clone)]
 struct Airframe {
     id: String,
     base: usize,
@@ -209,7 +202,7 @@ pub fn plan_relays_until(
         step_km: ty.speed.0 * opts.step_h,
     };
 
-    let mut fleet = fleet_of(scenario, ty);
+    let fleet = fleet_of(scenario, ty);
     if fleet.is_empty() {
         return Err(RelayError::NoRelayAirframes(ty.name.clone()));
     }
@@ -241,138 +234,24 @@ pub fn plan_relays_until(
     problem.jobs = pieces(&problem.jobs, opts);
     let duties = duties(&problem, recon, stop)?;
 
-    let relay_bases: Vec<Point2> = fleet
-        .iter()
-        .map(|a| scenario.bases[a.base].position)
-        .collect();
-    let home_h = |p: Point2| {
-        relay_bases
-            .iter()
-            .map(|h| h.distance(p).0 / speed)
-            .fold(f64::INFINITY, f64::min)
+    let lc = LegCtx {
+        scenario,
+        problem: &problem,
+        duties: &duties,
+        recon,
+        ty,
+        budget,
+        turnaround,
+        speed,
     };
-    struct Leg {
-        airframe: usize,
-        duty: usize,
-        takeoff: f64,
-        landing: f64,
-        k0: usize,
-        k1: usize,
-    }
-    let mut legs: Vec<Leg> = Vec::new();
-    for (
-        di,
-        Duty {
-            jobs: duty,
-            k0,
-            track,
-        },
-    ) in duties.iter().enumerate()
-    {
-        let k0 = *k0;
-        let kend = k0 + track.len() - 1;
-        let spans = spans_of(duty, &problem.jobs);
-        let mut a = k0;
-        loop {
-            // A relay taking over between two jobs of the duty meets the track where the next
-            // job starts rather than flying the gap.
-            if let Some(next) = duty
-                .iter()
-                .map(|&j| &problem.jobs[j])
-                .filter(|j| j.end >= a)
-                .map(|j| j.start.max(a))
-                .min()
-            {
-                a = next;
-            }
-            // A relay goes home rather than idle through a gap in its duty longer than the
-            // flights home and back out: idling keeps it airborne and its airframe from its next
-            // sortie, while the gap's far side is met by whichever airframe is free.
-            let limit = {
-                let mut i = spans.partition_point(|&(_, e)| e < a);
-                while i + 1 < spans.len() {
-                    let (end, next) = (spans[i].1, spans[i + 1].0);
-                    let gap_h = problem.time(next) - problem.time(end);
-                    if gap_h > home_h(track[end - k0]) + home_h(track[next - k0]) {
-                        break;
-                    }
-                    i += 1;
-                }
-                spans.get(i).map_or(kend, |s| s.1).max(a + 1).min(kend)
-            };
-            let ta = problem.time(a);
-            let mut best: Option<Candidate> = None;
-            for (fi, af) in fleet.iter().enumerate() {
-                let home = scenario.bases[af.base].position;
-                let takeoff = ta - home.distance(track[a - k0]).0 / speed;
-                let mut end = None;
-                for b in a + 1..=limit {
-                    let landing = problem.time(b) + home.distance(track[b - k0]).0 / speed;
-                    if landing - takeoff <= budget {
-                        end = Some((b, landing));
-                    }
-                }
-                let Some((b, landing)) = end else { continue };
-                let free = af
-                    .busy
-                    .iter()
-                    .all(|&(s, e)| landing + turnaround <= s || e <= takeoff);
-                if !free {
-                    continue;
-                }
-                let transit = ((ta - takeoff) * 1e6) as u64;
-                let key = (af.busy.is_empty(), std::cmp::Reverse(b), transit);
-                if best.as_ref().is_none_or(|c| key < c.key) {
-                    best = Some(Candidate {
-                        key,
-                        airframe: fi,
-                        takeoff,
-                        landing,
-                        end: b,
-                    });
-                }
-            }
-            let Some(Candidate {
-                airframe: fi,
-                takeoff,
-                landing,
-                end: b,
-                ..
-            }) = best
-            else {
-                let active = duty
-                    .iter()
-                    .find(|&&j| problem.jobs[j].start <= a && a <= problem.jobs[j].end)
-                    .unwrap_or(&duty[0]);
-                return Err(RelayError::Uncoverable {
-                    sortie: recon[problem.jobs[*active].recon].id.clone(),
-                    at_h: ta,
-                    why: format!(
-                        "no {} is free at a base it can fly from and back to within {:.2} h ({} owned in all)",
-                        ty.name,
-                        budget,
-                        fleet.len()
-                    ),
-                });
-            };
-            fleet[fi].busy.push((takeoff, landing + turnaround));
-            legs.push(Leg {
-                airframe: fi,
-                duty: di,
-                takeoff,
-                landing,
-                k0: a,
-                k1: b,
-            });
-            if b >= kend {
-                break;
-            }
-            // Cut at a gap: the next leg starts with the next job; cut by endurance: the relief
-            // takes over at the same sample.
-            a = if b == limit { b + 1 } else { b };
-        }
-    }
-
+    // Relief cuts spread so that airframes landing early fly again, or every leg as long as it
+    // can serve: whichever flies fewer airframes (the spread one of equals).
+    let spread = spread_legs(&lc, fleet.clone());
+    let (mut legs, fleet) = match (spread, greedy_legs(&lc, fleet)) {
+        (Some(s), Ok(g)) if legs::airframes(&g.0) < legs::airframes(&s.0) => g,
+        (Some(s), _) => s,
+        (None, g) => g?,
+    };
     // Sorties, numbered per airframe in time order.
     legs.sort_by(|x, y| x.takeoff.total_cmp(&y.takeoff));
     let frame = scenario.frame();
