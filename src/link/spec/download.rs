@@ -60,11 +60,13 @@ const PASS_REQUESTS: u32 = 12;
 /// 200-item read-back in four (0.2⁴ an item). Each request past ten waits the spec's 250 ms.
 const PASS_REQUESTS_BUDGETED: u32 = 6;
 
-/// Passes the download may take per retry of the timing (20 with the spec's 5). PX4 aborts a
+/// Passes the download may take per retry of the timing (100 with the spec's 5). PX4 aborts a
 /// pass on any stale request: a link that duplicates a tenth of the datagrams and delays a
 /// tenth of those past the next request aborts 1 % of requests, and a 199-item pass then
-/// completes one time in seven.
-const PASSES_PER_RETRY: u32 = 4;
+/// completes one time in seven (and a 233-item one in ten): twenty passes would leave one
+/// read-back in eight unverified, a hundred one in 38 000 (0.9¹⁰⁰). A pass is only started again on an
+/// explicit abort or a vehicle that is still heard, so the budget never spins on a dead link.
+const PASSES_PER_RETRY: u32 = 20;
 
 /// The spec's timeout for items while actively requesting them.
 const ITEM_TIMEOUT: Duration = Duration::from_millis(250);
