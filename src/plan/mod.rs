@@ -82,6 +82,13 @@ const SPLIT_ANTS: usize = 4;
 const WHOLE_ITERATIONS: usize = 10;
 const WHOLE_ANTS: usize = 8;
 
+/// Above this many targets a sortie's routes keep the order given ([`Ctx::sensor_routes`]):
+/// the reorder pass and its colony grow faster than the targets (1.1 s for each of the
+/// hundreds-of-targets groups the search for K tries on 1 000 targets, 8× the whole plan),
+/// and a group that large is one no airframe can fly in one sortie anyway (the largest
+/// sorties that fit are about 70 targets: the paper's, and 40 on generated scenarios).
+const REORDER_MAX_TARGETS: usize = 150;
+
 /// How many of the bases nearest a target group get their own routes to it.
 pub const MAX_BASES: usize = 4;
 
@@ -452,15 +459,19 @@ impl<'a> Ctx<'a> {
 
     /// The sensor routes of one target order from `base`, each sensor's order then shortened
     /// by what it flies ([`reorder`]; never longer than the order as given). The pass starts
-    /// from the order given and from the route engine's tour through all the targets at once
-    /// (the order given comes subgroup by subgroup), and the shorter is kept.
+    /// from the order given and, when `whole`, from the route engine's tour through all the
+    /// targets at once (the order given comes subgroup by subgroup); the shorter is kept.
     pub(crate) fn sensor_routes(
         &self,
         base: Point2,
         order: &routes::TargetOrder,
         params: &aco::Params,
         stop: &(dyn Fn() -> bool + Sync),
+        whole: bool,
     ) -> Vec<SensorRoute> {
+        if order.targets.len() > REORDER_MAX_TARGETS {
+            return self.sensor_routes_as_ordered(base, order);
+        }
         let targets = self.order_targets(order);
         let given: Vec<Point2> = targets.iter().map(|t| t.position).collect();
         // A short colony run: its tours are polished by the engine's local search, and the
@@ -471,10 +482,10 @@ impl<'a> Ctx<'a> {
             ants: params.ants.min(WHOLE_ANTS),
             ..params.clone()
         };
-        let starts = [
-            (0..given.len()).collect::<Vec<usize>>(),
-            routes::global_order(base, &given, &whole_params, stop),
-        ];
+        let mut starts = vec![(0..given.len()).collect::<Vec<usize>>()];
+        if whole {
+            starts.push(routes::global_order(base, &given, &whole_params, stop));
+        }
         let shorter = |a: SensorRoute, b: SensorRoute| {
             if exposure::path_length(&b.path).0 < exposure::path_length(&a.path).0 - 1e-9 {
                 b
@@ -653,7 +664,7 @@ impl<'a> Ctx<'a> {
             .map(|b| {
                 let base = self.sc.bases[b].position;
                 let order = self.cluster_order(b, members, params, local, stop);
-                let routes = self.sensor_routes(base, &order, params, stop);
+                let routes = self.sensor_routes(base, &order, params, stop, true);
                 let lengths = routes
                     .iter()
                     .map(|r| exposure::path_length(&r.path).0)

@@ -88,8 +88,16 @@ impl Pricer<'_, '_> {
         let mut best: Option<Price> = None;
         for b in ctx.candidate_bases(members).into_iter().take(PRICE_BASES) {
             let order = ctx.cluster_order(b, members, &self.params, &local, self.stop);
-            let routes =
-                ctx.sensor_routes(ctx.sc.bases[b].position, &order, &self.params, self.stop);
+            // Priced by the reorder pass from the engine's order alone: the colony's tour
+            // through all the targets, the second start, is kept for the split chosen (on
+            // 1 000 targets the pricing with it took 3× the plan's time for 1 % fewer km).
+            let routes = ctx.sensor_routes(
+                ctx.sc.bases[b].position,
+                &order,
+                &self.params,
+                self.stop,
+                false,
+            );
             let Some(route) = routes.first() else {
                 continue;
             };
