@@ -165,6 +165,21 @@ impl Rto {
         self.backoff = 0;
     }
 
+    /// An answer came after resends, so it is no round trip (it may answer any of them), and
+    /// whether the timeout was too short for the vehicle is not known: Karn's algorithm keeps
+    /// the doubled timeout for what is sent next until an answer to a message sent once gives
+    /// a round trip ([`Rto::sample`]). Without it a vehicle that slows down (its machine
+    /// loaded: MAVSDK's vehicle side answered in 30 ms where the timeout had learned 2 ms)
+    /// gets every item asked for five times in 15 ms, and MAVSDK ends a download on an item's
+    /// fifth request. Resends within the free ones start the next wait from the estimate
+    /// again (an estimator without free resends keeps every doubling: 200-item read-backs
+    /// from MAVSDK at 20 % loss take 2.4 s instead of 1.0, and none fails on a loaded machine).
+    pub(crate) fn answered_after_resends(&mut self) {
+        if self.backoff <= self.free_resends {
+            self.backoff = 0;
+        }
+    }
+
     /// A resend went unanswered: after the first [`FREE_RESENDS`], wait twice as long each
     /// time. The first ones go out at the plain estimate because on a lossy link most losses
     /// are single, and doubling at once would make every second loss cost several RTOs.

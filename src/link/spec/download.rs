@@ -60,6 +60,13 @@ const PASS_REQUESTS: u32 = 12;
 /// 200-item read-back in four (0.2⁴ an item). Each request past ten waits the spec's 250 ms.
 const PASS_REQUESTS_BUDGETED: u32 = 6;
 
+/// ... and never sooner than this after the item was first asked for: a vehicle whose machine
+/// is loaded answers in tens of milliseconds where the timeout learned one, and ten requests
+/// went out before its first answer could (MAVSDK's vehicle side under load: read-backs that
+/// started 100 passes in three seconds and failed). A second is four of the spec's item
+/// timeouts, and MAVSDK's own (0.5 s) twice.
+const PASS_WAIT: Duration = Duration::from_secs(1);
+
 /// Passes the download may take per retry of the timing (100 with the spec's 5). PX4 aborts a
 /// pass on any stale request: a link that duplicates a tenth of the datagrams and delays a
 /// tenth of those past the next request aborts 1 % of requests, and a 199-item pass then
@@ -101,7 +108,14 @@ impl Download {
             peer,
             autopilot,
             timing,
-            rto: Rto::new(timing),
+            // A vehicle that serves an item only so many times gets no free resends: each
+            // request is one of them, and doubling at once spreads its four sends over fifteen
+            // timeouts instead of five (a vehicle answering late is not given up on).
+            rto: if autopilot.download_sends().is_some() {
+                Rto::doubling(timing)
+            } else {
+                Rto::new(timing)
+            },
             phase: Phase::List,
             items: Vec::new(),
             wanted: 0,
@@ -160,6 +174,13 @@ impl Download {
             mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
         }));
         self.deadline = now + self.rto.current().min(ITEM_TIMEOUT);
+        tracing::trace!(
+            t = now.as_secs_f64(),
+            seq,
+            requests = self.requests,
+            timeout_ms = (self.deadline - now).as_secs_f64() * 1e3,
+            "request"
+        );
     }
 
     /// End what the vehicle may still hold open and start again from the list.
@@ -229,6 +250,7 @@ impl Download {
 
     fn on_item(&mut self, now: Duration, it: &MISSION_ITEM_INT_DATA, out: &mut Vec<MavMessage>) {
         let seq = it.seq;
+        tracing::trace!(t = now.as_secs_f64(), seq, wanted = self.wanted, "item");
         let i = usize::from(seq);
         if i >= self.items.len() {
             return;
@@ -243,7 +265,9 @@ impl Download {
                 // that, delayed past the next request, aborts the download.
                 self.rto.spurious_timeout();
             }
-            self.rto.reset_backoff();
+            if self.requests > 1 {
+                self.rto.answered_after_resends();
+            }
             self.last_progress = now;
             self.items[i] = Some(it.clone());
             if i + 1 == self.items.len() {
@@ -370,7 +394,8 @@ impl Transfer for Download {
                     Some(sends) => sends + PASS_REQUESTS_BUDGETED,
                     None => PASS_REQUESTS,
                 };
-                if self.requests >= most && heard {
+                let waited = now - self.first_sent_at >= PASS_WAIT;
+                if self.requests >= most && heard && waited {
                     return self.new_pass(
                         now,
                         &format!("item {} asked for {} times", self.wanted, self.requests),

@@ -239,3 +239,28 @@ fn a_stale_error_after_an_upload_does_not_fail_the_read_back() {
         verify::compare(&sim::mission(30), &got, sim::EXACT).unwrap();
     }
 }
+
+#[test]
+fn a_download_from_mavsdk_slowed_down_does_not_spend_its_sends_on_one_item() {
+    // MAVSDK's vehicle side on a loaded machine: its answers stall where the timeout had learned
+    // a fraction of a millisecond. Each request of an item it already sent is one of its four
+    // sends; resends at the learned timeout spent them inside one stall, and the download
+    // started pass after pass (a hundred, in three seconds, on a real MAVSDK).
+    let link = LinkModel {
+        stall: Some((20, Duration::from_millis(8))),
+        ..LinkModel::mock_like(0.0)
+    };
+    for seed in 0..4 {
+        let mut v = [vehicle(Kind::Mavsdk)];
+        v[0].mission = sim::mission(200);
+        let timing = Timing {
+            measured_rtt: Some(link.idle_round_trip()),
+            ..Timing::default()
+        };
+        let down = Download::new(VEHICLE, Kind::Mavsdk.autopilot(), timing);
+        let run = sim::run(down, &mut v, link, seed, LIMIT);
+        let got = run.result.unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        verify::compare(&sim::mission(200), &got, sim::EXACT).unwrap();
+        assert_eq!(v[0].downloads_aborted, 0, "seed {seed}: MAVSDK gave up");
+    }
+}
