@@ -3,8 +3,9 @@
 //! each flight started, what it held, what it was asked) and from `--json`'s lines, against
 //! the plan: starts on the planned hour within a tolerance of one wall-clock second (so K plan
 //! seconds at K times), every item reported in order, a relay held back flagged out of range,
-//! a refused arm named with the autopilot's reason while the others fly, and nothing armed
-//! without --yes.
+//! a refused arm named with the autopilot's reason while the others fly, nothing armed
+//! without --yes, and the summary's flown exposure of each reconnaissance sortie its planned one
+//! within what the mission's arcs allow.
 
 mod link_common;
 
@@ -268,6 +269,8 @@ fn the_paper_plan_flies_on_time_and_a_late_relay_is_flagged() {
         assert!(dir.join("flown").join(format!("{id}.csv")).is_file());
     }
 
+    exposure_as_planned(&dir, &plan, &ids);
+
     let alerts = |id: &str, what: &str| -> Vec<f64> {
         lines
             .iter()
@@ -292,6 +295,118 @@ fn the_paper_plan_flies_on_time_and_a_late_relay_is_flagged() {
         on_time.is_empty(),
         "the relay on time was flagged at {on_time:?}"
     );
+}
+
+/// The summary's flown exposure (time inside radar range) of each reconnaissance sortie is its
+/// planned one, within what the mission's geometry allows: the mock flies the mission at the
+/// planned speed v, and the plan measures `path_km`, while the mission flies Dubins arcs of the
+/// turn radius R through its points (plan.json's `flown.length_km` is longer by ΔL). So the
+/// flown time inside may differ by that extra length, ΔL / v, plus, at each crossing of a disc's
+/// edge, a shift of the crossing point by up to 2R along the track (the arcs stand up to R to
+/// either side of the planned line): 2R / v per crossing. Sampling adds nothing measurable: the
+/// positions are exact points of the flight, joined by straight lines, and the legs are straight
+/// where they cross an edge. Relays carry no exposure requirement; theirs is printed.
+fn exposure_as_planned(dir: &Path, plan: &Value, ids: &[&str]) {
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("flown/summary.json")).unwrap())
+            .unwrap();
+    let radars: Vec<(f64, f64, f64)> = plan["scenario"]["groups"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|g| {
+            let r = &g["radar"];
+            let at = |i: usize| r["position"][i].as_f64().unwrap();
+            (at(0), at(1), r["radius"].as_f64().unwrap())
+        })
+        .collect();
+    let mut recon = 0;
+    for id in ids {
+        let row = summary
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["vehicle"] == *id)
+            .unwrap();
+        let planned = row["exposure_h"]["planned"].as_f64().unwrap();
+        let flown = row["exposure_h"]["flown"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{id}: no flown exposure: {row}"));
+        if row["role"] != "recon" {
+            eprintln!(
+                "{id} (relay): exposure planned {:.1} min, flown {:.1} min",
+                planned * 60.0,
+                flown * 60.0
+            );
+            continue;
+        }
+        recon += 1;
+        let s = plan["sorties"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["id"] == *id)
+            .unwrap();
+        let af = plan["scenario"]["airframes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|a| a["name"] == s["airframe_type"])
+            .unwrap();
+        let v_kmh = af["speed"].as_f64().unwrap();
+        let r_km = af["turn_radius"].as_f64().unwrap() / 1000.0;
+        let extra_km = s["flown"]["length_km"].as_f64().unwrap() - s["length_km"].as_f64().unwrap();
+        let path: Vec<(f64, f64)> = s["path_km"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
+            .collect();
+        let crossings: usize = path
+            .windows(2)
+            .map(|w| {
+                radars
+                    .iter()
+                    .map(|&r| edge_crossings(w[0], w[1], r))
+                    .sum::<usize>()
+            })
+            .sum();
+        let tolerance_h = (extra_km.max(0.0) + crossings as f64 * 2.0 * r_km) / v_kmh;
+        eprintln!(
+            "{id}: exposure planned {:.2} min, flown {:.2} min, tolerance {:.2} min \
+             (ΔL {extra_km:.2} km, {crossings} edge crossings)",
+            planned * 60.0,
+            flown * 60.0,
+            tolerance_h * 60.0
+        );
+        assert!(planned > 0.0, "{id} is planned inside radar range");
+        assert!(
+            (flown - planned).abs() <= tolerance_h,
+            "{id}: flown exposure {:.2} min against {:.2} min planned (tolerance {:.2} min)",
+            flown * 60.0,
+            planned * 60.0,
+            tolerance_h * 60.0
+        );
+    }
+    assert!(recon > 0, "the fleet flies reconnaissance sorties");
+}
+
+/// How often segment a→b crosses the edge of the disc (x, y, r): the roots of |a + t(b − a) −
+/// c| = r within the segment.
+fn edge_crossings(a: (f64, f64), b: (f64, f64), (x, y, r): (f64, f64, f64)) -> usize {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let (fx, fy) = (a.0 - x, a.1 - y);
+    let qa = dx * dx + dy * dy;
+    let qb = 2.0 * (fx * dx + fy * dy);
+    let qc = fx * fx + fy * fy - r * r;
+    let disc = qb * qb - 4.0 * qa * qc;
+    if qa == 0.0 || disc <= 0.0 {
+        return 0;
+    }
+    [-1.0, 1.0]
+        .iter()
+        .filter(|sgn| (0.0..=1.0).contains(&((-qb + *sgn * disc.sqrt()) / (2.0 * qa))))
+        .count()
 }
 
 #[test]

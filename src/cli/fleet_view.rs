@@ -425,7 +425,7 @@ pub fn header() -> String {
 }
 
 /// The flight log of each vehicle (`<dir>/<id>.csv`: every item it started, planned against
-/// flown) and the summary table against the plan.
+/// flown), the summary against the plan (`<dir>/summary.json`), and the summary as a table.
 pub fn finish(
     fleet: &Fleet,
     st: &[Status],
@@ -434,15 +434,26 @@ pub fn finish(
 ) -> Result<String, Failure> {
     std::fs::create_dir_all(log_dir)
         .map_err(|e| Failure::work(anyhow!("{}: {e}", log_dir.display())))?;
+    // Exposure flown is measured as the plan's: in the scenario's plane, against its radars.
+    let frame = fleet.plan.scenario.frame();
+    let radars: Vec<_> = fleet
+        .plan
+        .scenario
+        .groups
+        .iter()
+        .map(|g| g.radar.clone())
+        .collect();
     let mut table = format!(
-        "{:14} {:5} {:>17} {:>17} {:>19} {:>9}  result\n",
+        "{:14} {:5} {:>17} {:>17} {:>19} {:>21} {:>9}  result\n",
         "vehicle",
         "role",
         "take-off plan/flown h",
         "landing plan/flown h",
         "length plan/flown km",
+        "exposure plan/flown min",
         "items"
     );
+    let mut summary = Vec::new();
     for (e, s) in fleet.entries.iter().zip(st) {
         let t = &s.telemetry;
         let mut csv = String::from("seq,command,planned_h,flown_h,late_min\n");
@@ -470,26 +481,46 @@ pub fn finish(
             Some(r) => format!("{}: {r}", s.phase.name()),
             None => s.phase.name().to_owned(),
         };
+        let takeoff = s.started_at.map(|a| clock.plan_h_of(a));
+        let landing = t.disarmed_at.map(|a| clock.plan_h_of(a));
+        let length_km = t.armed_at.map(|_| t.flown_m / 1000.0);
+        let exposure_h = sortie::flight::flown::exposure(&t.track, &frame, &radars).map(|h| h.0);
         table.push_str(&format!(
-            "{:14} {:5} {:>8} / {:>6} {:>8} / {:>6} {:>9.0} / {:>7} {:>4}/{:<4}  {result}\n",
+            "{:14} {:5} {:>8} / {:>6} {:>8} / {:>6} {:>9.0} / {:>7} {:>10.1} / {:>8} {:>4}/{:<4}  {result}\n",
             e.id,
             role(e.sortie.role),
             format!("{:.2}", e.sortie.takeoff_h.0),
-            f(s.started_at.map(|a| clock.plan_h_of(a))),
+            f(takeoff),
             format!("{:.2}", e.sortie.landing_h.0),
-            f(t.disarmed_at.map(|a| clock.plan_h_of(a))),
+            f(landing),
             e.timeline.length.0,
-            if t.armed_at.is_some() {
-                format!("{:.0}", t.flown_m / 1000.0)
-            } else {
-                "-".to_owned()
-            },
+            length_km.map_or("-".to_owned(), |k| format!("{k:.0}")),
+            e.sortie.exposure_h.0 * 60.0,
+            exposure_h.map_or("-".to_owned(), |h| format!("{:.1}", h * 60.0)),
             t.items.len(),
             e.timeline.items.len(),
         ));
+        summary.push(json!({
+            "vehicle": e.id,
+            "role": role(e.sortie.role),
+            "result": s.phase.name(),
+            "reason": s.phase.reason(),
+            "held_back_h": e.delay_h,
+            "takeoff_h": {"planned": e.sortie.takeoff_h.0, "flown": takeoff},
+            "landing_h": {"planned": e.sortie.landing_h.0, "flown": landing},
+            "length_km": {"planned": e.timeline.length.0, "flown": length_km},
+            "exposure_h": {"planned": e.sortie.exposure_h.0, "flown": exposure_h},
+            "items": {"planned": e.timeline.items.len(), "flown": t.items.len()},
+            "track_points": t.track.len(),
+        }));
     }
+    let path = log_dir.join("summary.json");
+    let text = serde_json::to_string_pretty(&summary)
+        .map_err(|err| Failure::work(anyhow!("{}: {err}", path.display())))?;
+    std::fs::write(&path, text + "\n")
+        .map_err(|err| Failure::work(anyhow!("{}: {err}", path.display())))?;
     table.push_str(&format!(
-        "flight logs (every item started, planned against flown): {}\n",
+        "flight logs (every item started, planned against flown) and summary.json: {}\n",
         log_dir.display()
     ));
     Ok(table)

@@ -33,6 +33,7 @@
 pub mod bank;
 pub mod dubins;
 pub mod endurance;
+pub mod flown;
 pub mod headings;
 pub mod mission;
 pub mod progress;

@@ -207,7 +207,10 @@ async fn one(
         .run(Command::arm(found.peer, true, opts.timing), &mut |_| {})
         .await;
     r.map_err(refusal)?;
-    with(board, i, |st| st.phase = Phase::Starting);
+    with(board, i, |st| {
+        st.telemetry.armed_by_command(Instant::now());
+        st.phase = Phase::Starting;
+    });
     let (r, _) = link
         .run(Command::mission_start(found.peer, opts.timing), &mut |_| {})
         .await;

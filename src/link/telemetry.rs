@@ -4,6 +4,7 @@
 //! none), its position (GLOBAL_POSITION_INT) and its warnings. Pure: time is passed in.
 
 use super::Autopilot;
+use crate::flight::flown::TrackPoint;
 use crate::units::{LatLon, Metres};
 use mavlink::MavHeader;
 use mavlink::dialects::common::{MavAutopilot, MavMessage, MavModeFlag, MavSeverity, MavType};
@@ -11,6 +12,12 @@ use std::time::Instant;
 
 /// Texts kept (the newest).
 const TEXTS: usize = 20;
+
+/// A position joins the flown track once this far from the last one kept: the track is copied
+/// whole every second for the fleet's view, and a vehicle reporting at 4 Hz for ten hours would
+/// make that 144 000 points. Exposure is exact on straight flight whatever the spacing, and
+/// loiter circles (tens of metres of radius and more) keep their shape at this one.
+const TRACK_SPACING_M: f64 = 20.0;
 
 #[derive(Debug, Clone)]
 pub struct Telemetry {
@@ -31,6 +38,11 @@ pub struct Telemetry {
     pub position: Option<(LatLon, Metres)>,
     /// Ground track flown while armed, metres (summed from the positions).
     pub flown_m: f64,
+    /// The positions from arming to disarming, timed by the vehicle's clock (GLOBAL_POSITION_INT
+    /// time_boot_ms: receipt times would carry the link's jitter, times the time scale).
+    pub track: Vec<TrackPoint>,
+    /// The last time_boot_ms and the seconds it stands for, counted across its wrap.
+    clock: Option<(u32, f64)>,
     /// Items in the order the vehicle started them, with when.
     pub items: Vec<(u16, Instant)>,
     /// MISSION_ITEM_REACHED as received (coalesced by ArduPilot: not every item).
@@ -55,6 +67,8 @@ impl Telemetry {
             mission_complete: false,
             position: None,
             flown_m: 0.0,
+            track: Vec::new(),
+            clock: None,
             items: Vec::new(),
             reached: Vec::new(),
             texts: Vec::new(),
@@ -73,6 +87,37 @@ impl Telemetry {
     /// Flown and back on the ground: armed once, disarmed since.
     pub fn landed(&self) -> bool {
         self.disarmed_at.is_some()
+    }
+
+    /// The vehicle acknowledged an arm command: armed from now, even before a heartbeat says so
+    /// (at 1 Hz it may come after the first items at a high time scale).
+    pub fn armed_by_command(&mut self, now: Instant) {
+        if self.armed_at.is_none() {
+            self.armed_at = Some(now);
+        }
+    }
+
+    /// Between arming and disarming.
+    fn in_flight(&self) -> bool {
+        self.armed_at.is_some() && self.disarmed_at.is_none()
+    }
+
+    /// Seconds by the vehicle's clock at `ms`: a step back (a reboot, or the mock's flight clock
+    /// starting) counts as no time.
+    fn vehicle_s(&mut self, ms: u32) -> f64 {
+        let s = match self.clock {
+            None => f64::from(ms) / 1000.0,
+            Some((last, s)) => {
+                let step = ms.wrapping_sub(last);
+                s + if step < 1 << 31 {
+                    f64::from(step) / 1000.0
+                } else {
+                    0.0
+                }
+            }
+        };
+        self.clock = Some((ms, s));
+        s
     }
 
     fn started(&mut self, seq: u16, now: Instant) {
@@ -107,7 +152,7 @@ impl Telemetry {
                 self.armed = armed;
             }
             MavMessage::MISSION_CURRENT(mc) => {
-                if self.current != Some(mc.seq) && self.armed_at.is_some() {
+                if self.current != Some(mc.seq) && self.in_flight() {
                     self.started(mc.seq, now);
                 }
                 self.current = Some(mc.seq);
@@ -129,6 +174,13 @@ impl Telemetry {
                     self.flown_m += crate::flight::vehicle::ground_distance(before, at).0;
                 }
                 self.position = Some((at, Metres(f64::from(p.alt) / 1000.0)));
+                let t_s = self.vehicle_s(p.time_boot_ms);
+                let far = self.track.last().is_none_or(|last| {
+                    crate::flight::vehicle::ground_distance(last.at, at).0 >= TRACK_SPACING_M
+                });
+                if self.in_flight() && far {
+                    self.track.push(TrackPoint { at, t_s });
+                }
             }
             MavMessage::STATUSTEXT(t) => {
                 let text = t.text.to_str().unwrap_or("").trim().to_owned();

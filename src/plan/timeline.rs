@@ -41,6 +41,18 @@ impl Timeline {
         }
     }
 
+    /// `points` reached at `times_h` (hours, one per point, never decreasing): a track as it
+    /// was flown. `None` when the two do not pair up or a time runs backwards.
+    pub fn timed(points: &[Point2], times_h: &[f64]) -> Option<Timeline> {
+        let ordered = times_h.windows(2).all(|w| w[0] <= w[1]);
+        (points.len() == times_h.len() && ordered && times_h.iter().all(|t| t.is_finite())).then(
+            || Timeline {
+                points: points.to_vec(),
+                times: times_h.to_vec(),
+            },
+        )
+    }
+
     pub fn start(&self) -> f64 {
         self.times.first().copied().unwrap_or(0.0)
     }
