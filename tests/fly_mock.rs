@@ -25,6 +25,8 @@ struct Vehicle {
     id: String,
     proc: Proc,
     dump: PathBuf,
+    /// The lossy relay between sortie and the mock, and where it writes its counters.
+    relay: Option<(Proc, PathBuf)>,
 }
 
 fn haversine_m(a: (f64, f64), b: (f64, f64)) -> f64 {
@@ -45,6 +47,21 @@ fn start_vehicle(
     scale: f64,
     tmp: &Path,
     extra: &[&str],
+) -> (Vehicle, String) {
+    start_vehicle_via(dir, plan, id, sysid, scale, tmp, extra, None)
+}
+
+/// [`start_vehicle`], reached through sitl/lossy_relay.py with `faults` when given.
+#[allow(clippy::too_many_arguments)]
+fn start_vehicle_via(
+    dir: &Path,
+    plan: &Value,
+    id: &str,
+    sysid: u8,
+    scale: f64,
+    tmp: &Path,
+    extra: &[&str],
+    faults: Option<&[&str]>,
 ) -> (Vehicle, String) {
     let s = plan["sorties"]
         .as_array()
@@ -73,12 +90,36 @@ fn start_vehicle(
     let port = free_port();
     let dump = tmp.join(format!("{id}.json"));
     let ready = tmp.join(format!("{id}.ready"));
+    // With a relay the mock sends to the relay's vehicle end, which passes on to sortie's port.
+    let (vehicle_port, relay) = match faults {
+        None => (port, None),
+        Some(faults) => {
+            let vport = free_port();
+            let (rready, stats) = (
+                tmp.join(format!("{id}.relay.ready")),
+                tmp.join(format!("{id}.relay.json")),
+            );
+            let mut args: Vec<String> = vec![
+                root().join("sitl/lossy_relay.py").display().to_string(),
+                "--vehicle".into(),
+                format!("udpin:127.0.0.1:{vport}"),
+                "--gcs".into(),
+                format!("udpout:127.0.0.1:{port}"),
+                "--ready-file".into(),
+                rready.display().to_string(),
+                "--stats".into(),
+                stats.display().to_string(),
+            ];
+            args.extend(faults.iter().map(|f| f.to_string()));
+            (vport, Some((Proc::start(&args, &rready), stats)))
+        }
+    };
     let mut args: Vec<OsString> = vec![root().join("sitl/mock_autopilot.py").into()];
     let own = [
         "--sysid".to_owned(),
         sysid.to_string(),
         "--link".into(),
-        format!("udpout:127.0.0.1:{port}"),
+        format!("udpout:127.0.0.1:{vehicle_port}"),
         format!("--home={:.7},{:.7},{}", ll(home).0, ll(home).1, home.z),
         "--fly".into(),
         "--time-scale".into(),
@@ -113,6 +154,7 @@ fn start_vehicle(
             id: id.to_owned(),
             proc,
             dump,
+            relay,
         },
         entry,
     )
@@ -489,6 +531,109 @@ fn a_refused_arm_is_named_and_the_others_fly_and_nothing_arms_without_yes() {
     assert_eq!(r1_dump["armed"], false);
     assert!(r1_dump["arm_requests"].as_u64().unwrap() >= 1);
     assert!(r1_dump["flight_starts_unix"].as_array().unwrap().is_empty());
+}
+
+/// Through a relay losing 30 % of the packets each way, and with each vehicle keeping back its
+/// first COMMAND_ACK to the arm and to the start (as if lost: the command done, the answer
+/// never home), every vehicle is armed and started once: sortie resends each command with the
+/// confirmation counted up, and a MISSION_START repeated to a plane already in AUTO leaves its
+/// mission running, as ArduPlane's Plane::set_mode does, instead of starting it again.
+#[test]
+fn commands_resent_over_a_lossy_link_start_each_vehicle_once() {
+    setup();
+    const K: f64 = 2500.0;
+    let (tmp, _) = planned("paper.toml");
+    let dir = tmp.path().join("plan");
+    let plan = plan_json(&dir);
+    let ids = ["P01-FY-1-2-S2", "P06-FY-2-1-R1"];
+    let loss = ["--drop", "0.3", "--seed", "23"];
+    let lose = [
+        "--lose-ack",
+        "component_arm_disarm",
+        "--lose-ack",
+        "mission_start",
+    ];
+    let mut fleet = String::new();
+    let mut vehicles = Vec::new();
+    for (i, id) in ids.iter().enumerate() {
+        let (v, entry) = start_vehicle_via(
+            &dir,
+            &plan,
+            id,
+            51 + i as u8,
+            K,
+            tmp.path(),
+            &lose,
+            Some(&loss),
+        );
+        fleet.push_str(&entry);
+        vehicles.push(v);
+    }
+    let fleet_path = tmp.path().join("fleet.toml");
+    std::fs::write(&fleet_path, &fleet).unwrap();
+    let (d, f) = (dir.to_str().unwrap(), fleet_path.to_str().unwrap());
+    // Short command timeouts and more retries: a command and its answer both pass with
+    // probability 0.49, so eleven tries all fail once in 1600.
+    let timing = ["--timeout-ms", "300", "--retries", "10"];
+    let mut args = vec!["upload", d, "--fleet", f, "--verify"];
+    args.extend(timing);
+    let up = sortie(&args, Duration::from_secs(60));
+    assert_eq!(up.code, 0, "{}{}", up.stdout, up.stderr);
+    let scale = K.to_string();
+    let mut args = vec![
+        "fly",
+        d,
+        "--fleet",
+        f,
+        "--time-scale",
+        &scale,
+        "--start-at",
+        "now+5",
+        "--yes",
+        "--json",
+    ];
+    args.extend(timing);
+    let (code, _, stderr) = sortie_to_files(&args, Duration::from_secs(90), tmp.path());
+    assert_eq!(code, 0, "{stderr}");
+    const ARM: u64 = 400;
+    const START: u64 = 300;
+    for v in &mut vehicles {
+        let dump = stop(v);
+        let id = &v.id;
+        let (mut relay, stats) = v.relay.take().unwrap();
+        relay.stop();
+        let stats: Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        for way in ["in", "out"] {
+            assert!(
+                stats[way]["dropped"].as_u64().unwrap() > 0,
+                "{id}: the relay lost nothing {way}: {stats}"
+            );
+        }
+        let starts = dump["flight_starts_unix"].as_array().unwrap();
+        assert_eq!(starts.len(), 1, "{id} started {} times", starts.len());
+        assert_eq!(dump["flight"]["finished"], true, "{id}: {}", dump["flight"]);
+        let commands = dump["commands"].as_array().unwrap();
+        for (cmd, name) in [(ARM, "arm"), (START, "mission start")] {
+            let got: Vec<&Value> = commands.iter().filter(|c| c["command"] == cmd).collect();
+            let conf: Vec<u64> = got
+                .iter()
+                .map(|c| c["confirmation"].as_u64().unwrap())
+                .collect();
+            // The first one taken had its ACK kept back: sortie sent it again, counting up.
+            assert!(got.len() >= 2, "{id}: {name} taken {} times", got.len());
+            assert!(
+                conf.windows(2).all(|w| w[0] < w[1]),
+                "{id}: {name} confirmations {conf:?}"
+            );
+            assert_eq!(got[0]["ack_lost"], true, "{id}: {got:?}");
+            assert!(
+                got.iter()
+                    .all(|c| c["result"] == 0 && c["param1"].as_f64() == got[0]["param1"].as_f64()),
+                "{id}: every {name} accepted: {got:?}"
+            );
+            eprintln!("{id}: {name} taken with confirmations {conf:?}");
+        }
+    }
 }
 
 /// The README's fly commands as written, from the repository: plan the bundled scenario, start

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 from . import mav, params
+from .mav import MAV
 from .link import LinkError, PipeFaults, parse_url
 from .mission import WRONG_SEQ_ARDUPILOT, WRONG_SEQ_MODES, Home, Nack, ProtocolConfig
 
@@ -59,8 +60,22 @@ class Config:
     fly: bool = False
     fly_on_upload: bool = False
     refuse_arm: Optional[str] = None
+    lose_acks: dict[int, int] = field(default_factory=dict)  # command id -> ACKs to swallow
     flight: FlightConfig = field(default_factory=FlightConfig)
     verbose: bool = False
+
+
+def _lose_ack(text: str) -> tuple[int, int]:
+    """CMD[:TIMES]: a MAV_CMD number or name (`400`, `MAV_CMD_MISSION_START`, `mission_start`)."""
+    name, _, times = text.partition(":")
+    try:
+        cmd = int(name) if name.isdigit() else int(getattr(MAV, "MAV_CMD_" + name.upper().removeprefix("MAV_CMD_")))
+        n = int(times) if times else 1
+    except (AttributeError, ValueError):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected CMD[:TIMES]") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: TIMES must be at least 1")
+    return cmd, n
 
 
 def _number(text: str) -> float:
@@ -207,6 +222,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--refuse-arm", metavar="REASON",
                    help="fail the pre-arm checks: COMMAND_ACK FAILED to an arm request, "
                         "with STATUSTEXT 'PreArm: REASON'")
+    g.add_argument("--lose-ack", metavar="CMD[:TIMES]", type=_lose_ack, action="append", default=[],
+                   help="carry out command CMD but send no COMMAND_ACK for its first TIMES receipts "
+                        "(default 1): an ACK lost on the way, deterministically. Repeatable")
     d = FlightConfig()
     g.add_argument("--speed-ms", type=_positive,
                    help="cruise airspeed m/s, also the value of AIRSPEED_CRUISE (px4 FW_AIRSPD_TRIM); "
@@ -296,6 +314,7 @@ def parse_args(argv: Optional[list[str]] = None) -> Config:
         fly=a.fly,
         fly_on_upload=a.fly_on_upload,
         refuse_arm=a.refuse_arm,
+        lose_acks=dict(a.lose_ack),
         flight=FlightConfig(
             autopilot=a.autopilot,
             speed_ms=values[cruise],

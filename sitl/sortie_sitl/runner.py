@@ -86,7 +86,7 @@ class Runner:
             autopilot=config.autopilot, params=tuple(config.params), boot_busy_s=config.boot_busy_s, silent_after=config.silent_after, reboot_at=config.reboot_at,
             reboot_quiet_s=config.reboot_quiet_s, reboot_busy_s=config.reboot_busy_s,
             fly=config.fly, fly_on_upload=config.fly_on_upload, refuse_arm=config.refuse_arm,
-            flight=config.flight,
+            lose_acks=dict(config.lose_acks), flight=config.flight,
         ), self.log, now)
         self.rejected = {"unsigned": 0, "bad_signature": 0, "replay": 0}
         self._seen_reboots = 0
@@ -131,6 +131,7 @@ class Runner:
         data["armed"] = self.vehicle.armed
         data["arm_requests"] = self.vehicle.arm_requests
         data["flight_starts_unix"] = [wall - (mono - t) for t in self.vehicle.flight_starts]
+        data["commands"] = self.vehicle.commands
         return data
 
     def write_dump(self) -> None:

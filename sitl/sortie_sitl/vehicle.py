@@ -47,6 +47,7 @@ class VehicleConfig:
     fly: bool = False
     fly_on_upload: bool = False
     refuse_arm: Optional[str] = None
+    lose_acks: dict = None  # command id -> COMMAND_ACKs still to swallow (--lose-ack)
     flight: Optional[object] = None  # flight.FlightConfig when fly is set
 
 
@@ -73,6 +74,9 @@ class Vehicle:
         self.auto = False  # in AUTO (the mission mode), else MANUAL
         self.arm_requests = 0
         self.flight_starts: list[float] = []  # `now` of each flight's start
+        # Every command received with its confirmation (COMMAND_INT has none: None) and the
+        # result sent, so that a test can count resends and what each did.
+        self.commands: list[dict] = []
 
     # -- state seen by the runner ------------------------------------------
 
@@ -137,6 +141,20 @@ class Vehicle:
         self.flight = None
 
     def _on_command(self, msg, src, now) -> list:
+        out = self._answer_command(msg, src, now)
+        result = next((m.result for m in out if m.get_type() == "COMMAND_ACK"), None)
+        lose = self.config.lose_acks or {}
+        lost = lose.get(msg.command, 0) > 0 and result is not None
+        if lost:
+            # Done, but the answer never leaves: what a GCS sees when the ACK is lost.
+            lose[msg.command] -= 1
+            out = [m for m in out if m.get_type() != "COMMAND_ACK"]
+            self.log.add(f"command {msg.command}: COMMAND_ACK {result} lost (--lose-ack)")
+        self.commands.append({"command": msg.command, "confirmation": getattr(msg, "confirmation", None),
+                              "param1": msg.param1, "result": result, "ack_lost": lost})
+        return out
+
+    def _answer_command(self, msg, src, now) -> list:
         cmd = msg.command
 
         def ack(result: int):
@@ -170,6 +188,12 @@ class Vehicle:
         if len(self.server.mission()) <= first:
             self.log.add("mission start denied: no mission")
             return [ack(MAV.MAV_RESULT_DENIED)]
+        if self.auto:
+            # Plane::set_mode returns at once for the mode it is in ("don't switch modes if we
+            # are already in the correct mode"): a repeat, such as a resend after a lost ACK,
+            # leaves the mission where it is, and is ACCEPTED all the same.
+            self.log.add("mission start: already in AUTO")
+            return [ack(MAV.MAV_RESULT_ACCEPTED)]
         self.auto = True
         if self.armed:
             self._start_flight(now)
