@@ -87,6 +87,13 @@ fn start_vehicle_via(
     let alt = f64::from(items[1].z);
     let d = haversine_m(ll(home), ll(first));
     let climb = v * alt / d.hypot(alt);
+    // The airframe's limits under the autopilot's own parameter names.
+    let px4 = extra.windows(2).any(|w| w == ["--autopilot", "px4"]);
+    let [cruise, max, roll] = if px4 {
+        ["FW_AIRSPD_TRIM", "FW_AIRSPD_MAX", "FW_R_LIM"]
+    } else {
+        ["AIRSPEED_CRUISE", "AIRSPEED_MAX", "ROLL_LIMIT_DEG"]
+    };
     let port = free_port();
     let dump = tmp.join(format!("{id}.json"));
     let ready = tmp.join(format!("{id}.ready"));
@@ -133,11 +140,11 @@ fn start_vehicle_via(
         "--turn-radius-m".into(),
         af["turn_radius"].as_f64().unwrap().to_string(),
         "--param".into(),
-        format!("AIRSPEED_CRUISE={}", v.ceil()),
+        format!("{cruise}={}", v.ceil()),
         "--param".into(),
-        format!("AIRSPEED_MAX={}", (v * 1.1).ceil()),
+        format!("{max}={}", (v * 1.1).ceil()),
         "--param".into(),
-        "ROLL_LIMIT_DEG=85".into(),
+        format!("{roll}=85"),
         "--dump".into(),
         dump.display().to_string(),
         "--ready-file".into(),
@@ -634,6 +641,139 @@ fn commands_resent_over_a_lossy_link_start_each_vehicle_once() {
             eprintln!("{id}: {name} taken with confirmations {conf:?}");
         }
     }
+}
+
+/// A sortie flown on a mock answering as PX4 does (Commander's arm and start, no "Mission: N"
+/// texts, MISSION_CURRENT over every item numbered without the home, its heartbeat modes), with
+/// its first COMMAND_ACK to the start kept back: it starts at its planned time, once, its items
+/// are reported in the file's order, the resent start asks for item -1 so that PX4's navigator
+/// does not set the flying mission back to its first item, and the summary row is that flight.
+#[test]
+fn a_px4_vehicle_flies_its_sortie_on_time() {
+    setup();
+    const K: f64 = 2500.0;
+    let (tmp, _) = planned("paper.toml");
+    let dir = tmp.path().join("plan");
+    let plan = plan_json(&dir);
+    let id = "P01-FY-1-2-S2";
+    let (mut v, entry) = start_vehicle(
+        &dir,
+        &plan,
+        id,
+        61,
+        K,
+        tmp.path(),
+        &["--autopilot", "px4", "--lose-ack", "mission_start"],
+    );
+    let fleet_path = tmp.path().join("fleet.toml");
+    std::fs::write(&fleet_path, &entry).unwrap();
+    let (d, f) = (dir.to_str().unwrap(), fleet_path.to_str().unwrap());
+    let up = sortie(
+        &["upload", d, "--fleet", f, "--verify"],
+        Duration::from_secs(60),
+    );
+    assert_eq!(up.code, 0, "{}{}", up.stdout, up.stderr);
+    let scale = K.to_string();
+    let (code, stdout, stderr) = sortie_to_files(
+        &[
+            "fly",
+            d,
+            "--fleet",
+            f,
+            "--time-scale",
+            &scale,
+            "--start-at",
+            "now+4",
+            "--yes",
+            "--json",
+            "--timeout-ms",
+            "300",
+        ],
+        Duration::from_secs(60),
+        tmp.path(),
+    );
+    assert_eq!(code, 0, "{stderr}");
+    let lines = json_lines(&stdout);
+    let start = plan_start(&lines, K);
+    let dump = stop(&mut v);
+    assert_eq!(dump["autopilot"], "px4");
+
+    let s = plan["sorties"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["id"] == id)
+        .unwrap();
+    let takeoff_h = s["takeoff_h"].as_f64().unwrap();
+    let started = dump["flight_starts_unix"].as_array().unwrap();
+    assert_eq!(started.len(), 1, "{started:?}");
+    let off = started[0].as_f64().unwrap() - (start + takeoff_h * 3600.0 / K);
+    assert!(off.abs() <= WALL_TOLERANCE_S, "started {off:.2} s off");
+    assert_eq!(
+        dump["mission_rewinds"].as_array().unwrap().len(),
+        0,
+        "a resent start set the mission back: {}",
+        dump["mission_rewinds"]
+    );
+    let starts: Vec<&Value> = dump["commands"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["command"] == 300)
+        .collect();
+    assert!(starts.len() >= 2, "{starts:?}");
+    assert!(
+        starts[1..]
+            .iter()
+            .all(|c| c["param1"] == -1.0 && c["result"] == 0),
+        "{starts:?}"
+    );
+
+    // PX4 holds the mission without the home: the file's items 1..=n.
+    let n = dump["mission"].as_array().unwrap().len() as u64;
+    let seen: Vec<u64> = lines
+        .iter()
+        .flat_map(|l| {
+            l["started"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_u64().unwrap())
+        })
+        .collect();
+    assert_eq!(seen, (1..=n).collect::<Vec<_>>());
+    assert_eq!(dump["flight"]["finished"], true, "{}", dump["flight"]);
+    assert!(
+        lines
+            .iter()
+            .any(|l| l["mode"] == "MISSION" && l["armed"] == true)
+    );
+
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("flown/summary.json")).unwrap())
+            .unwrap();
+    let row = &summary[0];
+    assert_eq!(row["vehicle"], id);
+    assert_eq!(row["result"], "landed", "{row}");
+    assert_eq!(row["items"]["flown"], row["items"]["planned"], "{row}");
+    let tol_h = WALL_TOLERANCE_S * K / 3600.0;
+    let flown_takeoff = row["takeoff_h"]["flown"].as_f64().unwrap();
+    assert!((flown_takeoff - takeoff_h).abs() <= tol_h, "{row}");
+    // The landing is seen on the next heartbeat (1 s of wall time, K s of plan time) after it.
+    let landing = s["landing_h"].as_f64().unwrap();
+    let flown_landing = row["landing_h"]["flown"].as_f64().unwrap();
+    assert!(
+        (-tol_h..=2.0 * tol_h).contains(&(flown_landing - landing)),
+        "{row}"
+    );
+    // Positions every 20 s of flight (--position-hz 0.05) cut the 70 m turns short: a little.
+    let (want, got) = (
+        row["length_km"]["planned"].as_f64().unwrap(),
+        row["length_km"]["flown"].as_f64().unwrap(),
+    );
+    assert!((got - want).abs() <= 0.02 * want, "{row}");
+    eprintln!("{row}");
+    exposure_as_planned(&dir, &plan, &[id]);
 }
 
 /// The README's fly commands as written, from the repository: plan the bundled scenario, start

@@ -173,7 +173,12 @@ class FlightSim:
                 continue
             if cmd not in NAV_COMMANDS:
                 # AP_Mission::start_command announces DO items too, but MISSION_CURRENT
-                # carries the nav item (GCS_MAVLINK::send_mission_current).
+                # carries the nav item (GCS_MAVLINK::send_mission_current). PX4's navigator
+                # makes every item current in turn, DO items included (Mission::
+                # set_mission_items steps _current_mission_index over each), and
+                # MavlinkMissionManager::send sends MISSION_CURRENT on each change.
+                if self.config.autopilot == "px4":
+                    self._set_current(item.seq)
                 self.events.append(("start", (item.seq, cmd)))
                 if cmd == mav.CMD_DO_CHANGE_SPEED:
                     self._change_speed(item)
@@ -188,6 +193,18 @@ class FlightSim:
             self.leg = leg
             return
         self._finish("mission complete")
+
+    def set_current_item(self, seq: int) -> bool:
+        """PX4's Mission::set_current_mission_index: fly on from `seq`, from where the plane
+        is (no return to home). False for an index outside the mission."""
+        if not self.first <= seq < len(self.items):
+            return False
+        if seq == self.current and self.leg is not None:
+            return True
+        self.pc = seq
+        self.leg = None
+        self._next_leg()
+        return True
 
     def _change_speed(self, item: MissionItem) -> None:
         if self.config.autopilot == "ardupilot":
@@ -437,8 +454,10 @@ class FlightRun:
                     out.append(self._mission_current(value))
                     self.last_current_wall = now
                 elif kind == "start":
+                    # AP_Mission::start_command's "Mission: N NAME"; PX4 says nothing per item.
                     seq, cmd = value
-                    out.append(_text(MAV.MAV_SEVERITY_INFO, f"Mission: {seq} {COMMAND_NAMES.get(cmd, '?')}"))
+                    if self.config.autopilot == "ardupilot":
+                        out.append(_text(MAV.MAV_SEVERITY_INFO, f"Mission: {seq} {COMMAND_NAMES.get(cmd, '?')}"))
                 elif kind == "text":
                     out.append(_text(MAV.MAV_SEVERITY_INFO, value))
                 else:

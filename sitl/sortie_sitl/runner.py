@@ -132,6 +132,7 @@ class Runner:
         data["arm_requests"] = self.vehicle.arm_requests
         data["flight_starts_unix"] = [wall - (mono - t) for t in self.vehicle.flight_starts]
         data["commands"] = self.vehicle.commands
+        data["mission_rewinds"] = [[wall - (mono - t), seq] for t, seq in self.vehicle.mission_rewinds]
         return data
 
     def write_dump(self) -> None:

@@ -8,6 +8,7 @@ decoded message and the time in, and sends what comes back.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Optional
 
@@ -77,6 +78,8 @@ class Vehicle:
         # Every command received with its confirmation (COMMAND_INT has none: None) and the
         # result sent, so that a test can count resends and what each did.
         self.commands: list[dict] = []
+        # PX4: `now` and item of each MISSION_START that moved a flight's current item.
+        self.mission_rewinds: list[tuple[float, int]] = []
 
     # -- state seen by the runner ------------------------------------------
 
@@ -165,10 +168,11 @@ class Vehicle:
             return [ack(MAV.MAV_RESULT_FAILED)]
         if cmd in REQUESTS:
             return requests.answer(self.config.autopilot, cmd, self._requested(msg, now), ack)
+        px4 = self.config.autopilot == "px4"
         if cmd == mav.CMD_MISSION_START:
-            return self._mission_start(now, ack)
+            return self._px4_mission_start(msg, now, ack) if px4 else self._mission_start(now, ack)
         if cmd == mav.CMD_ARM_DISARM:
-            return self._arm_disarm(msg, now, ack)
+            return self._px4_arm_disarm(msg, now, ack) if px4 else self._arm_disarm(msg, now, ack)
         if cmd == MAV.MAV_CMD_DO_SET_MODE:
             return self._set_mode(msg, now, ack)
         return [ack(MAV.MAV_RESULT_UNSUPPORTED)]
@@ -231,6 +235,93 @@ class Vehicle:
             return [ack(MAV.MAV_RESULT_ACCEPTED)]
         return [ack(MAV.MAV_RESULT_UNSUPPORTED)]
 
+    # -- PX4's answers ---------------------------------------------------------
+    # Commander::handle_command (src/modules/commander/Commander.cpp) answers both commands;
+    # its texts go out through mavlink_log_critical / mavlink_log_info, ending in the tab PX4
+    # puts on a text that is also an event.
+
+    def _px4_text(self, severity: int, text: str):
+        return MAV.MAVLink_statustext_message(severity, text.encode()[:50])
+
+    def _px4_arm(self, reason: str, out: list) -> bool:
+        """Commander::arm: already armed is NOT_CHANGED (accepted); a command from outside always
+        runs the checks (`arm(reason, cmd.from_external || !forced)`), and a failed one is
+        TRANSITION_DENIED. The reason is the check's text ("Preflight Fail: ..." beside its
+        event, as HealthAndArmingChecks reports; the wording is not verified here)."""
+        if self.armed:
+            return True
+        if self.config.refuse_arm is not None:
+            self.log.add(f"arm refused: {self.config.refuse_arm}")
+            out.append(self._px4_text(MAV.MAV_SEVERITY_CRITICAL, f"Preflight Fail: {self.config.refuse_arm}\t"))
+            return False
+        self.armed = True
+        self.log.add(f"armed by {reason}")
+        out.append(self._px4_text(MAV.MAV_SEVERITY_INFO, f"Armed by {reason}\t"))
+        return True
+
+    def _px4_arm_disarm(self, msg, now: float, ack) -> list:
+        """Commander::handle_command, VEHICLE_CMD_COMPONENT_ARM_DISARM: param1 rounded; neither
+        0 nor 1 is "Unsupported ARM_DISARM param" and UNSUPPORTED; param2 21196 forces (a
+        disarm only: an arm from outside runs the checks anyway); a refused transition is
+        TEMPORARILY_REJECTED, anything else ACCEPTED. Commander::disarm refuses in the air
+        unless forced: "Disarming denied: not landed"."""
+        out: list = []
+        action = round(msg.param1)
+        if action not in (0, 1):
+            out.append(self._px4_text(MAV.MAV_SEVERITY_CRITICAL, f"Unsupported ARM_DISARM param: {msg.param1:.3f}\t"))
+            return out + [ack(MAV.MAV_RESULT_UNSUPPORTED)]
+        forced = round(msg.param2) == int(FORCE_DISARM)
+        if action == 1:
+            self.arm_requests += 1
+            ok = self._px4_arm("external command", out)
+            if ok and self.auto and self.config.fly and not self._flying() and self.server.mission():
+                self._start_flight(now)
+        elif not self.armed:
+            ok = True
+        elif self._flying() and not forced:
+            out.append(self._px4_text(MAV.MAV_SEVERITY_CRITICAL, "Disarming denied: not landed\t"))
+            ok = False
+        else:
+            self._disarm("disarmed by the GCS")
+            out.append(self._px4_text(MAV.MAV_SEVERITY_INFO, "Disarmed by external command\t"))
+            ok = True
+        return out + [ack(MAV.MAV_RESULT_ACCEPTED if ok else MAV.MAV_RESULT_TEMPORARILY_REJECTED)]
+
+    def _px4_mission_start(self, msg, now: float, ack) -> list:
+        """Commander::handle_command, VEHICLE_CMD_MISSION_START: DENIED with "Mission start
+        denied! No valid mission" when there is none, DENIED for a first item that is not
+        finite or outside -1 .. count-1; otherwise the mode becomes AUTO MISSION and the vehicle
+        is armed (arm(mission_start), with the checks): ACCEPTED, or TEMPORARILY_REJECTED when
+        the arm is refused. Then Navigator::run: a first item of 0 or more becomes the current
+        one (Mission::set_current_mission_index), in flight too: a MISSION_START 0 repeated
+        while flying sets the mission back to its first item; -1 leaves it where it is."""
+        if not self.config.fly:
+            self.log.add("mission start denied: not started with --fly")
+            return [ack(MAV.MAV_RESULT_DENIED)]
+        mission = self.server.mission()
+        if not mission:
+            self.log.add("mission start denied: no mission")
+            return [self._px4_text(MAV.MAV_SEVERITY_CRITICAL, "Mission start denied! No valid mission\t"),
+                    ack(MAV.MAV_RESULT_DENIED)]
+        first = msg.param1
+        if not math.isfinite(first) or first < -1 or first >= len(mission):
+            return [ack(MAV.MAV_RESULT_DENIED)]
+        out: list = []
+        self.auto = True
+        if not self._px4_arm("mission start", out):
+            # Commander's printRejectMode for the mode it could not fly.
+            out.append(self._px4_text(MAV.MAV_SEVERITY_CRITICAL, "Switching to Mission is currently not possible\t"))
+            return out + [ack(MAV.MAV_RESULT_TEMPORARILY_REJECTED)]
+        seq = int(first)
+        if self._flying():
+            if seq >= 0 and seq != self.flight.sim.current:
+                self.flight.sim.set_current_item(seq)
+                self.mission_rewinds.append((now, seq))
+                self.log.add(f"mission start in flight: current item set to {seq}")
+        else:
+            self._start_flight(now, seq if seq >= 0 else None)
+        return out + [ack(MAV.MAV_RESULT_ACCEPTED)]
+
     def _set_mode(self, msg, now: float, ack) -> list:
         """MAV_CMD_DO_SET_MODE with MAV_MODE_FLAG_CUSTOM_MODE_ENABLED in param1: AUTO
         (ArduPlane custom mode 10; PX4 main mode 4, sub mode 4 MISSION) starts the
@@ -287,10 +378,12 @@ class Vehicle:
 
     # -- flight ---------------------------------------------------------------
 
-    def _start_flight(self, now: float) -> None:
+    def _start_flight(self, now: float, at: Optional[int] = None) -> None:
         from .flight import FlightRun  # only with --fly
 
         self.flight = FlightRun(self.config.flight, self.config.home, self.server.mission(), now)
+        if at is not None and at != self.flight.sim.first:
+            self.flight.sim.set_current_item(at)
         self.flight_result = None
         self.flight_starts.append(now)
         self.log.add("flight started")
@@ -320,6 +413,9 @@ class Vehicle:
                 # once landed (LAND_DISARMDELAY); the mode stays AUTO.
                 self.armed = False
                 self.log.add("disarmed: flight over")
+                if self.config.autopilot == "px4":
+                    # Commander's auto-disarm once the land detector says landed.
+                    out.append(self._px4_text(MAV.MAV_SEVERITY_INFO, "Disarmed by landing\t"))
         return out
 
     def _heartbeat(self):
@@ -327,12 +423,21 @@ class Vehicle:
         base = MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if self.armed:
             base |= MAV.MAV_MODE_FLAG_SAFETY_ARMED
-        if self.auto:
-            base |= MAV.MAV_MODE_FLAG_AUTO_ENABLED
+        if self.config.autopilot == "px4":
+            # get_mavlink_navigation_mode (mavlink_messages.cpp): AUTO MISSION sets AUTO,
+            # STABILIZE and GUIDED; MANUAL on a fixed wing MANUAL_INPUT only. The HEARTBEAT
+            # stream says ACTIVE while armed, STANDBY on the ground.
+            base |= (MAV.MAV_MODE_FLAG_AUTO_ENABLED | MAV.MAV_MODE_FLAG_STABILIZE_ENABLED
+                     | MAV.MAV_MODE_FLAG_GUIDED_ENABLED) if self.auto else MAV.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+            active = self.armed
+        else:
+            if self.auto:
+                base |= MAV.MAV_MODE_FLAG_AUTO_ENABLED
+            active = flying
         manual, auto = CUSTOM_MODES[self.config.autopilot]
         return MAV.MAVLink_heartbeat_message(
             MAV.MAV_TYPE_FIXED_WING, AUTOPILOT_IDS[self.config.autopilot], base,
-            auto if self.auto else manual, MAV.MAV_STATE_ACTIVE if flying else MAV.MAV_STATE_STANDBY, 3)
+            auto if self.auto else manual, MAV.MAV_STATE_ACTIVE if active else MAV.MAV_STATE_STANDBY, 3)
 
     def finish_flight(self) -> None:
         """At exit: record an unfinished flight as it stands."""

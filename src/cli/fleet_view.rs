@@ -481,7 +481,14 @@ pub fn finish(
             Some(r) => format!("{}: {r}", s.phase.name()),
             None => s.phase.name().to_owned(),
         };
-        let takeoff = s.started_at.map(|a| clock.plan_h_of(a));
+        // The first item the vehicle reported started, else the start's COMMAND_ACK: after a
+        // lost ACK that comes a timeout (and K times as much plan time) after the take-off.
+        let takeoff = t
+            .items
+            .first()
+            .map(|(_, at)| *at)
+            .or(s.started_at)
+            .map(|a| clock.plan_h_of(a));
         let landing = t.disarmed_at.map(|a| clock.plan_h_of(a));
         let length_km = t.armed_at.map(|_| t.flown_m / 1000.0);
         let exposure_h = sortie::flight::flown::exposure(&t.track, &frame, &radars).map(|h| h.0);

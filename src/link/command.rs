@@ -7,8 +7,8 @@
 //!
 //! Sans-IO, as the mission transfers: fed messages and time, it returns what to send.
 
-use super::LinkError;
 use super::transfer::{Peer, Progress, Status, Timing, Transfer, for_us, from_peer};
+use super::{Autopilot, LinkError};
 use mavlink::MavHeader;
 use mavlink::dialects::common::{COMMAND_LONG_DATA, MavCmd, MavMessage, MavResult, MavSeverity};
 use std::time::Duration;
@@ -29,6 +29,8 @@ pub struct Command {
     params: [f32; 7],
     timing: Timing,
     confirmation: u8,
+    /// The params of a resend, where they differ from the first send's.
+    resend_params: Option<[f32; 7]>,
     sends: u32,
     deadline: Duration,
     texts: Vec<String>,
@@ -50,6 +52,7 @@ impl Command {
             params,
             timing,
             confirmation: 0,
+            resend_params: None,
             sends: 0,
             deadline: Duration::ZERO,
             texts: Vec::new(),
@@ -66,12 +69,27 @@ impl Command {
     }
 
     /// MAV_CMD_MISSION_START from the first item to the last (params 1 and 2 both 0).
-    pub fn mission_start(peer: Peer, timing: Timing) -> Self {
-        Command::new(peer, MavCmd::MAV_CMD_MISSION_START, [0.0; 7], timing)
+    ///
+    /// On PX4 a resend asks for item -1, "where it is": PX4's navigator makes param1 the current
+    /// item whenever it is 0 or more (Navigator::run, set_current_mission_index), in flight
+    /// too, so a start sent again because its COMMAND_ACK was lost would set a flying mission
+    /// back to its first item. Commander takes -1 as a first item like any other. ArduPlane
+    /// only switches to AUTO, which a repeat leaves alone (Plane::set_mode), so it gets the
+    /// same command again.
+    pub fn mission_start(peer: Peer, timing: Timing, autopilot: Autopilot) -> Self {
+        let mut c = Command::new(peer, MavCmd::MAV_CMD_MISSION_START, [0.0; 7], timing);
+        if autopilot == Autopilot::Px4 {
+            c.resend_params = Some([-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        }
+        c
     }
 
     fn send(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
-        let [param1, param2, param3, param4, param5, param6, param7] = self.params;
+        let params = match self.resend_params {
+            Some(p) if self.sends > 0 => p,
+            _ => self.params,
+        };
+        let [param1, param2, param3, param4, param5, param6, param7] = params;
         out.push(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
             param1,
             param2,
@@ -257,6 +275,35 @@ mod tests {
         match c.poll() {
             Status::Done(Err(LinkError::Timeout { retries: 2, .. })) => {}
             other => panic!("{other:?} at {t:?}"),
+        }
+    }
+
+    fn first_items(out: &[MavMessage]) -> Vec<f32> {
+        out.iter()
+            .filter_map(|m| match m {
+                MavMessage::COMMAND_LONG(c) => Some(c.param1),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// A start resent to PX4 must not set a flying mission back to item 0; ArduPilot's is the
+    /// same command again.
+    #[test]
+    fn a_mission_start_resent_to_px4_asks_for_the_current_item() {
+        for (autopilot, want) in [
+            (Autopilot::Px4, vec![0.0, -1.0, -1.0]),
+            (Autopilot::ArduPilot, vec![0.0, 0.0, 0.0]),
+        ] {
+            let mut c = Command::mission_start(VEHICLE, Timing::default(), autopilot);
+            let mut out = Vec::new();
+            c.start(Duration::ZERO, &mut out);
+            for _ in 0..2 {
+                let t = c.deadline();
+                c.on_tick(t, &mut out);
+            }
+            assert_eq!(first_items(&out), want, "{autopilot:?}");
+            assert_eq!(confirmations(&out), vec![0, 1, 2]);
         }
     }
 

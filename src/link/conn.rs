@@ -179,10 +179,22 @@ impl Link {
     /// and the resends it took.
     pub async fn run<T: Transfer>(
         &mut self,
-        mut transfer: T,
+        transfer: T,
         on_progress: &mut (dyn FnMut(Progress) + Send),
     ) -> (Result<T::Output, LinkError>, u32) {
-        let r = self.drive(&mut transfer, on_progress).await;
+        self.run_seeing(transfer, on_progress, &mut |_, _| {}).await
+    }
+
+    /// [`Link::run`], handing every message received meanwhile to `on_message` as well: what a
+    /// vehicle reports while a command waits for its answer (the first items of a mission that
+    /// started while its COMMAND_ACK was lost) is not lost to its telemetry.
+    pub async fn run_seeing<T: Transfer>(
+        &mut self,
+        mut transfer: T,
+        on_progress: &mut (dyn FnMut(Progress) + Send),
+        on_message: &mut (dyn FnMut(&MavHeader, &MavMessage) + Send),
+    ) -> (Result<T::Output, LinkError>, u32) {
+        let r = self.drive(&mut transfer, on_progress, on_message).await;
         (r, transfer.retries())
     }
 
@@ -190,6 +202,7 @@ impl Link {
         &mut self,
         transfer: &mut T,
         on_progress: &mut (dyn FnMut(Progress) + Send),
+        on_message: &mut (dyn FnMut(&MavHeader, &MavMessage) + Send),
     ) -> Result<T::Output, LinkError> {
         let mut out = Vec::new();
         transfer.start(self.now(), &mut out);
@@ -221,6 +234,7 @@ impl Link {
                     let (h, msg) = r.map_err(|e| LinkError::Receive(format!("{}: {e}", self.url)))?;
                     tracing::trace!(url = %self.url, t = self.now().as_secs_f64(), "recv {msg:?}");
                     transfer.on_message(self.now(), &h, &msg, &mut out);
+                    on_message(&h, &msg);
                 }
                 _ = self.timer.sleep_until(deadline) => transfer.on_tick(self.now(), &mut out),
                 _ = sleep_until(self.next_heartbeat) => {}

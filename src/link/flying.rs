@@ -13,7 +13,8 @@ use super::fleet::{Options, download_from, pre_takeoff};
 use super::telemetry::Telemetry;
 use super::{Autopilot, LinkError, verify};
 use crate::units::Metres;
-use mavlink::dialects::common::MISSION_ITEM_INT_DATA;
+use mavlink::MavHeader;
+use mavlink::dialects::common::{MISSION_ITEM_INT_DATA, MavMessage};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -162,6 +163,8 @@ async fn one(
         st.sysid = Some(found.peer.system);
         st.autopilot = Some(found.autopilot);
         st.telemetry = Telemetry::new(found.peer.system);
+        // Known before any heartbeat of the task's own: the items' numbering depends on it.
+        st.telemetry.autopilot = Some(found.autopilot);
     });
     let Some(takeoff_at) = s.takeoff_at else {
         with(board, i, |st| st.phase = Phase::Watching);
@@ -203,8 +206,17 @@ async fn one(
         return Err(Phase::Failed("stopped before take-off".into()));
     }
     with(board, i, |st| st.phase = Phase::Arming);
+    // What the vehicle reports while a command waits for its answer is telemetry too: a start
+    // whose COMMAND_ACK is lost waits a timeout, and the mission's first items go by meanwhile.
+    let mut seen = |h: &MavHeader, m: &MavMessage| {
+        with(board, i, |st| st.telemetry.on_message(Instant::now(), h, m));
+    };
     let (r, _) = link
-        .run(Command::arm(found.peer, true, opts.timing), &mut |_| {})
+        .run_seeing(
+            Command::arm(found.peer, true, opts.timing),
+            &mut |_| {},
+            &mut seen,
+        )
         .await;
     r.map_err(refusal)?;
     with(board, i, |st| {
@@ -212,7 +224,11 @@ async fn one(
         st.phase = Phase::Starting;
     });
     let (r, _) = link
-        .run(Command::mission_start(found.peer, opts.timing), &mut |_| {})
+        .run_seeing(
+            Command::mission_start(found.peer, opts.timing, found.autopilot),
+            &mut |_| {},
+            &mut seen,
+        )
         .await;
     if let Err(e) = r {
         // Not left armed on the ground.

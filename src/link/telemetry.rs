@@ -29,14 +29,16 @@ pub struct Telemetry {
     /// When it was first seen armed, and when it was next seen disarmed after that.
     pub armed_at: Option<Instant>,
     pub disarmed_at: Option<Instant>,
-    /// MISSION_CURRENT: the nav item being flown, the mission's size (without ArduPilot's home),
+    /// MISSION_CURRENT: the item being flown, numbered as the mission file numbers it (item 0
+    /// the home: PX4 and the others, which keep no home in the mission, number one lower on
+    /// the wire), the mission's size (without ArduPilot's home),
     /// and the mission's id where the autopilot sets one.
     pub current: Option<u16>,
     pub total: Option<u16>,
     pub mission_id: Option<u32>,
     pub mission_complete: bool,
     pub position: Option<(LatLon, Metres)>,
-    /// Ground track flown while armed, metres (summed from the positions).
+    /// Ground track flown from arming to disarming, metres (summed from the positions).
     pub flown_m: f64,
     /// The positions from arming to disarming, timed by the vehicle's clock (GLOBAL_POSITION_INT
     /// time_boot_ms: receipt times would carry the link's jitter, times the time scale).
@@ -120,6 +122,14 @@ impl Telemetry {
         s
     }
 
+    /// The mission file's number of an item the vehicle numbers `seq`.
+    fn file_seq(&self, seq: u16) -> u16 {
+        match self.autopilot {
+            Some(a) if !a.replaces_home() => seq.saturating_add(1),
+            _ => seq,
+        }
+    }
+
     fn started(&mut self, seq: u16, now: Instant) {
         // A repeat of one of the last few (MISSION_CURRENT after "Mission: N", or a
         // streamed MISSION_CURRENT after the DO items that followed its nav item) is not new.
@@ -152,10 +162,11 @@ impl Telemetry {
                 self.armed = armed;
             }
             MavMessage::MISSION_CURRENT(mc) => {
-                if self.current != Some(mc.seq) && self.in_flight() {
-                    self.started(mc.seq, now);
+                let seq = self.file_seq(mc.seq);
+                if self.current != Some(seq) && self.in_flight() {
+                    self.started(seq, now);
                 }
-                self.current = Some(mc.seq);
+                self.current = Some(seq);
                 if mc.total != 0 {
                     self.total = Some(mc.total);
                 }
@@ -165,11 +176,16 @@ impl Telemetry {
                 self.mission_complete = mc.mission_state
                     == mavlink::dialects::common::MissionState::MISSION_STATE_COMPLETE;
             }
-            MavMessage::MISSION_ITEM_REACHED(r) => self.reached.push((r.seq, now)),
+            MavMessage::MISSION_ITEM_REACHED(r) => {
+                let seq = self.file_seq(r.seq);
+                self.reached.push((seq, now));
+            }
             MavMessage::GLOBAL_POSITION_INT(p) => {
                 let at = LatLon::new(f64::from(p.lat) / 1e7, f64::from(p.lon) / 1e7);
+                // From the arm command's answer on, not the next heartbeat's: at a high time
+                // scale a heartbeat second is many minutes of flight.
                 if let Some((before, _)) = self.position
-                    && self.armed
+                    && self.in_flight()
                 {
                     self.flown_m += crate::flight::vehicle::ground_distance(before, at).0;
                 }
@@ -292,6 +308,29 @@ mod tests {
             total: 9,
             ..Default::default()
         })
+    }
+
+    /// PX4 numbers from the first item after the home and says nothing per item: its
+    /// MISSION_CURRENT alone gives the items, in the file's numbering.
+    #[test]
+    fn px4_items_come_from_mission_current_in_the_files_numbering() {
+        let mut t = Telemetry::new(5);
+        let now = Instant::now();
+        let px4 = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            custom_mode: (4 << 16) | (4 << 24),
+            mavtype: MavType::MAV_TYPE_FIXED_WING,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_PX4,
+            base_mode: MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED,
+            ..Default::default()
+        });
+        t.on_message(now, &h(5), &px4);
+        for seq in [0, 1, 2, 2, 3] {
+            t.on_message(now, &h(5), &current(seq));
+        }
+        let seqs: Vec<u16> = t.items.iter().map(|(s, _)| *s).collect();
+        assert_eq!(seqs, vec![1, 2, 3, 4]);
+        assert_eq!(t.current, Some(4));
+        assert_eq!(t.mode(), "MISSION");
     }
 
     #[test]
