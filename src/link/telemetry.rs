@@ -270,7 +270,9 @@ fn px4_mode(m: u32) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use mavlink::dialects::common::{HEARTBEAT_DATA, MISSION_CURRENT_DATA, STATUSTEXT_DATA};
+    use mavlink::dialects::common::{
+        GLOBAL_POSITION_INT_DATA, HEARTBEAT_DATA, MISSION_CURRENT_DATA, STATUSTEXT_DATA,
+    };
 
     fn h(system: u32) -> MavHeader {
         MavHeader {
@@ -308,6 +310,43 @@ mod tests {
             total: 9,
             ..Default::default()
         })
+    }
+
+    fn position(lat: f64, ms: u32) -> MavMessage {
+        MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+            time_boot_ms: ms,
+            lat: (lat * 1e7) as i32,
+            lon: 1_491_652_370,
+            ..Default::default()
+        })
+    }
+
+    /// The track runs from the arm command's answer to the disarm, timed by the vehicle's clock
+    /// across its wrap, without the positions that barely moved.
+    #[test]
+    fn the_track_is_kept_from_arming_to_disarming_on_the_vehicles_clock() {
+        let mut t = Telemetry::new(3);
+        let now = Instant::now();
+        t.on_message(now, &h(3), &position(-35.0, 1_000));
+        assert!(t.track.is_empty(), "not armed yet");
+        t.armed_by_command(now);
+        let near_wrap = u32::MAX - 499;
+        for (lat, ms) in [
+            (-35.001, near_wrap),
+            (-35.001_01, near_wrap.wrapping_add(100)), // a metre on: not kept
+            (-35.002, near_wrap.wrapping_add(1_500)),  // past the wrap: 1.5 s on
+            (-35.003, 200),                            // a step back: no time
+        ] {
+            t.on_message(now, &h(3), &position(lat, ms));
+        }
+        let times: Vec<f64> = t.track.iter().map(|p| p.t_s).collect();
+        assert_eq!(times.len(), 3, "{times:?}");
+        assert!((times[1] - times[0] - 1.5).abs() < 1e-9 && times[2] == times[1]);
+        assert!(t.flown_m > 200.0, "{}", t.flown_m);
+        t.on_message(now, &h(3), &hb(true));
+        t.on_message(now, &h(3), &hb(false));
+        t.on_message(now, &h(3), &position(-35.1, 300));
+        assert_eq!(t.track.len(), 3, "nothing after the disarm");
     }
 
     /// PX4 numbers from the first item after the home and says nothing per item: its
