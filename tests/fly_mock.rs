@@ -579,9 +579,11 @@ fn commands_resent_over_a_lossy_link_start_each_vehicle_once() {
     let fleet_path = tmp.path().join("fleet.toml");
     std::fs::write(&fleet_path, &fleet).unwrap();
     let (d, f) = (dir.to_str().unwrap(), fleet_path.to_str().unwrap());
-    // Short command timeouts and more retries: a command and its answer both pass with
-    // probability 0.49, so eleven tries all fail once in 1600.
-    let timing = ["--timeout-ms", "300", "--retries", "10"];
+    // Short timeouts and more retries: a request and its answer both pass with probability
+    // 0.49, so 21 tries all fail once in 1.4 million. With 10 (once in 1600 per request, and the
+    // uploads, read-backs and checks make hundreds) one run in 25 did not land a vehicle; which
+    // step gave up was not seen.
+    let timing = ["--timeout-ms", "300", "--retries", "20"];
     let mut args = vec!["upload", d, "--fleet", f, "--verify"];
     args.extend(timing);
     let up = sortie(&args, Duration::from_secs(60));
