@@ -3,8 +3,9 @@
 //! each flight started, what it held, what it was asked) and from `--json`'s lines, against
 //! the plan: starts on the planned hour within a tolerance of one wall-clock second (so K plan
 //! seconds at K times), every item reported in order, a relay held back flagged out of range,
-//! a refused arm named with the autopilot's reason while the others fly, and nothing armed
-//! without --yes.
+//! a refused arm named with the autopilot's reason while the others fly, nothing armed
+//! without --yes, and the summary's flown exposure of each reconnaissance sortie its planned one
+//! within what the mission's arcs allow.
 
 mod link_common;
 
@@ -24,6 +25,8 @@ struct Vehicle {
     id: String,
     proc: Proc,
     dump: PathBuf,
+    /// The lossy relay between sortie and the mock, and where it writes its counters.
+    relay: Option<(Proc, PathBuf)>,
 }
 
 fn haversine_m(a: (f64, f64), b: (f64, f64)) -> f64 {
@@ -44,6 +47,21 @@ fn start_vehicle(
     scale: f64,
     tmp: &Path,
     extra: &[&str],
+) -> (Vehicle, String) {
+    start_vehicle_via(dir, plan, id, sysid, scale, tmp, extra, None)
+}
+
+/// [`start_vehicle`], reached through sitl/lossy_relay.py with `faults` when given.
+#[allow(clippy::too_many_arguments)]
+fn start_vehicle_via(
+    dir: &Path,
+    plan: &Value,
+    id: &str,
+    sysid: u8,
+    scale: f64,
+    tmp: &Path,
+    extra: &[&str],
+    faults: Option<&[&str]>,
 ) -> (Vehicle, String) {
     let s = plan["sorties"]
         .as_array()
@@ -69,15 +87,46 @@ fn start_vehicle(
     let alt = f64::from(items[1].z);
     let d = haversine_m(ll(home), ll(first));
     let climb = v * alt / d.hypot(alt);
+    // The airframe's limits under the autopilot's own parameter names.
+    let px4 = extra.windows(2).any(|w| w == ["--autopilot", "px4"]);
+    let [cruise, max, roll] = if px4 {
+        ["FW_AIRSPD_TRIM", "FW_AIRSPD_MAX", "FW_R_LIM"]
+    } else {
+        ["AIRSPEED_CRUISE", "AIRSPEED_MAX", "ROLL_LIMIT_DEG"]
+    };
     let port = free_port();
     let dump = tmp.join(format!("{id}.json"));
     let ready = tmp.join(format!("{id}.ready"));
+    // With a relay the mock sends to the relay's vehicle end, which passes on to sortie's port.
+    let (vehicle_port, relay) = match faults {
+        None => (port, None),
+        Some(faults) => {
+            let vport = free_port();
+            let (rready, stats) = (
+                tmp.join(format!("{id}.relay.ready")),
+                tmp.join(format!("{id}.relay.json")),
+            );
+            let mut args: Vec<String> = vec![
+                root().join("sitl/lossy_relay.py").display().to_string(),
+                "--vehicle".into(),
+                format!("udpin:127.0.0.1:{vport}"),
+                "--gcs".into(),
+                format!("udpout:127.0.0.1:{port}"),
+                "--ready-file".into(),
+                rready.display().to_string(),
+                "--stats".into(),
+                stats.display().to_string(),
+            ];
+            args.extend(faults.iter().map(|f| f.to_string()));
+            (vport, Some((Proc::start(&args, &rready), stats)))
+        }
+    };
     let mut args: Vec<OsString> = vec![root().join("sitl/mock_autopilot.py").into()];
     let own = [
         "--sysid".to_owned(),
         sysid.to_string(),
         "--link".into(),
-        format!("udpout:127.0.0.1:{port}"),
+        format!("udpout:127.0.0.1:{vehicle_port}"),
         format!("--home={:.7},{:.7},{}", ll(home).0, ll(home).1, home.z),
         "--fly".into(),
         "--time-scale".into(),
@@ -91,11 +140,11 @@ fn start_vehicle(
         "--turn-radius-m".into(),
         af["turn_radius"].as_f64().unwrap().to_string(),
         "--param".into(),
-        format!("AIRSPEED_CRUISE={}", v.ceil()),
+        format!("{cruise}={}", v.ceil()),
         "--param".into(),
-        format!("AIRSPEED_MAX={}", (v * 1.1).ceil()),
+        format!("{max}={}", (v * 1.1).ceil()),
         "--param".into(),
-        "ROLL_LIMIT_DEG=85".into(),
+        format!("{roll}=85"),
         "--dump".into(),
         dump.display().to_string(),
         "--ready-file".into(),
@@ -112,6 +161,7 @@ fn start_vehicle(
             id: id.to_owned(),
             proc,
             dump,
+            relay,
         },
         entry,
     )
@@ -268,6 +318,8 @@ fn the_paper_plan_flies_on_time_and_a_late_relay_is_flagged() {
         assert!(dir.join("flown").join(format!("{id}.csv")).is_file());
     }
 
+    exposure_as_planned(&dir, &plan, &ids);
+
     let alerts = |id: &str, what: &str| -> Vec<f64> {
         lines
             .iter()
@@ -292,6 +344,118 @@ fn the_paper_plan_flies_on_time_and_a_late_relay_is_flagged() {
         on_time.is_empty(),
         "the relay on time was flagged at {on_time:?}"
     );
+}
+
+/// The summary's flown exposure (time inside radar range) of each reconnaissance sortie is its
+/// planned one, within what the mission's geometry allows: the mock flies the mission at the
+/// planned speed v, and the plan measures `path_km`, while the mission flies Dubins arcs of the
+/// turn radius R through its points (plan.json's `flown.length_km` is longer by ΔL). So the
+/// flown time inside may differ by that extra length, ΔL / v, plus, at each crossing of a disc's
+/// edge, a shift of the crossing point by up to 2R along the track (the arcs stand up to R to
+/// either side of the planned line): 2R / v per crossing. Sampling adds nothing measurable: the
+/// positions are exact points of the flight, joined by straight lines, and the legs are straight
+/// where they cross an edge. Relays carry no exposure requirement; theirs is printed.
+fn exposure_as_planned(dir: &Path, plan: &Value, ids: &[&str]) {
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("flown/summary.json")).unwrap())
+            .unwrap();
+    let radars: Vec<(f64, f64, f64)> = plan["scenario"]["groups"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|g| {
+            let r = &g["radar"];
+            let at = |i: usize| r["position"][i].as_f64().unwrap();
+            (at(0), at(1), r["radius"].as_f64().unwrap())
+        })
+        .collect();
+    let mut recon = 0;
+    for id in ids {
+        let row = summary
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["vehicle"] == *id)
+            .unwrap();
+        let planned = row["exposure_h"]["planned"].as_f64().unwrap();
+        let flown = row["exposure_h"]["flown"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{id}: no flown exposure: {row}"));
+        if row["role"] != "recon" {
+            eprintln!(
+                "{id} (relay): exposure planned {:.1} min, flown {:.1} min",
+                planned * 60.0,
+                flown * 60.0
+            );
+            continue;
+        }
+        recon += 1;
+        let s = plan["sorties"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["id"] == *id)
+            .unwrap();
+        let af = plan["scenario"]["airframes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|a| a["name"] == s["airframe_type"])
+            .unwrap();
+        let v_kmh = af["speed"].as_f64().unwrap();
+        let r_km = af["turn_radius"].as_f64().unwrap() / 1000.0;
+        let extra_km = s["flown"]["length_km"].as_f64().unwrap() - s["length_km"].as_f64().unwrap();
+        let path: Vec<(f64, f64)> = s["path_km"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
+            .collect();
+        let crossings: usize = path
+            .windows(2)
+            .map(|w| {
+                radars
+                    .iter()
+                    .map(|&r| edge_crossings(w[0], w[1], r))
+                    .sum::<usize>()
+            })
+            .sum();
+        let tolerance_h = (extra_km.max(0.0) + crossings as f64 * 2.0 * r_km) / v_kmh;
+        eprintln!(
+            "{id}: exposure planned {:.2} min, flown {:.2} min, tolerance {:.2} min \
+             (ΔL {extra_km:.2} km, {crossings} edge crossings)",
+            planned * 60.0,
+            flown * 60.0,
+            tolerance_h * 60.0
+        );
+        assert!(planned > 0.0, "{id} is planned inside radar range");
+        assert!(
+            (flown - planned).abs() <= tolerance_h,
+            "{id}: flown exposure {:.2} min against {:.2} min planned (tolerance {:.2} min)",
+            flown * 60.0,
+            planned * 60.0,
+            tolerance_h * 60.0
+        );
+    }
+    assert!(recon > 0, "the fleet flies reconnaissance sorties");
+}
+
+/// How often segment a→b crosses the edge of the disc (x, y, r): the roots of |a + t(b − a) −
+/// c| = r within the segment.
+fn edge_crossings(a: (f64, f64), b: (f64, f64), (x, y, r): (f64, f64, f64)) -> usize {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let (fx, fy) = (a.0 - x, a.1 - y);
+    let qa = dx * dx + dy * dy;
+    let qb = 2.0 * (fx * dx + fy * dy);
+    let qc = fx * fx + fy * fy - r * r;
+    let disc = qb * qb - 4.0 * qa * qc;
+    if qa == 0.0 || disc <= 0.0 {
+        return 0;
+    }
+    [-1.0, 1.0]
+        .iter()
+        .filter(|sgn| (0.0..=1.0).contains(&((-qb + *sgn * disc.sqrt()) / (2.0 * qa))))
+        .count()
 }
 
 #[test]
@@ -374,6 +538,244 @@ fn a_refused_arm_is_named_and_the_others_fly_and_nothing_arms_without_yes() {
     assert_eq!(r1_dump["armed"], false);
     assert!(r1_dump["arm_requests"].as_u64().unwrap() >= 1);
     assert!(r1_dump["flight_starts_unix"].as_array().unwrap().is_empty());
+}
+
+/// Through a relay losing 30 % of the packets each way, and with each vehicle keeping back its
+/// first COMMAND_ACK to the arm and to the start (as if lost: the command done, the answer
+/// never home), every vehicle is armed and started once: sortie resends each command with the
+/// confirmation counted up, and a MISSION_START repeated to a plane already in AUTO leaves its
+/// mission running, as ArduPlane's Plane::set_mode does, instead of starting it again.
+#[test]
+fn commands_resent_over_a_lossy_link_start_each_vehicle_once() {
+    setup();
+    const K: f64 = 2500.0;
+    let (tmp, _) = planned("paper.toml");
+    let dir = tmp.path().join("plan");
+    let plan = plan_json(&dir);
+    let ids = ["P01-FY-1-2-S2", "P06-FY-2-1-R1"];
+    let loss = ["--drop", "0.3", "--seed", "23"];
+    let lose = [
+        "--lose-ack",
+        "component_arm_disarm",
+        "--lose-ack",
+        "mission_start",
+    ];
+    let mut fleet = String::new();
+    let mut vehicles = Vec::new();
+    for (i, id) in ids.iter().enumerate() {
+        let (v, entry) = start_vehicle_via(
+            &dir,
+            &plan,
+            id,
+            51 + i as u8,
+            K,
+            tmp.path(),
+            &lose,
+            Some(&loss),
+        );
+        fleet.push_str(&entry);
+        vehicles.push(v);
+    }
+    let fleet_path = tmp.path().join("fleet.toml");
+    std::fs::write(&fleet_path, &fleet).unwrap();
+    let (d, f) = (dir.to_str().unwrap(), fleet_path.to_str().unwrap());
+    // Short timeouts and more retries: a request and its answer both pass with probability
+    // 0.49, so 21 tries all fail once in 1.4 million. With 10 (once in 1600 per request, and the
+    // uploads, read-backs and checks make hundreds) one run in 25 did not land a vehicle; which
+    // step gave up was not seen.
+    let timing = ["--timeout-ms", "300", "--retries", "20"];
+    let mut args = vec!["upload", d, "--fleet", f, "--verify"];
+    args.extend(timing);
+    let up = sortie(&args, Duration::from_secs(60));
+    assert_eq!(up.code, 0, "{}{}", up.stdout, up.stderr);
+    let scale = K.to_string();
+    let mut args = vec![
+        "fly",
+        d,
+        "--fleet",
+        f,
+        "--time-scale",
+        &scale,
+        "--start-at",
+        "now+5",
+        "--yes",
+        "--json",
+    ];
+    args.extend(timing);
+    let (code, _, stderr) = sortie_to_files(&args, Duration::from_secs(90), tmp.path());
+    assert_eq!(code, 0, "{stderr}");
+    const ARM: u64 = 400;
+    const START: u64 = 300;
+    for v in &mut vehicles {
+        let dump = stop(v);
+        let id = &v.id;
+        let (mut relay, stats) = v.relay.take().unwrap();
+        relay.stop();
+        let stats: Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        for way in ["in", "out"] {
+            assert!(
+                stats[way]["dropped"].as_u64().unwrap() > 0,
+                "{id}: the relay lost nothing {way}: {stats}"
+            );
+        }
+        let starts = dump["flight_starts_unix"].as_array().unwrap();
+        assert_eq!(starts.len(), 1, "{id} started {} times", starts.len());
+        assert_eq!(dump["flight"]["finished"], true, "{id}: {}", dump["flight"]);
+        let commands = dump["commands"].as_array().unwrap();
+        for (cmd, name) in [(ARM, "arm"), (START, "mission start")] {
+            let got: Vec<&Value> = commands.iter().filter(|c| c["command"] == cmd).collect();
+            let conf: Vec<u64> = got
+                .iter()
+                .map(|c| c["confirmation"].as_u64().unwrap())
+                .collect();
+            // The first one taken had its ACK kept back: sortie sent it again, counting up.
+            assert!(got.len() >= 2, "{id}: {name} taken {} times", got.len());
+            assert!(
+                conf.windows(2).all(|w| w[0] < w[1]),
+                "{id}: {name} confirmations {conf:?}"
+            );
+            assert_eq!(got[0]["ack_lost"], true, "{id}: {got:?}");
+            assert!(
+                got.iter()
+                    .all(|c| c["result"] == 0 && c["param1"].as_f64() == got[0]["param1"].as_f64()),
+                "{id}: every {name} accepted: {got:?}"
+            );
+            eprintln!("{id}: {name} taken with confirmations {conf:?}");
+        }
+    }
+}
+
+/// A sortie flown on a mock answering as PX4 does (Commander's arm and start, no "Mission: N"
+/// texts, MISSION_CURRENT over every item numbered without the home, its heartbeat modes), with
+/// its first COMMAND_ACK to the start kept back: it starts at its planned time, once, its items
+/// are reported in the file's order, the resent start asks for item -1 so that PX4's navigator
+/// does not set the flying mission back to its first item, and the summary row is that flight.
+#[test]
+fn a_px4_vehicle_flies_its_sortie_on_time() {
+    setup();
+    const K: f64 = 2500.0;
+    let (tmp, _) = planned("paper.toml");
+    let dir = tmp.path().join("plan");
+    let plan = plan_json(&dir);
+    let id = "P01-FY-1-2-S2";
+    let (mut v, entry) = start_vehicle(
+        &dir,
+        &plan,
+        id,
+        61,
+        K,
+        tmp.path(),
+        &["--autopilot", "px4", "--lose-ack", "mission_start"],
+    );
+    let fleet_path = tmp.path().join("fleet.toml");
+    std::fs::write(&fleet_path, &entry).unwrap();
+    let (d, f) = (dir.to_str().unwrap(), fleet_path.to_str().unwrap());
+    let up = sortie(
+        &["upload", d, "--fleet", f, "--verify"],
+        Duration::from_secs(60),
+    );
+    assert_eq!(up.code, 0, "{}{}", up.stdout, up.stderr);
+    let scale = K.to_string();
+    let (code, stdout, stderr) = sortie_to_files(
+        &[
+            "fly",
+            d,
+            "--fleet",
+            f,
+            "--time-scale",
+            &scale,
+            "--start-at",
+            "now+4",
+            "--yes",
+            "--json",
+            "--timeout-ms",
+            "300",
+        ],
+        Duration::from_secs(60),
+        tmp.path(),
+    );
+    assert_eq!(code, 0, "{stderr}");
+    let lines = json_lines(&stdout);
+    let start = plan_start(&lines, K);
+    let dump = stop(&mut v);
+    assert_eq!(dump["autopilot"], "px4");
+
+    let s = plan["sorties"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["id"] == id)
+        .unwrap();
+    let takeoff_h = s["takeoff_h"].as_f64().unwrap();
+    let started = dump["flight_starts_unix"].as_array().unwrap();
+    assert_eq!(started.len(), 1, "{started:?}");
+    let off = started[0].as_f64().unwrap() - (start + takeoff_h * 3600.0 / K);
+    assert!(off.abs() <= WALL_TOLERANCE_S, "started {off:.2} s off");
+    assert_eq!(
+        dump["mission_rewinds"].as_array().unwrap().len(),
+        0,
+        "a resent start set the mission back: {}",
+        dump["mission_rewinds"]
+    );
+    let starts: Vec<&Value> = dump["commands"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["command"] == 300)
+        .collect();
+    assert!(starts.len() >= 2, "{starts:?}");
+    assert!(
+        starts[1..]
+            .iter()
+            .all(|c| c["param1"] == -1.0 && c["result"] == 0),
+        "{starts:?}"
+    );
+
+    // PX4 holds the mission without the home: the file's items 1..=n.
+    let n = dump["mission"].as_array().unwrap().len() as u64;
+    let seen: Vec<u64> = lines
+        .iter()
+        .flat_map(|l| {
+            l["started"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_u64().unwrap())
+        })
+        .collect();
+    assert_eq!(seen, (1..=n).collect::<Vec<_>>());
+    assert_eq!(dump["flight"]["finished"], true, "{}", dump["flight"]);
+    assert!(
+        lines
+            .iter()
+            .any(|l| l["mode"] == "MISSION" && l["armed"] == true)
+    );
+
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("flown/summary.json")).unwrap())
+            .unwrap();
+    let row = &summary[0];
+    assert_eq!(row["vehicle"], id);
+    assert_eq!(row["result"], "landed", "{row}");
+    assert_eq!(row["items"]["flown"], row["items"]["planned"], "{row}");
+    let tol_h = WALL_TOLERANCE_S * K / 3600.0;
+    let flown_takeoff = row["takeoff_h"]["flown"].as_f64().unwrap();
+    assert!((flown_takeoff - takeoff_h).abs() <= tol_h, "{row}");
+    // The landing is seen on the next heartbeat (1 s of wall time, K s of plan time) after it.
+    let landing = s["landing_h"].as_f64().unwrap();
+    let flown_landing = row["landing_h"]["flown"].as_f64().unwrap();
+    assert!(
+        (-tol_h..=2.0 * tol_h).contains(&(flown_landing - landing)),
+        "{row}"
+    );
+    // Positions every 20 s of flight (--position-hz 0.05) cut the 70 m turns short: a little.
+    let (want, got) = (
+        row["length_km"]["planned"].as_f64().unwrap(),
+        row["length_km"]["flown"].as_f64().unwrap(),
+    );
+    assert!((got - want).abs() <= 0.02 * want, "{row}");
+    eprintln!("{row}");
+    exposure_as_planned(&dir, &plan, &[id]);
 }
 
 /// The README's fly commands as written, from the repository: plan the bundled scenario, start

@@ -4,6 +4,7 @@
 //! none), its position (GLOBAL_POSITION_INT) and its warnings. Pure: time is passed in.
 
 use super::Autopilot;
+use crate::flight::flown::TrackPoint;
 use crate::units::{LatLon, Metres};
 use mavlink::MavHeader;
 use mavlink::dialects::common::{MavAutopilot, MavMessage, MavModeFlag, MavSeverity, MavType};
@@ -11,6 +12,12 @@ use std::time::Instant;
 
 /// Texts kept (the newest).
 const TEXTS: usize = 20;
+
+/// A position joins the flown track once this far from the last one kept: the track is copied
+/// whole every second for the fleet's view, and a vehicle reporting at 4 Hz for ten hours would
+/// make that 144 000 points. Exposure is exact on straight flight whatever the spacing, and
+/// loiter circles (tens of metres of radius and more) keep their shape at this one.
+const TRACK_SPACING_M: f64 = 20.0;
 
 #[derive(Debug, Clone)]
 pub struct Telemetry {
@@ -22,15 +29,22 @@ pub struct Telemetry {
     /// When it was first seen armed, and when it was next seen disarmed after that.
     pub armed_at: Option<Instant>,
     pub disarmed_at: Option<Instant>,
-    /// MISSION_CURRENT: the nav item being flown, the mission's size (without ArduPilot's home),
+    /// MISSION_CURRENT: the item being flown, numbered as the mission file numbers it (item 0
+    /// the home: PX4 and the others, which keep no home in the mission, number one lower on
+    /// the wire), the mission's size (without ArduPilot's home),
     /// and the mission's id where the autopilot sets one.
     pub current: Option<u16>,
     pub total: Option<u16>,
     pub mission_id: Option<u32>,
     pub mission_complete: bool,
     pub position: Option<(LatLon, Metres)>,
-    /// Ground track flown while armed, metres (summed from the positions).
+    /// Ground track flown from arming to disarming, metres (summed from the positions).
     pub flown_m: f64,
+    /// The positions from arming to disarming, timed by the vehicle's clock (GLOBAL_POSITION_INT
+    /// time_boot_ms: receipt times would carry the link's jitter, times the time scale).
+    pub track: Vec<TrackPoint>,
+    /// The last time_boot_ms and the seconds it stands for, counted across its wrap.
+    clock: Option<(u32, f64)>,
     /// Items in the order the vehicle started them, with when.
     pub items: Vec<(u16, Instant)>,
     /// MISSION_ITEM_REACHED as received (coalesced by ArduPilot: not every item).
@@ -55,6 +69,8 @@ impl Telemetry {
             mission_complete: false,
             position: None,
             flown_m: 0.0,
+            track: Vec::new(),
+            clock: None,
             items: Vec::new(),
             reached: Vec::new(),
             texts: Vec::new(),
@@ -73,6 +89,45 @@ impl Telemetry {
     /// Flown and back on the ground: armed once, disarmed since.
     pub fn landed(&self) -> bool {
         self.disarmed_at.is_some()
+    }
+
+    /// The vehicle acknowledged an arm command: armed from now, even before a heartbeat says so
+    /// (at 1 Hz it may come after the first items at a high time scale).
+    pub fn armed_by_command(&mut self, now: Instant) {
+        if self.armed_at.is_none() {
+            self.armed_at = Some(now);
+        }
+    }
+
+    /// Between arming and disarming.
+    fn in_flight(&self) -> bool {
+        self.armed_at.is_some() && self.disarmed_at.is_none()
+    }
+
+    /// Seconds by the vehicle's clock at `ms`: a step back (a reboot, or the mock's flight clock
+    /// starting) counts as no time.
+    fn vehicle_s(&mut self, ms: u32) -> f64 {
+        let s = match self.clock {
+            None => f64::from(ms) / 1000.0,
+            Some((last, s)) => {
+                let step = ms.wrapping_sub(last);
+                s + if step < 1 << 31 {
+                    f64::from(step) / 1000.0
+                } else {
+                    0.0
+                }
+            }
+        };
+        self.clock = Some((ms, s));
+        s
+    }
+
+    /// The mission file's number of an item the vehicle numbers `seq`.
+    fn file_seq(&self, seq: u16) -> u16 {
+        match self.autopilot {
+            Some(a) if !a.replaces_home() => seq.saturating_add(1),
+            _ => seq,
+        }
     }
 
     fn started(&mut self, seq: u16, now: Instant) {
@@ -107,10 +162,11 @@ impl Telemetry {
                 self.armed = armed;
             }
             MavMessage::MISSION_CURRENT(mc) => {
-                if self.current != Some(mc.seq) && self.armed_at.is_some() {
-                    self.started(mc.seq, now);
+                let seq = self.file_seq(mc.seq);
+                if self.current != Some(seq) && self.in_flight() {
+                    self.started(seq, now);
                 }
-                self.current = Some(mc.seq);
+                self.current = Some(seq);
                 if mc.total != 0 {
                     self.total = Some(mc.total);
                 }
@@ -120,15 +176,27 @@ impl Telemetry {
                 self.mission_complete = mc.mission_state
                     == mavlink::dialects::common::MissionState::MISSION_STATE_COMPLETE;
             }
-            MavMessage::MISSION_ITEM_REACHED(r) => self.reached.push((r.seq, now)),
+            MavMessage::MISSION_ITEM_REACHED(r) => {
+                let seq = self.file_seq(r.seq);
+                self.reached.push((seq, now));
+            }
             MavMessage::GLOBAL_POSITION_INT(p) => {
                 let at = LatLon::new(f64::from(p.lat) / 1e7, f64::from(p.lon) / 1e7);
+                // From the arm command's answer on, not the next heartbeat's: at a high time
+                // scale a heartbeat second is many minutes of flight.
                 if let Some((before, _)) = self.position
-                    && self.armed
+                    && self.in_flight()
                 {
                     self.flown_m += crate::flight::vehicle::ground_distance(before, at).0;
                 }
                 self.position = Some((at, Metres(f64::from(p.alt) / 1000.0)));
+                let t_s = self.vehicle_s(p.time_boot_ms);
+                let far = self.track.last().is_none_or(|last| {
+                    crate::flight::vehicle::ground_distance(last.at, at).0 >= TRACK_SPACING_M
+                });
+                if self.in_flight() && far {
+                    self.track.push(TrackPoint { at, t_s });
+                }
             }
             MavMessage::STATUSTEXT(t) => {
                 let text = t.text.to_str().unwrap_or("").trim().to_owned();
@@ -202,7 +270,9 @@ fn px4_mode(m: u32) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use mavlink::dialects::common::{HEARTBEAT_DATA, MISSION_CURRENT_DATA, STATUSTEXT_DATA};
+    use mavlink::dialects::common::{
+        GLOBAL_POSITION_INT_DATA, HEARTBEAT_DATA, MISSION_CURRENT_DATA, STATUSTEXT_DATA,
+    };
 
     fn h(system: u32) -> MavHeader {
         MavHeader {
@@ -240,6 +310,66 @@ mod tests {
             total: 9,
             ..Default::default()
         })
+    }
+
+    fn position(lat: f64, ms: u32) -> MavMessage {
+        MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+            time_boot_ms: ms,
+            lat: (lat * 1e7) as i32,
+            lon: 1_491_652_370,
+            ..Default::default()
+        })
+    }
+
+    /// The track runs from the arm command's answer to the disarm, timed by the vehicle's clock
+    /// across its wrap, without the positions that barely moved.
+    #[test]
+    fn the_track_is_kept_from_arming_to_disarming_on_the_vehicles_clock() {
+        let mut t = Telemetry::new(3);
+        let now = Instant::now();
+        t.on_message(now, &h(3), &position(-35.0, 1_000));
+        assert!(t.track.is_empty(), "not armed yet");
+        t.armed_by_command(now);
+        let near_wrap = u32::MAX - 499;
+        for (lat, ms) in [
+            (-35.001, near_wrap),
+            (-35.001_01, near_wrap.wrapping_add(100)), // a metre on: not kept
+            (-35.002, near_wrap.wrapping_add(1_500)),  // past the wrap: 1.5 s on
+            (-35.003, 200),                            // a step back: no time
+        ] {
+            t.on_message(now, &h(3), &position(lat, ms));
+        }
+        let times: Vec<f64> = t.track.iter().map(|p| p.t_s).collect();
+        assert_eq!(times.len(), 3, "{times:?}");
+        assert!((times[1] - times[0] - 1.5).abs() < 1e-9 && times[2] == times[1]);
+        assert!(t.flown_m > 200.0, "{}", t.flown_m);
+        t.on_message(now, &h(3), &hb(true));
+        t.on_message(now, &h(3), &hb(false));
+        t.on_message(now, &h(3), &position(-35.1, 300));
+        assert_eq!(t.track.len(), 3, "nothing after the disarm");
+    }
+
+    /// PX4 numbers from the first item after the home and says nothing per item: its
+    /// MISSION_CURRENT alone gives the items, in the file's numbering.
+    #[test]
+    fn px4_items_come_from_mission_current_in_the_files_numbering() {
+        let mut t = Telemetry::new(5);
+        let now = Instant::now();
+        let px4 = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            custom_mode: (4 << 16) | (4 << 24),
+            mavtype: MavType::MAV_TYPE_FIXED_WING,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_PX4,
+            base_mode: MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED,
+            ..Default::default()
+        });
+        t.on_message(now, &h(5), &px4);
+        for seq in [0, 1, 2, 2, 3] {
+            t.on_message(now, &h(5), &current(seq));
+        }
+        let seqs: Vec<u16> = t.items.iter().map(|(s, _)| *s).collect();
+        assert_eq!(seqs, vec![1, 2, 3, 4]);
+        assert_eq!(t.current, Some(4));
+        assert_eq!(t.mode(), "MISSION");
     }
 
     #[test]
