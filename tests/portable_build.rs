@@ -66,3 +66,56 @@ fn every_dependency_but_the_platform_specific_ones_is_on_every_platform() {
         );
     }
 }
+
+/// "1.89" or "1.89.0" as (1, 89, 0).
+fn version(v: &str) -> (u32, u32, u32) {
+    let mut parts = v.split('.').map(|p| p.parse::<u32>().unwrap_or(0));
+    let mut next = || parts.next().unwrap_or(0);
+    (next(), next(), next())
+}
+
+#[test]
+fn no_dependency_needs_a_newer_rust_than_the_one_cargo_toml_promises() {
+    // The toolchain this machine has is newer than `rust-version`, so a build here cannot show
+    // that the promise holds: clippy holds the code to it (incompatible_msrv), and this holds
+    // every crate the build resolves, on every target, to it.
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = Command::new(cargo)
+        .args(["metadata", "--offline", "--locked", "--format-version", "1"])
+        .arg("--manifest-path")
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/Cargo.toml"))
+        .output()
+        .expect("cargo metadata runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let meta: serde_json::Value = serde_json::from_slice(&out.stdout).expect("metadata JSON");
+    let resolved: std::collections::HashSet<&str> = meta["resolve"]["nodes"]
+        .as_array()
+        .expect("resolve nodes")
+        .iter()
+        .filter_map(|n| n["id"].as_str())
+        .collect();
+    let packages = meta["packages"].as_array().expect("packages");
+    let ours = packages
+        .iter()
+        .find(|p| p["name"] == "sortie")
+        .and_then(|p| p["rust_version"].as_str())
+        .expect("sortie states a rust-version");
+    let newer: Vec<String> = packages
+        .iter()
+        .filter(|p| p["id"].as_str().is_some_and(|id| resolved.contains(id)))
+        .filter_map(|p| {
+            let v = p["rust_version"].as_str()?;
+            (version(v) > version(ours))
+                .then(|| format!("{} {} needs {v}", p["name"], p["version"]))
+        })
+        .collect();
+    assert!(
+        newer.is_empty(),
+        "rust-version {ours} in Cargo.toml, but: {newer:?}"
+    );
+    assert!(resolved.len() > 50, "{} crates resolved", resolved.len());
+}
