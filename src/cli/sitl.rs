@@ -228,13 +228,12 @@ fn fleet_for_plan(fleet: &Path, dir: &Path) -> Result<PathBuf, Failure> {
 /// vehicle serves.
 fn start_detached(mut cmd: Command, fleet: &Path, mock_args: &[String]) -> Outcome {
     let (pid_file, log_file) = state_files(fleet)?;
-    if let Ok(pid) = std::fs::read_to_string(&pid_file)
-        && alive(pid.trim())
+    if let Ok(pids) = std::fs::read_to_string(&pid_file)
+        && let Some(pid) = pids.split_whitespace().find(|p| alive(p))
     {
         return Err(Failure::input(anyhow!(
-            "{}: its vehicles are already up (pid {}); stop them with `sortie sitl down --fleet {}`",
+            "{}: its vehicles are already up (pid {pid}); stop them with `sortie sitl down --fleet {}`",
             fleet.display(),
-            pid.trim(),
             fleet.display()
         )));
     }
@@ -277,12 +276,22 @@ fn start_detached(mut cmd: Command, fleet: &Path, mock_args: &[String]) -> Outco
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-    std::fs::write(&pid_file, child.id().to_string())
-        .map_err(|e| Failure::work(anyhow!("{}: {e}", pid_file.display())))?;
     let vehicles: Vec<serde_json::Value> = std::fs::read_to_string(&ready)
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok())
         .unwrap_or_default();
+    // The launcher first, then each mock: the mocks run in sessions of their own, so a
+    // launcher killed outright leaves them serving, and `sitl down` stops them by these.
+    let pids: Vec<String> = std::iter::once(child.id().to_string())
+        .chain(
+            vehicles
+                .iter()
+                .filter_map(|v| v["pid"].as_u64())
+                .map(|p| p.to_string()),
+        )
+        .collect();
+    std::fs::write(&pid_file, pids.join("\n") + "\n")
+        .map_err(|e| Failure::work(anyhow!("{}: {e}", pid_file.display())))?;
     let _ = std::fs::remove_file(&ready);
     for v in &vehicles {
         println!(
@@ -302,12 +311,35 @@ fn start_detached(mut cmd: Command, fleet: &Path, mock_args: &[String]) -> Outco
     Ok(())
 }
 
+/// Whether the process `pid` (or, as `-PGID`, any process of that group) is still there.
 fn alive(pid: &str) -> bool {
+    if pid.is_empty() {
+        return false;
+    }
     Command::new("kill")
-        .args(["-0", pid])
+        .args(["-0", "--", pid])
         .stderr(Stdio::null())
         .status()
         .is_ok_and(|s| s.success())
+}
+
+/// Whether `pid` is still one of our simulated vehicles, not a process that took its number
+/// since (Linux tells by its command line; elsewhere every live pid is taken for one).
+fn is_mock(pid: &str) -> bool {
+    match std::fs::read(format!("/proc/{pid}/cmdline")) {
+        Ok(cmd) => {
+            let cmd = String::from_utf8_lossy(&cmd);
+            cmd.contains("mock_autopilot.py") || cmd.contains("mavsdk_vehicle.py")
+        }
+        Err(_) => !Path::new("/proc/self").exists() && alive(pid),
+    }
+}
+
+fn wait_gone(pid: &str, at_most: Duration) {
+    let t0 = Instant::now();
+    while alive(pid) && t0.elapsed() < at_most {
+        std::thread::sleep(Duration::from_millis(50));
+    }
 }
 
 fn down(fleet: &Path) -> Outcome {
@@ -318,19 +350,34 @@ fn down(fleet: &Path) -> Outcome {
             fleet.display()
         )));
     };
-    let pid = pid.trim().to_owned();
-    if alive(&pid) {
+    let mut pids = pid.split_whitespace().map(str::to_owned);
+    let launcher = pids.next().unwrap_or_default();
+    let mocks: Vec<String> = pids.filter(|p| is_mock(p)).collect();
+    if alive(&launcher) {
         // The launcher stops its mocks on SIGTERM.
-        let _ = Command::new("kill").args(["-TERM", &pid]).status();
-        let t0 = Instant::now();
-        while alive(&pid) && t0.elapsed() < Duration::from_secs(10) {
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        if alive(&pid) {
+        let _ = Command::new("kill").args(["-TERM", &launcher]).status();
+        wait_gone(&launcher, Duration::from_secs(10));
+        if alive(&launcher) {
             let _ = Command::new("kill")
-                .args(["-KILL", &format!("-{pid}")])
+                .args(["-KILL", "--", &format!("-{launcher}")])
                 .status();
         }
+    }
+    // A launcher killed outright (or one that ended first) leaves its mocks serving on the
+    // fleet's ports: each runs in a session of its own.
+    for m in mocks.iter().filter(|m| alive(m)) {
+        let _ = Command::new("kill").args(["-TERM", m]).status();
+        wait_gone(m, Duration::from_secs(5));
+        if alive(m) {
+            let _ = Command::new("kill").args(["-KILL", m]).status();
+            wait_gone(m, Duration::from_secs(5));
+        }
+    }
+    if let Some(m) = mocks.iter().find(|m| alive(m)) {
+        return Err(Failure::work(anyhow!(
+            "{}: simulated vehicle process {m} would not stop",
+            fleet.display()
+        )));
     }
     let _ = std::fs::remove_file(&pid_file);
     let _ = std::fs::remove_file(&log_file);
