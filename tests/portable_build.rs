@@ -9,17 +9,12 @@ use std::process::Command;
 /// timerfd (src/link/timer.rs falls back to tokio's timer elsewhere).
 const PLATFORM_ONLY: [(&str, &str); 1] = [("nix", "cfg(target_os = \"linux\")")];
 
-#[test]
-fn every_dependency_but_the_platform_specific_ones_is_on_every_platform() {
+/// `cargo metadata` of this package (offline: what the build resolved), with `extra` flags.
+fn metadata(extra: &[&str]) -> serde_json::Value {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let out = Command::new(cargo)
-        .args([
-            "metadata",
-            "--no-deps",
-            "--offline",
-            "--format-version",
-            "1",
-        ])
+        .args(["metadata", "--offline", "--format-version", "1"])
+        .args(extra)
         .arg("--manifest-path")
         .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/Cargo.toml"))
         .output()
@@ -29,7 +24,12 @@ fn every_dependency_but_the_platform_specific_ones_is_on_every_platform() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let meta: serde_json::Value = serde_json::from_slice(&out.stdout).expect("metadata JSON");
+    serde_json::from_slice(&out.stdout).expect("metadata JSON")
+}
+
+#[test]
+fn every_dependency_but_the_platform_specific_ones_is_on_every_platform() {
+    let meta = metadata(&["--no-deps"]);
     let package = meta["packages"]
         .as_array()
         .and_then(|p| p.iter().find(|p| p["name"] == "sortie"))
@@ -79,19 +79,7 @@ fn no_dependency_needs_a_newer_rust_than_the_one_cargo_toml_promises() {
     // The toolchain this machine has is newer than `rust-version`, so a build here cannot show
     // that the promise holds: clippy holds the code to it (incompatible_msrv), and this holds
     // every crate the build resolves, on every target, to it.
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let out = Command::new(cargo)
-        .args(["metadata", "--offline", "--locked", "--format-version", "1"])
-        .arg("--manifest-path")
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/Cargo.toml"))
-        .output()
-        .expect("cargo metadata runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let meta: serde_json::Value = serde_json::from_slice(&out.stdout).expect("metadata JSON");
+    let meta = metadata(&["--locked"]);
     let resolved: std::collections::HashSet<&str> = meta["resolve"]["nodes"]
         .as_array()
         .expect("resolve nodes")

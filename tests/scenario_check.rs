@@ -814,14 +814,12 @@ fn names_with_control_characters_are_refused_at_their_line_and_echoed_escaped() 
     has(&err, &["bad.toml:3:", "description", "escape character"]);
 }
 
-#[test]
-fn unicode_names_keep_their_letters_in_the_files_and_ids_match_file_names() {
-    let text =
-        edit("name = \"P01\"", "name = \"基地一\"").replace("name = \"P02\"", "name = \"Базa-Ω\"");
-    accepted(&text);
+/// `sortie plan` of a scenario text into `out/` of a new folder, which it returns with
+/// plan.json's text.
+fn planned_json(text: &str) -> (tempfile::TempDir, String) {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("uni.toml");
-    std::fs::write(&path, &text).unwrap();
+    let path = dir.path().join("scenario.toml");
+    std::fs::write(&path, text).unwrap();
     let out = dir.path().join("out");
     let plan = run(&[
         "plan",
@@ -832,6 +830,16 @@ fn unicode_names_keep_their_letters_in_the_files_and_ids_match_file_names() {
     ]);
     assert_eq!(plan.code, 0, "{}", plan.stderr);
     let json = std::fs::read_to_string(out.join("plan.json")).unwrap();
+    (dir, json)
+}
+
+#[test]
+fn unicode_names_keep_their_letters_in_the_files_and_ids_match_file_names() {
+    let text =
+        edit("name = \"P01\"", "name = \"基地一\"").replace("name = \"P02\"", "name = \"Базa-Ω\"");
+    accepted(&text);
+    let (dir, json) = planned_json(&text);
+    let out = dir.path().join("out");
     let plan: sortie::plan::Plan = serde_json::from_str(&json).unwrap();
     let bases: Vec<&str> = plan.sorties.iter().map(|s| s.base.as_str()).collect();
     assert!(
@@ -880,19 +888,8 @@ fn names_are_one_name_however_their_letters_are_composed() {
     // name on every file system).
     let text = edit("name = \"P01\"", &format!("name = \"{decomposed}\""));
     accepted(&text);
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("nfd.toml");
-    std::fs::write(&path, &text).unwrap();
+    let (dir, json) = planned_json(&text);
     let out = dir.path().join("out");
-    let plan = run(&[
-        "plan",
-        path.to_str().unwrap(),
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(plan.code, 0, "{}", plan.stderr);
-    let json = std::fs::read_to_string(out.join("plan.json")).unwrap();
     assert!(!json.contains('\u{301}'), "a decomposed name in plan.json");
     let plan: sortie::plan::Plan = serde_json::from_str(&json).unwrap();
     let ids: Vec<&str> = plan
