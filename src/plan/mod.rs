@@ -883,8 +883,19 @@ impl<'a> Ctx<'a> {
                         cache.candidates.insert(c.clone(), cands.clone());
                     }
                 }
-                sub.evaluate(&found.clusters, &sub.params, &mut cache, progress, stop)
-                    .ok()
+                match sub.evaluate(&found.clusters, &sub.params, &mut cache, progress, stop) {
+                    Ok(better) => Some(better),
+                    Err(inf) => {
+                        notes.push(format!(
+                            "sorties by cost ({sensor}): the {} sorties the search found did not \
+                             fit once planned with the full colony ({}), so single linkage's {} are kept",
+                            found.clusters.len(),
+                            inf.why,
+                            ev.clusters.len()
+                        ));
+                        None
+                    }
+                }
             };
             match improved {
                 Some(better) => {

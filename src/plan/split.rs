@@ -72,6 +72,12 @@ struct Pricer<'c, 'a> {
 impl Pricer<'_, '_> {
     /// The best feasible way to fly `members` (sorted) from any candidate base, or None.
     fn price_one(&self, members: &[usize]) -> Option<Price> {
+        self.price_with(members, false)
+    }
+
+    /// As [`Pricer::price_one`], or, when `thorough`, as the plan itself flies a sortie: every
+    /// candidate base, the full colony and both starts of the reorder pass.
+    fn price_with(&self, members: &[usize], thorough: bool) -> Option<Price> {
         if members.is_empty() {
             return Some(Price {
                 key: (0.0, 0.0),
@@ -81,22 +87,24 @@ impl Pricer<'_, '_> {
             });
         }
         let ctx = self.ctx;
-        let local = ctx.local_solver(&self.params, &self.local, self.stop);
+        let params = if thorough { &ctx.params } else { &self.params };
+        let local = ctx.local_solver(params, &self.local, self.stop);
         let want_exposure = ctx.objective == Objective::Exposure;
         let radars: Vec<crate::scenario::Radar> =
             ctx.sc.groups.iter().map(|g| g.radar.clone()).collect();
         let mut best: Option<Price> = None;
-        for b in ctx.candidate_bases(members).into_iter().take(PRICE_BASES) {
-            let order = ctx.cluster_order(b, members, &self.params, &local, self.stop);
+        let bases = if thorough { usize::MAX } else { PRICE_BASES };
+        for b in ctx.candidate_bases(members).into_iter().take(bases) {
+            let order = ctx.cluster_order(b, members, params, &local, self.stop);
             // Priced by the reorder pass from the engine's order alone: the colony's tour
             // through all the targets, the second start, is kept for the split chosen (on
             // 1 000 targets the pricing with it took 3× the plan's time for 1 % fewer km).
             let routes = ctx.sensor_routes(
                 ctx.sc.bases[b].position,
                 &order,
-                &self.params,
+                params,
                 self.stop,
-                false,
+                thorough,
             );
             let Some(route) = routes.first() else {
                 continue;
@@ -304,6 +312,19 @@ pub(crate) fn improve(
     };
     let mut clusters: Vec<Vec<usize>> = start.iter().cloned().map(sorted).collect();
     pricer.price(&clusters);
+    // The start's sorties fit as the plan flew them; the quick pricing (two bases, a short
+    // colony) may find a tight one over endurance, and is then given the plan's own (on 5 000
+    // targets one such S-1 sortie kept all 132 single-linkage sorties from being improved).
+    let unfit: Vec<Vec<usize>> = clusters
+        .iter()
+        .filter(|c| pricer.get(c).is_none())
+        .cloned()
+        .collect();
+    let thorough: Vec<(Vec<usize>, Option<Price>)> = unfit
+        .par_iter()
+        .map(|c| (c.clone(), pricer.price_with(c, true)))
+        .collect();
+    pricer.known.extend(thorough);
     if clusters.iter().any(|c| pricer.get(c).is_none()) {
         // Only feasible splits are improved (the caller's start always is).
         return Outcome { clusters, moves: 0 };
