@@ -442,3 +442,79 @@ fn export_refuses_times_out_of_range_naming_the_sortie_and_writing_nothing() {
         assert!(!out.exists(), "export wrote {}", out.display());
     }
 }
+
+/// Every `[lon, lat]` list of a GeoJSON geometry: a line's, each ring's, each part's.
+fn lines_of(geometry: &Value) -> Vec<Vec<[f64; 2]>> {
+    let pairs = |v: &Value| -> Vec<[f64; 2]> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|c| [c[0].as_f64().unwrap(), c[1].as_f64().unwrap()])
+            .collect()
+    };
+    let c = &geometry["coordinates"];
+    match geometry["type"].as_str().unwrap() {
+        "LineString" => vec![pairs(c)],
+        "MultiLineString" | "Polygon" => c.as_array().unwrap().iter().map(pairs).collect(),
+        "MultiPolygon" => c
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|p| p.as_array().unwrap().iter().map(pairs))
+            .collect(),
+        _ => vec![],
+    }
+}
+
+#[test]
+fn geojson_paths_and_radars_are_cut_at_the_antimeridian() {
+    // The paper's theatre moved to 179.8° E: its routes cross to the west and back.
+    let text = std::fs::read_to_string(root().join("missions/paper.toml")).unwrap();
+    let moved: String = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("lon_deg") {
+                "lon_deg = 179.8".to_owned()
+            } else {
+                l.to_owned()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    assert_ne!(moved, text, "the test edit does not apply");
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("antimeridian.toml");
+    std::fs::write(&scenario, moved).unwrap();
+    let out = dir.path().join("out");
+    let o = sortie_cmd(&[
+        "plan",
+        scenario.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.geojson")).unwrap()).unwrap();
+    let mut cut = 0;
+    for f in v["features"].as_array().unwrap() {
+        let g = &f["geometry"];
+        cut += usize::from(g["type"].as_str().unwrap().starts_with("Multi"));
+        for line in lines_of(g) {
+            for w in line.windows(2) {
+                assert!(
+                    (w[1][0] - w[0][0]).abs() <= 180.0,
+                    "{} jumps from {:?} to {:?}",
+                    f["properties"],
+                    w[0],
+                    w[1]
+                );
+            }
+            assert!(line.iter().all(|c| (-180.0..=180.0).contains(&c[0])));
+        }
+    }
+    assert!(
+        cut > 0,
+        "nothing crossed the antimeridian: the test proves nothing"
+    );
+}
