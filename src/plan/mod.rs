@@ -474,16 +474,16 @@ impl<'a> Ctx<'a> {
         }
         let targets = self.order_targets(order);
         let given: Vec<Point2> = targets.iter().map(|t| t.position).collect();
-        // A short colony run: its tours are polished by the engine's local search, and the
-        // pass below polishes the better of the two starts again.
-        let whole_params = aco::Params {
-            seed: routes::mix_seed(params.seed, &[given.len() as u64, 0x5752]),
-            iterations: params.iterations.min(WHOLE_ITERATIONS),
-            ants: params.ants.min(WHOLE_ANTS),
-            ..params.clone()
-        };
         let mut starts = vec![(0..given.len()).collect::<Vec<usize>>()];
         if whole {
+            // A short colony run: its tours are polished by the engine's local search, and
+            // the pass below polishes the better of the two starts again.
+            let whole_params = aco::Params {
+                seed: routes::mix_seed(params.seed, &[given.len() as u64, 0x5752]),
+                iterations: params.iterations.min(WHOLE_ITERATIONS),
+                ants: params.ants.min(WHOLE_ANTS),
+                ..params.clone()
+            };
             starts.push(routes::global_order(base, &given, &whole_params, stop));
         }
         let shorter = |a: SensorRoute, b: SensorRoute| {

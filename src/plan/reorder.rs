@@ -41,6 +41,22 @@ const EPS: f64 = 1e-7;
 
 /// The S-2 order over discs of radius `aim` round `centres`: a permutation of `0..n` and the
 /// visit points in that order (indexed by position).
+/// Up to [`PASSES`] passes of up to [`MOVES_PER_PASS`] first-improvement moves (`step` makes
+/// one and says whether it did), the geometry settled by `settle` after each pass that moved;
+/// ends at the first pass without a move.
+fn passes<S>(state: &mut S, mut step: impl FnMut(&mut S) -> bool, mut settle: impl FnMut(&mut S)) {
+    for _ in 0..PASSES {
+        let mut moves = 0;
+        while moves < MOVES_PER_PASS && step(state) {
+            moves += 1;
+        }
+        if moves == 0 {
+            break;
+        }
+        settle(state);
+    }
+}
+
 pub fn optical(base: Point2, centres: &[Point2], aim: Km) -> (Vec<usize>, sensors::Touch) {
     let n = centres.len();
     let mut order: Vec<usize> = (0..n).collect();
@@ -49,24 +65,17 @@ pub fn optical(base: Point2, centres: &[Point2], aim: Km) -> (Vec<usize>, sensor
         return (order, touch);
     }
     let mut pts = touch.pts.clone();
-    for _ in 0..PASSES {
-        let mut moves = 0;
-        while moves < MOVES_PER_PASS {
-            if two_opt_points(base, &mut order, &mut pts)
-                || or_opt_points(base, centres, aim, &mut order, &mut pts)
-            {
-                moves += 1;
-            } else {
-                break;
-            }
-        }
-        if moves == 0 {
-            break;
-        }
-        let cs: Vec<Point2> = order.iter().map(|&i| centres[i]).collect();
-        touch = sensors::touch(base, &cs, aim, pts);
-        pts = touch.pts.clone();
-    }
+    passes(
+        &mut (&mut order, &mut pts, &mut touch),
+        |(order, pts, _)| {
+            two_opt_points(base, order, pts) || or_opt_points(base, centres, aim, order, pts)
+        },
+        |(order, pts, touch)| {
+            let cs: Vec<Point2> = order.iter().map(|&i| centres[i]).collect();
+            **touch = sensors::touch(base, &cs, aim, std::mem::take(*pts));
+            **pts = touch.pts.clone();
+        },
+    );
     (order, touch)
 }
 
@@ -189,23 +198,17 @@ pub fn side_looking(
     if n < 3 {
         return (order, dirs);
     }
-    for _ in 0..PASSES {
-        let mut moves = 0;
-        while moves < MOVES_PER_PASS {
-            if two_opt_legs(base, centres, geo, &mut order, &mut dirs)
-                || or_opt_legs(base, centres, geo, &mut order, &mut dirs)
-            {
-                moves += 1;
-            } else {
-                break;
-            }
-        }
-        if moves == 0 {
-            break;
-        }
-        let cs: Vec<Point2> = order.iter().map(|&i| centres[i]).collect();
-        sensors::refine_headings(base, &cs, geo, &mut dirs);
-    }
+    passes(
+        &mut (&mut order, &mut dirs),
+        |(order, dirs)| {
+            two_opt_legs(base, centres, geo, order, dirs)
+                || or_opt_legs(base, centres, geo, order, dirs)
+        },
+        |(order, dirs)| {
+            let cs: Vec<Point2> = order.iter().map(|&i| centres[i]).collect();
+            sensors::refine_headings(base, &cs, geo, dirs);
+        },
+    );
     (order, dirs)
 }
 

@@ -70,13 +70,10 @@ struct Pricer<'c, 'a> {
 }
 
 impl Pricer<'_, '_> {
-    /// The best feasible way to fly `members` (sorted) from any candidate base, or None.
-    fn price_one(&self, members: &[usize]) -> Option<Price> {
-        self.price_with(members, false)
-    }
-
-    /// As [`Pricer::price_one`], or, when `thorough`, as the plan itself flies a sortie: every
-    /// candidate base, the full colony and both starts of the reorder pass.
+    /// The best feasible way to fly `members` (sorted) from any candidate base, or None: by a
+    /// quick pricing (the nearest [`PRICE_BASES`], a short colony, the reorder pass from the
+    /// engine's order), or, when `thorough`, as the plan itself flies a sortie (every
+    /// candidate base, the full colony and both starts of the reorder pass).
     fn price_with(&self, members: &[usize], thorough: bool) -> Option<Price> {
         if members.is_empty() {
             return Some(Price {
@@ -96,9 +93,9 @@ impl Pricer<'_, '_> {
         let bases = if thorough { usize::MAX } else { PRICE_BASES };
         for b in ctx.candidate_bases(members).into_iter().take(bases) {
             let order = ctx.cluster_order(b, members, params, &local, self.stop);
-            // Priced by the reorder pass from the engine's order alone: the colony's tour
-            // through all the targets, the second start, is kept for the split chosen (on
-            // 1 000 targets the pricing with it took 3× the plan's time for 1 % fewer km).
+            // Quick pricing reorders from the engine's order alone: the colony's tour through
+            // all the targets, the second start, is kept for the split chosen (on 1 000
+            // targets pricing every move with it took 3× the plan's time for 1 % fewer km).
             let routes = ctx.sensor_routes(
                 ctx.sc.bases[b].position,
                 &order,
@@ -142,16 +139,28 @@ impl Pricer<'_, '_> {
 
     /// Price every set not priced yet, in parallel (each price depends on its set only).
     fn price(&mut self, sets: &[Vec<usize>]) {
+        self.price_sets(sets, false);
+    }
+
+    /// Price again, as the plan flies them, the sets the quick pricing found unflyable.
+    fn reprice_unfit(&mut self, sets: &[Vec<usize>]) {
+        self.price_sets(sets, true);
+    }
+
+    fn price_sets(&mut self, sets: &[Vec<usize>], thorough: bool) {
         let mut todo: Vec<&Vec<usize>> = sets
             .iter()
-            .filter(|s| !self.known.contains_key(*s))
+            .filter(|s| match self.known.get(*s) {
+                None => true,
+                Some(price) => thorough && price.is_none(),
+            })
             .collect();
         todo.sort();
         todo.dedup();
         let this = &*self;
         let fresh: Vec<(Vec<usize>, Option<Price>)> = todo
             .par_iter()
-            .map(|s| ((*s).clone(), this.price_one(s)))
+            .map(|s| ((*s).clone(), this.price_with(s, thorough)))
             .collect();
         self.known.extend(fresh);
     }
@@ -315,16 +324,7 @@ pub(crate) fn improve(
     // The start's sorties fit as the plan flew them; the quick pricing (two bases, a short
     // colony) may find a tight one over endurance, and is then given the plan's own (on 5 000
     // targets one such S-1 sortie kept all 132 single-linkage sorties from being improved).
-    let unfit: Vec<Vec<usize>> = clusters
-        .iter()
-        .filter(|c| pricer.get(c).is_none())
-        .cloned()
-        .collect();
-    let thorough: Vec<(Vec<usize>, Option<Price>)> = unfit
-        .par_iter()
-        .map(|c| (c.clone(), pricer.price_with(c, true)))
-        .collect();
-    pricer.known.extend(thorough);
+    pricer.reprice_unfit(&clusters);
     if clusters.iter().any(|c| pricer.get(c).is_none()) {
         // Only feasible splits are improved (the caller's start always is).
         return Outcome { clusters, moves: 0 };
