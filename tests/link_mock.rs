@@ -786,7 +786,15 @@ fn the_paper_plan_flies_onto_simulated_vehicles_at_their_bases() {
     );
     // The launcher killed outright (its SIGTERM handler never runs): `sitl down` still stops
     // its mocks, which would otherwise go on answering on the fleet's ports.
-    let pids = std::fs::read_to_string(sitl_pid_file(&fleet)).expect("sitl up's pid file");
+    // `sitl up` keeps its pids beside the log it names.
+    let log = up
+        .stdout
+        .split("(log ")
+        .nth(1)
+        .and_then(|rest| rest.split(')').next())
+        .expect("sitl up names its log");
+    let pid_file = std::path::Path::new(log).with_extension("pid");
+    let pids = std::fs::read_to_string(&pid_file).expect("sitl up's pid file");
     let launcher = pids.lines().next().unwrap_or_default();
     let killed = std::process::Command::new("kill")
         .args(["-KILL", launcher])
@@ -817,17 +825,6 @@ fn the_paper_plan_flies_onto_simulated_vehicles_at_their_bases() {
         LIMIT,
     );
     assert_eq!(again.code, 1, "{}", again.stdout);
-}
-
-/// Where `sitl up --detach` keeps its launcher's pid for `fleet` (as src/cli/sitl.rs names it:
-/// FNV-1a of the canonical path).
-fn sitl_pid_file(fleet: &std::path::Path) -> PathBuf {
-    let canonical = fleet.canonicalize().unwrap();
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in canonical.to_string_lossy().bytes() {
-        h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
-    }
-    std::env::temp_dir().join(format!("sortie-sitl-{h:016x}.pid"))
 }
 
 /// The paper plan's shortest sortie, its directory and a mock placed by `place` (flags).

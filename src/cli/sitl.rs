@@ -325,14 +325,17 @@ fn alive(pid: &str) -> bool {
 
 /// Whether `pid` is still one of our simulated vehicles, not a process that took its number
 /// since (Linux tells by its command line; elsewhere every live pid is taken for one).
+#[cfg(target_os = "linux")]
 fn is_mock(pid: &str) -> bool {
-    match std::fs::read(format!("/proc/{pid}/cmdline")) {
-        Ok(cmd) => {
-            let cmd = String::from_utf8_lossy(&cmd);
-            cmd.contains("mock_autopilot.py") || cmd.contains("mavsdk_vehicle.py")
-        }
-        Err(_) => !Path::new("/proc/self").exists() && alive(pid),
-    }
+    std::fs::read(format!("/proc/{pid}/cmdline")).is_ok_and(|cmd| {
+        let cmd = String::from_utf8_lossy(&cmd);
+        cmd.contains("mock_autopilot.py") || cmd.contains("mavsdk_vehicle.py")
+    })
+}
+
+#[cfg(not(target_os = "linux"))]
+fn is_mock(pid: &str) -> bool {
+    alive(pid)
 }
 
 fn wait_gone(pid: &str, at_most: Duration) {
