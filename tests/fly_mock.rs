@@ -202,6 +202,30 @@ fn sortie_to_files(args: &[&str], limit: Duration, tmp: &Path) -> (i32, String, 
     (code, read(&out), read(&err))
 }
 
+/// `sortie fly DIR --fleet F --time-scale K --start-at START --yes --json`, then `extra`.
+fn fly_args<'a>(
+    d: &'a str,
+    f: &'a str,
+    scale: &'a str,
+    start_at: &'a str,
+    extra: &[&'a str],
+) -> Vec<&'a str> {
+    let mut args = vec![
+        "fly",
+        d,
+        "--fleet",
+        f,
+        "--time-scale",
+        scale,
+        "--start-at",
+        start_at,
+        "--yes",
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    args
+}
+
 fn plan_json(dir: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap()
 }
@@ -252,20 +276,7 @@ fn the_paper_plan_flies_on_time_and_a_late_relay_is_flagged() {
     // takes off at 5.84 h, standing at its base while S1 is far out.
     const LATE: &str = "P01-FY-2-1-R1";
     let (code, stdout, stderr) = sortie_to_files(
-        &[
-            "fly",
-            d,
-            "--fleet",
-            f,
-            "--time-scale",
-            "800",
-            "--start-at",
-            "now+4",
-            "--yes",
-            "--json",
-            "--delay",
-            "P01-FY-2-1-R1=90",
-        ],
+        &fly_args(d, f, "800", "now+4", &["--delay", "P01-FY-2-1-R1=90"]),
         Duration::from_secs(240),
         tmp.path(),
     );
@@ -501,18 +512,7 @@ fn a_refused_arm_is_named_and_the_others_fly_and_nothing_arms_without_yes() {
     }
 
     let (code, stdout, stderr) = sortie_to_files(
-        &[
-            "fly",
-            d,
-            "--fleet",
-            f,
-            "--time-scale",
-            "2000",
-            "--start-at",
-            "now+3",
-            "--yes",
-            "--json",
-        ],
+        &fly_args(d, f, "2000", "now+3", &[]),
         Duration::from_secs(120),
         tmp.path(),
     );
@@ -589,19 +589,7 @@ fn commands_resent_over_a_lossy_link_start_each_vehicle_once() {
     let up = sortie(&args, Duration::from_secs(60));
     assert_eq!(up.code, 0, "{}{}", up.stdout, up.stderr);
     let scale = K.to_string();
-    let mut args = vec![
-        "fly",
-        d,
-        "--fleet",
-        f,
-        "--time-scale",
-        &scale,
-        "--start-at",
-        "now+5",
-        "--yes",
-        "--json",
-    ];
-    args.extend(timing);
+    let args = fly_args(d, f, &scale, "now+5", &timing);
     let (code, _, stderr) = sortie_to_files(&args, Duration::from_secs(90), tmp.path());
     assert_eq!(code, 0, "{stderr}");
     const ARM: u64 = 400;
@@ -677,20 +665,7 @@ fn a_px4_vehicle_flies_its_sortie_on_time() {
     assert_eq!(up.code, 0, "{}{}", up.stdout, up.stderr);
     let scale = K.to_string();
     let (code, stdout, stderr) = sortie_to_files(
-        &[
-            "fly",
-            d,
-            "--fleet",
-            f,
-            "--time-scale",
-            &scale,
-            "--start-at",
-            "now+4",
-            "--yes",
-            "--json",
-            "--timeout-ms",
-            "300",
-        ],
+        &fly_args(d, f, &scale, "now+4", &["--timeout-ms", "300"]),
         Duration::from_secs(60),
         tmp.path(),
     );

@@ -606,6 +606,29 @@ fn toml_mutate(rng: &mut ChaCha8Rng, t: &mut toml::Table) -> String {
 // ---------------------------------------------------------------- running a case
 
 /// A file tree's contents: relative path → (length, hash).
+/// What a failed command changed in `work` against its snapshot `before`, if anything;
+/// `rejected_kept`: a plan whose missions fail their checks, kept beside --out for a look.
+fn changed(
+    before: &BTreeMap<PathBuf, (u64, u64)>,
+    work: &Path,
+    rejected_kept: bool,
+) -> Option<String> {
+    let after = snapshot(work);
+    let new: Vec<_> = after
+        .iter()
+        .filter(|(p, v)| before.get(*p) != Some(v))
+        .filter(|(p, _)| !(rejected_kept && p.starts_with("out.rejected")))
+        .map(|(p, _)| p.display().to_string())
+        .collect();
+    let gone: Vec<_> = before
+        .keys()
+        .filter(|p| !after.contains_key(*p))
+        .map(|p| p.display().to_string())
+        .collect();
+    (!new.is_empty() || !gone.is_empty())
+        .then(|| format!("the failure changed the directory: written {new:?}, removed {gone:?}"))
+}
+
 fn snapshot(dir: &Path) -> BTreeMap<PathBuf, (u64, u64)> {
     let mut out = BTreeMap::new();
     let mut stack = vec![dir.to_path_buf()];
@@ -853,24 +876,7 @@ fn run_case(seeds: &Seeds, root: &Path, c: &Case) -> Result1 {
                 }
             }
         }
-        let after = snapshot(&work);
-        let new: Vec<_> = after
-            .iter()
-            .filter(|(p, v)| before.get(*p) != Some(v))
-            // A plan whose missions fail their checks is kept beside --out for a look.
-            .filter(|(p, _)| !(o.code == 1 && t == Target::Plan && p.starts_with("out.rejected")))
-            .map(|(p, _)| p.display().to_string())
-            .collect();
-        let gone: Vec<_> = before
-            .keys()
-            .filter(|p| !after.contains_key(*p))
-            .map(|p| p.display().to_string())
-            .collect();
-        if !new.is_empty() || !gone.is_empty() {
-            wrong.push(format!(
-                "the failure changed the directory: written {new:?}, removed {gone:?}"
-            ));
-        }
+        wrong.extend(changed(&before, &work, o.code == 1 && t == Target::Plan));
     }
     if !wrong.is_empty() {
         result.failure = Some(fail(format!(
@@ -1451,25 +1457,11 @@ fn run_flag_case(seeds: &Seeds, root: &Path, c: &FlagCase) -> Result1 {
         }
     }
     if o.code != 0 {
-        let after = snapshot(&work);
-        let new: Vec<_> = after
-            .iter()
-            .filter(|(p, v)| before.get(*p) != Some(v))
-            .filter(|(p, _)| {
-                !(o.code == 1 && c.cmd == FlagCmd::Plan && p.starts_with("out.rejected"))
-            })
-            .map(|(p, _)| p.display().to_string())
-            .collect();
-        let gone: Vec<_> = before
-            .keys()
-            .filter(|p| !after.contains_key(*p))
-            .map(|p| p.display().to_string())
-            .collect();
-        if !new.is_empty() || !gone.is_empty() {
-            wrong.push(format!(
-                "the failure changed the directory: written {new:?}, removed {gone:?}"
-            ));
-        }
+        wrong.extend(changed(
+            &before,
+            &work,
+            o.code == 1 && c.cmd == FlagCmd::Plan,
+        ));
     }
     if !wrong.is_empty() {
         result.failure = Some(fail(format!(
