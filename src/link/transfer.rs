@@ -139,7 +139,15 @@ impl Rto {
     /// before the resend): the vehicle's answers take longer than the round trips seen, now
     /// and then, so no timeout shorter than twice the one that fired is taken again (the Eifel
     /// response, RFC 4015, in its simplest form), up to four smoothed round trips.
+    ///
+    /// Before any round trip was sampled nothing is known to be spurious: the floor would be
+    /// raised from the initial timeout, and every later one would wait the whole spec
+    /// timeout (a 200-item read-back whose first request and first item both went twice took
+    /// 30 s of simulated time at 20 % loss instead of 0.1 s).
     pub(crate) fn spurious_timeout(&mut self) {
+        if self.samples == 0 {
+            return;
+        }
         let cap = (self.smoothed() * 4).max(self.timing.min_rto);
         self.floor = (self.base() * 2).min(cap).min(self.timing.timeout);
     }

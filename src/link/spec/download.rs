@@ -266,7 +266,14 @@ impl Download {
                 self.rto.spurious_timeout();
             }
             if self.requests > 1 {
-                self.rto.answered_after_resends();
+                if self.autopilot.download_sends().is_some() {
+                    self.rto.answered_after_resends();
+                } else {
+                    // No budget of sends to spend: a vehicle that answers every request loses
+                    // nothing by the next item starting from the estimate again, while a
+                    // doubled timeout kept through a run of losses costs 0.1 s and more.
+                    self.rto.reset_backoff();
+                }
             }
             self.last_progress = now;
             self.items[i] = Some(it.clone());

@@ -264,3 +264,56 @@ fn a_download_from_mavsdk_slowed_down_does_not_spend_its_sends_on_one_item() {
         assert_eq!(v[0].downloads_aborted, 0, "seed {seed}: MAVSDK gave up");
     }
 }
+
+#[test]
+fn a_resend_before_any_round_trip_is_not_taken_for_a_spurious_one() {
+    // No probe, so no round trip known: the list request or the first item going twice is
+    // no sign of a timeout too short. Taken for one, it raised the timeout's floor from the
+    // initial 250 ms and every later loss waited that long: 28-32 s of simulated time for
+    // three seeds in eight, where the others took 0.07-0.3 s.
+    for kind in KINDS {
+        for seed in 0..8 {
+            let (run, _) = download(kind, 200, LinkModel::mock_like(0.2), seed);
+            let got = run
+                .result
+                .as_ref()
+                .unwrap_or_else(|e| panic!("{kind:?} seed {seed}: {e}"));
+            verify::compare(&sim::mission(200), got, sim::EXACT).unwrap();
+            assert!(
+                run.elapsed < Duration::from_secs(5),
+                "{kind:?} seed {seed}: {:?} of simulated time",
+                run.elapsed
+            );
+        }
+    }
+}
+
+#[test]
+fn a_run_of_losses_on_px4_does_not_slow_the_items_after_it() {
+    // PX4 answers every request of the item it last sent, so a doubled timeout kept past the
+    // item it was doubled for (Karn's rule, which MAVSDK's four sends need) only makes each
+    // later loss wait longer: eight 200-item read-backs through a link losing a fifth each way
+    // took 1.12 s of simulated time so, 0.72 s starting each item from the estimate.
+    let link = LinkModel::mock_like(0.2);
+    let timing = Timing {
+        measured_rtt: Some(link.idle_round_trip()),
+        ..Timing::default()
+    };
+    let mut total = Duration::ZERO;
+    for seed in 0..8 {
+        let mut v = [vehicle(Kind::Px4)];
+        v[0].mission = sim::mission(200);
+        let down = Download::new(VEHICLE, Kind::Px4.autopilot(), timing);
+        let run = sim::run(down, &mut v, link, seed, LIMIT);
+        let got = run
+            .result
+            .as_ref()
+            .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        verify::compare(&sim::mission(200), got, sim::EXACT).unwrap();
+        total += run.elapsed;
+    }
+    assert!(
+        total < Duration::from_millis(900),
+        "{total:?} of simulated time"
+    );
+}
