@@ -96,6 +96,10 @@ fn to_shape(order: &[u32], shape: Shape) -> Vec<usize> {
 /// Iterations without progress after which MMAS trails are reset to τ_max.
 const STAGNATION: usize = 50;
 
+/// The fewest iterations without a better tour that end a colony of few nodes early (see
+/// [`Params::stall_limit`]).
+const STALL_AT_LEAST: usize = 5;
+
 pub fn run(costs: &dyn Costs, shape: Shape, params: &Params, budget: &dyn Budget) -> Solution {
     let n = costs.len();
     let symmetric = costs.is_symmetric();
@@ -169,6 +173,9 @@ pub fn run(costs: &dyn Costs, shape: Shape, params: &Params, budget: &dyn Budget
     } else {
         None
     };
+    let stall_limit = params
+        .stall_limit
+        .map(|l| l.min((n / 2).max(STALL_AT_LEAST)));
     let mut choice = vec![0.0; if dense { 0 } else { n * k }];
     let mut iteration = 0usize;
     let mut stall = 0usize;
@@ -313,7 +320,7 @@ pub fn run(costs: &dyn Costs, shape: Shape, params: &Params, budget: &dyn Budget
             // MMAS restart: the trails have converged without progress.
             reset(&mut pher, best_cost);
         }
-        if params.stall_limit.is_some_and(|l| stall >= l) {
+        if stall_limit.is_some_and(|l| stall >= l) {
             break StopReason::Degenerated;
         }
     };
