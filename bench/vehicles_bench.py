@@ -25,7 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from upload_bench import free_port  # noqa: E402  (the same dir: below the ephemeral range)
+from upload_bench import free_port, start_mavproxy  # noqa: E402  (the same dir)
 
 ROOT = Path(__file__).resolve().parent.parent
 PY = ROOT / "sitl/.venv/bin/python"
@@ -57,8 +57,28 @@ def wait_for(path: Path, proc: subprocess.Popen, what: str) -> None:
         time.sleep(0.02)
 
 
+STAMP = re.compile(r"@(\d+\.\d+)\]\s+(count \d+ type 0 from 255/|accepted \d+ items type 0)")
+
+
+def upload_seconds(log: Path) -> float | None:
+    """First MISSION_COUNT from a ground station to the vehicle's ACCEPTED, by the vehicle's
+    own stamps in its --verbose log: the upload alone, whichever program sent it."""
+    count_at = None
+    for m in STAMP.finditer(log.read_text(errors="replace")):
+        if m.group(2).startswith("count") and count_at is None:
+            count_at = float(m.group(1))
+        elif m.group(2).startswith("accepted") and count_at is not None:
+            return float(m.group(1)) - count_at
+    return None
+
+
 def run_one(kind: str, loss: float, seed: int, mission: Path, n: int, faults: bool,
-            tmp: Path, sortie: Path = SORTIE) -> tuple[bool, float | None, int | None]:
+            tmp: Path, sortie: Path = SORTIE, mavproxy: float | None = None,
+            verbose: bool = False) -> tuple[bool, float | None, int | None]:
+    """One `sortie upload --verify` to a fresh vehicle: (holds the mission, sortie's seconds,
+    retries). With `mavproxy` (a cap in seconds; mock vehicles only), MAVProxy's `wp load` of
+    the same file instead: (holds the mission, the vehicle's upload seconds, None). `verbose`
+    (or `mavproxy`) keeps the vehicle's --verbose log in tmp/v-SEED.log."""
     gcs, vport = free_port(), free_port()
     procs = []
     try:
@@ -84,9 +104,30 @@ def run_one(kind: str, loss: float, seed: int, mission: Path, n: int, faults: bo
                f"--home={HOME[0]},{HOME[1]},{HOME[2]}"]
         if kind == "px4":
             cmd += ["--autopilot", "px4"]
-        p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        log = tmp / f"v-{seed}.log"
+        if verbose or mavproxy is not None:
+            cmd += ["--verbose"]
+        with open(log, "w") as lf:
+            p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=lf)
         procs.append(p)
         wait_for(ready, p, kind)
+        expected = n if kind == "ardupilot" else n - 1  # the others keep no home item
+        if mavproxy is not None:
+            mp = start_mavproxy(gcs, tmp)
+            procs.append(mp)
+            time.sleep(4)  # heartbeats heard before the command, as MAVProxy's recipe says
+            assert mp.stdin is not None
+            mp.stdin.write(f"wp load {mission}\n")
+            mp.stdin.flush()
+            t0 = time.monotonic()
+            while upload_seconds(log) is None and time.monotonic() - t0 < mavproxy:
+                time.sleep(0.1)
+            seconds = upload_seconds(log)
+            p.terminate()
+            p.wait(10)
+            held = json.loads(dump.read_text())["mission"]
+            # PX4 keeps no home: MAVProxy sends item 0 as a waypoint, so it holds them all.
+            return seconds is not None and len(held) in (n, expected), seconds, None
         r = subprocess.run([str(sortie), "upload", str(mission), "--vehicle",
                             f"B=udpin:127.0.0.1:{gcs}", "--no-checks", "--verify"],
                            capture_output=True, text=True, timeout=300)
@@ -98,7 +139,6 @@ def run_one(kind: str, loss: float, seed: int, mission: Path, n: int, faults: bo
         p.terminate()
         p.wait(10)
         held = json.loads(dump.read_text())["mission"]
-        expected = n if kind == "ardupilot" else n - 1  # the others keep no home item
         return len(held) == expected, seconds, retries
     finally:
         for p in procs:
@@ -120,6 +160,10 @@ def main() -> None:
                     help="the sortie binary to measure (default: target/release/sortie)")
     ap.add_argument("--faults", action="store_true",
                     help="lossy runs also duplicate and reorder 10 %% of the datagrams")
+    ap.add_argument("--mavproxy", type=int, default=0, metavar="RUNS",
+                    help="also time MAVProxy's `wp load` (bench/setup_mavproxy.sh) to the mock, "
+                         "RUNS per row, against sortie's upload alone by the same vehicle stamps")
+    ap.add_argument("--mavproxy-cap", type=float, default=30.0)
     a = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="sortie-vbench-") as t:
         tmp = Path(t)
@@ -145,6 +189,42 @@ def main() -> None:
                 med = f"{statistics.median(times):.3f}" if times else "-"
                 cp = f"{statistics.median(copies):.2f}" if copies else "-"
                 print(f"| {kind} | {loss:.0%} | {med} | {cp} | {ok} / {runs} |", flush=True)
+        if a.mavproxy:
+            mavproxy_table(a, mission, tmp)
+
+
+def mavproxy_table(a, mission: Path, tmp: Path) -> None:
+    """sortie's upload and MAVProxy's `wp load` timed alike: the vehicle's first COUNT to its
+    ACCEPTED, through the same relay, to the mock answering as each autopilot."""
+    print()
+    print(f"upload alone, vehicle-side stamps, {a.mavproxy} runs per row; MAVProxy capped at "
+          f"{a.mavproxy_cap:.0f} s")
+    print("| vehicle | loss | sortie median s | held | MAVProxy wp load median s | held | "
+          "MAVProxy / sortie |")
+    print("|---|---|---|---|---|---|---|")
+    for kind in [k for k in a.kinds if k != "mavsdk"]:
+        for loss in a.losses:
+            cells = []
+            for cap in (None, a.mavproxy_cap):
+                times, ok = [], 0
+                for seed in range(a.mavproxy):
+                    if cap is None:
+                        good, _, _ = run_one(kind, loss, seed + 1, mission, a.items, a.faults,
+                                             tmp, a.sortie, verbose=True)
+                        s = upload_seconds(tmp / f"v-{seed + 1}.log") if good else None
+                    else:
+                        good, s, _ = run_one(kind, loss, seed + 1, mission, a.items, a.faults,
+                                             tmp, a.sortie, mavproxy=cap)
+                    ok += good
+                    times.append(s if good and s is not None else float("inf"))
+                med = statistics.median(times)
+                cells.append((med, ok))
+            (ours, our_ok), (theirs, their_ok) = cells
+            fmt = lambda m: f"> {a.mavproxy_cap:.0f}" if m == float("inf") else f"{m:.3f}"
+            ratio = ("-" if ours == float("inf") else
+                     f"> {a.mavproxy_cap / ours:.0f}x" if theirs == float("inf") else f"{theirs / ours:.1f}x")
+            print(f"| {kind} | {loss:.0%} | {fmt(ours)} | {our_ok} / {a.mavproxy} | {fmt(theirs)} | "
+                  f"{their_ok} / {a.mavproxy} | {ratio} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -219,6 +219,7 @@ class Px4MissionServer(ServerBase):
         self._put(t.mission_type, t.items)
         if t.mission_type == mav.MISSION_TYPE_MISSION:
             self.current_seq = t.current_seq
+        self.log.add(f"accepted {len(t.items)} items type {t.mission_type}")
         return [self._ack(t.partner, MAV.MAV_MISSION_ACCEPTED)]
 
     def _check_failed(self, stored: storage_px4.Px4Item) -> bool:

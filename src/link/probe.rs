@@ -5,7 +5,9 @@
 //! ([`Autopilot::limit_params`]), read one by one with PARAM_REQUEST_READ.
 //!
 //! A sans-IO machine like the transfers. Every request is sent again after the retransmit
-//! timeout, [`TRIES`] times in all; a parameter the vehicle does not have is never answered
+//! timeout, [`TRIES`] times in all (a home request the vehicle acknowledged, as many times as
+//! the link's retries allow: its answer was lost, not refused); a parameter the vehicle does
+//! not have is never answered
 //! (ArduPilot and PX4 stay silent), so the probe ends when everything was answered or tried
 //! out. The round trips it measures seed the transfers' timers that follow.
 
@@ -92,6 +94,13 @@ pub struct Probe {
     slowest: Duration,
     result: Option<Result<Facts, LinkError>>,
     retries: u32,
+    /// Sends of a home request the vehicle has acknowledged (it takes the command, so its
+    /// HOME_POSITION was lost): the link's retries + 1; of one not acknowledged yet, half
+    /// that, before the next way of asking. [`TRIES`] at least: with the spec's five retries
+    /// an old vehicle that ignores MAV_CMD_REQUEST_MESSAGE is asked the old way after three.
+    acked_tries: u32,
+    unacked_tries: u32,
+    home_acked: bool,
 }
 
 impl Probe {
@@ -121,6 +130,18 @@ impl Probe {
             slowest: Duration::ZERO,
             result: None,
             retries: 0,
+            acked_tries: TRIES.max(timing.retries + 1),
+            unacked_tries: TRIES.max(timing.retries.div_ceil(2)),
+            home_acked: false,
+        }
+    }
+
+    /// How many sends the home request being made gets.
+    fn home_tries(&self) -> u32 {
+        if self.home_acked {
+            self.acked_tries
+        } else {
+            self.unacked_tries
         }
     }
 
@@ -248,10 +269,12 @@ impl Transfer for Probe {
                 match self.home {
                     Home::Requesting(_) if refused => {
                         self.home = Home::Deprecated(0);
+                        self.home_acked = false;
                         self.send_home(now, out);
                     }
                     Home::Deprecated(_) if refused => self.home_done(),
-                    _ => {}
+                    Home::Requesting(_) | Home::Deprecated(_) => self.home_acked = true,
+                    Home::Done => {}
                 }
             }
             MavMessage::GLOBAL_POSITION_INT(p) if self.facts.position.is_none() => {
@@ -289,9 +312,10 @@ impl Transfer for Probe {
         }
         self.rto.back_off();
         match self.home {
-            Home::Requesting(n) | Home::Deprecated(n) if n >= TRIES => {
+            Home::Requesting(n) | Home::Deprecated(n) if n >= self.home_tries() => {
                 if let Home::Requesting(_) = self.home {
                     self.home = Home::Deprecated(0);
+                    self.home_acked = false;
                     self.send_home(now, out);
                 } else {
                     self.home_done();
@@ -414,5 +438,33 @@ mod tests {
         assert_eq!(facts.position, None);
         assert_eq!(facts.unanswered.len(), Autopilot::Px4.limit_params().len());
         assert!(elapsed < Duration::from_secs(3), "{elapsed:?}");
+    }
+
+    #[test]
+    fn a_home_request_the_vehicle_takes_is_asked_again_until_its_answer_comes() {
+        // A link losing 30 % each way and the link's retries raised to 20, as an operator on a
+        // bad radio would: a request and its answer both pass with 0.49.
+        let link = LinkModel {
+            loss: 0.3,
+            ..Default::default()
+        };
+        let timing = Timing {
+            retries: 20,
+            ..Timing::default()
+        };
+        let mut unknown = 0;
+        for seed in 0..300 {
+            let opts = VehicleOptions {
+                home: Some((-353_632_620, 1_491_652_370, 584_000)),
+                ..VehicleOptions::like(Kind::ArduPilot)
+            };
+            let mut v = [Vehicle::new(VEHICLE, opts)];
+            let probe = Probe::new(VEHICLE, Kind::ArduPilot.autopilot(), timing);
+            let run = sim::run(probe, &mut v, link, seed, Duration::from_secs(120));
+            unknown += usize::from(run.result.unwrap().position.is_none());
+        }
+        // Asked three times whatever the retries, 38 of the 300 probes learned no home (the
+        // vehicle took a request, its answer was lost, and the probe had moved on).
+        assert!(unknown <= 2, "{unknown} of 300 probes learned no home");
     }
 }

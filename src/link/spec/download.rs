@@ -78,6 +78,14 @@ const PASSES_PER_RETRY: u32 = 20;
 /// The spec's timeout for items while actively requesting them.
 const ITEM_TIMEOUT: Duration = Duration::from_millis(250);
 
+/// The share of request copies answered below which every request goes twice, back to back,
+/// on a vehicle that answers every request of the item it last sent (PX4's "again", ArduPilot
+/// any): a round trip then fails only when both copies or both answers are lost. 0.8 is 10 %
+/// loss each way; lossless every request goes once. Measured over the copies since the first
+/// item, from [`TWIN_AFTER`] on; the first pass only (see [`Download::twinned`]).
+const TWIN_BELOW: f64 = 0.8;
+const TWIN_AFTER: u32 = 16;
+
 pub struct Download {
     peer: Peer,
     autopilot: Autopilot,
@@ -98,6 +106,10 @@ pub struct Download {
     last_progress: Duration,
     deadline: Duration,
     retries: u32,
+    /// Request copies sent and items received while items are asked for: their ratio is how
+    /// much of the link delivers both ways (the vehicle answers every copy it gets).
+    copies: u32,
+    answers: u32,
     heard: Heard,
     result: Option<Result<Vec<MISSION_ITEM_INT_DATA>, LinkError>>,
 }
@@ -128,6 +140,8 @@ impl Download {
             last_progress: Duration::ZERO,
             deadline: Duration::ZERO,
             retries: 0,
+            copies: 0,
+            answers: 0,
             heard: Heard::default(),
             result: None,
         }
@@ -167,12 +181,20 @@ impl Download {
         self.wanted = seq;
         self.requests += 1;
         self.sent_at = now;
-        out.push(MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+        let request = MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
             seq,
             target_system: self.peer.system,
             target_component: self.peer.component,
             mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-        }));
+        });
+        if self.twinned() {
+            // The second copy is no resend for the round-trip timer: the two left together.
+            self.retries += 1;
+            self.copies += 1;
+            out.push(request.clone());
+        }
+        self.copies += 1;
+        out.push(request);
         self.deadline = now + self.rto.current().min(ITEM_TIMEOUT);
         tracing::trace!(
             t = now.as_secs_f64(),
@@ -248,8 +270,22 @@ impl Download {
         self.request(now, 0, out);
     }
 
+    /// Whether requests go twice (see [`TWIN_BELOW`]): never to a vehicle that counts every
+    /// request of an item against a budget of sends (MAVSDK), whose budget twins would halve.
+    /// Nor after a pass ended early: a link that reorders delivers a twin after the next
+    /// request, which PX4 answers by aborting ("Req. WP was unexpected"); through the lossy
+    /// relay duplicating and reordering a tenth of the datagrams, 0 of 10 read-backs
+    /// completed with twins for the whole download.
+    fn twinned(&self) -> bool {
+        self.passes == 0
+            && self.autopilot.download_sends().is_none()
+            && self.copies >= TWIN_AFTER
+            && f64::from(self.answers) < TWIN_BELOW * f64::from(self.copies)
+    }
+
     fn on_item(&mut self, now: Duration, it: &MISSION_ITEM_INT_DATA, out: &mut Vec<MavMessage>) {
         let seq = it.seq;
+        self.answers += 1;
         tracing::trace!(t = now.as_secs_f64(), seq, wanted = self.wanted, "item");
         let i = usize::from(seq);
         if i >= self.items.len() {

@@ -51,21 +51,21 @@ fn every_vehicle_side_is_read_back_whole_through_a_lossy_link() {
     let mut passes = 0;
     for kind in KINDS {
         for seed in 0..12 {
-            let (run, _) = download(kind, 200, LinkModel::lossy(0.2), seed);
+            let (run, v) = download(kind, 200, LinkModel::lossy(0.2), seed);
             let got = run
                 .result
                 .as_ref()
                 .unwrap_or_else(|e| panic!("{kind:?} seed {seed}: {e}"));
             verify::compare(&sim::mission(200), got, sim::EXACT)
                 .unwrap_or_else(|e| panic!("{kind:?} seed {seed}: {e}"));
-            passes += usize::from(run.requests_sent() > 2 * 200);
+            passes += usize::from(v.downloads_aborted > 0);
         }
     }
     // Aborted passes happen (PX4 on a delayed duplicate request, MAVSDK after five sends) but
     // are the exception.
     assert!(
         passes < 12,
-        "{passes} of 36 downloads took more than two requests per item"
+        "{passes} of 36 downloads were aborted by the vehicle"
     );
 }
 
@@ -288,18 +288,15 @@ fn a_resend_before_any_round_trip_is_not_taken_for_a_spurious_one() {
     }
 }
 
-#[test]
-fn a_run_of_losses_on_px4_does_not_slow_the_items_after_it() {
-    // PX4 answers every request of the item it last sent, so a doubled timeout kept past the
-    // item it was doubled for (Karn's rule, which MAVSDK's four sends need) only makes each
-    // later loss wait longer: eight 200-item read-backs through a link losing a fifth each way
-    // took 1.12 s of simulated time so, 0.72 s starting each item from the estimate.
+/// Eight 200-item read-backs from PX4 through a link losing a fifth each way, the probe's
+/// round trip known: their simulated time and request copies, none aborted by the vehicle.
+fn px4_lossy_read_backs() -> (Duration, usize) {
     let link = LinkModel::mock_like(0.2);
     let timing = Timing {
         measured_rtt: Some(link.idle_round_trip()),
         ..Timing::default()
     };
-    let mut total = Duration::ZERO;
+    let (mut total, mut requests) = (Duration::ZERO, 0);
     for seed in 0..8 {
         let mut v = [vehicle(Kind::Px4)];
         v[0].mission = sim::mission(200);
@@ -310,10 +307,39 @@ fn a_run_of_losses_on_px4_does_not_slow_the_items_after_it() {
             .as_ref()
             .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
         verify::compare(&sim::mission(200), got, sim::EXACT).unwrap();
+        assert_eq!(v[0].downloads_aborted, 0, "seed {seed}: PX4 aborted");
         total += run.elapsed;
+        requests += run.requests_sent();
     }
+    (total, requests)
+}
+
+#[test]
+fn a_run_of_losses_on_px4_does_not_slow_the_items_after_it() {
+    // PX4 answers every request of the item it last sent, so a doubled timeout kept past the
+    // item it was doubled for (Karn's rule, which MAVSDK's four sends need) only makes each
+    // later loss wait longer: the eight read-backs took 1.12 s of simulated time so, 0.72 s
+    // starting each item from the estimate (one copy a request).
+    let (total, _) = px4_lossy_read_backs();
     assert!(
         total < Duration::from_millis(900),
+        "{total:?} of simulated time"
+    );
+}
+
+#[test]
+fn a_lossy_link_to_px4_gets_every_request_twice() {
+    // PX4 answers a second request of the item it last sent ("again"), so on a link that loses
+    // copies each request goes twice and a round trip fails only when both copies or both
+    // answers are lost: the eight read-backs take 0.51 s of simulated time where one copy a
+    // request took 0.72 s.
+    let (total, requests) = px4_lossy_read_backs();
+    assert!(
+        requests > 8 * 200 * 3 / 2,
+        "{requests} requests for 1 600 items"
+    );
+    assert!(
+        total < Duration::from_millis(600),
         "{total:?} of simulated time"
     );
 }
