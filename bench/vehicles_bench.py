@@ -11,6 +11,10 @@ exactly the mission.
 
 Lossy runs go through sitl/lossy_relay.py (`--drop` each way, plus `--duplicate` and
 `--reorder` with --faults), for every vehicle alike. A run that fails is counted, never timed.
+
+`--mavproxy RUNS` (after bench/setup_mavproxy.sh) adds a second table: the upload alone, timed
+by the mock's own stamps (first MISSION_COUNT to its ACCEPTED), sortie's `upload` against
+MAVProxy's `wp load` of the same file through the same relay, MAVProxy given --mavproxy-cap s.
 """
 
 from __future__ import annotations
