@@ -323,12 +323,20 @@ impl Download {
             return self.request(now, seq + 1, out);
         }
         if seq < self.wanted && self.autopilot.goes_back_on_older_requests() {
-            // The vehicle went back to an older item (a stale request of ours reached it): it
-            // now waits for the one after.
             if self.items[i].is_none() {
                 self.items[i] = Some(it.clone());
             }
-            self.request(now, seq + 1, out);
+            if seq + 1 < self.wanted {
+                // The vehicle went back to an older item (a stale request of ours, overtaken
+                // on the link, reached it after a later one): it now waits for the one after.
+                self.request(now, seq + 1, out);
+            }
+            // The item just before the wanted one, again: on a link that keeps order, the
+            // answer to a resend the vehicle took before our request for the wanted item,
+            // which it has therefore had: the resend was spurious, and asking again would
+            // spend one of the wanted item's four sends, whose second answer would then ask
+            // again for the next, and so on for every item after (one spurious timeout made a
+            // lossless 200-item read-back from MAVSDK send 1.5 requests an item).
         }
     }
 

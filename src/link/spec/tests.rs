@@ -74,7 +74,7 @@ fn a_download_mavsdk_gives_up_on_is_started_again() {
     // At 30 % loss each way five answers to one item are lost in a row often enough (0.24 % of
     // items) that MAVSDK's vehicle side gives up on some downloads; each is started again.
     let mut aborted = 0;
-    for seed in 0..8 {
+    for seed in 0..24 {
         let (run, v) = download(Kind::Mavsdk, 150, LinkModel::lossy(0.3), seed);
         let got = run.result.unwrap_or_else(|e| panic!("seed {seed}: {e}"));
         verify::compare(&sim::mission(150), &got, sim::EXACT).unwrap();
@@ -342,4 +342,33 @@ fn a_lossy_link_to_px4_gets_every_request_twice() {
         total < Duration::from_millis(600),
         "{total:?} of simulated time"
     );
+}
+
+#[test]
+fn a_spurious_resend_to_mavsdk_costs_one_request_not_one_an_item() {
+    // A lossless link to a vehicle that pauses 5 ms every 150 messages: a timeout fires during
+    // a pause and the item goes twice. Its second answer, arriving while the next item is
+    // wanted, is no sign the vehicle went back; asking again for the next item spent one of
+    // its four sends and drew a second answer of that one too, and so on to the end.
+    let link = LinkModel::mock_like(0.0);
+    let timing = Timing {
+        measured_rtt: Some(link.idle_round_trip()),
+        ..Timing::default()
+    };
+    for seed in 0..4 {
+        let mut v = [vehicle(Kind::Mavsdk)];
+        v[0].mission = sim::mission(200);
+        let down = Download::new(VEHICLE, Kind::Mavsdk.autopilot(), timing);
+        let run = sim::run(down, &mut v, link, seed, LIMIT);
+        let got = run
+            .result
+            .as_ref()
+            .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        verify::compare(&sim::mission(200), got, sim::EXACT).unwrap();
+        let requests = run.requests_sent();
+        assert!(
+            requests < 220,
+            "seed {seed}: {requests} requests for 200 items"
+        );
+    }
 }
