@@ -36,7 +36,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
 ROOT = Path(__file__).resolve().parent.parent
 MOCK_PY = ROOT / "sitl/.venv/bin/python"
@@ -181,14 +181,16 @@ def start_mavproxy(port: int, cwd: Path) -> subprocess.Popen:
                             text=True, env=env, cwd=cwd)
 
 
-def mavproxy_upload(port: int, mission: Path, vehicle: Vehicle, cap: float) -> float | None:
+def mavproxy_wp_load(port: int, mission: Path, wait: Callable[[], object]) -> None:
+    """MAVProxy's `wp load` of `mission` to the vehicle heard on udpin:PORT; `wait()` returns
+    once the upload is over or given up on, and MAVProxy is told to exit."""
     p = start_mavproxy(port, mission.parent)
     try:
         time.sleep(4)  # link up (heartbeats heard) before the command, as the recipe says
         assert p.stdin is not None
         p.stdin.write(f"wp load {mission}\n")
         p.stdin.flush()
-        vehicle.done.wait(cap)
+        wait()
         try:
             p.stdin.write("exit\n")
             p.stdin.flush()
@@ -200,6 +202,10 @@ def mavproxy_upload(port: int, mission: Path, vehicle: Vehicle, cap: float) -> f
         except subprocess.TimeoutExpired:
             p.kill()
             p.wait()
+
+
+def mavproxy_upload(port: int, mission: Path, vehicle: Vehicle, cap: float) -> float | None:
+    mavproxy_wp_load(port, mission, lambda: vehicle.done.wait(cap))
     return vehicle.seconds()
 
 

@@ -29,7 +29,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from upload_bench import free_port, start_mavproxy  # noqa: E402  (the same dir)
+from upload_bench import free_port, mavproxy_wp_load  # noqa: E402  (the same dir)
 
 ROOT = Path(__file__).resolve().parent.parent
 PY = ROOT / "sitl/.venv/bin/python"
@@ -115,23 +115,21 @@ def run_one(kind: str, loss: float, seed: int, mission: Path, n: int, faults: bo
             p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=lf)
         procs.append(p)
         wait_for(ready, p, kind)
-        expected = n if kind == "ardupilot" else n - 1  # the others keep no home item
         if mavproxy is not None:
-            mp = start_mavproxy(gcs, tmp)
-            procs.append(mp)
-            time.sleep(4)  # heartbeats heard before the command, as MAVProxy's recipe says
-            assert mp.stdin is not None
-            mp.stdin.write(f"wp load {mission}\n")
-            mp.stdin.flush()
-            t0 = time.monotonic()
-            while upload_seconds(log) is None and time.monotonic() - t0 < mavproxy:
-                time.sleep(0.1)
+            cap = mavproxy
+
+            def accepted() -> None:
+                t0 = time.monotonic()
+                while upload_seconds(log) is None and time.monotonic() - t0 < cap:
+                    time.sleep(0.1)
+
+            mavproxy_wp_load(gcs, mission, accepted)
             seconds = upload_seconds(log)
             p.terminate()
             p.wait(10)
             held = json.loads(dump.read_text())["mission"]
-            # PX4 keeps no home: MAVProxy sends item 0 as a waypoint, so it holds them all.
-            return seconds is not None and len(held) in (n, expected), seconds, None
+            # MAVProxy sends item 0 as any other: PX4, which keeps no home, stores it too.
+            return seconds is not None and len(held) == n, seconds, None
         r = subprocess.run([str(sortie), "upload", str(mission), "--vehicle",
                             f"B=udpin:127.0.0.1:{gcs}", "--no-checks", "--verify"],
                            capture_output=True, text=True, timeout=300)
@@ -143,6 +141,7 @@ def run_one(kind: str, loss: float, seed: int, mission: Path, n: int, faults: bo
         p.terminate()
         p.wait(10)
         held = json.loads(dump.read_text())["mission"]
+        expected = n if kind == "ardupilot" else n - 1  # the others keep no home item
         return len(held) == expected, seconds, retries
     finally:
         for p in procs:

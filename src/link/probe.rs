@@ -94,12 +94,9 @@ pub struct Probe {
     slowest: Duration,
     result: Option<Result<Facts, LinkError>>,
     retries: u32,
-    /// Sends of a home request the vehicle has acknowledged (it takes the command, so its
-    /// HOME_POSITION was lost): the link's retries + 1; of one not acknowledged yet, half
-    /// that, before the next way of asking. [`TRIES`] at least: with the spec's five retries
-    /// an old vehicle that ignores MAV_CMD_REQUEST_MESSAGE is asked the old way after three.
-    acked_tries: u32,
-    unacked_tries: u32,
+    /// The link's retries, which set how often a home request goes ([`Probe::home_tries`]).
+    link_retries: u32,
+    /// The vehicle acknowledged the home request being made.
     home_acked: bool,
 }
 
@@ -130,19 +127,22 @@ impl Probe {
             slowest: Duration::ZERO,
             result: None,
             retries: 0,
-            acked_tries: TRIES.max(timing.retries + 1),
-            unacked_tries: TRIES.max(timing.retries.div_ceil(2)),
+            link_retries: timing.retries,
             home_acked: false,
         }
     }
 
-    /// How many sends the home request being made gets.
+    /// How many sends the home request being made gets: once the vehicle acknowledged it (it
+    /// takes the command, so its HOME_POSITION was lost), the link's retries + 1; before, half
+    /// that, then the next way of asking. [`TRIES`] at least: with the spec's five retries an
+    /// old vehicle that ignores MAV_CMD_REQUEST_MESSAGE is asked the old way after three.
     fn home_tries(&self) -> u32 {
-        if self.home_acked {
-            self.acked_tries
+        let tries = if self.home_acked {
+            self.link_retries + 1
         } else {
-            self.unacked_tries
-        }
+            self.link_retries.div_ceil(2)
+        };
+        tries.max(TRIES)
     }
 
     fn command(&self, command: MavCmd, param1: f32, confirmation: u8) -> MavMessage {

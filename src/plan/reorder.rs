@@ -39,8 +39,6 @@ const MOVES_PER_PASS: usize = 400;
 /// A move must save at least this much, km.
 const EPS: f64 = 1e-7;
 
-/// The S-2 order over discs of radius `aim` round `centres`: a permutation of `0..n` and the
-/// visit points in that order (indexed by position).
 /// Up to [`PASSES`] passes of up to [`MOVES_PER_PASS`] first-improvement moves (`step` makes
 /// one and says whether it did), the geometry settled by `settle` after each pass that moved;
 /// ends at the first pass without a move.
@@ -57,6 +55,8 @@ fn passes<S>(state: &mut S, mut step: impl FnMut(&mut S) -> bool, mut settle: im
     }
 }
 
+/// The S-2 order over discs of radius `aim` round `centres`: a permutation of `0..n` and the
+/// visit points in that order (indexed by position).
 pub fn optical(base: Point2, centres: &[Point2], aim: Km) -> (Vec<usize>, sensors::Touch) {
     let n = centres.len();
     let mut order: Vec<usize> = (0..n).collect();

@@ -301,15 +301,13 @@ impl Download {
                 // that, delayed past the next request, aborts the download.
                 self.rto.spurious_timeout();
             }
-            if self.requests > 1 {
-                if self.autopilot.download_sends().is_some() {
-                    self.rto.answered_after_resends();
-                } else {
-                    // No budget of sends to spend: a vehicle that answers every request loses
-                    // nothing by the next item starting from the estimate again, while a
-                    // doubled timeout kept through a run of losses costs 0.1 s and more.
-                    self.rto.reset_backoff();
-                }
+            if self.requests > 1 && self.autopilot.download_sends().is_some() {
+                self.rto.answered_after_resends();
+            } else {
+                // No budget of sends to spend: a vehicle that answers every request loses
+                // nothing by the next item starting from the estimate again, while a doubled
+                // timeout kept through a run of losses costs 0.1 s and more.
+                self.rto.reset_backoff();
             }
             self.last_progress = now;
             self.items[i] = Some(it.clone());
@@ -326,17 +324,17 @@ impl Download {
             if self.items[i].is_none() {
                 self.items[i] = Some(it.clone());
             }
+            // An older item than the one before the wanted one: the vehicle went back (a
+            // stale request of ours, overtaken on the link, reached it after a later one) and
+            // now waits for the one after. The one just before, again, is the answer to a
+            // resend the vehicle took before our request for the wanted item, which it has
+            // therefore had: asking again would spend one of the wanted item's four sends,
+            // whose second answer would ask again for the next, and so on for every item
+            // after (one spurious timeout made a lossless 200-item read-back from MAVSDK send
+            // two requests an item: 404 for 200 in the sim test).
             if seq + 1 < self.wanted {
-                // The vehicle went back to an older item (a stale request of ours, overtaken
-                // on the link, reached it after a later one): it now waits for the one after.
                 self.request(now, seq + 1, out);
             }
-            // The item just before the wanted one, again: on a link that keeps order, the
-            // answer to a resend the vehicle took before our request for the wanted item,
-            // which it has therefore had: the resend was spurious, and asking again would
-            // spend one of the wanted item's four sends, whose second answer would then ask
-            // again for the next, and so on for every item after (one spurious timeout made a
-            // lossless 200-item read-back from MAVSDK send 1.5 requests an item).
         }
     }
 

@@ -15,15 +15,42 @@ fn vehicle(kind: Kind) -> Vehicle {
     Vehicle::new(VEHICLE, VehicleOptions::like(kind))
 }
 
+/// A read-back of `n` items from a fresh vehicle of `kind` over `link`, no round trip known
+/// beforehand.
 fn download(
     kind: Kind,
     n: usize,
     link: LinkModel,
     seed: u64,
 ) -> (sim::Run<Vec<MISSION_ITEM_INT_DATA>>, Vehicle) {
+    download_timed(kind, n, link, seed, Timing::default())
+}
+
+/// [`download`] with the round trip the probe would have measured before it, as `upload
+/// --verify` and `download` run it.
+fn probed_download(
+    kind: Kind,
+    n: usize,
+    link: LinkModel,
+    seed: u64,
+) -> (sim::Run<Vec<MISSION_ITEM_INT_DATA>>, Vehicle) {
+    let timing = Timing {
+        measured_rtt: Some(link.idle_round_trip()),
+        ..Timing::default()
+    };
+    download_timed(kind, n, link, seed, timing)
+}
+
+fn download_timed(
+    kind: Kind,
+    n: usize,
+    link: LinkModel,
+    seed: u64,
+    timing: Timing,
+) -> (sim::Run<Vec<MISSION_ITEM_INT_DATA>>, Vehicle) {
     let mut v = [vehicle(kind)];
     v[0].mission = sim::mission(n);
-    let down = Download::new(VEHICLE, kind.autopilot(), Timing::default());
+    let down = Download::new(VEHICLE, kind.autopilot(), timing);
     let run = sim::run(down, &mut v, link, seed, LIMIT);
     let [v] = v;
     (run, v)
@@ -86,21 +113,23 @@ fn a_download_mavsdk_gives_up_on_is_started_again() {
     );
 }
 
-/// Requests of item 1 a download sends to a vehicle that sent item 0 and then only heartbeats
-/// (every 100 ms), before it starts a new pass.
-fn requests_before_a_new_pass(autopilot: Autopilot) -> usize {
+/// A scripted vehicle's header, and a download from it started at 0 and `step` later told
+/// the vehicle holds three items: the download, the time, what it sent.
+fn counted(
+    autopilot: Autopilot,
+    timing: Timing,
+    step: Duration,
+) -> (Download, mavlink::MavHeader, Duration, Vec<MavMessage>) {
     use crate::link::transfer::{GCS, Transfer};
-    use mavlink::MavHeader;
-    use mavlink::dialects::common::{HEARTBEAT_DATA, MISSION_COUNT_DATA, MavMissionType, MavType};
-    let header = MavHeader {
+    use mavlink::dialects::common::{MISSION_COUNT_DATA, MavMissionType};
+    let header = mavlink::MavHeader {
         system_id: VEHICLE.system.into(),
         component_id: VEHICLE.component,
         sequence: 0,
     };
-    let mut down = Download::new(VEHICLE, autopilot, Timing::default());
+    let mut down = Download::new(VEHICLE, autopilot, timing);
     let mut out = Vec::new();
-    let mut now = Duration::ZERO;
-    down.start(now, &mut out);
+    down.start(Duration::ZERO, &mut out);
     let list = MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
         count: 3,
         target_system: GCS.system,
@@ -108,13 +137,29 @@ fn requests_before_a_new_pass(autopilot: Autopilot) -> usize {
         mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
         opaque_id: 0,
     });
-    now += Duration::from_millis(10);
-    down.on_message(now, &header, &list, &mut out);
+    down.on_message(step, &header, &list, &mut out);
+    (down, header, step, out)
+}
+
+/// Item 0 of [`counted`]'s three, addressed to us.
+fn item_0() -> MavMessage {
+    use crate::link::transfer::GCS;
     let mut item = sim::mission(3)[0].clone();
     (item.target_system, item.target_component) = (GCS.system, GCS.component);
-    now += Duration::from_millis(10);
+    MavMessage::MISSION_ITEM_INT(item)
+}
+
+/// Requests of item 1 a download sends to a vehicle that sent item 0 and then only heartbeats
+/// (every 100 ms), before it starts a new pass.
+fn requests_before_a_new_pass(autopilot: Autopilot) -> usize {
+    use crate::link::transfer::Transfer;
+    use mavlink::MavHeader;
+    use mavlink::dialects::common::{HEARTBEAT_DATA, MavType};
+    let step = Duration::from_millis(10);
+    let (mut down, header, mut now, mut out) = counted(autopilot, Timing::default(), step);
+    now += step;
     out.clear();
-    down.on_message(now, &header, &MavMessage::MISSION_ITEM_INT(item), &mut out);
+    down.on_message(now, &header, &item_0(), &mut out);
     let mut heartbeat_at = now;
     let mut seq = 1;
     while now < Duration::from_secs(30) {
@@ -251,17 +296,10 @@ fn a_download_from_mavsdk_slowed_down_does_not_spend_its_sends_on_one_item() {
         ..LinkModel::mock_like(0.0)
     };
     for seed in 0..4 {
-        let mut v = [vehicle(Kind::Mavsdk)];
-        v[0].mission = sim::mission(200);
-        let timing = Timing {
-            measured_rtt: Some(link.idle_round_trip()),
-            ..Timing::default()
-        };
-        let down = Download::new(VEHICLE, Kind::Mavsdk.autopilot(), timing);
-        let run = sim::run(down, &mut v, link, seed, LIMIT);
+        let (run, v) = probed_download(Kind::Mavsdk, 200, link, seed);
         let got = run.result.unwrap_or_else(|e| panic!("seed {seed}: {e}"));
         verify::compare(&sim::mission(200), &got, sim::EXACT).unwrap();
-        assert_eq!(v[0].downloads_aborted, 0, "seed {seed}: MAVSDK gave up");
+        assert_eq!(v.downloads_aborted, 0, "seed {seed}: MAVSDK gave up");
     }
 }
 
@@ -288,26 +326,57 @@ fn a_resend_before_any_round_trip_is_not_taken_for_a_spurious_one() {
     }
 }
 
+/// The timeout of the first request for item 1 after item 0 came only after `resends`
+/// unanswered resends, and that of the first request for item 0: a scripted vehicle with a
+/// known round trip.
+fn timeout_after_resends(autopilot: Autopilot, resends: usize) -> (Duration, Duration) {
+    use crate::link::transfer::Transfer;
+    let step = Duration::from_millis(1);
+    let timing = Timing {
+        measured_rtt: Some(step),
+        ..Timing::default()
+    };
+    let (mut down, header, mut now, mut out) = counted(autopilot, timing, step);
+    let first = down.deadline() - now;
+    for _ in 0..resends {
+        now = down.deadline();
+        down.on_tick(now, &mut out);
+    }
+    now += step;
+    down.on_message(now, &header, &item_0(), &mut out);
+    (down.deadline() - now, first)
+}
+
+#[test]
+fn after_a_run_of_losses_px4_starts_the_next_item_from_the_estimate() {
+    // PX4 answers every request of the item it last sent, so a doubled timeout kept past the
+    // item it was doubled for only makes each later loss wait longer (traced through the
+    // lossy relay: one item's first request waited 8 ms, and its resends 16 ... 131 ms). On
+    // MAVSDK it is kept (Karn's rule): each request spends one of its four sends of the item.
+    let (next, first) = timeout_after_resends(Kind::Px4.autopilot(), 4);
+    assert_eq!(
+        next, first,
+        "PX4: the next item waits {next:?}, not {first:?}"
+    );
+    let (next, first) = timeout_after_resends(Kind::Mavsdk.autopilot(), 4);
+    assert!(
+        next >= first * 8,
+        "MAVSDK: the next item waits {next:?} ({first:?} at first)"
+    );
+}
+
 /// Eight 200-item read-backs from PX4 through a link losing a fifth each way, the probe's
 /// round trip known: their simulated time and request copies, none aborted by the vehicle.
 fn px4_lossy_read_backs() -> (Duration, usize) {
-    let link = LinkModel::mock_like(0.2);
-    let timing = Timing {
-        measured_rtt: Some(link.idle_round_trip()),
-        ..Timing::default()
-    };
     let (mut total, mut requests) = (Duration::ZERO, 0);
     for seed in 0..8 {
-        let mut v = [vehicle(Kind::Px4)];
-        v[0].mission = sim::mission(200);
-        let down = Download::new(VEHICLE, Kind::Px4.autopilot(), timing);
-        let run = sim::run(down, &mut v, link, seed, LIMIT);
+        let (run, v) = probed_download(Kind::Px4, 200, LinkModel::mock_like(0.2), seed);
         let got = run
             .result
             .as_ref()
             .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
         verify::compare(&sim::mission(200), got, sim::EXACT).unwrap();
-        assert_eq!(v[0].downloads_aborted, 0, "seed {seed}: PX4 aborted");
+        assert_eq!(v.downloads_aborted, 0, "seed {seed}: PX4 aborted");
         total += run.elapsed;
         requests += run.requests_sent();
     }
@@ -315,27 +384,14 @@ fn px4_lossy_read_backs() -> (Duration, usize) {
 }
 
 #[test]
-fn a_run_of_losses_on_px4_does_not_slow_the_items_after_it() {
-    // PX4 answers every request of the item it last sent, so a doubled timeout kept past the
-    // item it was doubled for (Karn's rule, which MAVSDK's four sends need) only makes each
-    // later loss wait longer: the eight read-backs took 1.12 s of simulated time so, 0.72 s
-    // starting each item from the estimate (one copy a request).
-    let (total, _) = px4_lossy_read_backs();
-    assert!(
-        total < Duration::from_millis(900),
-        "{total:?} of simulated time"
-    );
-}
-
-#[test]
 fn a_lossy_link_to_px4_gets_every_request_twice() {
     // PX4 answers a second request of the item it last sent ("again"), so on a link that loses
     // copies each request goes twice and a round trip fails only when both copies or both
-    // answers are lost: the eight read-backs take 0.51 s of simulated time where one copy a
-    // request took 0.72 s.
+    // answers are lost: the eight read-backs take 0.51 s of simulated time and 3 783 request
+    // copies, where one copy a request took 0.72 s and 2 551 copies.
     let (total, requests) = px4_lossy_read_backs();
     assert!(
-        requests > 8 * 200 * 3 / 2,
+        requests > 8 * 200 * 2,
         "{requests} requests for 1 600 items"
     );
     assert!(
@@ -350,16 +406,8 @@ fn a_spurious_resend_to_mavsdk_costs_one_request_not_one_an_item() {
     // a pause and the item goes twice. Its second answer, arriving while the next item is
     // wanted, is no sign the vehicle went back; asking again for the next item spent one of
     // its four sends and drew a second answer of that one too, and so on to the end.
-    let link = LinkModel::mock_like(0.0);
-    let timing = Timing {
-        measured_rtt: Some(link.idle_round_trip()),
-        ..Timing::default()
-    };
     for seed in 0..4 {
-        let mut v = [vehicle(Kind::Mavsdk)];
-        v[0].mission = sim::mission(200);
-        let down = Download::new(VEHICLE, Kind::Mavsdk.autopilot(), timing);
-        let run = sim::run(down, &mut v, link, seed, LIMIT);
+        let (run, _) = probed_download(Kind::Mavsdk, 200, LinkModel::mock_like(0.0), seed);
         let got = run
             .result
             .as_ref()
