@@ -190,8 +190,8 @@ pub struct Params {
     /// n / 2 such iterations already (at least 5) when that is fewer: with local search on
     /// every ant, a colony over the 15 targets of a subgroup has its tour after a few
     /// iterations, and the 50 that follow found nothing better on any scenario measured (the
-    /// paper's, 1 000, 2 000 and 10 000 generated targets: the same plans to the metre) while
-    /// they took a third of a 10 000-target plan's time.
+    /// paper's and 100 to 10 000 generated targets: the same FY-1 km to 0.1 km, exposure and
+    /// airframes) while they took a third of a 10 000-target plan's time.
     pub stall_limit: Option<usize>,
 }
 
