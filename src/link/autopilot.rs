@@ -194,6 +194,47 @@ impl Autopilot {
         matches!(self, Autopilot::Other(_))
     }
 
+    /// Whether the vehicle answers a count that comes again while it receives the upload the
+    /// first one started. PX4 asks for item 0 again (`handle_mission_count` in GETLIST, before
+    /// any item) and ArduPilot starts over; MAVSDK's MissionRawServer answers nothing (a
+    /// "busy" callback to its app) and asks again only on its own 0.5 s timer, so a lost first
+    /// request is answered with item 0 itself (see
+    /// [`Upload::for_autopilot`](crate::link::upload::Upload::for_autopilot)).
+    pub fn answers_count_while_receiving(self) -> bool {
+        !matches!(self, Autopilot::Other(_))
+    }
+
+    /// Whether the vehicle answers a copy of an upload item that arrives once the upload is
+    /// over: PX4 answers a repeat of the last item ACCEPTED again (`handle_mission_item_both`),
+    /// ArduPilot any item ERROR (`GCS_MAVLINK::handle_mission_item`); MAVSDK has nobody
+    /// listening for items then and answers nothing.
+    pub fn answers_items_after_upload(self) -> bool {
+        !matches!(self, Autopilot::Other(_))
+    }
+
+    /// Whether the vehicle drops in silence an upload item whose seq is not the one it wants:
+    /// PX4 ("Item sequence not expected, ignore item", `handle_mission_item_both`) and MAVSDK
+    /// do; ArduPilot answers MISSION_ACK INVALID_SEQUENCE, which says what it holds.
+    pub fn drops_unwanted_items(self) -> bool {
+        self != Autopilot::ArduPilot
+    }
+
+    /// Whether that answer is a refusal: ArduPilot's ERROR, which an upload cannot tell from a
+    /// vehicle that dropped it.
+    pub fn refuses_items_after_upload(self) -> bool {
+        self == Autopilot::ArduPilot
+    }
+
+    /// Whether the vehicle answers a list request with a count while it serves a download
+    /// already. PX4 does (`handle_mission_request_list` starts the list again for the same
+    /// partner) and ArduPilot answers every one; MAVSDK's MissionRawServer serves one download
+    /// at a time and sends nothing for a second list request, its count going again only on
+    /// its own 0.5 s timer (measured on MAVSDK 4.1), so a lost count is ended with a MISSION_ACK
+    /// first, which ends any download it serves.
+    pub fn answers_list_while_serving(self) -> bool {
+        !matches!(self, Autopilot::Other(_))
+    }
+
     /// How many times the vehicle sends one item of a download before it gives the download up
     /// without a word, if it does. MAVSDK counts every request of an item it has already sent as
     /// a retry and ends the transfer at the fifth send ("In mission_request_int: retries

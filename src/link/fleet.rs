@@ -197,7 +197,7 @@ pub async fn upload_to(
     let strategy = found.autopilot.strategy(opts.strategy);
     let pace = Pace::of(strategy, opts.strategy, &opts.timing);
     let up = match Upload::new(found.peer, mission, opts.timing, pace) {
-        Ok(up) => up.settled_by_readback(),
+        Ok(up) => up.settled_by_readback().for_autopilot(found.autopilot),
         Err(e) => return (Err(e), 0),
     };
     let (r, n) = link.run(up, on_progress).await;

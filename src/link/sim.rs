@@ -92,6 +92,9 @@ struct Sending {
     /// Sends of the current item, and timeouts (MAVSDK counts both against five).
     sends: u32,
     last_activity: Duration,
+    /// Whether any item was asked for yet: until then MAVSDK sends its count again on its
+    /// timer (`SendOutgoingMission::process_timeout` in `Step::SendCount`).
+    asked: bool,
 }
 
 pub struct Vehicle {
@@ -392,23 +395,34 @@ impl Vehicle {
         for _ in 0..std::mem::take(&mut self.opts.stale_errors) {
             out.push(self.ack(MavMissionResult::MAV_MISSION_ERROR));
         }
+        if self.kind() == Kind::Mavsdk && self.sending.is_some() {
+            // One download at a time: a list request while one is served starts nothing and
+            // draws no count (measured on MAVSDK 4.1's MissionRawServer: two list requests
+            // back to back, one count, the next 0.5 s later from its own timer).
+            return;
+        }
         if self.kind() != Kind::ArduPilot {
             self.sending = Some(Sending {
                 next: 0,
                 sends: 1,
                 last_activity: now,
+                asked: false,
             });
         }
-        out.push(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+        out.push(self.count());
+        if self.mission.is_empty() {
+            self.sending = None;
+        }
+    }
+
+    fn count(&self) -> MavMessage {
+        MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
             count: self.mission.len() as u16,
             target_system: self.partner.system,
             target_component: self.partner.component,
             mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
             opaque_id: 0,
-        }));
-        if self.mission.is_empty() {
-            self.sending = None;
-        }
+        })
     }
 
     fn on_request(&mut self, now: Duration, seq: u16, out: &mut Vec<MavMessage>) {
@@ -420,6 +434,7 @@ impl Vehicle {
             return;
         };
         s.last_activity = now;
+        s.asked = true;
         match kind {
             Kind::Px4 => {
                 if seq == s.next && usize::from(seq) < self.mission.len() {
@@ -474,9 +489,12 @@ impl Vehicle {
                 Kind::Mavsdk if idle >= Duration::from_millis(500) => {
                     s.sends += 1;
                     s.last_activity = now;
+                    let count_again = !s.asked;
                     if s.sends > MAVSDK_RETRIES {
                         self.sending = None;
                         self.downloads_aborted += 1;
+                    } else if count_again {
+                        out.push(self.count());
                     }
                 }
                 Kind::Px4 if idle >= kind.transfer_timeout() => self.sending = None,

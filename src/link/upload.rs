@@ -54,7 +54,7 @@
 //!   OPERATION_CANCELLED returns the vehicle to idle.
 
 use super::LinkError;
-use super::autopilot::Strategy;
+use super::autopilot::{Autopilot, Strategy};
 use super::transfer::{
     Heard, Peer, Progress, Rto, Status, Timing, Transfer, ack, addressed_items, for_us, from_peer,
     is_mission,
@@ -111,8 +111,18 @@ const TWIN_FLOOR: f64 = 0.4;
 const TWIN_AFTER: usize = 16;
 
 /// Items past the wanted one a timeout sends at the spec's pace, at most (see
-/// [`Upload::probe_after_timeout`]).
-const PROBE_REACH: u32 = 3;
+/// [`Upload::probe_after_timeout`]). Three left a vehicle that took four items unasked while
+/// its requests were lost waiting for its own re-request: 24 sim uploads of 200 items at 20 %
+/// loss took 4.5 s in all to PX4 and 4.7 s to MAVSDK with three, 4.0 and 3.5 s with eight.
+/// Reaching one further at every timeout rather than every second one took 2.7 s, but sent
+/// 1.58 copies an item to a vehicle that stalls 20 ms every 40 messages (a stall looks like a
+/// run of losses), and on a 57 600 baud radio each copy is 9 ms of air time. Only to a vehicle
+/// that drops an item it does not want in silence; one that rejects it (ArduPilot, answering
+/// INVALID_SEQUENCE) reaches [`PROBE_REACH_ANSWERED`].
+const PROBE_REACH: u32 = 8;
+
+/// ... and to any other vehicle, or one nothing is known of.
+const PROBE_REACH_ANSWERED: u32 = 3;
 
 /// What a successful upload reports.
 #[derive(Debug, Clone, PartialEq)]
@@ -271,6 +281,16 @@ pub struct Upload {
     /// End in doubt after the last item rather than start again (see
     /// [`Upload::settled_by_readback`]).
     settle: bool,
+    /// Item 0 goes with every count the timer sends (see
+    /// [`Upload::for_autopilot`]).
+    first_unasked: bool,
+    /// The vehicle answers nothing to an item once the upload is over (see
+    /// [`Upload::for_autopilot`]).
+    quiet_after_upload: bool,
+    /// The last item may go in a run of items ahead of their requests, and how far past the
+    /// wanted item a timeout reaches (see [`Upload::for_autopilot`]).
+    last_ahead: bool,
+    probe_reach: u32,
     result: Option<Result<UploadReport, LinkError>>,
 }
 
@@ -332,8 +352,42 @@ impl Upload {
             fell_back: None,
             doubt: false,
             settle: false,
+            first_unasked: false,
+            quiet_after_upload: false,
+            last_ahead: false,
+            probe_reach: PROBE_REACH_ANSWERED,
             result: None,
         })
+    }
+
+    /// What the vehicle's autopilot is known to do that changes how an upload is best sent.
+    ///
+    /// A vehicle that sends nothing for a count while it receives an upload (MAVSDK's
+    /// `ReceiveIncomingMission`, a "busy" callback to its app) gets item 0 with every count
+    /// the timer sends: a lost first request otherwise costs the vehicle's own re-request timer
+    /// (MAVSDK's 0.5 s); the vehicle takes the item if it waits for it, drops it otherwise, and
+    /// asks for item 1. Not for a one-item mission, whose item 0 is the last, and never to a
+    /// vehicle that answers an item outside an upload with an ERROR (PX4).
+    ///
+    /// A vehicle that answers nothing to an item once its upload is over (MAVSDK sends its
+    /// ACCEPTED once and "does not wait on anything coming back after this") shows a lost final
+    /// ACK only by silence: with [`Upload::settled_by_readback`] the upload ends in doubt after
+    /// [`UNANSWERED_RESENDS`] unanswered copies of the last item, without waiting to hear the
+    /// vehicle first (its next heartbeat, up to a second away: a fifth of the uploads to
+    /// MAVSDK at 20 % loss waited it).
+    ///
+    /// A vehicle that does not refuse a copy of the last item once it finished (PX4 answers
+    /// ACCEPTED again, MAVSDK nothing; ArduPilot ERROR) gets the last item in a run of items
+    /// sent ahead of their requests too: when the request for it was lost, only the vehicle's
+    /// own re-request would end the wait (0.4 s in the sim at 20 % loss).
+    pub fn for_autopilot(mut self, autopilot: Autopilot) -> Self {
+        self.first_unasked = !autopilot.answers_count_while_receiving();
+        self.quiet_after_upload = !autopilot.answers_items_after_upload();
+        self.last_ahead = !autopilot.refuses_items_after_upload();
+        if autopilot.drops_unwanted_items() {
+            self.probe_reach = PROBE_REACH;
+        }
+        self
     }
 
     /// When the last item went and the vehicle then falls silent or answers it ERROR (ArduPilot,
@@ -428,6 +482,12 @@ impl Upload {
     /// Whether ArduPilot, which answers every copy it gets, in the order sent, answered fewer
     /// than [`TWIN_BELOW`] (and at least [`TWIN_FLOOR`]) of the copies it has worked through,
     /// as last measured.
+    ///
+    /// Not at the spec's pace: twins there (PX4 and MAVSDK drop the second copy in silence)
+    /// sent 2.2 copies an item where one sent 2.0, for no time measured (20 read-backs at 20 %
+    /// loss, two runs each: PX4 0.52 and 0.63 s against 0.62 and 0.63 s, MAVSDK 1.37 and 1.09
+    /// s against 1.18 and 1.07 s; in the sim, 24 uploads took longer with them). A lost
+    /// request, which no copy of ours makes up for, is as likely as a lost item.
     fn twinned(&self) -> bool {
         self.pace.fast_retransmit
             && self
@@ -551,10 +611,11 @@ impl Upload {
     /// Where a run of items sent ahead of their requests from `first` stops, short of `end`:
     /// the last item goes only as the run's only one. A copy of it that reaches a vehicle that
     /// finished is answered ERROR by ArduPilot, and the upload starts again.
+    /// Not to a vehicle known to answer such a copy otherwise (see [`Upload::for_autopilot`]).
     fn ahead_end(&self, first: u16, end: u16) -> u16 {
         let count = self.count();
         let end = end.min(count);
-        if end == count && end > first + 1 {
+        if end == count && end > first + 1 && !self.last_ahead {
             end - 1
         } else {
             end
@@ -567,7 +628,8 @@ impl Upload {
     /// five times, then it gives up). So the item after goes too: every vehicle side takes an
     /// item whose seq is the one it wants next, asked for or not, and drops the other in
     /// silence (PX4, MAVSDK) or with INVALID_SEQUENCE (ArduPilot). Every second timeout in a
-    /// row reaches one item further (up to [`PROBE_REACH`], and never past one after the
+    /// row reaches one item further (up to [`PROBE_REACH`] on a vehicle that drops unwanted
+    /// items in silence, [`PROBE_REACH_ANSWERED`] on others, and never past one after the
     /// furthest sent, the most the vehicle can want): when two requests in a row are lost PX4
     /// and MAVSDK ignore both copies in silence, and only their own re-request ended the wait
     /// (a PX4 mock at 20 % loss sat 0.5 s on one item, eight timeouts doubling).
@@ -575,7 +637,7 @@ impl Upload {
         if self.pace.window != 1 {
             return;
         }
-        let reach = self.unanswered.div_ceil(2).clamp(1, PROBE_REACH) as u16;
+        let reach = self.unanswered.div_ceil(2).clamp(1, self.probe_reach) as u16;
         let first = self.wanted + 1;
         let end = self.ahead_end(
             first,
@@ -615,6 +677,11 @@ impl Upload {
                 }
                 self.phase = Phase::Items;
                 self.take(now, 0, out);
+            }
+            // Item 0, sent with a count on the timer, was taken.
+            Phase::Count if seq == 1 && self.first_unasked && self.sent_at[0].is_some() => {
+                self.phase = Phase::Items;
+                self.take(now, 1, out);
             }
             Phase::Items if seq > self.wanted && seq <= self.sent_end => {
                 let before = usize::from(seq - 1);
@@ -934,6 +1001,13 @@ impl Upload {
     /// Once the last item went, a vehicle that finished and whose ACK was lost asks for
     /// nothing: a few resends unanswered say so sooner.
     fn dropped(&self, now: Duration) -> bool {
+        if self.settle
+            && self.quiet_after_upload
+            && self.last_went()
+            && self.unanswered >= UNANSWERED_RESENDS
+        {
+            return true;
+        }
         let Some(heard) = self.heard.at() else {
             return false;
         };
@@ -1057,6 +1131,9 @@ impl Transfer for Upload {
             Phase::Count => {
                 self.rto.back_off();
                 self.send_count(now, out);
+                if self.first_unasked && self.count() > 1 {
+                    self.send_item(now, 0, out);
+                }
             }
             Phase::Items => {
                 let doubt = std::mem::take(&mut self.doubt);

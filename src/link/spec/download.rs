@@ -26,6 +26,11 @@
 //!   request, so a stale request that a link delayed makes it send an earlier item and wait
 //!   for the one after): on a vehicle that does so (see
 //!   [`Autopilot::goes_back_on_older_requests`]) the next request is for the item after it.
+//! - **A lost count.** MAVSDK serves one download at a time and answers a second list request
+//!   with nothing, sending its count again only on its own 0.5 s timer
+//!   ([`Autopilot::answers_list_while_serving`]): the timer's resend is a MISSION_ACK
+//!   OPERATION_CANCELLED, which ends whatever MAVSDK serves, and half a timeout later the list
+//!   request; a count in between answers the request before and is not taken.
 //! - **Only answers to our requests.** A count is taken only in answer to a list request; an
 //!   item only if it is the one wanted (or, as above, moves the cursor). A MISSION_ACK ERROR
 //!   before the count, or from ArduPilot at any time, is stale — ArduPilot's answer to a late
@@ -86,6 +91,11 @@ const ITEM_TIMEOUT: Duration = Duration::from_millis(250);
 const TWIN_BELOW: f64 = 0.8;
 const TWIN_AFTER: u32 = 16;
 
+/// Items for which a vehicle that answered a resend as well as the request before it counts as
+/// slow: long enough to cover a busy stretch of its machine, short enough that a moment of load
+/// at the start of a read-back does not make every loss after it wait a doubled timeout.
+const SLOW_ITEMS: u16 = 32;
+
 pub struct Download {
     peer: Peer,
     autopilot: Autopilot,
@@ -98,6 +108,9 @@ pub struct Download {
     requests: u32,
     first_sent_at: Duration,
     sent_at: Duration,
+    /// The list request went unanswered and the download the vehicle may be serving for it was
+    /// ended (see [`Autopilot::answers_list_while_serving`]): a count now answers nothing of ours.
+    list_ended: bool,
     /// Passes started after the first.
     passes: u32,
     /// Refusals of the list request since the last answer.
@@ -110,6 +123,9 @@ pub struct Download {
     /// much of the link delivers both ways (the vehicle answers every copy it gets).
     copies: u32,
     answers: u32,
+    /// The item up to which the vehicle counts as slow: a resend was answered as well as the
+    /// request before it, [`SLOW_ITEMS`] items before (see [`Download::keeps_backoff`]).
+    slow_until: Option<u16>,
     heard: Heard,
     result: Option<Result<Vec<MISSION_ITEM_INT_DATA>, LinkError>>,
 }
@@ -134,6 +150,7 @@ impl Download {
             requests: 0,
             first_sent_at: Duration::ZERO,
             sent_at: Duration::ZERO,
+            list_ended: false,
             passes: 0,
             refusals: 0,
             last_refusal: None,
@@ -142,6 +159,7 @@ impl Download {
             retries: 0,
             copies: 0,
             answers: 0,
+            slow_until: None,
             heard: Heard::default(),
             result: None,
         }
@@ -154,6 +172,7 @@ impl Download {
 
     fn send_list(&mut self, now: Duration, out: &mut Vec<MavMessage>) {
         self.phase = Phase::List;
+        self.list_ended = false;
         if self.requests > 0 {
             self.retries += 1;
         }
@@ -283,6 +302,19 @@ impl Download {
             && f64::from(self.answers) < TWIN_BELOW * f64::from(self.copies)
     }
 
+    /// Whether an answer after resends keeps the doubled timeout for what is sent next
+    /// (Karn's rule, [`Rto::answered_after_resends`]): only on a vehicle that counts every
+    /// request of an item against a budget of sends (MAVSDK), and only once it showed itself
+    /// slow by answering a resend as well as the request before it. A loaded machine that
+    /// answers late then does not spend the sends of every item within milliseconds, while on
+    /// a link that merely loses datagrams each item starts from the estimate again: kept
+    /// always, 20 read-backs of 200 items from MAVSDK at 20 % loss took a median 2.4 s, 1.4 s
+    /// without (and 24 in the sim 12.2 s of simulated time, 5.4 s without).
+    fn keeps_backoff(&self) -> bool {
+        self.autopilot.download_sends().is_some()
+            && self.slow_until.is_some_and(|s| self.wanted <= s)
+    }
+
     fn on_item(&mut self, now: Duration, it: &MISSION_ITEM_INT_DATA, out: &mut Vec<MavMessage>) {
         let seq = it.seq;
         self.answers += 1;
@@ -301,12 +333,10 @@ impl Download {
                 // that, delayed past the next request, aborts the download.
                 self.rto.spurious_timeout();
             }
-            if self.requests > 1 && self.autopilot.download_sends().is_some() {
+            if self.requests > 1 && self.keeps_backoff() {
                 self.rto.answered_after_resends();
             } else {
-                // No budget of sends to spend: a vehicle that answers every request loses
-                // nothing by the next item starting from the estimate again, while a doubled
-                // timeout kept through a run of losses costs 0.1 s and more.
+                // A doubled timeout kept through a run of losses costs 0.1 s and more.
                 self.rto.reset_backoff();
             }
             self.last_progress = now;
@@ -334,6 +364,8 @@ impl Download {
             // two requests an item: 404 for 200 in the sim test).
             if seq + 1 < self.wanted {
                 self.request(now, seq + 1, out);
+            } else if self.autopilot.download_sends().is_some() {
+                self.slow_until = Some(self.wanted.saturating_add(SLOW_ITEMS));
             }
         }
     }
@@ -410,7 +442,9 @@ impl Transfer for Download {
             return self.new_pass(now, "the vehicle rebooted", out);
         }
         match download::answer(msg) {
-            Some(Answer::Count(n)) if self.phase == Phase::List => self.on_count(now, n, out),
+            Some(Answer::Count(n)) if self.phase == Phase::List && !self.list_ended => {
+                self.on_count(now, n, out)
+            }
             Some(Answer::Item(it)) if self.phase == Phase::Items => self.on_item(now, it, out),
             Some(Answer::Refusal(MavMissionResult::MAV_MISSION_OPERATION_CANCELLED))
                 if self.phase == Phase::Items =>
@@ -430,6 +464,23 @@ impl Transfer for Download {
         }
         if now.saturating_sub(self.last_progress) >= self.timing.give_up_after() {
             return self.give_up(out);
+        }
+        if self.phase == Phase::List
+            && self.requests > 0
+            && !self.list_ended
+            && !self.autopilot.answers_list_while_serving()
+        {
+            // The count or our request was lost: end what the vehicle may serve, and ask again
+            // once the ACK is surely there (sent together, a link that reorders delivers the
+            // list request first and the ACK ends the download it started). Half a timeout
+            // is time enough for that and no back-off: the list request is what goes again.
+            self.list_ended = true;
+            out.push(ack(
+                self.peer,
+                MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+            ));
+            self.deadline = now + (self.rto.current() / 2).min(self.timing.timeout);
+            return;
         }
         self.rto.back_off();
         match self.phase {

@@ -141,14 +141,6 @@ fn counted(
     (down, header, step, out)
 }
 
-/// Item 0 of [`counted`]'s three, addressed to us.
-fn item_0() -> MavMessage {
-    use crate::link::transfer::GCS;
-    let mut item = sim::mission(3)[0].clone();
-    (item.target_system, item.target_component) = (GCS.system, GCS.component);
-    MavMessage::MISSION_ITEM_INT(item)
-}
-
 /// Requests of item 1 a download sends to a vehicle that sent item 0 and then only heartbeats
 /// (every 100 ms), before it starts a new pass.
 fn requests_before_a_new_pass(autopilot: Autopilot) -> usize {
@@ -159,7 +151,7 @@ fn requests_before_a_new_pass(autopilot: Autopilot) -> usize {
     let (mut down, header, mut now, mut out) = counted(autopilot, Timing::default(), step);
     now += step;
     out.clear();
-    down.on_message(now, &header, &item_0(), &mut out);
+    down.on_message(now, &header, &item(0), &mut out);
     let mut heartbeat_at = now;
     let mut seq = 1;
     while now < Duration::from_secs(30) {
@@ -326,10 +318,19 @@ fn a_resend_before_any_round_trip_is_not_taken_for_a_spurious_one() {
     }
 }
 
-/// The timeout of the first request for item 1 after item 0 came only after `resends`
+/// Item `seq` of [`counted`]'s three, addressed to us.
+fn item(seq: usize) -> MavMessage {
+    use crate::link::transfer::GCS;
+    let mut item = sim::mission(3)[seq].clone();
+    (item.target_system, item.target_component) = (GCS.system, GCS.component);
+    MavMessage::MISSION_ITEM_INT(item)
+}
+
+/// The timeout of the first request for item 2 after item 1 came only after `resends`
 /// unanswered resends, and that of the first request for item 0: a scripted vehicle with a
-/// known round trip.
-fn timeout_after_resends(autopilot: Autopilot, resends: usize) -> (Duration, Duration) {
+/// known round trip, which answers item 0 at once and, when `slow`, a second time a moment
+/// later, as a vehicle does that answered a resend as well as the request before it.
+fn timeout_after_resends(autopilot: Autopilot, resends: usize, slow: bool) -> (Duration, Duration) {
     use crate::link::transfer::Transfer;
     let step = Duration::from_millis(1);
     let timing = Timing {
@@ -338,31 +339,45 @@ fn timeout_after_resends(autopilot: Autopilot, resends: usize) -> (Duration, Dur
     };
     let (mut down, header, mut now, mut out) = counted(autopilot, timing, step);
     let first = down.deadline() - now;
+    now += step;
+    down.on_message(now, &header, &item(0), &mut out);
+    if slow {
+        down.on_message(now + step / 4, &header, &item(0), &mut out);
+    }
     for _ in 0..resends {
         now = down.deadline();
         down.on_tick(now, &mut out);
     }
     now += step;
-    down.on_message(now, &header, &item_0(), &mut out);
+    down.on_message(now, &header, &item(1), &mut out);
     (down.deadline() - now, first)
 }
 
 #[test]
-fn after_a_run_of_losses_px4_starts_the_next_item_from_the_estimate() {
-    // PX4 answers every request of the item it last sent, so a doubled timeout kept past the
-    // item it was doubled for only makes each later loss wait longer (traced through the
-    // lossy relay: one item's first request waited 8 ms, and its resends 16 ... 131 ms). On
-    // MAVSDK it is kept (Karn's rule): each request spends one of its four sends of the item.
-    let (next, first) = timeout_after_resends(Kind::Px4.autopilot(), 4);
-    assert_eq!(
-        next, first,
-        "PX4: the next item waits {next:?}, not {first:?}"
-    );
-    let (next, first) = timeout_after_resends(Kind::Mavsdk.autopilot(), 4);
+fn after_a_run_of_losses_the_next_item_starts_from_the_estimate_unless_the_vehicle_is_slow() {
+    // A vehicle that answers every request loses nothing by the next item starting from the
+    // estimate again, while a doubled timeout kept through a run of losses makes each later
+    // loss wait longer (traced through the lossy relay to PX4: one item's first request
+    // waited 8 ms, and its resends 16 ... 131 ms; MAVSDK's 200-item read-backs at 20 % loss
+    // took a median 2.4 s with the doubling kept, 1.4 s without).
+    for kind in [Kind::Px4, Kind::Mavsdk] {
+        let (next, first) = timeout_after_resends(kind.autopilot(), 4, false);
+        assert_eq!(
+            next, first,
+            "{kind:?}: the next item waits {next:?}, not {first:?}"
+        );
+    }
+    // MAVSDK that answered a resend as well as the request before it is slow, not lossy, and
+    // each request spends one of its four sends of the item: the doubled timeout is kept
+    // (Karn's rule) until a request answered alone gives a round trip.
+    let (next, first) = timeout_after_resends(Kind::Mavsdk.autopilot(), 4, true);
     assert!(
         next >= first * 8,
-        "MAVSDK: the next item waits {next:?} ({first:?} at first)"
+        "slow MAVSDK: the next item waits {next:?} ({first:?} at first)"
     );
+    // PX4 answers every request, so a slow one costs no sends.
+    let (next, first) = timeout_after_resends(Kind::Px4.autopilot(), 4, true);
+    assert_eq!(next, first, "slow PX4: the next item waits {next:?}");
 }
 
 /// Eight 200-item read-backs from PX4 through a link losing a fifth each way, the probe's
@@ -419,4 +434,77 @@ fn a_spurious_resend_to_mavsdk_costs_one_request_not_one_an_item() {
             "seed {seed}: {requests} requests for 200 items"
         );
     }
+}
+
+#[test]
+fn a_lost_count_from_mavsdk_ends_the_download_and_asks_again() {
+    // MAVSDK serves one download at a time and answers a second list request with nothing,
+    // sending its count again only on its own 0.5 s timer: after a lost count the download ends
+    // what MAVSDK serves and then asks again. A count arriving in between answers the request
+    // before and is not taken. PX4 answers every list request: it is asked again at once.
+    use crate::link::transfer::{GCS, Transfer};
+    use mavlink::dialects::common::{MISSION_COUNT_DATA, MavMissionResult, MavMissionType};
+    let header = mavlink::MavHeader {
+        system_id: VEHICLE.system.into(),
+        component_id: VEHICLE.component,
+        sequence: 0,
+    };
+    let answer = MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+        count: 3,
+        target_system: GCS.system,
+        target_component: GCS.component,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
+    });
+    let lists =
+        |out: &[MavMessage]| count(out, |m| matches!(m, MavMessage::MISSION_REQUEST_LIST(_)));
+    let cancels = |out: &[MavMessage]| {
+        count(out, |m| {
+            matches!(m, MavMessage::MISSION_ACK(a)
+                if a.mavtype == MavMissionResult::MAV_MISSION_OPERATION_CANCELLED)
+        })
+    };
+    // A download of `kind` whose list request went unanswered: it, the timeout, what it sent.
+    let timed_out = |kind: Kind| {
+        let mut down = Download::new(VEHICLE, kind.autopilot(), Timing::default());
+        let mut out = Vec::new();
+        down.start(Duration::ZERO, &mut out);
+        out.clear();
+        let t = down.deadline();
+        down.on_tick(t, &mut out);
+        (down, t, out)
+    };
+    let (mut down, t, mut out) = timed_out(Kind::Mavsdk);
+    assert_eq!(
+        (cancels(&out), lists(&out)),
+        (1, 0),
+        "MAVSDK, first timeout: {out:?}"
+    );
+    out.clear();
+    down.on_message(t + Duration::from_micros(10), &header, &answer, &mut out);
+    assert!(
+        out.is_empty(),
+        "a count after the cancel was taken: {out:?}"
+    );
+    let t2 = down.deadline();
+    assert!(
+        t2 > t && t2 - t < Duration::from_millis(250),
+        "asks again {:?} later",
+        t2 - t
+    );
+    down.on_tick(t2, &mut out);
+    assert_eq!(
+        (cancels(&out), lists(&out)),
+        (0, 1),
+        "MAVSDK, second timeout: {out:?}"
+    );
+    out.clear();
+    down.on_message(t2 + Duration::from_micros(10), &header, &answer, &mut out);
+    assert_eq!(
+        count(&out, |m| matches!(m, MavMessage::MISSION_REQUEST_INT(_))),
+        1
+    );
+
+    let (_, _, out) = timed_out(Kind::Px4);
+    assert_eq!((cancels(&out), lists(&out)), (0, 1), "PX4: {out:?}");
 }

@@ -32,8 +32,11 @@ fn run_timed(
     timing: Timing,
 ) -> (sim::Run<UploadReport>, Vehicle) {
     let items = sim::mission(n);
+    let autopilot = vopts.kind.autopilot();
     let mut v = [Vehicle::new(VEHICLE, vopts)];
-    let up = Upload::new(VEHICLE, &items, timing, pace).unwrap();
+    let up = Upload::new(VEHICLE, &items, timing, pace)
+        .unwrap()
+        .for_autopilot(autopilot);
     let run = sim::run(up, &mut v, link, seed, LIMIT);
     let [v] = v;
     (run, v)
@@ -608,4 +611,127 @@ fn a_vehicle_that_pauses_on_a_clean_link_is_sent_no_twins() {
     let report = run.result.as_ref().unwrap();
     holds(&v, 500);
     assert_eq!(report.twins, 0);
+}
+
+/// The seqs of the items in `out`.
+fn items_in(out: &[MavMessage]) -> Vec<u16> {
+    out.iter()
+        .filter_map(|m| match m {
+            MavMessage::MISSION_ITEM_INT(it) => Some(it.seq),
+            _ => None,
+        })
+        .collect()
+}
+
+/// A spec-paced upload of `n` items to a vehicle of `autopilot`, started at 0.
+fn spec_upload(autopilot: Autopilot, n: usize) -> (Upload, Vec<MavMessage>) {
+    let up = Upload::new(VEHICLE, &sim::mission(n), Timing::default(), Pace::spec())
+        .unwrap()
+        .settled_by_readback()
+        .for_autopilot(autopilot);
+    let mut up = up;
+    let mut out = Vec::new();
+    up.start(Duration::ZERO, &mut out);
+    out.clear();
+    (up, out)
+}
+
+#[test]
+fn a_count_resent_to_mavsdk_goes_with_item_0() {
+    // MAVSDK sends nothing for a second count while it receives the upload the first started,
+    // and asks again only after 0.5 s: when its first request was lost, item 0 itself ends the
+    // wait, and its request for item 1 carries the upload on. PX4 asks for item 0 again on a
+    // second count, and answers an item outside an upload with ERROR: it gets the count alone.
+    let (mut up, mut out) = spec_upload(Kind::Mavsdk.autopilot(), 5);
+    let t = up.deadline();
+    up.on_tick(t, &mut out);
+    let counts = out
+        .iter()
+        .filter(|m| matches!(m, MavMessage::MISSION_COUNT(_)))
+        .count();
+    assert_eq!((counts, items_in(&out)), (1, vec![0]), "MAVSDK: {out:?}");
+    out.clear();
+    request(&mut up, t.as_millis() as u64 + 1, 1, 1, &mut out);
+    assert_eq!(items_in(&out), vec![1], "MAVSDK asked for item 1");
+    assert_eq!(up.progress().done, 1);
+
+    let (mut up, mut out) = spec_upload(Kind::Px4.autopilot(), 5);
+    let t = up.deadline();
+    up.on_tick(t, &mut out);
+    assert!(items_in(&out).is_empty(), "PX4: {out:?}");
+}
+
+#[test]
+fn a_lost_final_ack_from_mavsdk_is_settled_without_waiting_for_a_heartbeat() {
+    // MAVSDK sends its ACCEPTED once and answers nothing after: the copies of the last item
+    // that follow a lost one draw silence, and the upload waited for the vehicle's next
+    // heartbeat (up to a second) before it handed over to the read-back.
+    for seed in 0..4 {
+        let items = sim::mission(20);
+        let mut v = [Vehicle::new(VEHICLE, VehicleOptions::like(Kind::Mavsdk))];
+        let up = Upload::new(VEHICLE, &items, Timing::default(), Pace::spec())
+            .unwrap()
+            .settled_by_readback()
+            .for_autopilot(Kind::Mavsdk.autopilot());
+        let link = LinkModel {
+            drop_accepted: 1,
+            ..Default::default()
+        };
+        let run = sim::run(up, &mut v, link, seed, LIMIT);
+        let report = run.result.as_ref().unwrap();
+        assert!(report.unconfirmed, "seed {seed}: {report:?}");
+        holds(&v[0], 20);
+        assert!(
+            run.elapsed < Duration::from_millis(200),
+            "seed {seed}: settled after {:?} of simulated time",
+            run.elapsed
+        );
+    }
+}
+
+/// Timeouts until `seq` goes, at most `most`, when the vehicle took every item up to
+/// `took` (asked for up to `asked`) and the requests after were lost.
+fn timeouts_until_sent(
+    autopilot: Autopilot,
+    n: usize,
+    asked: u16,
+    seq: u16,
+    most: usize,
+) -> Option<usize> {
+    let (mut up, mut out) = spec_upload(autopilot, n);
+    for k in 0..=asked {
+        request(&mut up, 1 + u64::from(k), k as u8, k, &mut out);
+    }
+    for timeouts in 1..=most {
+        out.clear();
+        let t = up.deadline();
+        up.on_tick(t, &mut out);
+        if items_in(&out).contains(&seq) {
+            return Some(timeouts);
+        }
+    }
+    None
+}
+
+#[test]
+fn timeouts_reach_as_far_as_a_vehicle_that_took_items_unasked() {
+    // A vehicle that took the four items after the one it last asked for, every request since
+    // lost, waits for the fifth; PX4 and MAVSDK drop in silence the copies of those they hold.
+    // The timeouts reached three past the wanted item, and the vehicle's own re-request
+    // (0.5 s on MAVSDK) ended the wait.
+    for kind in [Kind::Px4, Kind::Mavsdk] {
+        let got = timeouts_until_sent(kind.autopilot(), 40, 10, 15, 12);
+        assert!(got.is_some(), "{kind:?}: item 15 never went");
+    }
+    // The last item, ahead of its request: PX4 answers a copy after it finished ACCEPTED
+    // again and MAVSDK nothing, so it goes in the run; ArduPilot answers ERROR, so it does not.
+    for kind in [Kind::Px4, Kind::Mavsdk] {
+        let got = timeouts_until_sent(kind.autopilot(), 6, 2, 5, 6);
+        assert!(got.is_some(), "{kind:?}: the last item never went");
+    }
+    let got = timeouts_until_sent(Kind::ArduPilot.autopilot(), 6, 2, 5, 6);
+    assert_eq!(
+        got, None,
+        "ArduPilot got the last item ahead of its request"
+    );
 }
