@@ -212,16 +212,12 @@ impl Autopilot {
         !matches!(self, Autopilot::Other(_))
     }
 
-    /// Whether the vehicle drops in silence an upload item whose seq is not the one it wants:
-    /// PX4 ("Item sequence not expected, ignore item", `handle_mission_item_both`) and MAVSDK
-    /// do; ArduPilot answers MISSION_ACK INVALID_SEQUENCE, which says what it holds.
-    pub fn drops_unwanted_items(self) -> bool {
-        self != Autopilot::ArduPilot
-    }
-
-    /// Whether that answer is a refusal: ArduPilot's ERROR, which an upload cannot tell from a
-    /// vehicle that dropped it.
-    pub fn refuses_items_after_upload(self) -> bool {
+    /// Whether the vehicle answers an upload item it does not want with a refusal: ArduPilot
+    /// does, INVALID_SEQUENCE during an upload (which says what it holds) and ERROR once it is
+    /// over (which an upload cannot tell from a vehicle that dropped it). PX4 ("Item sequence
+    /// not expected, ignore item", `handle_mission_item_both`) and MAVSDK drop such an item in
+    /// silence during an upload, and after it PX4 answers a repeat of the last item ACCEPTED.
+    pub fn refuses_unwanted_items(self) -> bool {
         self == Autopilot::ArduPilot
     }
 

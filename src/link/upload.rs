@@ -112,8 +112,9 @@ const TWIN_AFTER: usize = 16;
 
 /// Items past the wanted one a timeout sends at the spec's pace, at most (see
 /// [`Upload::probe_after_timeout`]). Three left a vehicle that took four items unasked while
-/// its requests were lost waiting for its own re-request: 24 sim uploads of 200 items at 20 %
-/// loss took 4.5 s in all to PX4 and 4.7 s to MAVSDK with three, 4.0 and 3.5 s with eight.
+/// its requests were lost waiting for its own re-request: 24 sim uploads of 200 items through
+/// `LinkModel::mock_like(0.2)` (a driver of `sim::run` not kept in the tree) took 4.5 s in all
+/// to PX4 and 4.7 s to MAVSDK with three, 4.0 and 3.5 s with eight.
 /// Reaching one further at every timeout rather than every second one took 2.7 s, but sent
 /// 1.58 copies an item to a vehicle that stalls 20 ms every 40 messages (a stall looks like a
 /// run of losses), and on a 57 600 baud radio each copy is 9 ms of air time. Only to a vehicle
@@ -281,16 +282,8 @@ pub struct Upload {
     /// End in doubt after the last item rather than start again (see
     /// [`Upload::settled_by_readback`]).
     settle: bool,
-    /// Item 0 goes with every count the timer sends (see
-    /// [`Upload::for_autopilot`]).
-    first_unasked: bool,
-    /// The vehicle answers nothing to an item once the upload is over (see
-    /// [`Upload::for_autopilot`]).
-    quiet_after_upload: bool,
-    /// The last item may go in a run of items ahead of their requests, and how far past the
-    /// wanted item a timeout reaches (see [`Upload::for_autopilot`]).
-    last_ahead: bool,
-    probe_reach: u32,
+    /// The vehicle's autopilot, when known (see [`Upload::for_autopilot`]).
+    autopilot: Option<Autopilot>,
     result: Option<Result<UploadReport, LinkError>>,
 }
 
@@ -352,10 +345,7 @@ impl Upload {
             fell_back: None,
             doubt: false,
             settle: false,
-            first_unasked: false,
-            quiet_after_upload: false,
-            last_ahead: false,
-            probe_reach: PROBE_REACH_ANSWERED,
+            autopilot: None,
             result: None,
         })
     }
@@ -380,14 +370,29 @@ impl Upload {
     /// ACCEPTED again, MAVSDK nothing; ArduPilot ERROR) gets the last item in a run of items
     /// sent ahead of their requests too: when the request for it was lost, only the vehicle's
     /// own re-request would end the wait (0.4 s in the sim at 20 % loss).
+    ///
+    /// Without it the upload assumes none of this (what ArduPilot needs).
     pub fn for_autopilot(mut self, autopilot: Autopilot) -> Self {
-        self.first_unasked = !autopilot.answers_count_while_receiving();
-        self.quiet_after_upload = !autopilot.answers_items_after_upload();
-        self.last_ahead = !autopilot.refuses_items_after_upload();
-        if autopilot.drops_unwanted_items() {
-            self.probe_reach = PROBE_REACH;
-        }
+        self.autopilot = Some(autopilot);
         self
+    }
+
+    /// Item 0 goes with every count the timer sends.
+    fn first_unasked(&self) -> bool {
+        self.autopilot
+            .is_some_and(|a| !a.answers_count_while_receiving())
+    }
+
+    /// The vehicle answers nothing to an item once the upload is over.
+    fn quiet_after_upload(&self) -> bool {
+        self.autopilot
+            .is_some_and(|a| !a.answers_items_after_upload())
+    }
+
+    /// The vehicle drops an item it does not want in silence: the last item may go in a run
+    /// of items ahead of their requests, and a timeout reaches [`PROBE_REACH`] items further.
+    fn drops_unwanted(&self) -> bool {
+        self.autopilot.is_some_and(|a| !a.refuses_unwanted_items())
     }
 
     /// When the last item went and the vehicle then falls silent or answers it ERROR (ArduPilot,
@@ -486,7 +491,8 @@ impl Upload {
     /// Not at the spec's pace: twins there (PX4 and MAVSDK drop the second copy in silence)
     /// sent 2.2 copies an item where one sent 2.0, for no time measured (20 read-backs at 20 %
     /// loss, two runs each: PX4 0.52 and 0.63 s against 0.62 and 0.63 s, MAVSDK 1.37 and 1.09
-    /// s against 1.18 and 1.07 s; in the sim, 24 uploads took longer with them). A lost
+    /// s against 1.18 and 1.07 s, `bench/vehicles_bench.py --sortie` on a build with and one
+    /// without; in the sim, 24 uploads took longer with them). A lost
     /// request, which no copy of ours makes up for, is as likely as a lost item.
     fn twinned(&self) -> bool {
         self.pace.fast_retransmit
@@ -615,7 +621,7 @@ impl Upload {
     fn ahead_end(&self, first: u16, end: u16) -> u16 {
         let count = self.count();
         let end = end.min(count);
-        if end == count && end > first + 1 && !self.last_ahead {
+        if end == count && end > first + 1 && !self.drops_unwanted() {
             end - 1
         } else {
             end
@@ -637,7 +643,12 @@ impl Upload {
         if self.pace.window != 1 {
             return;
         }
-        let reach = self.unanswered.div_ceil(2).clamp(1, self.probe_reach) as u16;
+        let most = if self.drops_unwanted() {
+            PROBE_REACH
+        } else {
+            PROBE_REACH_ANSWERED
+        };
+        let reach = self.unanswered.div_ceil(2).clamp(1, most) as u16;
         let first = self.wanted + 1;
         let end = self.ahead_end(
             first,
@@ -679,7 +690,7 @@ impl Upload {
                 self.take(now, 0, out);
             }
             // Item 0, sent with a count on the timer, was taken.
-            Phase::Count if seq == 1 && self.first_unasked && self.sent_at[0].is_some() => {
+            Phase::Count if seq == 1 && self.first_unasked() && self.sent_at[0].is_some() => {
                 self.phase = Phase::Items;
                 self.take(now, 1, out);
             }
@@ -1002,7 +1013,7 @@ impl Upload {
     /// nothing: a few resends unanswered say so sooner.
     fn dropped(&self, now: Duration) -> bool {
         if self.settle
-            && self.quiet_after_upload
+            && self.quiet_after_upload()
             && self.last_went()
             && self.unanswered >= UNANSWERED_RESENDS
         {
@@ -1131,7 +1142,7 @@ impl Transfer for Upload {
             Phase::Count => {
                 self.rto.back_off();
                 self.send_count(now, out);
-                if self.first_unasked && self.count() > 1 {
+                if self.first_unasked() && self.count() > 1 {
                     self.send_item(now, 0, out);
                 }
             }

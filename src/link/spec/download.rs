@@ -309,10 +309,9 @@ impl Download {
     /// answers late then does not spend the sends of every item within milliseconds, while on
     /// a link that merely loses datagrams each item starts from the estimate again: kept
     /// always, 20 read-backs of 200 items from MAVSDK at 20 % loss took a median 2.4 s, 1.4 s
-    /// without (and 24 in the sim 12.2 s of simulated time, 5.4 s without).
+    /// without (`bench/vehicles_bench.py --kinds mavsdk`). Set only on such a vehicle.
     fn keeps_backoff(&self) -> bool {
-        self.autopilot.download_sends().is_some()
-            && self.slow_until.is_some_and(|s| self.wanted <= s)
+        self.slow_until.is_some_and(|s| self.wanted <= s)
     }
 
     fn on_item(&mut self, now: Duration, it: &MISSION_ITEM_INT_DATA, out: &mut Vec<MavMessage>) {

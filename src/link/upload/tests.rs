@@ -614,7 +614,7 @@ fn a_vehicle_that_pauses_on_a_clean_link_is_sent_no_twins() {
 }
 
 /// The seqs of the items in `out`.
-fn items_in(out: &[MavMessage]) -> Vec<u16> {
+fn seqs_in(out: &[MavMessage]) -> Vec<u16> {
     out.iter()
         .filter_map(|m| match m {
             MavMessage::MISSION_ITEM_INT(it) => Some(it.seq),
@@ -625,11 +625,10 @@ fn items_in(out: &[MavMessage]) -> Vec<u16> {
 
 /// A spec-paced upload of `n` items to a vehicle of `autopilot`, started at 0.
 fn spec_upload(autopilot: Autopilot, n: usize) -> (Upload, Vec<MavMessage>) {
-    let up = Upload::new(VEHICLE, &sim::mission(n), Timing::default(), Pace::spec())
+    let mut up = Upload::new(VEHICLE, &sim::mission(n), Timing::default(), Pace::spec())
         .unwrap()
         .settled_by_readback()
         .for_autopilot(autopilot);
-    let mut up = up;
     let mut out = Vec::new();
     up.start(Duration::ZERO, &mut out);
     out.clear();
@@ -649,16 +648,16 @@ fn a_count_resent_to_mavsdk_goes_with_item_0() {
         .iter()
         .filter(|m| matches!(m, MavMessage::MISSION_COUNT(_)))
         .count();
-    assert_eq!((counts, items_in(&out)), (1, vec![0]), "MAVSDK: {out:?}");
+    assert_eq!((counts, seqs_in(&out)), (1, vec![0]), "MAVSDK: {out:?}");
     out.clear();
     request(&mut up, t.as_millis() as u64 + 1, 1, 1, &mut out);
-    assert_eq!(items_in(&out), vec![1], "MAVSDK asked for item 1");
+    assert_eq!(seqs_in(&out), vec![1], "MAVSDK asked for item 1");
     assert_eq!(up.progress().done, 1);
 
     let (mut up, mut out) = spec_upload(Kind::Px4.autopilot(), 5);
     let t = up.deadline();
     up.on_tick(t, &mut out);
-    assert!(items_in(&out).is_empty(), "PX4: {out:?}");
+    assert!(seqs_in(&out).is_empty(), "PX4: {out:?}");
 }
 
 #[test]
@@ -689,28 +688,19 @@ fn a_lost_final_ack_from_mavsdk_is_settled_without_waiting_for_a_heartbeat() {
     }
 }
 
-/// Timeouts until `seq` goes, at most `most`, when the vehicle took every item up to
-/// `took` (asked for up to `asked`) and the requests after were lost.
-fn timeouts_until_sent(
-    autopilot: Autopilot,
-    n: usize,
-    asked: u16,
-    seq: u16,
-    most: usize,
-) -> Option<usize> {
+/// Whether `seq` goes within `most` timeouts of an `n`-item upload whose vehicle asked for
+/// the items up to `asked` and whose requests after were all lost.
+fn sent_within(autopilot: Autopilot, n: usize, asked: u16, seq: u16, most: usize) -> bool {
     let (mut up, mut out) = spec_upload(autopilot, n);
     for k in 0..=asked {
         request(&mut up, 1 + u64::from(k), k as u8, k, &mut out);
     }
-    for timeouts in 1..=most {
+    (0..most).any(|_| {
         out.clear();
         let t = up.deadline();
         up.on_tick(t, &mut out);
-        if items_in(&out).contains(&seq) {
-            return Some(timeouts);
-        }
-    }
-    None
+        seqs_in(&out).contains(&seq)
+    })
 }
 
 #[test]
@@ -720,18 +710,15 @@ fn timeouts_reach_as_far_as_a_vehicle_that_took_items_unasked() {
     // The timeouts reached three past the wanted item, and the vehicle's own re-request
     // (0.5 s on MAVSDK) ended the wait.
     for kind in [Kind::Px4, Kind::Mavsdk] {
-        let got = timeouts_until_sent(kind.autopilot(), 40, 10, 15, 12);
-        assert!(got.is_some(), "{kind:?}: item 15 never went");
+        let sent = sent_within(kind.autopilot(), 40, 10, 15, 12);
+        assert!(sent, "{kind:?}: item 15 never went");
     }
     // The last item, ahead of its request: PX4 answers a copy after it finished ACCEPTED
     // again and MAVSDK nothing, so it goes in the run; ArduPilot answers ERROR, so it does not.
     for kind in [Kind::Px4, Kind::Mavsdk] {
-        let got = timeouts_until_sent(kind.autopilot(), 6, 2, 5, 6);
-        assert!(got.is_some(), "{kind:?}: the last item never went");
+        let sent = sent_within(kind.autopilot(), 6, 2, 5, 6);
+        assert!(sent, "{kind:?}: the last item never went");
     }
-    let got = timeouts_until_sent(Kind::ArduPilot.autopilot(), 6, 2, 5, 6);
-    assert_eq!(
-        got, None,
-        "ArduPilot got the last item ahead of its request"
-    );
+    let sent = sent_within(Kind::ArduPilot.autopilot(), 6, 2, 5, 6);
+    assert!(!sent, "ArduPilot got the last item ahead of its request");
 }
